@@ -1,0 +1,84 @@
+"""Command line: ``python -m diagrams list | run SCENARIO_OR_YAML | reproduce``.
+
+Exit status: 0 on success, 1 if a run failed (diverged, or a scenario in ``reproduce``
+failed), 2 for bad input (unknown scenario, invalid YAML field, unknown robot or frame),
+with a one-line message naming the field.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from pathlib import Path
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m diagrams", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="shipped scenarios with one-line descriptions")
+    run = sub.add_parser("run", help="run one scenario (a shipped name or a YAML file)")
+    run.add_argument("scenario")
+    run.add_argument("--out", default="results", help="output folder (default: results)")
+    rep = sub.add_parser("reproduce", help="run every shipped scenario and write the report")
+    rep.add_argument("--out", default="results", help="output folder (default: results)")
+    rep.add_argument("--only", default=None, help="only scenarios whose name contains this")
+    return p
+
+
+def _cmd_list() -> int:
+    from diagrams.scenario import load_scenario, shipped_scenarios
+
+    for name, path in shipped_scenarios().items():
+        try:
+            description = load_scenario(str(path)).description
+        except ValueError as exc:
+            description = f"(invalid: {exc})"
+        print(f"{name:36s} {description}")
+    return 0
+
+
+def _cmd_run(args) -> int:
+    from diagrams.runner import run_scenario
+    from diagrams.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    outcome = run_scenario(scenario, Path(args.out))
+    print(f"{outcome.scenario}: {outcome.status} ({outcome.wall_time_s:.2f} s) -> "
+          f"{Path(args.out) / outcome.scenario}")
+    return 0 if outcome.status == "ok" else 1
+
+
+def _cmd_reproduce(args) -> int:
+    from diagrams.runner import reproduce
+
+    def progress(i, n, outcome):
+        print(f"[{i}/{n}] {outcome.scenario}: {outcome.status} ({outcome.wall_time_s:.1f} s)",
+              flush=True)
+
+    outcomes = reproduce(Path(args.out), only=args.only, progress=progress)
+    failed = [o.scenario for o in outcomes if o.status != "ok"]
+    print(f"report: {Path(args.out) / 'index.html'}; {len(outcomes) - len(failed)} ok, "
+          f"{len(failed)} failed" + (f": {', '.join(failed)}" if failed else ""))
+    return 1 if failed or not outcomes else 0
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    from diagrams.robots import RobotModelError
+    from diagrams.scenario import ScenarioError
+
+    warnings.simplefilter("default")
+    try:
+        if args.command == "list":
+            return _cmd_list()
+        if args.command == "run":
+            return _cmd_run(args)
+        return _cmd_reproduce(args)
+    except (ScenarioError, RobotModelError) as exc:
+        print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,64 @@
+"""Metrics computed from a simulation :class:`~diagrams.simulation.Result`.
+
+Small functions of logged arrays, shared by every experiment family.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from diagrams.simulation import Signal
+
+
+def split_state(state: Signal, nq: int):
+    """``(t, q, v)`` from a logged plant state ``[q; v]``."""
+    return state.t, state.data[:, :nq], state.data[:, nq:]
+
+
+def residual_speed(t, v, window_s: float = 0.5) -> float:
+    """Largest ``‖v‖`` over the last ``window_s`` seconds."""
+    keep = t >= t[-1] - window_s
+    return float(np.max(np.linalg.norm(v[keep], axis=1)))
+
+
+def max_norm(data) -> float:
+    """Largest ``‖row‖`` of a logged signal."""
+    return float(np.max(np.linalg.norm(np.atleast_2d(data), axis=1))) if len(data) else 0.0
+
+
+def max_abs(data) -> float:
+    return float(np.max(np.abs(data))) if np.size(data) else 0.0
+
+
+def settling_time(t, error, tolerance: float) -> float:
+    """First time after which ``‖error‖`` stays below ``tolerance`` (inf if never)."""
+    norms = np.linalg.norm(np.atleast_2d(error), axis=1)
+    outside = np.nonzero(norms >= tolerance)[0]
+    if outside.size == 0:
+        return float(t[0])
+    if outside[-1] == len(t) - 1:
+        return float("inf")
+    return float(t[outside[-1] + 1])
+
+
+def count_episodes(t, values, threshold: float, min_gap_s: float = 0.0) -> int:
+    """Number of separate episodes with ``values < threshold``.
+
+    Episodes closer than ``min_gap_s`` are merged (chattering on the threshold counts once).
+    """
+    below = np.asarray(values) < threshold
+    if not below.any():
+        return 0
+    starts = np.nonzero(below & ~np.concatenate([[False], below[:-1]]))[0]
+    ends = np.nonzero(below & ~np.concatenate([below[1:], [False]]))[0]
+    count, last_end = 0, -np.inf
+    for s, e in zip(starts, ends):
+        if t[s] - last_end > min_gap_s or count == 0:
+            count += 1
+        last_end = t[e]
+    return count
+
+
+def mean_over_last(t, values, window_s: float) -> np.ndarray:
+    keep = t >= t[-1] - window_s
+    return np.mean(np.atleast_2d(values)[keep], axis=0)

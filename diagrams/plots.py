@@ -1,0 +1,53 @@
+"""Plots with one look: labelled axes with units, the papers' quantity names.
+
+Uses matplotlib's object API on figures it creates (no global pyplot state); the style is
+set once in :data:`STYLE` and applied with :func:`figure`.
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg", force=False)
+
+import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+STYLE = {
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "font.size": 9,
+    "axes.titlesize": 10,
+    "legend.fontsize": 8,
+    "lines.linewidth": 1.4,
+    "figure.dpi": 110,
+}
+
+
+def figure(nrows: int = 1, ncols: int = 1, width: float = 6.4, height: float = 3.6,
+           **kwargs):
+    """A new ``Figure`` and its axes, in the project's style."""
+    with matplotlib.rc_context(STYLE):
+        fig = Figure(figsize=(width, height), layout="constrained")
+        axes = fig.subplots(nrows, ncols, squeeze=False, **kwargs)
+    return fig, axes
+
+
+def joint_traces(t, values, ylabel: str, title: str, labels=None, scale: float = 1.0,
+                 target=None) -> Figure:
+    """Each column of ``values`` against time, optionally with dashed target lines."""
+    fig, axes = figure()
+    ax = axes[0, 0]
+    values = np.atleast_2d(values) * scale
+    for j in range(values.shape[1]):
+        name = labels[j] if labels else f"$q_{j + 1}$"
+        line, = ax.plot(t, values[:, j], label=name)
+        if target is not None:
+            ax.axhline(np.asarray(target)[j] * scale, color=line.get_color(), ls="--", lw=0.8)
+    ax.set_xlabel("time $t$ (s)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend(ncols=min(values.shape[1], 6), loc="best")
+    return fig

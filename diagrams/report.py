@@ -1,0 +1,100 @@
+"""The report of a ``reproduce`` run: ``summary.json`` and a self-contained ``index.html``.
+
+One section per source document: each scenario's status, metrics and figures, and the
+paper's claims as rows *claim / what we measured / holds?* (from each experiment family's
+``claims(outcomes)``, when it has one).
+"""
+
+from __future__ import annotations
+
+import html
+from pathlib import Path
+from typing import Dict, List
+
+from diagrams.experiments import FAMILIES
+from diagrams.scenario import SOURCES
+
+
+def claims(outcomes) -> List[dict]:
+    """Every family's claim rows for these outcomes."""
+    by_name = {o.scenario: o for o in outcomes}
+    rows = []
+    for module in dict.fromkeys(FAMILIES.values()):
+        if hasattr(module, "claims"):
+            rows.extend(module.claims(by_name))
+    return rows
+
+
+def summary(outcomes) -> dict:
+    rows = claims(outcomes)
+    return {
+        "scenarios": [dict(o.record(), source=o.source, figures=o.figures) for o in outcomes],
+        "claims": rows,
+        "failed": [o.scenario for o in outcomes if o.status != "ok"],
+        "claims_failing": [r["claim"] for r in rows if not r["holds"]],
+    }
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_fmt(v) for v in value) + "]"
+    return html.escape(str(value))
+
+
+def render(outcomes, rows) -> str:
+    by_source: Dict[str, list] = {}
+    for o in outcomes:
+        by_source.setdefault(o.source or "unknown", []).append(o)
+    parts = [
+        "<!doctype html><html><head><meta charset='utf-8'>",
+        "<title>manipulator-diagrams: reproduction report</title>",
+        "<style>body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;"
+        "padding:0 1em;color:#222}table{border-collapse:collapse;margin:.5em 0}"
+        "td,th{border:1px solid #ccc;padding:3px 8px;font-size:13px;text-align:left}"
+        ".ok{color:#17702b}.bad{color:#b00020;font-weight:bold}img{max-width:48%;"
+        "margin:4px}h3{margin-top:1.5em}</style></head><body>",
+        "<h1>manipulator-diagrams: reproduction report</h1>",
+        f"<p>{len(outcomes)} scenarios, "
+        f"{sum(o.status == 'ok' for o in outcomes)} ok; {len(rows)} claims checked, "
+        f"{sum(bool(r['holds']) for r in rows)} hold.</p>",
+    ]
+    for source, items in by_source.items():
+        parts.append(f"<h2>{html.escape(SOURCES.get(source, source))}</h2>")
+        source_rows = [r for r in rows if r.get("source") == source]
+        if source_rows:
+            parts.append("<table><tr><th>claim</th><th>what we measured</th><th>holds?</th></tr>")
+            for r in source_rows:
+                cls = "ok" if r["holds"] else "bad"
+                parts.append(f"<tr><td>{html.escape(r['claim'])}</td>"
+                             f"<td>{html.escape(r['measured'])}</td>"
+                             f"<td class='{cls}'>{'holds' if r['holds'] else 'does not hold'}"
+                             "</td></tr>")
+            parts.append("</table>")
+        for o in items:
+            cls = "ok" if o.status == "ok" else "bad"
+            parts.append(f"<h3 id='{html.escape(o.scenario)}'>{html.escape(o.scenario)}</h3>")
+            if o.description:
+                parts.append(f"<p>{html.escape(o.description)}</p>")
+            parts.append(f"<p>status: <span class='{cls}'>{html.escape(o.status)}</span>; "
+                         f"simulated {o.duration_s:.3g} s in {o.wall_time_s:.3g} s wall time</p>")
+            if o.metrics:
+                parts.append("<table><tr><th>metric</th><th>value</th></tr>")
+                for k, v in o.metrics.items():
+                    parts.append(f"<tr><td>{html.escape(k)}</td><td>{_fmt(v)}</td></tr>")
+                parts.append("</table>")
+            for fig in o.figures:
+                src = html.escape(f"{o.scenario}/{fig}")
+                parts.append(f"<img src='{src}' alt='{src}'>")
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def write_report(out_dir: Path, outcomes) -> None:
+    from diagrams.runner import write_json, write_text
+
+    out_dir = Path(out_dir)
+    rows = claims(outcomes)
+    write_json(out_dir / "summary.json", summary(outcomes))
+    write_text(out_dir / "index.html", render(outcomes, rows))

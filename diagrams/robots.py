@@ -1,0 +1,504 @@
+"""Robot models: the named robots, the loader for any URDF/SDFormat file, and controller models.
+
+Two plants come from one file:
+
+* the **simulated plant**, continuous (``time_step = 0``) and registered with a
+  ``SceneGraph`` so it can be drawn in Meshcat (:func:`add_robot_plant`);
+* the **controller model**, a separate ``MultibodyPlant`` without geometry that a controller
+  block owns (:func:`make_controller_model`). It can be perturbed (a payload welded at a
+  frame, link masses scaled) without touching the simulated plant: that is how model
+  mismatch is expressed (DESIGN.md, "Block conventions").
+
+Published URDFs load as they are: ``package://`` URIs resolve (the project's own
+``manipulator_diagrams`` package and ``example-robot-data`` from PyPI are always known),
+a floating base is welded to the world at a named frame, and meshes that Drake's SceneGraph
+cannot use for collision (STL, DAE) are dropped from the *collision* role with a warning,
+in memory, never by editing the file. Drake's warning about an invalid inertia is an
+error here, naming the file.
+"""
+
+
+import dataclasses as dc
+import logging
+import re
+import warnings
+from importlib import metadata, resources
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import SpatialInertia, UnitInertia
+
+#: Mesh formats Drake's SceneGraph can use in the proximity (collision) role.
+COLLISION_MESH_FORMATS = (".obj", ".vtk", ".gltf")
+
+PROJECT_PACKAGE = "manipulator_diagrams"
+
+
+class RobotModelError(ValueError):
+    """A robot description could not be loaded; the message names the file and the problem."""
+
+
+def urdf_dir() -> Path:
+    """Folder of the robot descriptions shipped with the project (``urdf/``)."""
+    return Path(str(resources.files("diagrams.urdf")))
+
+
+def example_robot_data_dir() -> Optional[Path]:
+    """Share folder of the ``example-robot-data`` PyPI package, or ``None`` if absent."""
+    try:
+        dist = metadata.distribution("example-robot-data")
+    except metadata.PackageNotFoundError:
+        return None
+    path = Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data")))
+    return path if path.is_dir() else None
+
+
+@dc.dataclass(frozen=True)
+class NamedRobot:
+    """A robot the toolkit knows by name.
+
+    ``file`` is relative to ``root`` (``"project"`` for ``urdf/`` or ``"example-robot-data"``).
+    ``configurations`` are named joint vectors in degrees (revolute) / metres (prismatic).
+    ``strict`` models are parsed with every Drake warning treated as an error (the project's
+    own files); published files are only held to the inertia check.
+    """
+
+    name: str
+    description: str
+    root: str
+    file: str
+    end_effector: str
+    weld_frame: str = ""
+    strict: bool = False
+    reflected_inertia: bool = True
+    configurations: Dict[str, Sequence[float]] = dc.field(default_factory=dict)
+
+    def path(self) -> Path:
+        if self.root == "project":
+            return urdf_dir() / self.file
+        base = example_robot_data_dir()
+        if base is None:
+            raise RobotModelError(
+                f"robot {self.name!r}: needs the 'example-robot-data' package "
+                "(pip install example-robot-data)"
+            )
+        return base / self.file
+
+
+ROBOTS: Dict[str, NamedRobot] = {
+    r.name: r
+    for r in (
+        NamedRobot(
+            "puma560",
+            "PUMA 560, Armstrong-Khatib-Burdick parameters, modified DH (Wu & Lin 1996)",
+            "project",
+            "puma560.urdf",
+            "wrist_center",
+            strict=True,
+            reflected_inertia=False,
+            configurations={"ready": (0, -90, 90, 0, 0, 0), "zero": (0,) * 6},
+        ),
+        NamedRobot(
+            "planar_2link",
+            "planar two-link arm, 0.5 m links (Wu & Lin 1996, Fig. 1)",
+            "project",
+            "planar_2link.urdf",
+            "tip",
+            strict=True,
+        ),
+        NamedRobot(
+            "planar_4link",
+            "planar four-link arm, 0.3 m links (Sciavicco & Siciliano 1987)",
+            "project",
+            "planar_4link.urdf",
+            "tip",
+            strict=True,
+        ),
+        NamedRobot(
+            "xarm7",
+            "UFactory xArm7, 7-DOF, as published in example-robot-data",
+            "example-robot-data",
+            "robots/xarm_description/urdf/xarm7.urdf",
+            "link_eef",
+            configurations={"home": (0, -30, 0, 30, 0, 60, 0)},
+        ),
+        NamedRobot(
+            "ur5",
+            "Universal Robots UR5, as published in example-robot-data",
+            "example-robot-data",
+            "robots/ur_description/urdf/ur5_robot.urdf",
+            "tool0",
+        ),
+        NamedRobot(
+            "panda",
+            "Franka Emika Panda arm, as published in example-robot-data",
+            "example-robot-data",
+            "robots/panda_description/urdf/panda.urdf",
+            "panda_link8",
+            weld_frame="panda_link0",
+        ),
+    )
+}
+
+
+@dc.dataclass
+class RobotSource:
+    """Where a robot comes from and how to mount it.
+
+    Parameters
+    ----------
+    name
+        A key of :data:`ROBOTS`, or empty when ``file`` is given.
+    file
+        Path of a URDF or SDFormat file (``.urdf``, ``.sdf``, ``.xml``).
+    weld_frame
+        Frame of the model welded to the world when the model has a floating base
+        (default: the named robot's, else the root body's frame).
+    packages
+        Extra ``package://`` names mapped to folders.
+    reflected_inertia
+        ``True`` keeps the file's ``drake:rotor_inertia``/``drake:gear_ratio`` (reflected
+        inertia ``J_m G²`` in the mass matrix), ``False`` zeroes it; ``None`` means the named
+        robot's default (off for the PUMA 560, as in Wu & Lin) or, for files, as written.
+    """
+
+    name: str = ""
+    file: str = ""
+    weld_frame: str = ""
+    packages: Dict[str, str] = dc.field(default_factory=dict)
+    reflected_inertia: Optional[bool] = None
+
+    def resolve(self) -> tuple[Path, Optional[NamedRobot]]:
+        if bool(self.name) == bool(self.file):
+            raise RobotModelError("robot: give exactly one of 'name' or 'file'")
+        if self.name:
+            if self.name not in ROBOTS:
+                raise RobotModelError(
+                    f"robot.name: unknown robot {self.name!r}; known robots: {sorted(ROBOTS)}"
+                )
+            info = ROBOTS[self.name]
+            return info.path(), info
+        path = Path(self.file).expanduser()
+        if not path.is_file():
+            raise RobotModelError(f"robot.file: no such file {str(path)!r}")
+        if path.suffix.lower() not in (".urdf", ".sdf", ".xml"):
+            raise RobotModelError(
+                f"robot.file: {str(path)!r} is not a URDF or SDFormat file "
+                "(expected .urdf, .sdf or .xml)"
+            )
+        return path.resolve(), None
+
+
+class _DrakeLogCapture(logging.Handler):
+    """Collects Drake's parser warnings so they can be promoted to errors."""
+
+    def __init__(self):
+        super().__init__(level=logging.WARNING)
+        self.messages: List[str] = []
+
+    def emit(self, record):
+        self.messages.append(record.getMessage())
+
+
+_INERTIA_WARNING = re.compile(r"inertia|physically valid|triangle inequality", re.IGNORECASE)
+_MESH_ELEMENT = re.compile(r"<collision\b.*?</collision>", re.DOTALL)
+_MESH_FILENAME = re.compile(r"""<mesh\b[^>]*filename\s*=\s*["']([^"']+)["']""")
+_SDF_MESH_URI = re.compile(r"<mesh\b.*?<uri>\s*([^<\s]+)\s*</uri>", re.DOTALL)
+
+
+def _strip_unusable_collisions(text: str, path: Path) -> str:
+    """Drop collision elements whose mesh format SceneGraph cannot use, with one warning."""
+    dropped: Dict[str, int] = {}
+
+    def repl(match):
+        element = match.group(0)
+        files = _MESH_FILENAME.findall(element) + _SDF_MESH_URI.findall(element)
+        bad = [f for f in files if not f.lower().endswith(COLLISION_MESH_FORMATS)]
+        if not bad:
+            return element
+        for f in bad:
+            ext = Path(f).suffix.lower() or "(none)"
+            dropped[ext] = dropped.get(ext, 0) + 1
+        return ""
+
+    out = _MESH_ELEMENT.sub(repl, text)
+    if dropped:
+        what = ", ".join(f"{n} {ext}" for ext, n in sorted(dropped.items()))
+        warnings.warn(
+            f"{path.name}: dropped {what} collision mesh(es): Drake's SceneGraph accepts only "
+            f"{', '.join(COLLISION_MESH_FORMATS)} for collision; visuals are kept "
+            "(file left unchanged)",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+    return out
+
+
+def _absolute_relative_mesh_paths(text: str, folder: Path) -> str:
+    """Make relative mesh paths absolute, so the text can be parsed from a string."""
+
+    def fix(match):
+        uri = match.group(1)
+        if "://" in uri or uri.startswith("/"):
+            return match.group(0)
+        return match.group(0).replace(uri, str((folder / uri).resolve()))
+
+    text = _MESH_FILENAME.sub(fix, text)
+    return re.sub(r"(<uri>\s*)([^<\s]+)(\s*</uri>)",
+                  lambda m: m.group(0) if ("://" in m.group(2) or m.group(2).startswith("/"))
+                  else m.group(1) + str((folder / m.group(2)).resolve()) + m.group(3), text)
+
+
+def _make_parser(plant: MultibodyPlant, source: RobotSource, path: Path) -> Parser:
+    parser = Parser(plant)
+    parser.SetAutoRenaming(True)
+    package_map = parser.package_map()
+    package_map.Add(PROJECT_PACKAGE, str(urdf_dir()))
+    erd = example_robot_data_dir()
+    if erd is not None and not package_map.Contains("example-robot-data"):
+        package_map.Add("example-robot-data", str(erd))
+    for pkg_name, folder in source.packages.items():
+        if not Path(folder).is_dir():
+            raise RobotModelError(f"robot.packages[{pkg_name!r}]: no such folder {folder!r}")
+        package_map.Add(pkg_name, str(Path(folder).resolve()))
+    if (path.parent / "package.xml").is_file():
+        try:
+            package_map.AddPackageXml(str(path.parent / "package.xml"))
+        except RuntimeError:
+            pass  # already known under that name
+    return parser
+
+
+def add_robot(plant: MultibodyPlant, source: RobotSource) -> "LoadedRobot":
+    """Parse ``source`` into ``plant`` (not yet finalized), weld a floating base, return it.
+
+    Raises :class:`RobotModelError` naming the file for a missing or malformed file, an
+    invalid inertia, or an unknown weld frame.
+    """
+    path, info = source.resolve()
+    strict = info.strict if info else False
+    parser = _make_parser(plant, source, path)
+    if strict:
+        parser.SetStrictParsing()
+    text = path.read_text(encoding="utf-8", errors="replace")
+    uses_geometry = plant.geometry_source_is_registered()
+    processed = _strip_unusable_collisions(text, path) if uses_geometry else text
+    capture = _DrakeLogCapture()
+    drake_logger = logging.getLogger("drake")
+    drake_logger.addHandler(capture)
+    try:
+        if processed is text:
+            models = parser.AddModels(str(path))
+        else:
+            processed = _absolute_relative_mesh_paths(processed, path.parent)
+            file_type = "sdf" if path.suffix.lower() == ".sdf" else "urdf"
+            models = parser.AddModelsFromString(processed, file_type)
+    except RuntimeError as exc:
+        raise RobotModelError(f"{path}: {exc}") from None
+    finally:
+        drake_logger.removeHandler(capture)
+    bad_inertia = [m for m in capture.messages if _INERTIA_WARNING.search(m)]
+    if bad_inertia:
+        raise RobotModelError(f"{path}: invalid inertia: {bad_inertia[0]}")
+    if not models:
+        raise RobotModelError(f"{path}: the file defines no model")
+    model = models[0]
+    _check_inertias(plant, model, path)
+    weld = source.weld_frame or (info.weld_frame if info else "")
+    _weld_floating_base(plant, model, weld, path)
+    reflected = source.reflected_inertia
+    if reflected is None and info is not None:
+        reflected = info.reflected_inertia
+    if reflected is False:
+        for index in plant.GetJointActuatorIndices(model):
+            plant.get_joint_actuator(index).set_default_rotor_inertia(0.0)
+    ee = info.end_effector if info else ""
+    return LoadedRobot(plant=plant, model=model, path=path, info=info, end_effector=ee)
+
+
+def _check_inertias(plant: MultibodyPlant, model, path: Path) -> None:
+    for index in plant.GetBodyIndices(model):
+        body = plant.get_body(index)
+        M = body.default_spatial_inertia()
+        if not M.IsPhysicallyValid():
+            raise RobotModelError(
+                f"{path}: invalid inertia for body {body.name()!r}: "
+                f"mass {M.get_mass()}, not a physically valid spatial inertia"
+            )
+
+
+def _weld_floating_base(plant: MultibodyPlant, model, weld_frame: str, path: Path) -> None:
+    bodies = list(plant.GetBodyIndices(model))
+    children = {plant.get_joint(j).child_body().index() for j in plant.GetJointIndices(model)}
+    world = plant.world_body().index()
+    roots = [b for b in bodies if b not in children and b != world]
+    if weld_frame:
+        if not plant.HasFrameNamed(weld_frame, model):
+            raise RobotModelError(
+                f"{path}: robot.weld_frame: unknown frame {weld_frame!r}; "
+                f"frames: {frame_names(plant, model)}"
+            )
+        frame = plant.GetFrameByName(weld_frame, model)
+        if frame.body().index() not in roots:
+            raise RobotModelError(
+                f"{path}: robot.weld_frame: frame {weld_frame!r} is not on a floating base body"
+            )
+        plant.WeldFrames(plant.world_frame(), frame, RigidTransform())
+        roots.remove(frame.body().index())
+    for b in roots:
+        plant.WeldFrames(plant.world_frame(), plant.get_body(b).body_frame(), RigidTransform())
+
+
+def frame_names(plant: MultibodyPlant, model) -> List[str]:
+    """Names of the frames of ``model``, without Drake's generated joint frames."""
+    names = [plant.get_frame(i).name() for i in plant.GetFrameIndices(model)]
+    return sorted(n for n in names if not n.endswith(("_parent", "_child")) and n)
+
+
+@dc.dataclass
+class LoadedRobot:
+    """A robot model inside a plant: the plant, its model instance, the file it came from."""
+
+    plant: MultibodyPlant
+    model: object
+    path: Path
+    info: Optional[NamedRobot] = None
+    end_effector: str = ""
+
+    def frame(self, name: str, parameter: str = "frame"):
+        """The frame ``name`` of this robot, or an error listing the frames."""
+        if not self.plant.HasFrameNamed(name, self.model):
+            raise RobotModelError(
+                f"{parameter}: unknown frame {name!r} in {self.path.name}; "
+                f"frames: {frame_names(self.plant, self.model)}"
+            )
+        return self.plant.GetFrameByName(name, self.model)
+
+    def configuration(self, name: str) -> np.ndarray:
+        """A named configuration (e.g. the PUMA's ``ready``) as joint positions in radians."""
+        table = self.info.configurations if self.info else {}
+        if name not in table:
+            raise RobotModelError(f"configuration: unknown {name!r}; known: {sorted(table)}")
+        return np.deg2rad(np.asarray(table[name], dtype=float))
+
+
+def add_robot_plant(builder, source: RobotSource, gravity=(0.0, 0.0, -9.81)):
+    """Add a continuous ``MultibodyPlant`` + ``SceneGraph`` holding ``source`` to ``builder``.
+
+    Returns ``(plant, scene_graph, robot)``; the plant is finalized.
+    """
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    plant.set_name("plant")
+    robot = add_robot(plant, source)
+    plant.mutable_gravity_field().set_gravity_vector(np.asarray(gravity, dtype=float))
+    plant.Finalize()
+    return plant, scene_graph, robot
+
+
+@dc.dataclass
+class ModelPerturbation:
+    """How the controller's model differs from the simulated plant.
+
+    Parameters
+    ----------
+    payload_kg
+        Extra point mass (kg) welded at ``payload_frame`` (default: the end effector),
+        offset by ``payload_offset`` (m, in that frame). Held in the model's context, so a
+        block can change it during a run.
+    mass_scale
+        Factor on every link's mass and rotational inertia (1 = exact model).
+    """
+
+    payload_kg: float = 0.0
+    payload_frame: str = ""
+    payload_offset: List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    mass_scale: float = 1.0
+
+
+@dc.dataclass
+class ControllerModel:
+    """A controller's own model of the arm: a plant without geometry and its parameters.
+
+    ``context`` holds the (possibly perturbed) parameters; a block copies them into its own
+    contexts with ``SetTimeStateAndParametersFrom`` (works across scalar types).
+    """
+
+    plant: MultibodyPlant
+    robot: LoadedRobot
+    context: object
+    payload_body: Optional[object] = None
+
+    def set_payload(self, context, mass_kg: float) -> None:
+        """Set the payload mass in ``context`` (a context of ``plant``)."""
+        if self.payload_body is None:
+            raise ValueError("payload_kg: this model was built without a payload body")
+        if mass_kg < 0 or not np.isfinite(mass_kg):
+            raise ValueError(f"payload_kg: expected a finite mass >= 0, got {mass_kg}")
+        self.payload_body.SetMass(context, max(float(mass_kg), 0.0))
+
+
+def make_controller_model(
+    source: RobotSource,
+    perturbation: Optional[ModelPerturbation] = None,
+    end_effector: str = "",
+    gravity=(0.0, 0.0, -9.81),
+) -> ControllerModel:
+    """Build a controller's model plant from the same file as the simulated plant.
+
+    The model has no SceneGraph (meshes are never read) and is finalized. A payload body is
+    added (welded at the payload frame) whenever ``perturbation.payload_kg`` is given, so
+    its mass can be changed at run time through the model's context.
+    """
+    perturbation = perturbation or ModelPerturbation()
+    if perturbation.mass_scale <= 0 or not np.isfinite(perturbation.mass_scale):
+        raise ValueError(
+            f"model.mass_scale: expected a finite factor > 0, got {perturbation.mass_scale}"
+        )
+    if perturbation.payload_kg < 0 or not np.isfinite(perturbation.payload_kg):
+        raise ValueError(
+            f"model.payload_kg: expected a finite mass >= 0, got {perturbation.payload_kg}"
+        )
+    plant = MultibodyPlant(time_step=0.0)
+    plant.set_name("controller_model")
+    robot = add_robot(plant, source)
+    payload_body = None
+    if perturbation.payload_kg > 0:
+        frame_name = perturbation.payload_frame or end_effector or robot.end_effector
+        frame = robot.frame(frame_name, "model.payload_frame")
+        offset = np.asarray(perturbation.payload_offset, dtype=float)
+        if offset.shape != (3,):
+            raise ValueError("model.payload_offset: expected 3 values (m)")
+        # A small solid sphere: a valid rigid body whose inertia is almost a point mass.
+        payload_body = plant.AddRigidBody(
+            "payload",
+            robot.model,
+            SpatialInertia(
+                perturbation.payload_kg, np.zeros(3), UnitInertia.SolidSphere(0.01)
+            ),
+        )
+        plant.WeldFrames(frame, payload_body.body_frame(), RigidTransform(offset))
+    plant.mutable_gravity_field().set_gravity_vector(np.asarray(gravity, dtype=float))
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    if perturbation.mass_scale != 1.0:
+        for index in plant.GetBodyIndices(robot.model):
+            body = plant.get_body(index)
+            if payload_body is not None and index == payload_body.index():
+                continue
+            M = body.CalcSpatialInertiaInBodyFrame(context)
+            s = perturbation.mass_scale
+            body.SetSpatialInertiaInBodyFrame(
+                context,
+                SpatialInertia(s * M.get_mass(), M.get_com(), M.get_unit_inertia()),
+            )
+    return ControllerModel(plant=plant, robot=robot, context=context, payload_body=payload_body)
+
+
+def pose_from_xyz_rpy(xyz: Sequence[float], rpy_deg: Sequence[float]) -> RigidTransform:
+    """``X`` from a position (m) and roll-pitch-yaw angles (degrees)."""
+    return RigidTransform(RollPitchYaw(np.deg2rad(np.asarray(rpy_deg, float))),
+                          np.asarray(xyz, float))

@@ -1,0 +1,181 @@
+"""Run scenarios and write their results: ``metrics.json``, figures (PNG), ``timeseries.npz``.
+
+Every output folder is written under a temporary name and renamed into place when complete,
+so ``--out`` never holds a half-written result.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import json
+import math
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+from typing import Dict, List, Optional
+
+import numpy as np
+
+from diagrams.experiments import family
+from diagrams.scenario import Scenario, ScenarioError, load_scenario, shipped_scenarios
+from diagrams.simulation import simulate
+
+
+@dc.dataclass
+class RunOutcome:
+    """What one scenario run produced (also what ``metrics.json`` holds)."""
+
+    scenario: str
+    source: str
+    status: str
+    duration_s: float
+    wall_time_s: float
+    metrics: Dict[str, object]
+    figures: List[str]
+    description: str = ""
+
+    def record(self) -> dict:
+        out = {"scenario": self.scenario, "status": self.status,
+               "duration_s": self.duration_s, "wall_time_s": self.wall_time_s}
+        out.update(self.metrics)
+        return out
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_jsonable(v) for v in np.asarray(value, dtype=object).tolist()] \
+            if isinstance(value, np.ndarray) else [_jsonable(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        v = float(value)
+        return v if math.isfinite(v) else (None if math.isnan(v) else ("inf" if v > 0 else "-inf"))
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+def write_json(path: Path, data) -> None:
+    """Write JSON atomically (temporary file in the same folder, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    with os.fdopen(fd, "w", encoding="utf-8") as f:
+        json.dump(_jsonable(data), f, indent=2)
+        f.write("\n")
+    os.replace(tmp, path)
+
+
+def write_text(path: Path, text: str) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    with os.fdopen(fd, "w", encoding="utf-8") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def _publish_dir(tmp: Path, final: Path) -> None:
+    """Move a finished temporary folder into place, replacing an older result."""
+    if final.exists():
+        trash = final.with_name(f".{final.name}.old-{os.getpid()}-{time.monotonic_ns()}")
+        os.replace(final, trash)
+        os.replace(tmp, final)
+        shutil.rmtree(trash, ignore_errors=True)
+    else:
+        os.replace(tmp, final)
+
+
+def execute(scenario: Scenario, meshcat=None):
+    """Build and simulate ``scenario``; return ``(built, result, metrics)``.
+
+    Scenario errors (:class:`ScenarioError`, bad robot, bad gains) propagate; a diverging
+    run returns with its status.
+    """
+    fam = family(scenario)
+    built = fam.build(scenario, meshcat=meshcat)
+    sim = scenario.simulation
+    result = simulate(built.diagram, scenario.duration, built.context(),
+                      state_bound=sim.state_bound, integrator=sim.integrator,
+                      accuracy=sim.accuracy, max_step=sim.max_step)
+    metrics = fam.metrics(scenario, built, result) if result.signals else {}
+    return built, result, metrics
+
+
+def run_scenario(scenario: Scenario, out_dir: Optional[Path] = None,
+                 figures: bool = True) -> RunOutcome:
+    """Run one scenario; with ``out_dir``, write ``out_dir/<name>/`` atomically."""
+    start = time.perf_counter()
+    built, result, metrics = execute(scenario)
+    fig_names: List[str] = []
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{scenario.name}.", dir=out_dir))
+        try:
+            np.savez_compressed(tmp / "timeseries.npz", **result.arrays())
+            if figures and result.signals and all(len(s.t) > 1 for s in result.signals.values()):
+                for name, fig in family(scenario).figures(scenario, built, result).items():
+                    fig.savefig(tmp / f"{name}.png")
+                    fig_names.append(f"{name}.png")
+            outcome = _outcome(scenario, result, metrics, fig_names, start)
+            write_json(tmp / "metrics.json", outcome.record())
+            _publish_dir(tmp, out_dir / scenario.name)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        return outcome
+    return _outcome(scenario, result, metrics, fig_names, start)
+
+
+def _outcome(scenario, result, metrics, fig_names, start) -> RunOutcome:
+    return RunOutcome(scenario=scenario.name, source=scenario.source, status=result.status,
+                      duration_s=result.end_time_s, wall_time_s=time.perf_counter() - start,
+                      metrics=metrics, figures=fig_names, description=scenario.description)
+
+
+def failed_outcome(name: str, message: str, source: str = "", description: str = "") -> RunOutcome:
+    return RunOutcome(scenario=name, source=source, status=f"failed: {message}",
+                      duration_s=0.0, wall_time_s=0.0, metrics={}, figures=[],
+                      description=description)
+
+
+def _write_failed(out_dir: Path, outcome: RunOutcome) -> None:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{outcome.scenario}.", dir=out_dir))
+    write_json(tmp / "metrics.json", outcome.record())
+    _publish_dir(tmp, out_dir / outcome.scenario)
+
+
+def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] = None,
+              progress=None) -> List[RunOutcome]:
+    """Run every shipped scenario (or those whose name contains ``only``).
+
+    A scenario that fails to load or run is reported as failed; the others still run.
+    Writes ``summary.json`` and ``index.html`` into ``out_dir``.
+    """
+    from diagrams import report
+
+    out_dir = Path(out_dir)
+    names = shipped_scenarios(folder)
+    if only:
+        names = {k: v for k, v in names.items() if only in k}
+    outcomes = []
+    for name, path in names.items():
+        start = time.perf_counter()
+        try:
+            scenario = load_scenario(str(path))
+            outcome = run_scenario(scenario, out_dir)
+        except (ScenarioError, ValueError, RuntimeError) as exc:
+            outcome = failed_outcome(name, str(exc).splitlines()[0])
+            outcome.wall_time_s = time.perf_counter() - start
+            _write_failed(out_dir, outcome)
+        outcomes.append(outcome)
+        if progress is not None:
+            progress(len(outcomes), len(names), outcome)
+    report.write_report(out_dir, outcomes)
+    return outcomes

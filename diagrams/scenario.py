@@ -1,0 +1,312 @@
+"""Scenarios: one experiment as a typed dataclass that is also its YAML schema.
+
+A scenario names the robot (a known name or any URDF/SDFormat path, and the end-effector
+frame), the controller and its parameters (a YAML-tagged choice, e.g. ``!JointPd``), the
+initial state, the command and the duration. Shipped scenarios live in
+``diagrams/scenarios/*.yaml``; a user's own YAML file loads the same way
+(:func:`load_scenario`). Loading uses Drake's ``pydrake.common.yaml.yaml_load_typed``;
+any problem (unknown key, wrong type, bad value) raises :class:`ScenarioError` with a
+one-line message naming the field.
+"""
+
+
+import dataclasses as dc
+import typing
+from importlib import resources
+from pathlib import Path
+from typing import Dict, List, Optional, Union
+
+import numpy as np
+from pydrake.common.yaml import yaml_load_typed
+
+from diagrams.controller_configs import CONTROLLER_CONFIGS, JointPd, ResolvedAcceleration
+from diagrams.robots import ROBOTS, RobotSource
+
+
+class ScenarioError(ValueError):
+    """A scenario file or value is invalid; the message names the field."""
+
+
+@dc.dataclass
+class RobotConfig:
+    """Robot: ``name`` (a known robot) or ``file`` (URDF/SDFormat path, relative to the
+    YAML file), the ``end_effector`` frame (default: the named robot's), the frame welded
+    to the world for a floating base, extra ``package://`` folders, reflected rotor inertia
+    (``null`` = the robot's default) and the gravity vector (m/s²)."""
+
+    name: str = ""
+    file: str = ""
+    end_effector: str = ""
+    weld_frame: str = ""
+    packages: Dict[str, str] = dc.field(default_factory=dict)
+    reflected_inertia: Optional[bool] = None
+    gravity: List[float] = dc.field(default_factory=lambda: [0.0, 0.0, -9.81])
+
+    def source(self) -> RobotSource:
+        return RobotSource(name=self.name, file=self.file, weld_frame=self.weld_frame,
+                           packages=dict(self.packages),
+                           reflected_inertia=self.reflected_inertia)
+
+
+@dc.dataclass
+class InitialState:
+    """Initial joint positions ``q`` and velocities ``v`` (``unit`` applies to revolute
+    joints: ``deg`` or ``rad``); empty ``q`` means a named ``configuration`` or zeros."""
+
+    q: List[float] = dc.field(default_factory=list)
+    v: List[float] = dc.field(default_factory=list)
+    configuration: str = ""
+    unit: str = "deg"
+
+
+@dc.dataclass
+class Command:
+    """The command: a joint target ``q`` (``unit`` as in :class:`InitialState`) or a named
+    ``configuration``, and/or a task-space target ``position`` (m) with an optional
+    orientation ``rpy`` (roll-pitch-yaw, degrees) of the end-effector frame."""
+
+    q: List[float] = dc.field(default_factory=list)
+    configuration: str = ""
+    position: List[float] = dc.field(default_factory=list)
+    rpy: Optional[List[float]] = None
+    unit: str = "deg"
+
+
+@dc.dataclass
+class SimulationConfig:
+    """Integrator (Drake scheme name), its accuracy and maximum step (s), the logging
+    period (s, 0 = every step) and the state bound that stops a diverging run."""
+
+    integrator: str = "runge_kutta3"
+    accuracy: float = 1e-6
+    max_step: float = 0.01
+    log_period: float = 0.003
+    state_bound: float = 1e6
+
+
+ControllerConfig = Union[tuple(CONTROLLER_CONFIGS)]
+
+
+@dc.dataclass
+class Scenario:
+    """One experiment. ``source`` is the document it reproduces (see ``SOURCES``)."""
+
+    name: str = ""
+    description: str = ""
+    source: str = "foundation"
+    robot: RobotConfig = dc.field(default_factory=RobotConfig)
+    controller: ControllerConfig = dc.field(default_factory=JointPd)
+    initial: InitialState = dc.field(default_factory=InitialState)
+    command: Command = dc.field(default_factory=Command)
+    duration: float = 1.0
+    simulation: SimulationConfig = dc.field(default_factory=SimulationConfig)
+    #: folder the scenario was loaded from (relative robot files resolve against it)
+    base_dir: str = ""
+
+
+#: Source documents, for the report's sections.
+SOURCES = {
+    "foundation": "Foundation: joint-space PD with gravity compensation",
+    "resolved_acceleration": "Wu & Lin 1996, damped-rate resolved-acceleration control",
+    "singularity_robust": "Chiaverini, Sciavicco & Siciliano, control through singularities",
+    "redundant_clik": "Sciavicco & Siciliano 1987, CLIK for redundant arms",
+    "trussarm": "Lee 2000, Trussarm",
+    "adaptive_control": "Tosunoglu 1986, model-reference adaptive control",
+}
+
+
+def scenarios_dir() -> Path:
+    """Folder of the shipped scenarios."""
+    return Path(str(resources.files("diagrams.scenarios")))
+
+
+def shipped_scenarios(folder: Optional[Path] = None) -> Dict[str, Path]:
+    """Shipped scenario names → YAML paths (sorted by name)."""
+    folder = Path(folder) if folder else scenarios_dir()
+    return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
+
+
+def _type_name(t) -> str:
+    return getattr(t, "__name__", str(t))
+
+
+def _locate(data, schema, path: str) -> Optional[str]:
+    """Walk raw YAML ``data`` against dataclass ``schema``; the first problem, with its path."""
+    if dc.is_dataclass(schema):
+        if not isinstance(data, dict):
+            return f"{path or 'scenario'}: expected a mapping, got {type(data).__name__}"
+        hints = typing.get_type_hints(schema)
+        names = {f.name for f in dc.fields(schema)}
+        for key, value in data.items():
+            where = f"{path}.{key}" if path else str(key)
+            if key not in names:
+                return f"{where}: unknown field; expected one of {sorted(names - {'base_dir'})}"
+            found = _locate(value, hints[key], where)
+            if found:
+                return found
+        return None
+    origin = typing.get_origin(schema)
+    args = typing.get_args(schema)
+    if origin is Union:
+        if data is None and type(None) in args:
+            return None
+        options = [a for a in args if a is not type(None)]
+        if len(options) == 1:
+            return _locate(data, options[0], path)
+        return None  # tagged choice: Drake names the tag problem itself
+    if origin in (list, List):
+        if not isinstance(data, list):
+            return f"{path}: expected a list, got {data!r}"
+        for i, item in enumerate(data):
+            found = _locate(item, args[0], f"{path}[{i}]")
+            if found:
+                return found
+        return None
+    if origin in (dict, Dict):
+        if not isinstance(data, dict):
+            return f"{path}: expected a mapping, got {data!r}"
+        return None
+    if schema is float:
+        if isinstance(data, bool) or not isinstance(data, (int, float)):
+            try:
+                float(data)
+            except (TypeError, ValueError):
+                return f"{path}: expected a number, got {data!r}"
+    elif schema is int:
+        if isinstance(data, bool) or not isinstance(data, int):
+            return f"{path}: expected an integer, got {data!r}"
+    elif schema is bool:
+        if not isinstance(data, bool):
+            return f"{path}: expected true or false, got {data!r}"
+    elif schema is str:
+        if not isinstance(data, str):
+            return f"{path}: expected a string, got {data!r}"
+    return None
+
+
+def parse_scenario(text: str, name: str = "", base_dir: str = "") -> Scenario:
+    """Parse YAML ``text`` into a validated :class:`Scenario`."""
+    try:
+        from pydrake.common.yaml import yaml_load
+
+        raw = yaml_load(data=text)
+    except Exception as exc:  # malformed YAML
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ScenarioError(f"{name or 'scenario'}: malformed YAML: {first}") from None
+    if raw is None:
+        raw = {}
+    problem = _locate(_strip_tags(raw), Scenario, "")
+    if problem:
+        raise ScenarioError(problem)
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=text)
+    except (RuntimeError, ValueError, TypeError) as exc:
+        raise ScenarioError(_drake_message(str(exc))) from None
+    if not scenario.name:
+        scenario.name = name
+    scenario.base_dir = base_dir
+    validate(scenario)
+    return scenario
+
+
+def _strip_tags(raw):
+    """``yaml_load`` keeps tagged mappings as dicts with a ``_tag`` key; drop it for walking."""
+    if isinstance(raw, dict):
+        return {k: _strip_tags(v) for k, v in raw.items() if k != "_tag"}
+    if isinstance(raw, list):
+        return [_strip_tags(v) for v in raw]
+    return raw
+
+
+def _drake_message(message: str) -> str:
+    line = message.strip().splitlines()[0] if message.strip() else "invalid scenario"
+    if "type tag" in line and "controller" in line:
+        return ("controller: unknown controller tag; expected one of "
+                + ", ".join("!" + c.__name__ for c in CONTROLLER_CONFIGS))
+    return line
+
+
+def load_scenario(name_or_path: str) -> Scenario:
+    """Load a shipped scenario by name, or a YAML file by path."""
+    path = Path(name_or_path)
+    shipped = shipped_scenarios()
+    if name_or_path in shipped:
+        path = shipped[name_or_path]
+    elif not path.is_file():
+        raise ScenarioError(
+            f"scenario: {name_or_path!r} is neither a shipped scenario nor a file; "
+            f"shipped: {sorted(shipped)}"
+        )
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"scenario: cannot read {path}: {exc}") from None
+    return parse_scenario(text, name=path.stem, base_dir=str(path.parent.resolve()))
+
+
+def validate(s: Scenario) -> None:
+    """Checks that need no robot model: names, signs, units, shapes of 3-vectors."""
+    if not s.name or not s.name.replace("_", "").replace("-", "").isalnum():
+        raise ScenarioError(f"name: expected letters, digits, '_' or '-', got {s.name!r}")
+    if s.source not in SOURCES:
+        raise ScenarioError(f"source: expected one of {sorted(SOURCES)}, got {s.source!r}")
+    if not (np.isfinite(s.duration) and s.duration > 0):
+        raise ScenarioError(f"duration: expected a time > 0 s, got {s.duration!r}")
+    if bool(s.robot.name) == bool(s.robot.file):
+        raise ScenarioError("robot: give exactly one of 'name' or 'file'")
+    if s.robot.name and s.robot.name not in ROBOTS:
+        raise ScenarioError(
+            f"robot.name: unknown robot {s.robot.name!r}; known: {sorted(ROBOTS)}"
+        )
+    if s.robot.file:
+        path = Path(s.robot.file)
+        if not path.is_absolute() and s.base_dir:
+            path = Path(s.base_dir) / path
+        if not path.is_file():
+            raise ScenarioError(f"robot.file: no such file {str(path)!r}")
+        s.robot.file = str(path.resolve())
+    if len(s.robot.gravity) != 3:
+        raise ScenarioError("robot.gravity: expected 3 values (m/s^2)")
+    for field, unit in (("initial.unit", s.initial.unit), ("command.unit", s.command.unit)):
+        if unit not in ("deg", "rad"):
+            raise ScenarioError(f"{field}: expected 'deg' or 'rad', got {unit!r}")
+    if s.command.position and len(s.command.position) != 3:
+        raise ScenarioError(f"command.position: expected 3 values (m), got {len(s.command.position)}")
+    if s.command.rpy is not None and len(s.command.rpy) != 3:
+        raise ScenarioError("command.rpy: expected 3 angles (deg)")
+    sim = s.simulation
+    for field in ("accuracy", "max_step", "state_bound"):
+        if not getattr(sim, field) > 0:
+            raise ScenarioError(f"simulation.{field}: expected a value > 0")
+    if sim.log_period < 0:
+        raise ScenarioError("simulation.log_period: expected a period >= 0 s")
+    from diagrams.simulation import INTEGRATORS
+
+    if sim.integrator not in INTEGRATORS:
+        raise ScenarioError(
+            f"simulation.integrator: expected one of {list(INTEGRATORS)}, got {sim.integrator!r}"
+        )
+    s.controller.validate()
+
+
+def joint_vector(values, unit: str, plant, field: str) -> np.ndarray:
+    """Joint positions from the scenario's units (revolute in deg or rad) to SI."""
+    q = np.asarray(values, float)
+    if q.shape != (plant.num_positions(),):
+        raise ScenarioError(
+            f"{field}: expected {plant.num_positions()} joint values, got {q.size}"
+        )
+    if not np.all(np.isfinite(q)):
+        raise ScenarioError(f"{field}: expected finite values")
+    if unit == "deg":
+        q = q.copy()
+        for index in plant.GetJointIndices():
+            joint = plant.get_joint(index)
+            if joint.num_positions() == 1 and joint.type_name() == "revolute":
+                q[joint.position_start()] = np.deg2rad(q[joint.position_start()])
+    return q
+
+
+__all__ = ["Scenario", "RobotConfig", "InitialState", "Command", "SimulationConfig",
+           "ScenarioError", "load_scenario", "parse_scenario", "shipped_scenarios",
+           "JointPd", "ResolvedAcceleration", "joint_vector", "SOURCES"]

@@ -1,0 +1,18 @@
+# PUMA 560 joint PD + gravity compensation from a nearby pose to the ready pose.
+# Gains: diagonal, chosen for a well-damped response of the heavy shoulder joints.
+name: puma_pd_gravity
+description: "PUMA 560: joint PD + gravity compensation, sampled at 3 ms, to the ready pose"
+source: foundation
+robot:
+  name: puma560
+  end_effector: wrist_center
+controller: !JointPd
+  K_P: [400, 400, 200, 20, 20, 10]
+  K_D: [80, 80, 40, 2, 2, 1]
+  period: 0.003
+initial:
+  q: [20, -60, 60, 20, 30, 20]
+  unit: deg
+command:
+  configuration: ready
+duration: 4.0

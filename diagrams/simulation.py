@@ -1,0 +1,191 @@
+"""Simulate a block diagram and collect what its loggers recorded.
+
+:func:`simulate` runs a Drake ``Simulator`` on any Diagram, finds every ``VectorLogSink`` in
+it (by name) and returns their time series in a :class:`Result`, with a status that says how
+the run ended. A run whose state becomes non-finite or leaves a bound stops there, with a
+status such as ``"diverged: non-finite state at t=1.234 s"``, and the logs end at that time:
+no NaN plots.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import time
+from typing import Dict, Optional
+
+import numpy as np
+from pydrake.systems.analysis import (
+    ResetIntegratorFromFlags,
+    Simulator,
+)
+from pydrake.systems.framework import EventStatus
+from pydrake.systems.primitives import VectorLogSink
+
+#: Integration schemes accepted by :func:`simulate` (Drake's names).
+INTEGRATORS = ("runge_kutta2", "runge_kutta3", "runge_kutta5", "implicit_euler",
+               "radau3", "semi_explicit_euler", "explicit_euler", "bogacki_shampine3",
+               "velocity_implicit_euler")
+
+
+@dc.dataclass
+class Signal:
+    """One logger's record: ``t`` (k,) and ``data`` (k, width), one row per sample."""
+
+    t: np.ndarray
+    data: np.ndarray
+
+    def at(self, time_s: float) -> np.ndarray:
+        """The sample nearest ``time_s``."""
+        return self.data[int(np.argmin(np.abs(self.t - time_s)))]
+
+    def final(self) -> np.ndarray:
+        return self.data[-1]
+
+    def window(self, start_s: float) -> "Signal":
+        """Samples from ``start_s`` on (e.g. the last 0.5 s: ``window(t_end - 0.5)``)."""
+        keep = self.t >= start_s
+        return Signal(self.t[keep], self.data[keep])
+
+
+@dc.dataclass
+class Result:
+    """What one simulation produced.
+
+    ``signals`` maps each logger's name to its :class:`Signal`; ``state`` (optional) is the
+    diagram's whole continuous state, the vector :func:`diagrams.analysis.linearize` uses.
+    ``status`` is ``"ok"`` or why the run stopped early.
+    """
+
+    signals: Dict[str, Signal]
+    status: str
+    duration_s: float
+    end_time_s: float
+    wall_time_s: float
+    state: Optional[Signal] = None
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    def __getitem__(self, name: str) -> Signal:
+        try:
+            return self.signals[name]
+        except KeyError:
+            raise KeyError(f"no logger named {name!r}; loggers: {sorted(self.signals)}") from None
+
+    def arrays(self) -> Dict[str, np.ndarray]:
+        """Flat ``name_t`` / ``name`` arrays, as written to ``timeseries.npz``."""
+        out = {}
+        for name, sig in self.signals.items():
+            out[f"{name}_t"] = sig.t
+            out[name] = sig.data
+        if self.state is not None:
+            out["state_t"] = self.state.t
+            out["state"] = self.state.data
+        return out
+
+
+def loggers(diagram) -> Dict[str, VectorLogSink]:
+    """Every ``VectorLogSink`` of ``diagram`` (searched recursively), by system name."""
+    found = {}
+    for system in diagram.GetSystems():
+        if isinstance(system, VectorLogSink):
+            found[system.get_name()] = system
+        elif hasattr(system, "GetSystems"):
+            for name, sink in loggers(system).items():
+                found[f"{system.get_name()}/{name}"] = sink
+    return found
+
+
+def simulate(
+    diagram,
+    duration: float,
+    context=None,
+    *,
+    state_bound: float = 1e6,
+    integrator: str = "runge_kutta3",
+    accuracy: float = 1e-6,
+    max_step: float = 0.01,
+    record_state_period: float = 0.0,
+) -> Result:
+    """Simulate ``diagram`` for ``duration`` seconds from ``context`` (default: its default).
+
+    Parameters
+    ----------
+    state_bound
+        The run stops with a ``"bound: ..."`` status when any continuous or discrete state
+        entry exceeds this in magnitude (and ``"diverged: ..."`` when one is non-finite).
+    integrator, accuracy, max_step
+        Drake integration scheme (:data:`INTEGRATORS`), its target accuracy (for error-
+        controlled schemes) and its maximum step (s).
+    record_state_period
+        If > 0, the diagram's whole continuous state is recorded at about this period into
+        ``Result.state`` (for Lyapunov functions along the trajectory).
+    """
+    if not (np.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration: expected a finite time > 0 s, got {duration!r}")
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator: expected one of {list(INTEGRATORS)}, got {integrator!r}")
+    simulator = Simulator(diagram, context if context is not None else None)
+    if context is None:
+        context = simulator.get_mutable_context()
+    ResetIntegratorFromFlags(simulator, integrator, max_step)
+    integ = simulator.get_mutable_integrator()
+    try:
+        integ.set_target_accuracy(accuracy)
+    except RuntimeError:
+        pass  # fixed-step scheme: no error control
+    root = simulator.get_context()
+    t0 = root.get_time()
+    failure = {"status": "ok"}
+    recorded_t, recorded_x = [], []
+    next_record = [t0]
+
+    def monitor(ctx):
+        xc = ctx.get_continuous_state_vector().CopyToVector()
+        parts = [xc]
+        if ctx.num_discrete_state_groups():
+            parts.extend(ctx.get_discrete_state(i).value()
+                         for i in range(ctx.num_discrete_state_groups()))
+        x = np.concatenate(parts) if len(parts) > 1 else xc
+        if x.size and not np.all(np.isfinite(x)):
+            failure["status"] = f"diverged: non-finite state at t={ctx.get_time():.4f} s"
+            return EventStatus.ReachedTermination(diagram, failure["status"])
+        if x.size and np.max(np.abs(x)) > state_bound:
+            failure["status"] = (
+                f"bound: |state| = {np.max(np.abs(x)):.3g} exceeded {state_bound:g} "
+                f"at t={ctx.get_time():.4f} s"
+            )
+            return EventStatus.ReachedTermination(diagram, failure["status"])
+        if record_state_period > 0 and ctx.get_time() >= next_record[0]:
+            recorded_t.append(ctx.get_time())
+            recorded_x.append(xc.copy())
+            next_record[0] = ctx.get_time() + record_state_period
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(monitor)
+    start = time.perf_counter()
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(t0 + duration)
+    except RuntimeError as exc:
+        message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        failure["status"] = f"failed: {message} (t={root.get_time():.4f} s)"
+    wall = time.perf_counter() - start
+    signals = {}
+    for name, sink in loggers(diagram).items():
+        log = sink.FindLog(root)
+        t, data = log.sample_times().copy(), log.data().T.copy()
+        finite = np.all(np.isfinite(data), axis=1) if data.size else np.ones(len(t), bool)
+        if not np.all(finite):
+            cut = int(np.argmin(finite))
+            t, data = t[:cut], data[:cut]
+            if failure["status"] == "ok":
+                failure["status"] = f"diverged: non-finite {name} at t={log.sample_times()[cut]:.4f} s"
+        signals[name] = Signal(t, data)
+    state = None
+    if recorded_t:
+        state = Signal(np.asarray(recorded_t), np.asarray(recorded_x))
+    return Result(signals=signals, status=failure["status"], duration_s=float(duration),
+                  end_time_s=float(root.get_time() - t0), wall_time_s=wall, state=state)
+

@@ -1,0 +1,59 @@
+"""Manipulator dynamics from a plant, for any scalar type.
+
+``M(q) v̇ + C(q, v) v = τ_g(q) + τ`` in Drake's sign convention: ``τ_g`` is the generalized
+gravity force (:meth:`CalcGravityGeneralizedForces`), so gravity *compensation* is ``−τ_g``.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+
+
+@dc.dataclass
+class ManipulatorTerms:
+    """``M`` (n×n), ``Cv`` = C(q, v) v and ``tau_g`` (Drake's sign: M v̇ + Cv = tau_g + τ)."""
+
+    M: np.ndarray
+    Cv: np.ndarray
+    tau_g: np.ndarray
+
+
+def model_for_scalar(model_plant, model_context, T):
+    """The controller model plant and a context with the model's parameters, for scalar T."""
+    plant = model_plant if T is float else model_plant.ToAutoDiffXd()
+    context = plant.CreateDefaultContext()
+    context.SetTimeStateAndParametersFrom(model_context)
+    return plant, context
+
+
+def set_state(plant, context, x) -> None:
+    """Write ``x = [q; v]`` into the plant's ``context`` (float or AutoDiffXd)."""
+    plant.SetPositionsAndVelocities(context, x)
+
+
+def manipulator_terms(plant, context) -> ManipulatorTerms:
+    """``M``, ``C v`` and ``τ_g`` at the state held in ``context``."""
+    return ManipulatorTerms(
+        M=plant.CalcMassMatrix(context),
+        Cv=plant.CalcBiasTerm(context),
+        tau_g=plant.CalcGravityGeneralizedForces(context),
+    )
+
+
+def computed_torque(plant, context, vdot_desired) -> np.ndarray:
+    """``τ = M(q) v̇* + C(q, v) v − τ_g(q)``: the inverse dynamics of the model (eq. 4 of
+    Wu & Lin), computed by Drake's recursive Newton–Euler (``CalcInverseDynamics``)."""
+    from pydrake.multibody.plant import MultibodyForces_
+
+    forces = MultibodyForces_[_scalar(plant)](plant)
+    plant.CalcForceElementsContribution(context, forces)
+    return plant.CalcInverseDynamics(context, vdot_desired, forces)
+
+
+def _scalar(plant):
+    from pydrake.autodiffutils import AutoDiffXd
+    from pydrake.multibody.plant import MultibodyPlant_
+
+    return AutoDiffXd if isinstance(plant, MultibodyPlant_[AutoDiffXd]) else float

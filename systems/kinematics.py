@@ -1,0 +1,472 @@
+"""Task-space kinematics kernel: poses, Jacobians, bias accelerations and task errors.
+
+Pure functions (no :class:`~pydrake.systems.framework.LeafSystem`) shared by the
+controller blocks.  Every function works for a ``MultibodyPlant_[float]`` and for the
+``MultibodyPlant_[AutoDiffXd]`` returned by ``plant.ToAutoDiffXd()``: only the plant's
+own methods, :mod:`pydrake.math` scalar functions and numpy operations that act
+elementwise on object arrays are used on state-dependent values (never
+:mod:`numpy.linalg`), so derivatives propagate through them.
+
+Task-vector convention
+----------------------
+The 6-row task vector follows Drake's spatial-velocity order,
+
+.. math::
+
+    \\mathbf{x} = [\\omega_x, \\omega_y, \\omega_z, v_x, v_y, v_z]^T,
+
+angular rows first, then translational rows, all expressed in the world frame W.
+Named subsets of these rows are listed in :data:`TASK_ROWS`.
+
+Orientation errors
+------------------
+With the desired rotation :math:`R_d` and the current rotation :math:`R` (both
+``R_WF``, world from frame), the error rotation is taken in the world frame,
+
+.. math::
+
+    R_e = R_d R^T = \\mathrm{Rot}(\\mathbf{u}, \\theta), \\qquad \\theta \\in [0, \\pi],
+    \\tag{1}
+
+so that an angular velocity :math:`\\omega_W = K e(R_d, R)` with :math:`K > 0`
+rotates :math:`R` towards :math:`R_d`.  The four error vectors listed by Wu & Lin
+(1996) [WuLin1996]_, see :func:`orientation_error`, and their first-order behaviour
+near :math:`\\theta = 0` are
+
+* ``"angle_axis"``: :math:`\\theta\\mathbf{u}` (2), ≈ :math:`\\theta\\mathbf{u}`;
+* ``"rodrigues"``: :math:`\\mathbf{u}\\tan(\\theta/2)` (3), ≈ :math:`\\tfrac12\\theta\\mathbf{u}`;
+* ``"lwp"``: :math:`\\mathbf{u}\\sin\\theta` (4), ≈ :math:`\\theta\\mathbf{u}`;
+* ``"quaternion"``: :math:`\\mathbf{u}\\sin(\\theta/2)` (5), ≈ :math:`\\tfrac12\\theta\\mathbf{u}`.
+
+References
+----------
+.. [WuLin1996] S.-L. Wu and S.-K. Lin, "Damped-rate resolved-acceleration control for
+   manipulators", IFAC World Congress, 1996.  The four orientation errors are listed
+   after its eq. (6); its task vector is ordered ``[r; ω]``, here it is ``[ω; r]``.
+   The equations of this module are numbered (1)-(10) locally.
+.. [LWP1980] J. Y. S. Luh, M. W. Walker and R. P. C. Paul, "Resolved-acceleration
+   control of mechanical manipulators", IEEE Trans. Automatic Control AC-25(3), 1980.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.math import RotationMatrix_, atan2, sqrt
+from pydrake.multibody.tree import JacobianWrtVariable
+
+from systems.validation import one_of
+
+__all__ = [
+    "TASK_ROWS",
+    "ORIENTATION_ERRORS",
+    "task_rows",
+    "pose",
+    "jacobian",
+    "jdot_v",
+    "task_velocity",
+    "orientation_error",
+    "position_error",
+    "task_error",
+]
+
+#: Named subsets of the 6-row task vector ``[ωx, ωy, ωz, vx, vy, vz]``.
+#: ``"planar"`` is the (yaw, x, y) task of an arm moving in the world x-y plane.
+TASK_ROWS: dict[str, tuple[int, ...]] = {
+    "full": (0, 1, 2, 3, 4, 5),
+    "position": (3, 4, 5),
+    "orientation": (0, 1, 2),
+    "xy": (3, 4),
+    "planar": (2, 3, 4),
+}
+
+#: Names accepted by :func:`orientation_error` (``kind``).
+ORIENTATION_ERRORS: tuple[str, ...] = ("angle_axis", "rodrigues", "lwp", "quaternion")
+
+# Below this value of ||q_v|| = sin(θ/2) the angle-axis vector is evaluated with a
+# series in ||q_v||^2 instead of atan2(||q_v||, q_w) / ||q_v||  (see _angle_axis).
+_SMALL_SIN_HALF_ANGLE = 1e-4
+
+# Inputs to orientation_error must be rotations to this tolerance (on |RᵀR - I|).
+_ROTATION_TOL = 1e-6
+
+# Rodrigues parameters u tan(θ/2) = q_v / q_w are unbounded as θ → π (q_w → 0).
+_RODRIGUES_MIN_QW = 1e-9
+
+
+# --------------------------------------------------------------------------- rows
+
+
+def task_rows(rows="full") -> tuple[int, ...]:
+    """Resolve a row selection of the 6-row task vector.
+
+    Parameters
+    ----------
+    rows : str or sequence of int
+        A key of :data:`TASK_ROWS` (``"full"``, ``"position"``, ``"orientation"``,
+        ``"xy"``, ``"planar"``) or an explicit, non-empty sequence of distinct row
+        indices in ``0..5`` (0-2 angular, 3-5 translational).
+
+    Returns
+    -------
+    tuple of int
+        The selected row indices, in the order given.
+
+    Raises
+    ------
+    ValueError
+        If ``rows`` is an unknown name, empty, contains a non-integer, an index
+        outside ``0..5`` or a repeated index.
+    """
+    if isinstance(rows, str):
+        one_of("rows", rows, TASK_ROWS)
+        return TASK_ROWS[rows]
+    if not isinstance(rows, (Sequence, np.ndarray)):
+        raise ValueError(
+            f"rows: expected a name in {sorted(TASK_ROWS)} or a sequence of row "
+            f"indices in 0..5, got {rows!r}"
+        )
+    out = []
+    for r in rows:
+        if isinstance(r, (bool, np.bool_)) or not isinstance(r, (int, np.integer)):
+            raise ValueError(f"rows: expected integer row indices in 0..5, got {r!r}")
+        if not 0 <= int(r) <= 5:
+            raise ValueError(f"rows: row index {int(r)} is outside 0..5")
+        out.append(int(r))
+    if not out:
+        raise ValueError("rows: expected at least one row index, got an empty sequence")
+    if len(set(out)) != len(out):
+        raise ValueError(f"rows: expected distinct row indices, got {out}")
+    return tuple(out)
+
+
+# ---------------------------------------------------------------------- plant maps
+
+
+def pose(plant, context, frame_E, frame_A=None):
+    """Pose ``X_AE`` of frame E in frame A (default: the world frame, ``X_WE``).
+
+    Parameters
+    ----------
+    plant : MultibodyPlant_[float] or MultibodyPlant_[AutoDiffXd]
+    context : Context of ``plant``
+    frame_E : Frame of ``plant``
+    frame_A : Frame of ``plant``, optional
+        Measured-in frame; ``plant.world_frame()`` when omitted.
+
+    Returns
+    -------
+    RigidTransform_[T]
+        ``frame_E.CalcPose(context, frame_A)``, with T the plant's scalar type.
+    """
+    if frame_A is None:
+        frame_A = plant.world_frame()
+    return frame_E.CalcPose(context, frame_A)
+
+
+def jacobian(plant, context, frame_E, rows="full") -> np.ndarray:
+    """World-frame geometric Jacobian of frame E's origin, rows ``[angular; translational]``.
+
+    The full Jacobian maps generalized velocities to the spatial velocity of E's
+    origin measured and expressed in W,
+
+    .. math::
+
+        V_{WE} = \\begin{bmatrix} \\omega_{WE} \\\\ v_{WE_o} \\end{bmatrix} = J(q)\\, v,
+        \\tag{6}
+
+    computed with ``CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV,
+    frame_E, [0, 0, 0], W, W)``; the ``rows`` of eq. (6) are returned.
+
+    Parameters
+    ----------
+    plant, context, frame_E
+        As in :func:`pose`.
+    rows : str or sequence of int
+        Row selection, see :func:`task_rows`.
+
+    Returns
+    -------
+    ndarray, shape (len(rows), nv)
+        ``float`` for a float plant, ``object`` (AutoDiffXd) for an AutoDiff plant.
+    """
+    idx = list(task_rows(rows))
+    world = plant.world_frame()
+    J = plant.CalcJacobianSpatialVelocity(
+        context, JacobianWrtVariable.kV, frame_E, np.zeros(3), world, world
+    )
+    return J[idx, :]
+
+
+def jdot_v(plant, context, frame_E, rows="full") -> np.ndarray:
+    """Bias acceleration ``J̇ v`` of frame E's origin, rows ``[angular; translational]``.
+
+    Differentiating eq. (6) in time gives the spatial acceleration
+
+    .. math::
+
+        A_{WE} = J(q)\\,\\dot v + \\dot J(q, v)\\, v,  \\tag{7}
+
+    and ``J̇ v`` is the part that remains when :math:`\\dot v = 0`, returned by
+    ``CalcBiasSpatialAcceleration`` (measured and expressed in W).
+
+    Parameters
+    ----------
+    plant, context, frame_E
+        As in :func:`pose`.
+    rows : str or sequence of int
+        Row selection, see :func:`task_rows`.
+
+    Returns
+    -------
+    ndarray, shape (len(rows),)
+    """
+    idx = list(task_rows(rows))
+    world = plant.world_frame()
+    A = plant.CalcBiasSpatialAcceleration(
+        context, JacobianWrtVariable.kV, frame_E, np.zeros(3), world, world
+    )
+    return np.asarray(A.get_coeffs())[idx]
+
+
+def task_velocity(plant, context, frame_E, rows="full") -> np.ndarray:
+    """Task velocity ``J v`` of frame E's origin (eq. 6), rows selected.
+
+    Evaluated as ``frame_E.CalcSpatialVelocityInWorld(context)``, which equals the
+    product of :func:`jacobian` with the context's generalized velocities.
+
+    Returns
+    -------
+    ndarray, shape (len(rows),)
+    """
+    idx = list(task_rows(rows))
+    V = frame_E.CalcSpatialVelocityInWorld(context)
+    return np.asarray(V.get_coeffs())[idx]
+
+
+# ------------------------------------------------------------------ scalar helpers
+
+
+def _value(x) -> float:
+    """Float value of a float or AutoDiffXd scalar (for branching only)."""
+    return x.value() if isinstance(x, AutoDiffXd) else float(x)
+
+
+def _is_autodiff(a: np.ndarray) -> bool:
+    return a.dtype == object
+
+
+def _as_rotation_array(name: str, R) -> np.ndarray:
+    """3×3 array (float or AutoDiffXd object array) of a rotation given in any form."""
+    if hasattr(R, "matrix"):  # RotationMatrix_[T]
+        M = np.asarray(R.matrix())
+    else:
+        M = np.asarray(R)
+    if M.shape != (3, 3):
+        raise ValueError(f"{name}: expected a RotationMatrix or a 3x3 array, got shape {M.shape}")
+    if M.dtype == object:
+        scalars = (AutoDiffXd, float, int, np.floating, np.integer)
+        if not all(isinstance(m, scalars) for m in M.flat):
+            raise ValueError(f"{name}: expected float or AutoDiffXd entries")
+        vals = np.array([_value(m) for m in M.flat])
+    else:
+        try:
+            M = M.astype(float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name}: expected numeric entries") from exc
+        vals = M.reshape(-1)
+    if not np.all(np.isfinite(vals)):
+        raise ValueError(f"{name}: expected finite entries")
+    V = vals.reshape(3, 3)  # float values: checking them does not touch derivatives
+    if np.abs(V.T @ V - np.eye(3)).max() > _ROTATION_TOL or np.linalg.det(V) <= 0.0:
+        raise ValueError(f"{name}: expected a proper rotation matrix (RᵀR = I, det R = 1)")
+    return M
+
+
+def _to_autodiff(M: np.ndarray) -> np.ndarray:
+    """Object array whose every entry is an AutoDiffXd (floats get empty gradients)."""
+    return np.vectorize(lambda m: m if isinstance(m, AutoDiffXd) else AutoDiffXd(float(m)),
+                        otypes=[object])(M)
+
+
+def _cross(a, b) -> np.ndarray:
+    """Cross product written out, so it works on object (AutoDiffXd) arrays."""
+    return np.array(
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    )
+
+
+def _error_quaternion(R_e: np.ndarray):
+    """Unit quaternion ``(q_w, q_v)`` of ``R_e`` with ``q_w >= 0``.
+
+    Uses ``RotationMatrix_[T](R_e).ToQuaternion()``, which is scalar-generic in Drake
+    (its branch between the trace and diagonal-element formulas is taken on values,
+    and the derivatives of the chosen branch are exact).
+    """
+    if _is_autodiff(R_e):
+        q = RotationMatrix_[AutoDiffXd](_to_autodiff(R_e)).ToQuaternion()
+    else:
+        q = RotationMatrix_[float](R_e).ToQuaternion()
+    w, v = q.w(), np.asarray(q.xyz())
+    if _value(w) < 0.0:  # q and -q are the same rotation; pick the θ ∈ [0, π] one
+        w, v = -w, -v
+    return w, v
+
+
+def _angle_axis(w, v) -> np.ndarray:
+    """Rotation vector ``θ u`` from a unit quaternion with ``w >= 0``.
+
+    With ``s = ||q_v|| = sin(θ/2)`` and ``w = cos(θ/2)``,
+
+    .. math::
+
+        \\theta\\mathbf{u} = \\frac{2\\,\\mathrm{atan2}(s, w)}{s}\\, \\mathbf{q}_v.  \\tag{8}
+
+    The factor :math:`f(s) = 2\\,\\mathrm{atan2}(s, w)/s` is smooth at ``s = 0`` but
+    evaluating it literally there divides by zero and differentiates ``sqrt`` at 0
+    (an infinite AutoDiff derivative).  For ``s < 1e-4`` it is replaced by its
+    series in :math:`t = s^2 / w^2` (no square root, so smooth derivatives),
+
+    .. math::
+
+        f = \\frac{2}{w}\\left(1 - \\frac{t}{3} + \\frac{t^2}{5} - \\frac{t^3}{7}\\right)
+            + O(t^4),   \\tag{9}
+
+    whose truncation error (≈ 1e-32 relative) is far below double precision.
+    """
+    s2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+    if _value(s2) < _SMALL_SIN_HALF_ANGLE**2:
+        t = s2 / (w * w)
+        f = (2.0 / w) * (1.0 - t / 3.0 + t * t / 5.0 - t * t * t / 7.0)
+    else:
+        s = sqrt(s2)
+        f = 2.0 * atan2(s, w) / s
+    return f * v
+
+
+# ------------------------------------------------------------------------- errors
+
+
+def orientation_error(R_d, R, kind: str = "quaternion") -> np.ndarray:
+    """Orientation error vector of Wu & Lin (1996) between ``R_d`` and ``R``.
+
+    With :math:`R_e = R_d R^T = \\mathrm{Rot}(\\mathbf{u}, \\theta)`, eq. (1),
+    :math:`\\theta \\in [0, \\pi]`, and columns :math:`\\mathbf{n}, \\mathbf{s},
+    \\mathbf{a}` of :math:`R` (:math:`\\mathbf{n}_d, \\mathbf{s}_d, \\mathbf{a}_d` of
+    :math:`R_d`):
+
+    * ``"angle_axis"``: :math:`e = \\theta\\mathbf{u}`  (2), via eqs. (8)-(9);
+    * ``"rodrigues"``: :math:`e = \\mathbf{u}\\tan(\\theta/2) = \\mathbf{q}_v / q_w`  (3);
+    * ``"lwp"`` (Luh-Walker-Paul):
+      :math:`e = \\mathbf{u}\\sin\\theta = \\tfrac12(\\mathbf{n}\\times\\mathbf{n}_d
+      + \\mathbf{s}\\times\\mathbf{s}_d + \\mathbf{a}\\times\\mathbf{a}_d)`  (4);
+    * ``"quaternion"``: :math:`e = \\mathbf{u}\\sin(\\theta/2) = \\mathbf{q}_v`, the
+      vector part of the unit quaternion of :math:`R_e` with :math:`q_w \\ge 0`  (5).
+
+    All four are expressed in the world frame, vanish at :math:`R = R_d` and are
+    smooth there (also for AutoDiffXd).  For a small error
+    :math:`R = \\mathrm{Rot}(\\delta) R_d` one has :math:`R_e = \\mathrm{Rot}(-\\delta)`,
+    so ``angle_axis`` and ``lwp`` are ≈ :math:`-\\delta` and ``rodrigues`` and
+    ``quaternion`` are ≈ :math:`-\\delta/2`.
+
+    Parameters
+    ----------
+    R_d, R : RotationMatrix_[T] or array_like, shape (3, 3)
+        Desired and current rotations ``R_WF``; float or AutoDiffXd entries, mixed
+        freely (the result is AutoDiffXd if either is).
+    kind : str
+        One of :data:`ORIENTATION_ERRORS`.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``kind``, an input that is not a finite 3×3 rotation matrix
+        (to 1e-6 in :math:`R^T R = I`, with :math:`\\det R > 0`), or for
+        ``kind="rodrigues"`` when :math:`\\theta` is within ~2e-9 rad of
+        :math:`\\pi`, where :math:`\\tan(\\theta/2)` is unbounded (raising is
+        preferred to silently returning ``inf``).  Note that ``"lwp"`` and
+        ``"quaternion"``/``"angle_axis"`` are finite at :math:`\\theta = \\pi`, but
+        ``"lwp"`` vanishes there and the axis of the other two flips discontinuously.
+    """
+    one_of("kind", kind, ORIENTATION_ERRORS)
+    Md = _as_rotation_array("R_d", R_d)
+    M = _as_rotation_array("R", R)
+
+    if kind == "lwp":
+        half = 0.5 * (_cross(M[:, 0], Md[:, 0]) + _cross(M[:, 1], Md[:, 1])
+                      + _cross(M[:, 2], Md[:, 2]))
+        return np.asarray(half)
+
+    R_e = Md @ M.T
+    w, v = _error_quaternion(R_e)
+    if kind == "quaternion":
+        return v
+    if kind == "rodrigues":
+        if _value(w) < _RODRIGUES_MIN_QW:
+            raise ValueError(
+                "kind: 'rodrigues' error u tan(θ/2) is unbounded at θ = π "
+                f"(q_w = {_value(w):.3g}); use another kind for errors near π"
+            )
+        return v / w
+    return _angle_axis(w, v)  # "angle_axis"
+
+
+def position_error(p_d, p) -> np.ndarray:
+    """Translational error ``p_d - p`` (3-vector, world frame).
+
+    Parameters
+    ----------
+    p_d, p : array_like, shape (3,)
+        Desired and current positions; float or AutoDiffXd entries.
+    """
+    a, b = np.asarray(p_d).reshape(-1), np.asarray(p).reshape(-1)
+    for name, x in (("p_d", a), ("p", b)):
+        if x.size != 3:
+            raise ValueError(f"{name}: expected 3 values, got {x.size}")
+    return a - b
+
+
+def task_error(X_WD, X_WE, rows="full", orientation: str = "quaternion") -> np.ndarray:
+    """Task-space error of pose ``X_WE`` relative to the desired pose ``X_WD``.
+
+    .. math::
+
+        e = \\begin{bmatrix} e_o(R_{WD}, R_{WE}) \\\\ p_{WD} - p_{WE}
+            \\end{bmatrix}_{\\text{rows}},  \\tag{10}
+
+    in the same ``[angular; translational]`` order as :func:`jacobian`, with
+    :math:`e_o` the :func:`orientation_error` of kind ``orientation``.
+
+    Parameters
+    ----------
+    X_WD, X_WE : RigidTransform_[T]
+        Desired and current poses (float or AutoDiffXd, mixed freely).
+    rows : str or sequence of int
+        Row selection, see :func:`task_rows`.
+    orientation : str
+        One of :data:`ORIENTATION_ERRORS`; only evaluated if an angular row is
+        selected.
+
+    Returns
+    -------
+    ndarray, shape (len(rows),)
+    """
+    idx = task_rows(rows)
+    one_of("orientation", orientation, ORIENTATION_ERRORS)
+    e_p = position_error(X_WD.translation(), X_WE.translation())
+    if any(i < 3 for i in idx):
+        e_o = orientation_error(X_WD.rotation(), X_WE.rotation(), orientation)
+    else:
+        e_o = np.zeros(3, dtype=e_p.dtype)
+    e = np.concatenate([np.asarray(e_o), e_p])  # float + object -> object
+    return e[list(idx)]

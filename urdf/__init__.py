@@ -1,0 +1,1 @@
+"""Robot descriptions shipped with manipulator-diagrams (installed as ``diagrams.urdf``)."""
