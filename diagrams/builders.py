@@ -125,3 +125,67 @@ def build_joint_pd_loop(
     del nq
     return Built(diagram=diagram, plant=plant, robot=loaded, controller=controller, model=model,
                  x0=x0, parts={"scene_graph": scene_graph, "desired": desired})
+
+
+def build_resolved_acceleration_loop(
+    robot: RobotSource,
+    end_effector: str,
+    X_WD,
+    q0: Sequence[float],
+    v0: Optional[Sequence[float]] = None,
+    *,
+    method: str = "drrac",
+    task="position",
+    K_P=64.0,
+    K_D=16.0,
+    period: float = 0.003,
+    damping=None,
+    orientation: str = "quaternion",
+    perturbation: Optional[ModelPerturbation] = None,
+    gravity=(0.0, 0.0, -9.81),
+    log_period: float = 0.0,
+    meshcat=None,
+) -> Built:
+    """Plant + resolved-acceleration control (RAC/DARAC/DRRAC) to a constant pose ``X_WD``.
+
+    The controller is :class:`systems.resolved_acceleration_control.ResolvedAccelerationController`
+    on its own model plant; the desired pose is a constant ``desired_pose`` source (the
+    12-vector of :func:`systems.resolved_acceleration_control.pose_vector`).
+    Loggers: ``state`` (plant ``[q; v]``), ``torque``, ``qdd_star``, ``sigma_min``, ``rho``
+    and ``p_WE`` (controller outputs; sampled and held when ``period > 0``).
+    """
+    from systems.resolved_acceleration_control import (
+        ResolvedAccelerationController,
+        pose_vector,
+    )
+
+    builder = DiagramBuilder()
+    plant, scene_graph, loaded = add_robot_plant(builder, robot, gravity)
+    model = make_controller_model(robot, perturbation, end_effector=end_effector,
+                                  gravity=gravity)
+    nv = plant.num_velocities()
+    controller = builder.AddSystem(
+        ResolvedAccelerationController(
+            model.plant, model.context, end_effector, method=method, task=task, K_P=K_P,
+            K_D=K_D, period=period, damping=damping, orientation=orientation,
+        )
+    )
+    controller.set_name("controller")
+    desired = add_constant(builder, pose_vector(X_WD), "desired_pose")
+    builder.Connect(plant.get_state_output_port(), controller.GetInputPort("estimated_state"))
+    builder.Connect(desired.get_output_port(), controller.GetInputPort("desired_pose"))
+    builder.Connect(controller.GetOutputPort("generalized_force"),
+                    plant.get_applied_generalized_force_input_port())
+    add_logger(builder, plant.get_state_output_port(), "state", log_period)
+    add_logger(builder, controller.GetOutputPort("generalized_force"), "torque", log_period)
+    for name in ("qdd_star", "sigma_min", "rho", "p_WE"):
+        add_logger(builder, controller.GetOutputPort(name), name, log_period)
+    if meshcat is not None:
+        add_meshcat_visualizer(builder, scene_graph, meshcat)
+    diagram = builder.Build()
+    diagram.set_name("resolved_acceleration_loop")
+    v0 = np.zeros(nv) if v0 is None else v0
+    x0 = check_state("initial", np.concatenate([np.asarray(q0, float), np.asarray(v0, float)]),
+                     plant)
+    return Built(diagram=diagram, plant=plant, robot=loaded, controller=controller, model=model,
+                 x0=x0, parts={"scene_graph": scene_graph, "desired": desired, "X_WD": X_WD})

@@ -43,8 +43,15 @@ class RobotModelError(ValueError):
 
 
 def urdf_dir() -> Path:
-    """Folder of the robot descriptions shipped with the project (``urdf/``)."""
-    return Path(str(resources.files("diagrams.urdf")))
+    """Folder of the robot descriptions shipped with the project (``urdf/``).
+
+    Installed, it is the package ``diagrams.urdf``; imported from a source checkout that
+    was not installed, it is the ``urdf/`` folder beside ``diagrams/``.
+    """
+    try:
+        return Path(str(resources.files("diagrams.urdf")))
+    except ModuleNotFoundError:
+        return Path(__file__).resolve().parent.parent / "urdf"
 
 
 def example_robot_data_dir() -> Optional[Path]:
@@ -314,8 +321,11 @@ def add_robot(plant: MultibodyPlant, source: RobotSource) -> "LoadedRobot":
     if reflected is None and info is not None:
         reflected = info.reflected_inertia
     if reflected is False:
-        for index in plant.GetJointActuatorIndices(model):
-            plant.get_joint_actuator(index).set_default_rotor_inertia(0.0)
+        # (GetJointActuatorIndices(model) is empty before Finalize: filter all of them)
+        for index in plant.GetJointActuatorIndices():
+            actuator = plant.get_mutable_joint_actuator(index)
+            if actuator.model_instance() == model:
+                actuator.set_default_rotor_inertia(0.0)
     ee = info.end_effector if info else ""
     return LoadedRobot(plant=plant, model=model, path=path, info=info, end_effector=ee)
 

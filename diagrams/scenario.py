@@ -138,6 +138,8 @@ def _locate(data, schema, path: str) -> Optional[str]:
         hints = typing.get_type_hints(schema)
         names = {f.name for f in dc.fields(schema)}
         for key, value in data.items():
+            if key == "_tag":
+                continue
             where = f"{path}.{key}" if path else str(key)
             if key not in names:
                 return f"{where}: unknown field; expected one of {sorted(names - {'base_dir'})}"
@@ -153,7 +155,14 @@ def _locate(data, schema, path: str) -> Optional[str]:
         options = [a for a in args if a is not type(None)]
         if len(options) == 1:
             return _locate(data, options[0], path)
-        return None  # tagged choice: Drake names the tag problem itself
+        tag = data.get("_tag", "") if isinstance(data, dict) else ""
+        chosen = [o for o in options if "!" + getattr(o, "__name__", "") == tag]
+        if not chosen and dc.is_dataclass(options[0]):
+            names = ", ".join("!" + o.__name__ for o in options)
+            if tag:
+                return f"{path}: unknown tag {tag!r}; expected one of {names}"
+            chosen = [options[0]]  # untagged: the first option is the default
+        return _locate(data, chosen[0], path) if chosen else None
     if origin in (list, List):
         if not isinstance(data, list):
             return f"{path}: expected a list, got {data!r}"
@@ -195,7 +204,7 @@ def parse_scenario(text: str, name: str = "", base_dir: str = "") -> Scenario:
         raise ScenarioError(f"{name or 'scenario'}: malformed YAML: {first}") from None
     if raw is None:
         raw = {}
-    problem = _locate(_strip_tags(raw), Scenario, "")
+    problem = _locate(raw, Scenario, "")
     if problem:
         raise ScenarioError(problem)
     try:
@@ -207,15 +216,6 @@ def parse_scenario(text: str, name: str = "", base_dir: str = "") -> Scenario:
     scenario.base_dir = base_dir
     validate(scenario)
     return scenario
-
-
-def _strip_tags(raw):
-    """``yaml_load`` keeps tagged mappings as dicts with a ``_tag`` key; drop it for walking."""
-    if isinstance(raw, dict):
-        return {k: _strip_tags(v) for k, v in raw.items() if k != "_tag"}
-    if isinstance(raw, list):
-        return [_strip_tags(v) for v in raw]
-    return raw
 
 
 def _drake_message(message: str) -> str:

@@ -8,11 +8,12 @@ A new family adds its config to :mod:`diagrams.controller_configs` and its modul
 
 from __future__ import annotations
 
-from diagrams.controller_configs import JointPd
-from diagrams.experiments import joint_pd
+from diagrams.controller_configs import JointPd, ResolvedAcceleration
+from diagrams.experiments import joint_pd, resolved_acceleration
 
 FAMILIES = {
     JointPd: joint_pd,
+    ResolvedAcceleration: resolved_acceleration,
 }
 
 

@@ -1,0 +1,26 @@
+# Wu & Lin 1996, example 2 (Fig. 4): the target (radius 0.0707 m from the z axis) lies
+# inside the wrist-centre singular cylinder (radius 0.1501 m), outside the workspace.
+# The nearest reachable point is the target moved radially onto the cylinder,
+# (-0.10614, 0.10614, 0.8).  Start joints as in example 1 (numerical IK refinement of the
+# paper's (-21.27, -82.41, 54.18) deg for the wrist centre at (-0.1, 0.2, 0.8)).
+name: wu_lin_ex2_darac
+description: "PUMA 560, DARAC, example 2: target outside the workspace"
+source: resolved_acceleration
+robot:
+  name: puma560
+  end_effector: wrist_center
+controller: !ResolvedAcceleration
+  method: darac
+  task: position
+  K_P: 64
+  K_D: 16
+  period: 0.003
+  damping: wu_lin_eq26
+  rho_max: 0.02
+  sigma_0: 0.02
+initial:
+  q: [-21.26997397, -82.41299447, 54.18222863, 0, 0, 0]
+  unit: deg
+command:
+  position: [-0.05, 0.05, 0.8]
+duration: 4.0

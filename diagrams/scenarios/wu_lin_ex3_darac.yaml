@@ -1,0 +1,28 @@
+# Wu & Lin 1996, example 3 (Fig. 5): wrist (orientation) degeneracy.  Full 6-D task to the
+# ready-pose wrist centre (-0.0203, 0.1501, 0.8649) with R = I (rpy 0): at the target
+# q5 = 0 (joints 4 and 6 aligned).  Start joints 1-3 as in example 1 (numerical IK
+# refinement of (-21.27, -82.41, 54.18) deg), joints 4-6 = (0, 28.2, 21.3) deg.
+# The desired rotation R = I is given by omitting command.rpy (the resolved-acceleration
+# family's default; an explicit `rpy: [0, 0, 0]` currently fails to load, see report).
+name: wu_lin_ex3_darac
+description: "PUMA 560, DARAC, example 3: wrist singularity at the target (q5 = 0)"
+source: resolved_acceleration
+robot:
+  name: puma560
+  end_effector: wrist_center
+controller: !ResolvedAcceleration
+  method: darac
+  task: full
+  orientation_error: quaternion
+  K_P: 64
+  K_D: 16
+  period: 0.003
+  damping: wu_lin_eq26
+  rho_max: 0.02
+  sigma_0: 0.02
+initial:
+  q: [-21.26997397, -82.41299447, 54.18222863, 0, 28.2, 21.3]
+  unit: deg
+command:
+  position: [-0.0203, 0.1501, 0.8649]
+duration: 4.0

@@ -1,0 +1,320 @@
+"""Resolved-acceleration control (RAC, DARAC, DRRAC) of an arm as one Drake block.
+
+Wu & Lin, "Damped-rate resolved-acceleration control for manipulators", IFAC 1996.  At
+every sample the block evaluates, from its own *model* plant (not the simulated one):
+
+1. the end-effector pose ``X_WE``, the task Jacobian ``J`` (rows of ``[ω; v]``), the bias
+   ``J̇ q̇`` and the task velocity ``J q̇``  (:mod:`systems.kinematics`);
+2. the task error ``e = [e_o(R_d, R); p_d − p]`` (rows selected) and the commanded task
+   acceleration ``a* = a_d + K_D (v_d − v) + K_P e − J̇ q̇``  (eq. 6);
+3. the joint acceleration ``q̈*`` by RAC (eq. 6), DARAC (eq. 12) or DRRAC (eq. 23) with the
+   damping schedule evaluated at ``σ_min(J)`` (eq. 26)  (:mod:`systems.resolved_acceleration`);
+4. the computed torque ``τ = M(q) q̈* + C(q, q̇) q̇ − τ_g(q)``  (eq. 4, Drake's sign
+   convention, :func:`systems.dynamics.computed_torque`).
+
+Ports
+    ``estimated_state`` (2n, ``[q; v]``); ``desired_pose`` (12): the desired pose as the
+    position ``p_WD`` (3) followed by the rotation matrix ``R_WD`` flattened column by
+    column (9) — see :func:`pose_vector`; for a position task the rotation part is unused
+    (but must still be given, any rotation will do).  Optional ``desired_twist`` and
+    ``desired_acceleration`` (6 each, full ``[ω; v]`` in the world frame; the block selects
+    the task rows); when not connected they are zero (step commands, as in the paper).
+    Outputs ``generalized_force`` (n), and for logging ``qdd_star`` (n), ``sigma_min`` (1),
+    ``rho`` (1) and ``p_WE`` (3, the end-effector position of the model at the sample).
+
+Sampling
+    ``period > 0``: the law runs every ``period`` s (and at initialization) and all outputs
+    are held in between (zero-order hold).  ``period == 0``: continuous, direct feedthrough
+    (RAC/DARAC only: DRRAC's rate damping uses δt = ``period`` and needs ``period > 0``).
+
+Scalar types
+    The block is a ``TemplateSystem`` over ``float`` and ``AutoDiffXd``.  The float law uses
+    the SVD kernels with ``check=False`` (validated once at construction).  SVD has no
+    AutoDiff version, so for ``AutoDiffXd`` only ``method="rac"`` is supported (used to
+    linearise continuous RAC loops); it solves ``J q̈* = a*`` with a small scalar-generic
+    LU factorisation with partial pivoting (:func:`solve_generic`; pivots are chosen on the
+    values, and the derivatives of the chosen elimination are exact).  A square ``J`` is
+    solved directly; a wide full-row-rank ``J`` uses ``Jᵀ (J Jᵀ)⁻¹ a*`` and a tall
+    full-column-rank ``J`` uses ``(JᵀJ)⁻¹ Jᵀ a*`` — the same pseudoinverse as the float
+    kernel away from singularities.  Converting a DARAC/DRRAC block to AutoDiffXd raises
+    ``NotImplementedError`` (a ``RuntimeError``, so
+    :func:`diagrams.analysis.linearize` with ``method="auto"`` falls back to finite
+    differences).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces_
+from pydrake.systems.framework import LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from systems.damping import GaussianShoulderDamping
+from systems.dynamics import model_for_scalar
+from systems.kinematics import ORIENTATION_ERRORS, TASK_ROWS, orientation_error, task_rows
+from systems.resolved_acceleration import (
+    METHODS,
+    commanded_task_acceleration,
+    resolve_acceleration,
+)
+from systems.sampling import check_period, declare_law_outputs
+from systems.validation import one_of, symmetric_positive_definite
+
+__all__ = [
+    "ResolvedAccelerationController_",
+    "ResolvedAccelerationController",
+    "pose_vector",
+    "pose_from_vector",
+    "solve_generic",
+]
+
+#: Size of the ``desired_pose`` input: position (3) + column-major rotation matrix (9).
+POSE_VECTOR_SIZE = 12
+
+
+def pose_vector(X_WD) -> np.ndarray:
+    """The 12-vector ``[p_WD; vec(R_WD)]`` (column-major) of a ``RigidTransform``."""
+    R = np.asarray(X_WD.rotation().matrix(), float)
+    return np.concatenate([np.asarray(X_WD.translation(), float), R.reshape(-1, order="F")])
+
+
+def pose_from_vector(x):
+    """``(p_WD, R_WD)`` as arrays from a 12-vector of :func:`pose_vector`."""
+    x = np.asarray(x)
+    return x[:3], x[3:12].reshape(3, 3, order="F")
+
+
+def _val(x) -> float:
+    return x.value() if isinstance(x, AutoDiffXd) else float(x)
+
+
+def solve_generic(A, b) -> np.ndarray:
+    """Solve ``A x = b`` for a square ``A`` with float or AutoDiffXd entries.
+
+    Gaussian elimination (LU) with partial pivoting; the pivot row is chosen on the
+    values, so the derivatives are those of the chosen elimination, which are exact
+    wherever ``A`` is non-singular.  Raises ``ValueError`` for an (exactly) singular ``A``.
+    Meant for small systems (the task dimension, ≤ 6).
+    """
+    A = np.array(A, dtype=object)
+    x = np.array(b, dtype=object).reshape(-1)
+    n = A.shape[0]
+    if A.shape != (n, n) or x.size != n:
+        raise ValueError(f"A: expected a square matrix matching b, got {A.shape} and {x.size}")
+    for k in range(n):
+        p = k + int(np.argmax([abs(_val(A[i, k])) for i in range(k, n)]))
+        if _val(A[p, k]) == 0.0:
+            raise ValueError("A: singular matrix")
+        if p != k:
+            A[[k, p]] = A[[p, k]]
+            x[[k, p]] = x[[p, k]]
+        for i in range(k + 1, n):
+            f = A[i, k] / A[k, k]
+            if _val(f) != 0.0:
+                A[i, k:] = A[i, k:] - f * A[k, k:]
+                x[i] = x[i] - f * x[k]
+    for k in range(n - 1, -1, -1):
+        s = x[k]
+        for j in range(k + 1, n):
+            s = s - A[k, j] * x[j]
+        x[k] = s / A[k, k]
+    return x
+
+
+def _rac_generic(J, a_star):
+    m, n = J.shape
+    if m == n:
+        return solve_generic(J, a_star)
+    if m < n:
+        return J.T @ solve_generic(J @ J.T, a_star)
+    return solve_generic(J.T @ J, J.T @ a_star)
+
+
+@TemplateSystem.define("ResolvedAccelerationController_", T_list=(float, AutoDiffXd))
+def ResolvedAccelerationController_(T):
+    class Impl(LeafSystem_[T]):
+        """Resolved-acceleration control with computed torque (RAC, DARAC or DRRAC).
+
+        .. pydrake_system::
+
+            name: ResolvedAccelerationController
+            input_ports:
+            - estimated_state
+            - desired_pose
+            - desired_twist (optional)
+            - desired_acceleration (optional)
+            output_ports:
+            - generalized_force
+            - qdd_star
+            - sigma_min
+            - rho
+            - p_WE
+
+        Parameters
+        ----------
+        model_plant, model_context
+            The controller's model of the arm (finalized float ``MultibodyPlant``) and a
+            context holding its (possibly perturbed) parameters.
+        end_effector : str
+            Name of the controlled frame in ``model_plant``.
+        method : str
+            ``"rac"``, ``"darac"`` or ``"drrac"``.
+        task : str or sequence of int
+            Task rows of ``[ω; v]`` (see :data:`systems.kinematics.TASK_ROWS`).
+        K_P, K_D
+            Symmetric positive-definite m×m task gains (a scalar means ``k I``, a vector a
+            diagonal), m = number of task rows.  Paper: 64 and 16.
+        period : float
+            Sample period δt (s), zero-order hold; 0 = continuous (not for DRRAC).
+        damping
+            Schedule ``σ_min -> ρ`` with a ``threshold`` attribute
+            (:mod:`systems.damping`); default eq. (26).  Unused by RAC.
+        orientation : str
+            Orientation error kind (:data:`systems.kinematics.ORIENTATION_ERRORS`).
+        """
+
+        def _construct(self, model_plant, model_context, end_effector, method="drrac",
+                       task="position", K_P=64.0, K_D=16.0, period=0.003, damping=None,
+                       orientation="quaternion", converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            one_of("method", method, METHODS)
+            if T is AutoDiffXd and method != "rac":
+                raise NotImplementedError(
+                    f"method: {method!r} uses the SVD and is float-only; only 'rac' "
+                    "supports AutoDiffXd (linearise it by finite differences)"
+                )
+            n = model_plant.num_velocities()
+            if model_plant.num_positions() != n:
+                raise ValueError(
+                    "model_plant: needs num_positions == num_velocities "
+                    f"(got {model_plant.num_positions()} and {n})"
+                )
+            rows = task_rows(task)
+            m = len(rows)
+            self._K_P = symmetric_positive_definite("K_P", K_P, m)
+            self._K_D = symmetric_positive_definite("K_D", K_D, m)
+            self._period = check_period(period)
+            if method == "drrac" and self._period <= 0.0:
+                raise ValueError(
+                    f"period: DRRAC needs a sample period > 0 s (δt of eq. 21), got {period!r}"
+                )
+            one_of("orientation", orientation, ORIENTATION_ERRORS)
+            if not isinstance(end_effector, str) or not model_plant.HasFrameNamed(end_effector):
+                frames = sorted({model_plant.get_frame(i).name()
+                                 for i in model_plant.GetFrameIndices()} - {""})
+                frames = [f for f in frames if not f.endswith(("_parent", "_child"))]
+                raise ValueError(
+                    f"end_effector: unknown frame {end_effector!r} in the controller model; "
+                    f"frames: {frames}"
+                )
+            if damping is None:
+                damping = GaussianShoulderDamping()
+            if method != "rac" and not callable(damping):
+                raise ValueError(f"damping: expected a schedule sigma_min -> rho, got {damping!r}")
+            self._args = dict(end_effector=end_effector, method=method, task=task, K_P=K_P,
+                              K_D=K_D, period=period, damping=damping,
+                              orientation=orientation)
+            self._float_model = (model_plant, model_context)
+            self._plant, self._context = model_for_scalar(model_plant, model_context, T)
+            frame_index = model_plant.GetFrameByName(end_effector).index()
+            self._frame = self._plant.get_frame(frame_index)
+            self._forces = MultibodyForces_[T](self._plant)
+            self._method = method
+            self._rows = rows
+            self._rows_list = list(rows)
+            self._angular = any(r < 3 for r in rows)
+            self._orientation = orientation
+            self._damping = damping
+            self._n = n
+            self._m = m
+            # Scalar gains stay scalars in the hot path (cheaper than m×m products).
+            self._kp = self._scalar_or_matrix(self._K_P)
+            self._kd = self._scalar_or_matrix(self._K_D)
+            self.estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
+            self.desired_pose = self.DeclareVectorInputPort("desired_pose", POSE_VECTOR_SIZE)
+            self.desired_twist = self.DeclareVectorInputPort("desired_twist", 6)
+            self.desired_acceleration = self.DeclareVectorInputPort("desired_acceleration", 6)
+            outputs = [("generalized_force", n), ("qdd_star", n), ("sigma_min", 1),
+                       ("rho", 1), ("p_WE", 3)]
+            declare_law_outputs(self, outputs, self._law, self._period)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, *other._float_model, converter=converter, **other._args)
+
+        @staticmethod
+        def _scalar_or_matrix(K):
+            d = K[0, 0]
+            if np.array_equal(K, d * np.eye(K.shape[0])):
+                return float(d)
+            return K
+
+        @property
+        def damping(self):
+            """The damping schedule (its ``threshold`` defines a boundary touch)."""
+            return self._damping
+
+        @property
+        def method(self) -> str:
+            return self._method
+
+        @property
+        def period(self) -> float:
+            return self._period
+
+        def _optional(self, port, context):
+            if port.HasValue(context):
+                return np.asarray(port.Eval(context))[self._rows_list]
+            return None
+
+        def _law(self, context):
+            n = self._n
+            x = self.estimated_state.Eval(context)
+            pose_d = self.desired_pose.Eval(context)
+            plant, pc, frame = self._plant, self._context, self._frame
+            plant.SetPositionsAndVelocities(pc, x)
+            qdot = x[n:]
+            X_WE = frame.CalcPoseInWorld(pc)
+            p = X_WE.translation()
+            p_d, R_d = pose_from_vector(pose_d)
+            e_p = p_d - p
+            if self._angular:
+                e_o = orientation_error(R_d, X_WE.rotation(), self._orientation)
+                e = np.concatenate([np.asarray(e_o), e_p])[self._rows_list]
+            else:
+                e = e_p[[r - 3 for r in self._rows]]
+            world = plant.world_frame()
+            J = plant.CalcJacobianSpatialVelocity(
+                pc, JacobianWrtVariable.kV, frame, np.zeros(3), world, world)[self._rows_list]
+            bias = plant.CalcBiasSpatialAcceleration(
+                pc, JacobianWrtVariable.kV, frame, np.zeros(3), world, world)
+            jdv = np.asarray(bias.get_coeffs())[self._rows_list]
+            v = J @ qdot
+            a_star = commanded_task_acceleration(
+                e, v, jdv, self._kp, self._kd,
+                desired_velocity=self._optional(self.desired_twist, context),
+                desired_acceleration=self._optional(self.desired_acceleration, context),
+                check=False,
+            )
+            if T is float:
+                res = resolve_acceleration(self._method, J, a_star, qdot, self._period,
+                                           self._damping, check=False)
+                qdd, sigma_min, rho = res.qdd_star, res.sigma_min, res.rho
+            else:
+                qdd = _rac_generic(J, a_star)
+                Jv = np.vectorize(_val, otypes=[float])(J)
+                sigma_min, rho = float(np.linalg.svd(Jv, compute_uv=False)[-1]), 0.0
+            # Computed torque (eq. 4): τ = M q̈* + C q̇ − τ_g by recursive Newton–Euler, with
+            # the force elements (gravity) of the model as the applied forces.
+            forces = self._forces
+            forces.SetZero()
+            plant.CalcForceElementsContribution(pc, forces)
+            tau = plant.CalcInverseDynamics(pc, qdd, forces)
+            if T is float:
+                return np.concatenate([tau, qdd, [sigma_min, rho], p])
+            return np.concatenate([tau, qdd, [T(sigma_min), T(rho)], p])
+
+    return Impl
+
+
+ResolvedAccelerationController = ResolvedAccelerationController_[None]

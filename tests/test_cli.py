@@ -1,0 +1,128 @@
+"""Scenario files and the command line: list, run, bad input (exit 2), atomic outputs."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from diagrams.cli import main
+from diagrams.scenario import ScenarioError, load_scenario, parse_scenario, shipped_scenarios
+
+GOOD = """
+name: tiny_pd
+description: two-link PD, short
+robot: {name: planar_2link}
+controller: !JointPd {K_P: [50], K_D: [10], period: 0.0}
+initial: {q: [10, 20]}
+command: {q: [30, -20]}
+duration: 1.5
+"""
+
+
+def write(tmp_path, text, name="s.yaml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("edit,field", [
+    (("duration: 1.5", "duration: 1.5\nspeed: 3"), "speed: unknown field"),
+    (("K_P: [50]", "K_P: [fifty]"), r"controller.K_P\[0\]: expected a number"),
+    (("duration: 1.5", "duration: soon"), "duration: expected a number"),
+    (("duration: 1.5", "duration: -1"), "duration: expected a time > 0"),
+    (("{name: planar_2link}", "{name: planar_9link}"), "robot.name: unknown robot 'planar_9link'"),
+    (("{name: planar_2link}", "{name: planar_2link, end_effector: hand}"),
+     "robot.end_effector: unknown frame 'hand'"),
+    (("{name: planar_2link}", "{name: planar_2link, colour: red}"), "robot.colour: unknown field"),
+    (("!JointPd", "!Magic"), "controller: unknown tag .!Magic.; expected one of !JointPd"),
+    (("initial: {q: [10, 20]}", "initial: {q: [10, 20, 30]}"), "initial.q: expected 2 joint values"),
+    (("period: 0.0", "period: -0.1"), "controller.period: expected a period >= 0"),
+])
+def test_bad_yaml_exits_2_naming_the_field(tmp_path, capsys, edit, field):
+    path = write(tmp_path, GOOD.replace(*edit))
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0, "one line"
+    assert re_search(field, err), err
+    assert not out.exists() or not any(out.iterdir()), "nothing written on bad input"
+
+
+def re_search(pattern, text):
+    import re
+
+    return re.search(pattern, text) is not None
+
+
+def test_malformed_yaml_is_a_scenario_error():
+    with pytest.raises(ScenarioError, match="malformed YAML"):
+        parse_scenario("name: [unclosed", name="x")
+
+
+def test_run_writes_metrics_figures_and_timeseries(tmp_path):
+    path = write(tmp_path, GOOD)
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out)]) == 0
+    folder = out / "tiny_pd"
+    metrics = json.loads((folder / "metrics.json").read_text())
+    for key in ("scenario", "status", "duration_s", "wall_time_s"):
+        assert key in metrics
+    assert metrics["status"] == "ok" and metrics["duration_s"] == pytest.approx(1.5)
+    # PD + exact gravity compensation converges to the command (planar arm: no gravity torque)
+    assert metrics["final_joint_error_deg"] < 0.05
+    data = np.load(folder / "timeseries.npz")
+    assert data["state"].shape[1] == 4 and data["state_t"][-1] == pytest.approx(1.5, abs=0.01)
+    assert (folder / "joints.png").stat().st_size > 1000
+    # only finished folders are visible: no temporary names left behind
+    assert sorted(p.name for p in out.iterdir()) == ["tiny_pd"]
+
+
+def test_rerun_replaces_the_folder_atomically(tmp_path):
+    path = write(tmp_path, GOOD)
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out)]) == 0
+    (out / "tiny_pd" / "stale.txt").write_text("old")
+    assert main(["run", str(path), "--out", str(out)]) == 0
+    assert not (out / "tiny_pd" / "stale.txt").exists()
+    assert sorted(p.name for p in out.iterdir()) == ["tiny_pd"]
+
+
+def test_relative_robot_file_resolves_against_the_yaml(tmp_path):
+    from diagrams.robots import urdf_dir
+
+    (tmp_path / "arm.urdf").write_text((urdf_dir() / "planar_2link.urdf").read_text())
+    text = GOOD.replace("{name: planar_2link}", "{file: arm.urdf, end_effector: tip}")
+    scenario = load_scenario(str(write(tmp_path, text)))
+    assert Path(scenario.robot.file) == (tmp_path / "arm.urdf").resolve()
+
+
+def test_every_shipped_scenario_loads():
+    names = shipped_scenarios()
+    assert "puma_pd_gravity" in names
+    for name in names:
+        scenario = load_scenario(name)
+        assert scenario.name == name and scenario.description
+
+
+def test_shipped_puma_pd_scenario_runs_ok(tmp_path):
+    """The foundation's 'done when': the shipped PUMA PD scenario, via the real CLI."""
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "diagrams", "run", "puma_pd_gravity",
+                           "--out", str(out)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    metrics = json.loads((out / "puma_pd_gravity" / "metrics.json").read_text())
+    assert metrics["status"] == "ok"
+    assert metrics["final_position_error_m"] < 1e-4
+    assert metrics["residual_joint_speed"] < 1e-2
+    bad = subprocess.run([sys.executable, "-m", "diagrams", "run", "no_such_scenario"],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "no_such_scenario" in bad.stderr
+
+
+def test_list_shows_descriptions(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert "puma_pd_gravity" in out and "PUMA 560" in out
