@@ -23,6 +23,8 @@ def _parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("reproduce", help="run every shipped scenario and write the report")
     rep.add_argument("--out", default="results", help="output folder (default: results)")
     rep.add_argument("--only", default=None, help="only scenarios whose name contains this")
+    rep.add_argument("--scenarios", default=None,
+                     help="folder of scenario YAML files (default: the shipped ones)")
     return p
 
 
@@ -56,7 +58,12 @@ def _cmd_reproduce(args) -> int:
         print(f"[{i}/{n}] {outcome.scenario}: {outcome.status} ({outcome.wall_time_s:.1f} s)",
               flush=True)
 
-    outcomes = reproduce(Path(args.out), only=args.only, progress=progress)
+    folder = Path(args.scenarios) if args.scenarios else None
+    if folder is not None and not folder.is_dir():
+        from diagrams.scenario import ScenarioError
+
+        raise ScenarioError(f"--scenarios: no such folder {str(folder)!r}")
+    outcomes = reproduce(Path(args.out), only=args.only, folder=folder, progress=progress)
     failed = [o.scenario for o in outcomes if o.status != "ok"]
     print(f"report: {Path(args.out) / 'index.html'}; {len(outcomes) - len(failed)} ok, "
           f"{len(failed)} failed" + (f": {', '.join(failed)}" if failed else ""))

@@ -126,3 +126,23 @@ def test_list_shows_descriptions(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
     assert "puma_pd_gravity" in out and "PUMA 560" in out
+
+
+def test_reproduce_reports_a_broken_scenario_and_runs_the_others(tmp_path, capsys):
+    folder = tmp_path / "scenarios"
+    folder.mkdir()
+    write(folder, GOOD, "tiny_pd.yaml")
+    write(folder, GOOD.replace("name: tiny_pd", "name: broken").replace("K_P: [50]", "K_P: [x]"),
+          "broken.yaml")
+    out = tmp_path / "out"
+    assert main(["reproduce", "--scenarios", str(folder), "--out", str(out)]) == 1
+    summary = json.loads((out / "summary.json").read_text())
+    status = {s["scenario"]: s["status"] for s in summary["scenarios"]}
+    assert status["tiny_pd"] == "ok"
+    assert status["broken"].startswith("failed: controller.K_P[0]: expected a number")
+    assert summary["failed"] == ["broken"]
+    page = (out / "index.html").read_text()
+    assert "tiny_pd" in page and "broken" in page and "tiny_pd/joints.png" in page
+    assert json.loads((out / "broken" / "metrics.json").read_text())["status"].startswith("failed")
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert any(line.startswith("[") and "broken: failed" in line for line in lines)

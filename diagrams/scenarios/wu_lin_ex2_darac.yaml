@@ -23,4 +23,4 @@ initial:
   unit: deg
 command:
   position: [-0.05, 0.05, 0.8]
-duration: 4.0
+duration: 6.0
