@@ -68,7 +68,7 @@ class ResolvedAcceleration:
     scalar task gains (times I; paper: 64 and 16). ``period``: sample period (paper: 3 ms;
     0 = continuous, RAC only). ``damping``: ``wu_lin_eq26`` (eq. 26, parameters
     ``rho_max``, ``sigma_0``) or ``constant`` (``rho``).
-    """
+"""
 
     method: str = "drrac"
     task: str = "position"

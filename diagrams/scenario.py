@@ -63,12 +63,12 @@ class InitialState:
 class Command:
     """The command: a joint target ``q`` (``unit`` as in :class:`InitialState`) or a named
     ``configuration``, and/or a task-space target ``position`` (m) with an optional
-    orientation ``rpy`` (roll-pitch-yaw, degrees) of the end-effector frame."""
+    orientation ``rpy`` (roll-pitch-yaw, degrees; empty = identity) of the end-effector frame."""
 
     q: List[float] = dc.field(default_factory=list)
     configuration: str = ""
     position: List[float] = dc.field(default_factory=list)
-    rpy: Optional[List[float]] = None
+    rpy: List[float] = dc.field(default_factory=list)
     unit: str = "deg"
 
 
@@ -272,7 +272,7 @@ def validate(s: Scenario) -> None:
             raise ScenarioError(f"{field}: expected 'deg' or 'rad', got {unit!r}")
     if s.command.position and len(s.command.position) != 3:
         raise ScenarioError(f"command.position: expected 3 values (m), got {len(s.command.position)}")
-    if s.command.rpy is not None and len(s.command.rpy) != 3:
+    if s.command.rpy and len(s.command.rpy) != 3:
         raise ScenarioError("command.rpy: expected 3 angles (deg)")
     sim = s.simulation
     for field in ("accuracy", "max_step", "state_bound"):

@@ -42,12 +42,20 @@ def manipulator_terms(plant, context) -> ManipulatorTerms:
     )
 
 
-def computed_torque(plant, context, vdot_desired) -> np.ndarray:
-    """``τ = M(q) v̇* + C(q, v) v − τ_g(q)``: the inverse dynamics of the model (eq. 4 of
-    Wu & Lin), computed by Drake's recursive Newton–Euler (``CalcInverseDynamics``)."""
-    from pydrake.multibody.plant import MultibodyForces_
+def computed_torque(plant, context, vdot_desired, forces=None) -> np.ndarray:
+    """``τ = M(q) v̇* + C(q, v) v − τ_g(q)`` (+ the model's joint damping ``D v``): the
+    inverse dynamics of the model (eq. 4 of Wu & Lin), by Drake's recursive Newton–Euler
+    (``CalcInverseDynamics``) with the model's force elements as applied forces.
 
-    forces = MultibodyForces_[_scalar(plant)](plant)
+    ``forces`` is an optional ``MultibodyForces`` of ``plant`` to reuse (no allocation in
+    a control loop).
+    """
+    if forces is None:
+        from pydrake.multibody.tree import MultibodyForces_
+
+        forces = MultibodyForces_[_scalar(plant)](plant)
+    else:
+        forces.SetZero()
     plant.CalcForceElementsContribution(context, forces)
     return plant.CalcInverseDynamics(context, vdot_desired, forces)
 

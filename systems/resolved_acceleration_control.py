@@ -10,7 +10,9 @@ every sample the block evaluates, from its own *model* plant (not the simulated 
 3. the joint acceleration ``q̈*`` by RAC (eq. 6), DARAC (eq. 12) or DRRAC (eq. 23) with the
    damping schedule evaluated at ``σ_min(J)`` (eq. 26)  (:mod:`systems.resolved_acceleration`);
 4. the computed torque ``τ = M(q) q̈* + C(q, q̇) q̇ − τ_g(q)``  (eq. 4, Drake's sign
-   convention, :func:`systems.dynamics.computed_torque`).
+   convention; the model's force elements, gravity and joint damping, are compensated), by
+   recursive Newton–Euler (:func:`systems.dynamics.computed_torque`, with a reused
+   ``MultibodyForces``).
 
 Ports
     ``estimated_state`` (2n, ``[q; v]``); ``desired_pose`` (12): the desired pose as the
@@ -46,13 +48,20 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces_
+from pydrake.multibody.tree import ModelInstanceIndex, MultibodyForces_
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from systems.damping import GaussianShoulderDamping
-from systems.dynamics import model_for_scalar
-from systems.kinematics import ORIENTATION_ERRORS, TASK_ROWS, orientation_error, task_rows
+from systems.dynamics import computed_torque, model_for_scalar
+from systems.kinematics import (
+    ORIENTATION_ERRORS,
+    TASK_ROWS,
+    jacobian,
+    jdot_v,
+    orientation_error,
+    task_rows,
+)
 from systems.resolved_acceleration import (
     METHODS,
     commanded_task_acceleration,
@@ -202,7 +211,9 @@ def ResolvedAccelerationController_(T):
             one_of("orientation", orientation, ORIENTATION_ERRORS)
             if not isinstance(end_effector, str) or not model_plant.HasFrameNamed(end_effector):
                 frames = sorted({model_plant.get_frame(i).name()
-                                 for i in model_plant.GetFrameIndices()} - {""})
+                                 for k in range(model_plant.num_model_instances())
+                                 for i in model_plant.GetFrameIndices(ModelInstanceIndex(k))}
+                                - {""})
                 frames = [f for f in frames if not f.endswith(("_parent", "_child"))]
                 raise ValueError(
                     f"end_effector: unknown frame {end_effector!r} in the controller model; "
@@ -283,12 +294,8 @@ def ResolvedAccelerationController_(T):
                 e = np.concatenate([np.asarray(e_o), e_p])[self._rows_list]
             else:
                 e = e_p[[r - 3 for r in self._rows]]
-            world = plant.world_frame()
-            J = plant.CalcJacobianSpatialVelocity(
-                pc, JacobianWrtVariable.kV, frame, np.zeros(3), world, world)[self._rows_list]
-            bias = plant.CalcBiasSpatialAcceleration(
-                pc, JacobianWrtVariable.kV, frame, np.zeros(3), world, world)
-            jdv = np.asarray(bias.get_coeffs())[self._rows_list]
+            J = jacobian(plant, pc, frame, self._rows)
+            jdv = jdot_v(plant, pc, frame, self._rows)
             v = J @ qdot
             a_star = commanded_task_acceleration(
                 e, v, jdv, self._kp, self._kd,
@@ -306,10 +313,7 @@ def ResolvedAccelerationController_(T):
                 sigma_min, rho = float(np.linalg.svd(Jv, compute_uv=False)[-1]), 0.0
             # Computed torque (eq. 4): τ = M q̈* + C q̇ − τ_g by recursive Newton–Euler, with
             # the force elements (gravity) of the model as the applied forces.
-            forces = self._forces
-            forces.SetZero()
-            plant.CalcForceElementsContribution(pc, forces)
-            tau = plant.CalcInverseDynamics(pc, qdd, forces)
+            tau = computed_torque(plant, pc, qdd, self._forces)
             if T is float:
                 return np.concatenate([tau, qdd, [sigma_min, rho], p])
             return np.concatenate([tau, qdd, [T(sigma_min), T(rho)], p])

@@ -2,8 +2,8 @@
 
 A scenario gives the robot and its end-effector frame, a ``!ResolvedAcceleration``
 controller, the initial joints and a task-space step command (``command.position`` in m
-and, for tasks with angular rows, ``command.rpy`` in degrees; without ``rpy`` the desired
-rotation is the identity).
+and, for tasks with angular rows, ``command.rpy`` in degrees (empty = identity);
+without either the desired rotation is the identity).
 
 Metrics
     ``final_position_error_m`` (end-effector to target, from the plant's own forward
@@ -64,8 +64,7 @@ def target_pose(scenario) -> RigidTransform:
     if cmd.q or cmd.configuration:
         raise ScenarioError("command: a resolved-acceleration scenario takes 'position' "
                             "(and 'rpy'), not a joint target")
-    R = RotationMatrix(RollPitchYaw(np.deg2rad(cmd.rpy))) if cmd.rpy is not None \
-        else RotationMatrix()
+    R = RotationMatrix(RollPitchYaw(np.deg2rad(cmd.rpy))) if cmd.rpy else RotationMatrix()
     return RigidTransform(R, np.asarray(cmd.position, float))
 
 

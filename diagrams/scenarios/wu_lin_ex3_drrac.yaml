@@ -2,8 +2,7 @@
 # ready-pose wrist centre (-0.0203, 0.1501, 0.8649) with R = I (rpy 0): at the target
 # q5 = 0 (joints 4 and 6 aligned).  Start joints 1-3 as in example 1 (numerical IK
 # refinement of (-21.27, -82.41, 54.18) deg), joints 4-6 = (0, 28.2, 21.3) deg.
-# The desired rotation R = I is given by omitting command.rpy (the resolved-acceleration
-# family's default; an explicit `rpy: [0, 0, 0]` currently fails to load, see report).
+# The desired rotation R = I: command.rpy = (0, 0, 0).
 name: wu_lin_ex3_drrac
 description: "PUMA 560, DRRAC, example 3: wrist singularity at the target (q5 = 0)"
 source: resolved_acceleration
@@ -25,4 +24,5 @@ initial:
   unit: deg
 command:
   position: [-0.0203, 0.1501, 0.8649]
+  rpy: [0, 0, 0]
 duration: 4.0

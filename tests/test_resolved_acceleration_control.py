@@ -1,0 +1,206 @@
+"""The resolved-acceleration controller block and the Wu & Lin (1996) PUMA examples.
+
+The example assertions run the shipped scenarios (``diagrams/scenarios/wu_lin_*.yaml``)
+at their full duration; each takes well under 2 s.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from diagrams.analysis import linearize
+from diagrams.builders import build_resolved_acceleration_loop
+from diagrams.robots import RobotSource, make_controller_model
+from diagrams.runner import execute
+from diagrams.scenario import ScenarioError, load_scenario, parse_scenario
+from systems.resolved_acceleration_control import (
+    ResolvedAccelerationController,
+    solve_generic,
+)
+
+PUMA = RobotSource(name="puma560")
+
+
+@pytest.fixture(scope="module")
+def runs():
+    cache = {}
+
+    def get(name):
+        if name not in cache:
+            built, result, metrics = execute(load_scenario(name))
+            assert result.status == "ok", (name, result.status)
+            cache[name] = metrics
+        return cache[name]
+
+    return get
+
+
+# ------------------------------------------------------------------ paper's examples
+
+
+def test_example1_drrac_reaches_target_with_one_touch(runs):
+    m = runs("wu_lin_ex1_drrac")
+    assert m["final_position_error_m"] < 1e-3
+    assert m["boundary_touches"] <= 1
+
+
+def test_example1_darac_touches_repeatedly(runs):
+    m = runs("wu_lin_ex1_darac")
+    assert m["boundary_touches"] >= 2
+
+
+def test_example2_drrac_stops_at_nearest_boundary_point(runs):
+    m = runs("wu_lin_ex2_drrac")
+    np.testing.assert_allclose(m["nearest_reachable_point_m"], [-0.10614, 0.10614, 0.8],
+                               atol=1e-4)
+    assert m["final_boundary_error_m"] < 2e-3
+    assert m["residual_joint_speed"] < 1e-3
+
+
+def test_example2_darac_keeps_moving(runs):
+    dr, da = runs("wu_lin_ex2_drrac"), runs("wu_lin_ex2_darac")
+    assert (da["residual_joint_speed"] >= 10 * dr["residual_joint_speed"]
+            or da["boundary_touches"] >= 2)
+
+
+def test_example3_darac_wrist_counter_rotates(runs):
+    dr, da = runs("wu_lin_ex3_drrac"), runs("wu_lin_ex3_darac")
+    assert abs(da["q4_q6_counter_rotation"]) >= 10 * abs(dr["q4_q6_counter_rotation"])
+    assert abs(da["q4_q6_counter_rotation"]) > 0.05
+
+
+def test_claims_rows_hold(runs):
+    from diagrams.experiments import resolved_acceleration as fam
+    from diagrams.runner import RunOutcome
+
+    outcomes = {}
+    for i in (1, 2, 3):
+        for method in ("darac", "drrac"):
+            name = f"wu_lin_ex{i}_{method}"
+            outcomes[name] = RunOutcome(name, "resolved_acceleration", "ok", 0.0, 0.0,
+                                        runs(name), [])
+    rows = fam.claims(outcomes)
+    assert len(rows) == 5
+    assert all(r["holds"] for r in rows), rows
+    assert fam.claims({}) == []
+
+
+# ------------------------------------------------------------------------- stability
+
+
+def _puma_rac_loop(q_star, task="full", orientation="angle_axis"):
+    model = make_controller_model(PUMA)
+    ctx = model.plant.CreateDefaultContext()
+    model.plant.SetPositions(ctx, q_star)
+    X_WD = model.plant.GetFrameByName("wrist_center").CalcPoseInWorld(ctx)
+    return build_resolved_acceleration_loop(
+        PUMA, "wrist_center", X_WD, q_star, method="rac", task=task, period=0.0,
+        orientation=orientation)
+
+
+def test_rac_continuous_loop_has_double_pole_at_minus_8():
+    # Non-singular: wrist centre well off the shoulder cylinder, elbow bent, q5 = 45°.
+    # The full 6-D task with the angle-axis error (de/dδ = I at zero error) makes the
+    # exactly linearised task error obey ë + 16 ė + 64 e = 0 in all six directions: with
+    # a square invertible J the 12 plant states map one-to-one to (e, ė), so all twelve
+    # eigenvalues are the defective double pole −8, i.e. (A + 8I)² = 0.
+    q_star = np.deg2rad([20.0, -60.0, 100.0, 10.0, 45.0, 30.0])
+    built = _puma_rac_loop(q_star)
+    lin = linearize(built.diagram, built.context(), method="autodiff")
+    assert lin.method == "autodiff"
+    A = lin.A
+    assert A.shape == (12, 12)
+    N = A + 8.0 * np.eye(12)
+    assert np.linalg.norm(N @ N) < 1e-8 * np.linalg.norm(A) ** 2
+    assert np.max(np.abs(lin.eigenvalues - (-8.0))) < 1e-3
+
+
+def test_generic_solve_matches_numpy():
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(6, 6))
+    b = rng.normal(size=6)
+    np.testing.assert_allclose(solve_generic(A, b).astype(float), np.linalg.solve(A, b),
+                               rtol=1e-10, atol=1e-12)
+    with pytest.raises(ValueError, match="singular"):
+        solve_generic(np.zeros((2, 2)), np.ones(2))
+
+
+def test_darac_to_autodiff_raises_clearly():
+    model = make_controller_model(PUMA)
+    block = ResolvedAccelerationController(model.plant, model.context, "wrist_center",
+                                           method="darac", period=0.0)
+    with pytest.raises(RuntimeError, match="float-only"):
+        block.ToAutoDiffXd()
+
+
+# --------------------------------------------------------------------- clear errors
+
+
+@pytest.fixture(scope="module")
+def puma_model():
+    return make_controller_model(PUMA)
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        (dict(K_P=-64.0), "K_P"),
+        (dict(K_D=[[1.0, 2.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]), "K_D"),
+        (dict(K_P=np.ones(4)), "K_P"),
+        (dict(K_D=np.eye(6)), "K_D"),
+        (dict(method="drrac", period=0.0), "period"),
+        (dict(method="drrac", period=-0.003), "period"),
+        (dict(method="dls"), "method"),
+        (dict(task="sideways"), "rows"),
+        (dict(end_effector="no_such_frame"), "end_effector"),
+    ],
+)
+def test_invalid_parameters_raise_naming_the_parameter(puma_model, kwargs, field):
+    kwargs = dict(kwargs)
+    ee = kwargs.pop("end_effector", "wrist_center")
+    with pytest.raises(ValueError, match=rf"^{field}:"):
+        ResolvedAccelerationController(puma_model.plant, puma_model.context, ee, **kwargs)
+
+
+BAD = """
+name: bad_drrac
+source: resolved_acceleration
+robot: {{name: puma560, end_effector: {ee}}}
+controller: !ResolvedAcceleration {{method: drrac, period: {period}}}
+initial: {{q: [-21.27, -82.41, 54.18, 0, 0, 0]}}
+command: {{position: [0.15, -0.15, 0.6]}}
+duration: 0.1
+"""
+
+
+def test_scenario_errors_name_the_field():
+    with pytest.raises(ScenarioError, match="controller.period"):
+        parse_scenario(BAD.format(ee="wrist_center", period=0.0), "bad")
+    s = parse_scenario(BAD.format(ee="nowhere", period=0.003), "bad")
+    with pytest.raises(ScenarioError, match="robot.end_effector"):
+        execute(s)
+
+
+def test_cli_exit_code_2_for_bad_scenario(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text(BAD.format(ee="wrist_center", period=0.0))
+    proc = subprocess.run([sys.executable, "-m", "diagrams", "run", str(path), "--out",
+                           str(tmp_path / "out")], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert "period" in proc.stderr
+
+
+# ------------------------------------------------------------------- other scenarios
+
+
+def test_planar_two_link_boundary():
+    _, _, dr = execute(load_scenario("planar_2link_boundary_drrac"))
+    _, _, da = execute(load_scenario("planar_2link_boundary_darac"))
+    assert dr["final_boundary_error_m"] < 2e-3
+    assert dr["residual_joint_speed"] < 1e-3
+    assert da["residual_joint_speed"] >= 10 * max(dr["residual_joint_speed"], 1e-6)
