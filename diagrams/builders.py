@@ -79,6 +79,37 @@ def check_state(name: str, value, plant) -> np.ndarray:
     return as_finite_vector(name, value, plant.num_positions() + plant.num_velocities())
 
 
+def close_loop(builder, plant, scene_graph, loaded, model, controller, desired, desired_port: str,
+               q0, v0, *, loggers=(), log_period: float = 0.0, meshcat=None,
+               name: str = "loop", parts=None) -> Built:
+    """Wire ``plant → controller → plant`` with a ``desired`` source, add loggers, build.
+
+    The controller must have an ``estimated_state`` input, an input ``desired_port`` fed
+    by ``desired`` and a ``generalized_force`` output. Loggers: ``state`` (plant
+    ``[q; v]``), ``torque`` and each controller output named in ``loggers``.
+    """
+    controller.set_name("controller")
+    builder.Connect(plant.get_state_output_port(), controller.GetInputPort("estimated_state"))
+    builder.Connect(desired.get_output_port(), controller.GetInputPort(desired_port))
+    builder.Connect(controller.GetOutputPort("generalized_force"),
+                    plant.get_applied_generalized_force_input_port())
+    add_logger(builder, plant.get_state_output_port(), "state", log_period)
+    add_logger(builder, controller.GetOutputPort("generalized_force"), "torque", log_period)
+    for port in loggers:
+        add_logger(builder, controller.GetOutputPort(port), port, log_period)
+    if meshcat is not None:
+        add_meshcat_visualizer(builder, scene_graph, meshcat)
+    diagram = builder.Build()
+    diagram.set_name(name)
+    v0 = np.zeros(plant.num_velocities()) if v0 is None else v0
+    x0 = check_state("initial", np.concatenate([np.asarray(q0, float), np.asarray(v0, float)]),
+                     plant)
+    all_parts = {"scene_graph": scene_graph, "desired": desired}
+    all_parts.update(parts or {})
+    return Built(diagram=diagram, plant=plant, robot=loaded, controller=controller, model=model,
+                 x0=x0, parts=all_parts)
+
+
 def build_joint_pd_loop(
     robot: RobotSource,
     K_P,
@@ -101,30 +132,16 @@ def build_joint_pd_loop(
     builder = DiagramBuilder()
     plant, scene_graph, loaded = add_robot_plant(builder, robot, gravity)
     model = make_controller_model(robot, perturbation, gravity=gravity)
-    nq, nv = plant.num_positions(), plant.num_velocities()
+    nv = plant.num_velocities()
     controller = builder.AddSystem(
         PdGravityController(model.plant, model.context, K_P, K_D, period, gravity_compensation)
     )
-    controller.set_name("controller")
     x_desired = np.concatenate([np.asarray(q_desired, float), np.zeros(nv)])
     x_desired = check_state("command.q", x_desired, plant)
     desired = add_constant(builder, x_desired, "desired_state")
-    builder.Connect(plant.get_state_output_port(), controller.GetInputPort("estimated_state"))
-    builder.Connect(desired.get_output_port(), controller.GetInputPort("desired_state"))
-    builder.Connect(controller.GetOutputPort("generalized_force"),
-                    plant.get_applied_generalized_force_input_port())
-    add_logger(builder, plant.get_state_output_port(), "state", log_period)
-    add_logger(builder, controller.GetOutputPort("generalized_force"), "torque", log_period)
-    if meshcat is not None:
-        add_meshcat_visualizer(builder, scene_graph, meshcat)
-    diagram = builder.Build()
-    diagram.set_name("joint_pd_loop")
-    v0 = np.zeros(nv) if v0 is None else v0
-    x0 = check_state("initial", np.concatenate([np.asarray(q0, float), np.asarray(v0, float)]),
-                     plant)
-    del nq
-    return Built(diagram=diagram, plant=plant, robot=loaded, controller=controller, model=model,
-                 x0=x0, parts={"scene_graph": scene_graph, "desired": desired})
+    return close_loop(builder, plant, scene_graph, loaded, model, controller, desired,
+                      "desired_state", q0, v0, log_period=log_period, meshcat=meshcat,
+                      name="joint_pd_loop")
 
 
 def build_resolved_acceleration_loop(
@@ -163,29 +180,14 @@ def build_resolved_acceleration_loop(
     plant, scene_graph, loaded = add_robot_plant(builder, robot, gravity)
     model = make_controller_model(robot, perturbation, end_effector=end_effector,
                                   gravity=gravity)
-    nv = plant.num_velocities()
     controller = builder.AddSystem(
         ResolvedAccelerationController(
             model.plant, model.context, end_effector, method=method, task=task, K_P=K_P,
             K_D=K_D, period=period, damping=damping, orientation=orientation,
         )
     )
-    controller.set_name("controller")
     desired = add_constant(builder, pose_vector(X_WD), "desired_pose")
-    builder.Connect(plant.get_state_output_port(), controller.GetInputPort("estimated_state"))
-    builder.Connect(desired.get_output_port(), controller.GetInputPort("desired_pose"))
-    builder.Connect(controller.GetOutputPort("generalized_force"),
-                    plant.get_applied_generalized_force_input_port())
-    add_logger(builder, plant.get_state_output_port(), "state", log_period)
-    add_logger(builder, controller.GetOutputPort("generalized_force"), "torque", log_period)
-    for name in ("qdd_star", "sigma_min", "rho", "p_WE"):
-        add_logger(builder, controller.GetOutputPort(name), name, log_period)
-    if meshcat is not None:
-        add_meshcat_visualizer(builder, scene_graph, meshcat)
-    diagram = builder.Build()
-    diagram.set_name("resolved_acceleration_loop")
-    v0 = np.zeros(nv) if v0 is None else v0
-    x0 = check_state("initial", np.concatenate([np.asarray(q0, float), np.asarray(v0, float)]),
-                     plant)
-    return Built(diagram=diagram, plant=plant, robot=loaded, controller=controller, model=model,
-                 x0=x0, parts={"scene_graph": scene_graph, "desired": desired, "X_WD": X_WD})
+    return close_loop(builder, plant, scene_graph, loaded, model, controller, desired,
+                      "desired_pose", q0, v0, loggers=("qdd_star", "sigma_min", "rho", "p_WE"),
+                      log_period=log_period, meshcat=meshcat, name="resolved_acceleration_loop",
+                      parts={"X_WD": X_WD})

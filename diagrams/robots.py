@@ -200,15 +200,34 @@ class RobotSource:
         return path.resolve(), None
 
 
-class _DrakeLogCapture(logging.Handler):
-    """Collects Drake's parser warnings so they can be promoted to errors."""
+class _DrakeLogCapture(logging.Filter):
+    """Takes Drake's parser warnings off the log while a file is parsed.
+
+    They are promoted to errors (invalid inertia) or summarised in one Python warning
+    (unsupported elements of a published file), instead of one stderr line each.
+    """
 
     def __init__(self):
-        super().__init__(level=logging.WARNING)
+        super().__init__()
         self.messages: List[str] = []
 
-    def emit(self, record):
-        self.messages.append(record.getMessage())
+    def filter(self, record):
+        if record.levelno >= logging.WARNING:
+            self.messages.append(record.getMessage())
+            return False
+        return True
+
+
+def _summarise_parser_warnings(messages: List[str], path: Path) -> None:
+    if not messages:
+        return
+    kinds: Dict[str, int] = {}
+    for message in messages:
+        text = message.split("warning:", 1)[-1].strip()
+        kinds[text] = kinds.get(text, 0) + 1
+    what = "; ".join(f"{n} x {text}" for text, n in kinds.items())
+    warnings.warn(f"{path.name}: Drake ignored {len(messages)} unsupported element(s): {what}",
+                  RuntimeWarning, stacklevel=3)
 
 
 _INERTIA_WARNING = re.compile(r"inertia|physically valid|triangle inequality", re.IGNORECASE)
@@ -296,7 +315,7 @@ def add_robot(plant: MultibodyPlant, source: RobotSource) -> "LoadedRobot":
     processed = _strip_unusable_collisions(text, path) if uses_geometry else text
     capture = _DrakeLogCapture()
     drake_logger = logging.getLogger("drake")
-    drake_logger.addHandler(capture)
+    drake_logger.addFilter(capture)
     try:
         if processed is text:
             models = parser.AddModels(str(path))
@@ -307,12 +326,13 @@ def add_robot(plant: MultibodyPlant, source: RobotSource) -> "LoadedRobot":
     except RuntimeError as exc:
         raise RobotModelError(f"{path}: {exc}") from None
     finally:
-        drake_logger.removeHandler(capture)
+        drake_logger.removeFilter(capture)
     bad_inertia = [m for m in capture.messages if _INERTIA_WARNING.search(m)]
     if bad_inertia:
         raise RobotModelError(f"{path}: invalid inertia: {bad_inertia[0]}")
     if not models:
         raise RobotModelError(f"{path}: the file defines no model")
+    _summarise_parser_warnings(capture.messages, path)
     model = models[0]
     _check_inertias(plant, model, path)
     weld = source.weld_frame or (info.weld_frame if info else "")

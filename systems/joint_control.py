@@ -9,7 +9,6 @@ With an exact model the closed loop linearised at ``q = q_d`` is
 
 from __future__ import annotations
 
-import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem

@@ -56,7 +56,6 @@ from systems.damping import GaussianShoulderDamping
 from systems.dynamics import computed_torque, model_for_scalar
 from systems.kinematics import (
     ORIENTATION_ERRORS,
-    TASK_ROWS,
     jacobian,
     jdot_v,
     orientation_error,

@@ -1,7 +1,6 @@
 """The robot loader: named robots, published URDFs, controller models, errors."""
 
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -1,6 +1,5 @@
 """Every notebook executes without errors (short durations under MANIPULATOR_DIAGRAMS_TEST)."""
 
-import os
 from pathlib import Path
 
 import pytest
