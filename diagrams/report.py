@@ -28,7 +28,8 @@ def claims(outcomes) -> List[dict]:
 def summary(outcomes) -> dict:
     rows = claims(outcomes)
     return {
-        "scenarios": [dict(o.record(), source=o.source, figures=o.figures) for o in outcomes],
+        "scenarios": [dict(o.record(), source=o.source, figures=o.figures,
+                           animation=o.animation) for o in outcomes],
         "claims": rows,
         "failed": [o.scenario for o in outcomes if o.status != "ok"],
         "claims_failing": [r["claim"] for r in rows if not r["holds"]],
@@ -84,6 +85,9 @@ def render(outcomes, rows) -> str:
                 for k, v in o.metrics.items():
                     parts.append(f"<tr><td>{html.escape(k)}</td><td>{_fmt(v)}</td></tr>")
                 parts.append("</table>")
+            if o.animation:
+                href = html.escape(f"{o.scenario}/{o.animation}")
+                parts.append(f"<p><a href='{href}'>3-D animation (Meshcat)</a></p>")
             for fig in o.figures:
                 src = html.escape(f"{o.scenario}/{fig}")
                 parts.append(f"<img src='{src}' alt='{src}'>")

@@ -35,6 +35,7 @@ class RunOutcome:
     metrics: Dict[str, object]
     figures: List[str]
     description: str = ""
+    animation: str = ""
 
     def record(self) -> dict:
         out = {"scenario": self.scenario, "status": self.status,
@@ -67,6 +68,7 @@ def write_json(path: Path, data) -> None:
     with os.fdopen(fd, "w", encoding="utf-8") as f:
         json.dump(_jsonable(data), f, indent=2)
         f.write("\n")
+    os.chmod(tmp, 0o644)
     os.replace(tmp, path)
 
 
@@ -76,11 +78,15 @@ def write_text(path: Path, text: str) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     with os.fdopen(fd, "w", encoding="utf-8") as f:
         f.write(text)
+    os.chmod(tmp, 0o644)
     os.replace(tmp, path)
 
 
 def _publish_dir(tmp: Path, final: Path) -> None:
     """Move a finished temporary folder into place, replacing an older result."""
+    os.chmod(tmp, 0o755)  # mkdtemp makes it owner-only; results are for everyone to read
+    for item in tmp.iterdir():
+        os.chmod(item, 0o644)
     if final.exists():
         trash = final.with_name(f".{final.name}.old-{os.getpid()}-{time.monotonic_ns()}")
         os.replace(final, trash)
@@ -107,8 +113,12 @@ def execute(scenario: Scenario, meshcat=None):
 
 
 def run_scenario(scenario: Scenario, out_dir: Optional[Path] = None,
-                 figures: bool = True) -> RunOutcome:
-    """Run one scenario; with ``out_dir``, write ``out_dir/<name>/`` atomically."""
+                 figures: bool = True, animate: bool = False) -> RunOutcome:
+    """Run one scenario; with ``out_dir``, write ``out_dir/<name>/`` atomically.
+
+    ``animate``: also record a Meshcat animation (``animation.html``, self-contained) for a
+    spatial robot; the metrics always come from the run without a visualizer.
+    """
     start = time.perf_counter()
     built, result, metrics = execute(scenario)
     fig_names: List[str] = []
@@ -122,7 +132,15 @@ def run_scenario(scenario: Scenario, out_dir: Optional[Path] = None,
                 for name, fig in family(scenario).figures(scenario, built, result).items():
                     fig.savefig(tmp / f"{name}.png")
                     fig_names.append(f"{name}.png")
+            animation = ""
+            if animate and result.ok:
+                from diagrams.animation import record_animation, spatial
+
+                if spatial(scenario):
+                    record_animation(scenario, tmp / "animation.html")
+                    animation = "animation.html"
             outcome = _outcome(scenario, result, metrics, fig_names, start)
+            outcome.animation = animation
             write_json(tmp / "metrics.json", outcome.record())
             _publish_dir(tmp, out_dir / scenario.name)
         except BaseException:
@@ -152,7 +170,7 @@ def _write_failed(out_dir: Path, outcome: RunOutcome) -> None:
 
 
 def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] = None,
-              progress=None) -> List[RunOutcome]:
+              progress=None, animate: bool = True) -> List[RunOutcome]:
     """Run every shipped scenario (or those whose name contains ``only``).
 
     A scenario that fails to load or run is reported as failed; the others still run.
@@ -169,7 +187,7 @@ def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] 
         start = time.perf_counter()
         try:
             scenario = load_scenario(str(path))
-            outcome = run_scenario(scenario, out_dir)
+            outcome = run_scenario(scenario, out_dir, animate=animate)
         except (ScenarioError, ValueError, RuntimeError) as exc:
             outcome = failed_outcome(name, str(exc).splitlines()[0])
             outcome.wall_time_s = time.perf_counter() - start

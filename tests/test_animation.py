@@ -1,0 +1,57 @@
+"""The Meshcat animation export: one self-contained HTML page per spatial scenario."""
+
+import re
+
+import pytest
+
+from diagrams.animation import embedded_commands, record_animation, spatial
+from diagrams.runner import execute
+from diagrams.scenario import load_scenario
+
+
+@pytest.fixture(scope="module")
+def puma_page(tmp_path_factory):
+    path = tmp_path_factory.mktemp("animation") / "puma" / "animation.html"
+    assert record_animation(load_scenario("puma_pd_gravity"), path) == path
+    return path
+
+
+def test_spatial():
+    assert spatial(load_scenario("puma_pd_gravity"))
+    assert spatial(load_scenario("xarm7_drrac_pose"))
+    assert not spatial(load_scenario("planar_2link_boundary_darac"))
+
+
+def test_page_holds_robot_and_recording(puma_page):
+    page = puma_page.read_text(encoding="utf-8")
+    assert puma_page.stat().st_size > 10_000
+    commands = embedded_commands(page)
+    assert any(b"set_object" in c and b"/drake/visualizer/puma560/" in c for c in commands)
+    animations = [c for c in commands if b"set_animation" in c]
+    assert len(animations) == 1
+    assert b"/drake/visualizer/puma560/" in animations[0]
+    # No temporary file left behind.
+    assert [p.name for p in puma_page.parent.iterdir()] == ["animation.html"]
+
+
+def test_page_is_self_contained(puma_page):
+    page = puma_page.read_text(encoding="utf-8")
+    assert not re.search(r"<script[^>]*\bsrc\s*=", page, re.I)
+    assert not re.search(r"<link[^>]*\bhref\s*=\s*[\"']?https?:", page, re.I)
+
+
+def test_scene_is_cleared_between_recordings(puma_page, tmp_path):
+    again = record_animation(load_scenario("puma_pd_gravity"), tmp_path / "again.html")
+    first = embedded_commands(puma_page.read_text(encoding="utf-8"))
+    second = embedded_commands(again.read_text(encoding="utf-8"))
+    count = lambda cs: sum(b"set_object" in c for c in cs)  # noqa: E731
+    assert count(second) == count(first)
+    assert sum(b"set_animation" in c for c in second) == 1
+
+
+def test_no_visualizer_unless_asked():
+    from pydrake.geometry import MeshcatVisualizer
+
+    built, result, _ = execute(load_scenario("puma_pd_gravity"))
+    assert result.ok
+    assert not any(isinstance(s, MeshcatVisualizer) for s in built.diagram.GetSystems())

@@ -1,0 +1,344 @@
+"""The HTML outputs in a real browser: headless Chromium, driven over the DevTools protocol.
+
+Runs a one-scenario report (``reproduce(only="puma_pd_gravity")``) and its 3-D animation,
+serves them from a loopback HTTP server and checks, in Chromium: no console errors or
+uncaught exceptions, every ``<img>`` of ``index.html`` decoded (``naturalWidth > 0``), and
+the animation's WebGL canvas drew the robot (a screenshot of the canvas that is not blank
+and that changes where the robot is hidden).
+
+Chromium is driven through ``--remote-debugging-pipe`` (DevTools protocol messages on file
+descriptors 3 and 4, NUL-separated JSON): no websocket client and no browser download, only
+the system ``chromium`` (Debian: ``apt-get install chromium``). Skipped when it is absent.
+"""
+
+from __future__ import annotations
+
+import base64
+import fcntl
+import functools
+import http.server
+import io
+import json
+import os
+import select
+import shutil
+import subprocess
+import tempfile
+import threading
+import time
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.browser
+
+SCENARIO = "puma_pd_gravity"
+
+
+def _chromium():
+    for candidate in (shutil.which("chromium"), shutil.which("chromium-browser"),
+                      "/usr/bin/chromium"):
+        if candidate and os.access(candidate, os.X_OK):
+            return candidate
+    return None
+
+
+CHROMIUM = _chromium()
+
+#: Launch flags. The last two ask for WebGL without a GPU (SwiftShader through ANGLE);
+#: Chromium 156 still falls back to it by itself, but logs that the automatic fallback is
+#: deprecated in favour of the explicit ``--enable-unsafe-swiftshader`` opt-in.
+FLAGS = [
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--disable-extensions", "--disable-default-apps", "--mute-audio",
+    "--window-size=1280,900",
+    "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+]
+
+
+class DevToolsError(RuntimeError):
+    pass
+
+
+class Chromium:
+    """Headless Chromium with the DevTools protocol on a pipe (fd 3: commands, fd 4: replies)."""
+
+    def __init__(self, executable: str, timeout: float = 30.0):
+        self.timeout = timeout
+        self.profile = tempfile.mkdtemp(prefix="chromium-profile-")
+        cmd_r, self._cmd_w = os.pipe()
+        self._out_r, out_w = os.pipe()
+        # In the child, the protocol's ends must be exactly fds 3 and 4: copies above 9
+        # (close-on-exec) are moved there just before exec; every other fd of ours is
+        # close-on-exec already (PEP 446).
+        child_in = fcntl.fcntl(cmd_r, fcntl.F_DUPFD_CLOEXEC, 10)
+        child_out = fcntl.fcntl(out_w, fcntl.F_DUPFD_CLOEXEC, 10)
+
+        def _fds():
+            os.dup2(child_in, 3)
+            os.dup2(child_out, 4)
+
+        self._log = tempfile.TemporaryFile()
+        self.proc = subprocess.Popen(
+            [executable, *FLAGS, f"--user-data-dir={self.profile}", "--remote-debugging-pipe",
+             "about:blank"],
+            stdin=subprocess.DEVNULL, stdout=self._log, stderr=subprocess.STDOUT,
+            close_fds=False, preexec_fn=_fds,
+        )
+        for fd in (cmd_r, out_w, child_in, child_out):
+            os.close(fd)
+        self._buffer = b""
+        self._next_id = 0
+        self.events = []
+
+    # -- protocol ----------------------------------------------------------------------
+    def _read_message(self, deadline: float) -> dict:
+        while b"\0" not in self._buffer:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise DevToolsError("timed out waiting for Chromium")
+            ready, _, _ = select.select([self._out_r], [], [], left)
+            if ready:
+                chunk = os.read(self._out_r, 1 << 20)
+                if not chunk:
+                    raise DevToolsError(f"Chromium closed the pipe:\n{self.output()[-2000:]}")
+                self._buffer += chunk
+        raw, self._buffer = self._buffer.split(b"\0", 1)
+        return json.loads(raw)
+
+    def send(self, method: str, params=None, session=None, timeout=None) -> dict:
+        self._next_id += 1
+        message = {"id": self._next_id, "method": method, "params": params or {}}
+        if session:
+            message["sessionId"] = session
+        data = json.dumps(message).encode() + b"\0"
+        while data:
+            data = data[os.write(self._cmd_w, data):]
+        deadline = time.monotonic() + (timeout or self.timeout)
+        while True:
+            reply = self._read_message(deadline)
+            if reply.get("id") == self._next_id:
+                if "error" in reply:
+                    raise DevToolsError(f"{method}: {reply['error']}")
+                return reply.get("result", {})
+            if "method" in reply:
+                self.events.append(reply)
+
+    def wait_for(self, method: str, session=None, timeout=None) -> dict:
+        deadline = time.monotonic() + (timeout or self.timeout)
+        for event in self.events:
+            if event["method"] == method and event.get("sessionId") == session:
+                return event
+        while True:
+            event = self._read_message(deadline)
+            if "method" in event:
+                self.events.append(event)
+                if event["method"] == method and event.get("sessionId") == session:
+                    return event
+
+    def pump(self, seconds: float) -> None:
+        """Collect events for ``seconds`` (lets the page run: animation frames, fetches)."""
+        deadline = time.monotonic() + seconds
+        try:
+            while True:
+                event = self._read_message(deadline)
+                if "method" in event:
+                    self.events.append(event)
+        except DevToolsError as exc:
+            if "timed out" not in str(exc):
+                raise
+
+    # -- pages -------------------------------------------------------------------------
+    def open(self, url: str) -> str:
+        """A new tab on ``url``, loaded; returns its session id."""
+        target = self.send("Target.createTarget", {"url": "about:blank"})["targetId"]
+        session = self.send("Target.attachToTarget",
+                            {"targetId": target, "flatten": True})["sessionId"]
+        for domain in ("Page.enable", "Runtime.enable", "Log.enable", "Network.enable"):
+            self.send(domain, session=session)
+        self.send("Emulation.setDeviceMetricsOverride",
+                  {"width": 1280, "height": 900, "deviceScaleFactor": 1, "mobile": False},
+                  session=session)
+        reply = self.send("Page.navigate", {"url": url}, session=session)
+        if reply.get("errorText"):
+            raise DevToolsError(f"navigate {url}: {reply['errorText']}")
+        self.wait_for("Page.loadEventFired", session=session)
+        return session
+
+    def evaluate(self, session: str, expression: str):
+        reply = self.send("Runtime.evaluate",
+                          {"expression": expression, "returnByValue": True,
+                           "awaitPromise": True}, session=session)
+        if "exceptionDetails" in reply:
+            raise DevToolsError(f"{expression}: {reply['exceptionDetails']}")
+        return reply["result"].get("value")
+
+    def screenshot(self, session: str, clip=None) -> np.ndarray:
+        """The page (or ``clip`` = {x, y, width, height}) as an RGB(A) float array."""
+        import matplotlib.image
+
+        params = {"format": "png"}
+        if clip:
+            params["clip"] = dict(clip, scale=1)
+        data = base64.b64decode(self.send("Page.captureScreenshot", params,
+                                          session=session)["data"])
+        return matplotlib.image.imread(io.BytesIO(data), format="png")
+
+    def errors(self, session: str):
+        """Console errors, uncaught exceptions and failed loads reported for ``session``."""
+        found = []
+        for event in self.events:
+            if event.get("sessionId") != session:
+                continue
+            method, params = event["method"], event.get("params", {})
+            if method == "Runtime.consoleAPICalled" and params.get("type") in ("error", "assert"):
+                found.append("console: " + " ".join(
+                    str(a.get("value", a.get("description", ""))) for a in params.get("args", [])))
+            elif method == "Runtime.exceptionThrown":
+                details = params.get("exceptionDetails", {})
+                found.append("exception: " + str(details.get("exception", {}).get(
+                    "description", details.get("text"))))
+            elif method == "Log.entryAdded" and params.get("entry", {}).get("level") == "error":
+                entry = params["entry"]
+                found.append(f"log: {entry.get('text')} {entry.get('url', '')}".strip())
+        return found
+
+    def requests(self, session: str):
+        """Every URL the page requested (documents, images, scripts, fetches)."""
+        return [e["params"]["request"]["url"] for e in self.events
+                if e.get("sessionId") == session and e["method"] == "Network.requestWillBeSent"]
+
+    def output(self) -> str:
+        self._log.seek(0)
+        return self._log.read().decode("utf-8", "replace")
+
+    def close(self) -> None:
+        try:
+            self.send("Browser.close", timeout=5)
+        except (DevToolsError, OSError):
+            pass
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait(timeout=10)
+        for fd in (self._cmd_w, self._out_r):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        self._log.close()
+        shutil.rmtree(self.profile, ignore_errors=True)
+
+
+class _QuietHandler(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, *args):
+        pass
+
+    def do_GET(self):
+        if self.path == "/favicon.ico":  # not part of the report: no 404 in the console
+            self.send_response(204)
+            self.end_headers()
+            return
+        super().do_GET()
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    """The report and the animation, written once and served on 127.0.0.1."""
+    from diagrams.runner import reproduce
+
+    if CHROMIUM is None:
+        pytest.skip("headless Chromium not installed (apt-get install chromium)")
+    out = tmp_path_factory.mktemp("report")
+    outcomes = reproduce(out, only=SCENARIO)
+    assert [o.status for o in outcomes] == ["ok"]
+    # reproduce records the animation of a spatial scenario and links it from the report
+    assert outcomes[0].animation == "animation.html"
+    assert f"{SCENARIO}/animation.html" in (out / "index.html").read_text()
+    handler = functools.partial(_QuietHandler, directory=str(out))
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield out, f"http://127.0.0.1:{server.server_address[1]}"
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    if CHROMIUM is None:
+        pytest.skip("headless Chromium not installed (apt-get install chromium)")
+    chrome = Chromium(CHROMIUM)
+    try:
+        yield chrome
+    finally:
+        chrome.close()
+
+
+def test_report_figures_render(site, browser):
+    out, base = site
+    session = browser.open(f"{base}/index.html")
+    images = browser.evaluate(session, """
+        Promise.all(Array.from(document.images).map(img => img.decode().catch(() => null)))
+          .then(() => Array.from(document.images).map(
+              img => [img.getAttribute('src'), img.complete, img.naturalWidth]))
+    """)
+    assert images, "index.html has no <img>"
+    assert any(src.startswith(f"{SCENARIO}/") for src, _, _ in images), images
+    blank = [src for src, complete, width in images if not (complete and width > 0)]
+    assert not blank, f"figures that did not render: {blank}"
+    assert not browser.errors(session), browser.errors(session)
+    assert all(url.startswith(base) for url in browser.requests(session))
+
+
+def _offline(url: str, base: str) -> bool:
+    return url.startswith((base, "data:", "blob:"))
+
+
+def test_animation_canvas_renders(site, browser):
+    out, base = site
+    session = browser.open(f"{base}/{SCENARIO}/animation.html")
+    # Let the embedded commands (data: fetches) load the robot, and a few frames draw.
+    deadline = time.monotonic() + 20
+    while True:
+        loaded = browser.evaluate(session, """(() => {
+            const node = viewer.scene_tree.find(['drake', 'visualizer']);
+            let meshes = 0;
+            viewer.scene.traverse(o => { if (o.isMesh) meshes += 1; });
+            return {meshes: meshes, children: Object.keys(node.children).length,
+                    clips: viewer.animator.clips ? viewer.animator.clips.length : null};
+        })()""")
+        if loaded["meshes"] > 0 and loaded["children"] > 0 or time.monotonic() > deadline:
+            break
+        browser.pump(0.25)
+    assert loaded["children"] > 0 and loaded["meshes"] > 0, loaded
+    browser.pump(1.0)
+    webgl = browser.evaluate(session, """(() => {
+        const canvas = document.querySelector('#meshcat-pane canvas');
+        if (!canvas) return null;
+        const gl = viewer.renderer.getContext();
+        const r = canvas.getBoundingClientRect();
+        return {x: r.x, y: r.y, width: r.width, height: r.height,
+                lost: gl.isContextLost(),
+                renderer: gl.getParameter(gl.RENDERER)};
+    })()""")
+    assert webgl is not None, "no <canvas> in #meshcat-pane"
+    assert not webgl["lost"], webgl
+    assert webgl["width"] > 100 and webgl["height"] > 100, webgl
+    clip = {k: webgl[k] for k in ("x", "y", "width", "height")}
+    shown = browser.screenshot(session, clip)[..., :3]
+    assert shown.std() > 0.01, f"blank canvas (pixel std {shown.std():.4f})"
+    # Something was drawn besides the background: hide the robot, redraw, compare.
+    browser.evaluate(session, "viewer.set_property(['drake', 'visualizer'], 'visible', false)")
+    browser.pump(0.5)
+    hidden = browser.screenshot(session, clip)[..., :3]
+    changed = float(np.mean(np.abs(shown - hidden).max(axis=-1) > 0.1))
+    assert changed > 0.001, f"the robot is not visible on the canvas ({changed:.2%} pixels)"
+    assert not browser.errors(session), browser.errors(session)
+    # Self-contained: nothing requested beyond the page itself and its data:/blob: URLs.
+    external = [u for u in browser.requests(session) if not _offline(u, base)]
+    assert not external, external
