@@ -63,12 +63,14 @@ def render(outcomes, rows) -> str:
     ]
     for source, items in by_source.items():
         parts.append(f"<h2>{html.escape(SOURCES.get(source, source))}</h2>")
-        source_rows = [r for r in rows if r.get("source") == source]
+        source_rows = [r for r in rows if r.get("section") == source]
         if source_rows:
-            parts.append("<table><tr><th>claim</th><th>what we measured</th><th>holds?</th></tr>")
+            parts.append("<table><tr><th>claim</th><th>where</th><th>what we measured</th>"
+                         "<th>holds?</th></tr>")
             for r in source_rows:
                 cls = "ok" if r["holds"] else "bad"
                 parts.append(f"<tr><td>{html.escape(r['claim'])}</td>"
+                             f"<td>{html.escape(r.get('source', ''))}</td>"
                              f"<td>{html.escape(r['measured'])}</td>"
                              f"<td class='{cls}'>{'holds' if r['holds'] else 'does not hold'}"
                              "</td></tr>")

@@ -146,3 +146,21 @@ def test_reproduce_reports_a_broken_scenario_and_runs_the_others(tmp_path, capsy
     assert json.loads((out / "broken" / "metrics.json").read_text())["status"].startswith("failed")
     lines = capsys.readouterr().out.strip().splitlines()
     assert any(line.startswith("[") and "broken: failed" in line for line in lines)
+
+
+def test_report_shows_the_paper_claims_in_their_section(tmp_path):
+    from diagrams.report import write_report
+    from diagrams.runner import RunOutcome
+
+    def outcome(name, rate):
+        return RunOutcome(scenario=name, source="resolved_acceleration", status="ok",
+                          duration_s=4.0, wall_time_s=1.0, figures=[],
+                          metrics={"q4_q6_counter_rotation": rate})
+
+    # DARAC 0.2 rad/s vs DRRAC 0.05: only 4x, so the 10x claim must be reported as failing
+    write_report(tmp_path, [outcome("wu_lin_ex3_darac", 0.2), outcome("wu_lin_ex3_drrac", 0.05)])
+    page = (tmp_path / "index.html").read_text()
+    section = page.split("damped-rate resolved-acceleration")[1]
+    assert "joints 4 and 6 keep rotating" in section and "does not hold" in section
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert len(summary["claims"]) == 1 and summary["claims"][0]["holds"] is False

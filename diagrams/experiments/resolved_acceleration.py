@@ -240,55 +240,59 @@ def _metrics(outcomes, name):
 
 
 def claims(outcomes_by_name) -> list:
+    """Claim rows of Wu & Lin 1996 from the outcomes present (others are skipped)."""
     rows = []
-    src = "Wu & Lin 1996"
+
+    def row(reference, claim, measured, holds):
+        rows.append({"section": "resolved_acceleration", "source": f"Wu & Lin 1996, {reference}",
+            "claim": claim, "measured": measured, "holds": bool(holds)})
     dr1 = _metrics(outcomes_by_name, _EXAMPLES.format(1, "drrac"))
     da1 = _metrics(outcomes_by_name, _EXAMPLES.format(1, "darac"))
     if dr1:
         ok = dr1["final_position_error_m"] < 1e-3 and dr1["boundary_touches"] <= 1
-        rows.append({"source": f"{src}, ex. 1, Fig. 3(b)",
-                     "claim": "DRRAC touches the singular circle once, slides along it and "
-                              "reaches the target without fluctuation",
-                     "measured": f"{dr1['boundary_touches']} touch(es), final error "
-                                 f"{dr1['final_position_error_m'] * 1e3:.3g} mm",
-                     "holds": bool(ok)})
+        row("ex. 1, Fig. 3(b)",
+            "DRRAC touches the singular circle once, slides along it and "
+            "reaches the target without fluctuation",
+            f"{dr1['boundary_touches']} touch(es), final error "
+            f"{dr1['final_position_error_m'] * 1e3:.3g} mm",
+            ok)
     if da1:
         ok = da1["boundary_touches"] >= 2
-        rows.append({"source": f"{src}, ex. 1, Fig. 3(a)",
-                     "claim": "DARAC touches the singular circle several times (three in the "
-                              "paper) before reaching the target",
-                     "measured": f"{da1['boundary_touches']} touch(es), final error "
-                                 f"{da1['final_position_error_m'] * 1e3:.3g} mm",
-                     "holds": bool(ok)})
+        row("ex. 1, Fig. 3(a)",
+            "DARAC touches the singular circle several times (three in the "
+            "paper) before reaching the target",
+            f"{da1['boundary_touches']} touch(es), final error "
+            f"{da1['final_position_error_m'] * 1e3:.3g} mm",
+            ok)
     dr2 = _metrics(outcomes_by_name, _EXAMPLES.format(2, "drrac"))
     da2 = _metrics(outcomes_by_name, _EXAMPLES.format(2, "darac"))
     if dr2:
         ok = (dr2.get("final_boundary_error_m", np.inf) < 2e-3
               and dr2["residual_joint_speed"] < 1e-3)
-        rows.append({"source": f"{src}, ex. 2, Fig. 4(b)",
-                     "claim": "DRRAC stops at the boundary point nearest the target "
-                              "(≈ (−0.1061, 0.1061, 0.8)) with joint velocities decaying to 0",
-                     "measured": f"{dr2.get('final_boundary_error_m', float('nan')) * 1e3:.3g}"
-                                 f" mm from it, residual speed "
-                                 f"{dr2['residual_joint_speed']:.3g} rad/s",
-                     "holds": bool(ok)})
+        row("ex. 2, Fig. 4(b)",
+            "DRRAC stops at the boundary point nearest the target "
+            "(≈ (−0.1061, 0.1061, 0.8)) with joint velocities decaying to 0",
+            f"{dr2.get('final_boundary_error_m', float('nan')) * 1e3:.3g}"
+            f" mm from it, residual speed "
+            f"{dr2['residual_joint_speed']:.3g} rad/s",
+            ok)
     if da2:
         ref = dr2["residual_joint_speed"] if dr2 else None
         ok = da2["boundary_touches"] >= 2 or (
             ref is not None and da2["residual_joint_speed"] >= 10 * ref)
-        rows.append({"source": f"{src}, ex. 2, Fig. 4(a)",
-                     "claim": "DARAC fluctuates around the workspace boundary",
-                     "measured": f"{da2['boundary_touches']} touch(es), residual speed "
-                                 f"{da2['residual_joint_speed']:.3g} rad/s"
+        row("ex. 2, Fig. 4(a)",
+            "DARAC fluctuates around the workspace boundary",
+            f"{da2['boundary_touches']} touch(es), residual speed "
+            f"{da2['residual_joint_speed']:.3g} rad/s"
                                  + (f" (DRRAC {ref:.3g})" if ref is not None else ""),
-                     "holds": bool(ok)})
+            ok)
     dr3 = _metrics(outcomes_by_name, _EXAMPLES.format(3, "drrac"))
     da3 = _metrics(outcomes_by_name, _EXAMPLES.format(3, "darac"))
     if da3 and dr3:
         a, b = abs(da3["q4_q6_counter_rotation"]), abs(dr3["q4_q6_counter_rotation"])
-        rows.append({"source": f"{src}, ex. 3, Fig. 5",
-                     "claim": "at the wrist singularity (q5 → 0) joints 4 and 6 keep rotating "
-                              "in opposite directions under DARAC; under DRRAC both stop",
-                     "measured": f"counter-rotation DARAC {a:.3g} rad/s, DRRAC {b:.3g} rad/s",
-                     "holds": bool(a >= 10 * b and a > 0)})
+        row("ex. 3, Fig. 5",
+            "at the wrist singularity (q5 → 0) joints 4 and 6 keep rotating "
+            "in opposite directions under DARAC; under DRRAC both stop",
+            f"counter-rotation DARAC {a:.3g} rad/s, DRRAC {b:.3g} rad/s",
+            a >= 10 * b and a > 0)
     return rows
