@@ -28,11 +28,6 @@ def model_for_scalar(model_plant, model_context, T):
     return plant, context
 
 
-def set_state(plant, context, x) -> None:
-    """Write ``x = [q; v]`` into the plant's ``context`` (float or AutoDiffXd)."""
-    plant.SetPositionsAndVelocities(context, x)
-
-
 def manipulator_terms(plant, context) -> ManipulatorTerms:
     """``M``, ``C v`` and ``τ_g`` at the state held in ``context``."""
     return ManipulatorTerms(

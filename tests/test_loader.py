@@ -167,3 +167,17 @@ def test_puma_reflected_inertia_is_optional(puma):
     G = np.array([-62.6111, 107.815, -53.7063, 76.0364, 71.923, 76.686])
     np.testing.assert_allclose(np.diag(on - off), J_m * G**2, rtol=1e-9)
     np.testing.assert_allclose(on - off - np.diag(np.diag(on - off)), 0, atol=1e-12)
+
+
+def test_manipulator_terms_match_the_equations_of_motion(puma):
+    """M v̇ + C v = τ_g + τ: the terms reproduce the plant's own forward dynamics."""
+    from systems.dynamics import computed_torque, manipulator_terms
+
+    model = make_controller_model(puma)
+    plant, ctx = model.plant, model.context.Clone()
+    rng = np.random.default_rng(3)
+    plant.SetPositionsAndVelocities(ctx, rng.uniform(-1, 1, 12))
+    vdot = rng.uniform(-2, 2, 6)
+    terms = manipulator_terms(plant, ctx)
+    tau = computed_torque(plant, ctx, vdot)
+    np.testing.assert_allclose(terms.M @ vdot + terms.Cv - terms.tau_g, tau, atol=1e-9)
