@@ -79,6 +79,30 @@ def check_state(name: str, value, plant) -> np.ndarray:
     return as_finite_vector(name, value, plant.num_positions() + plant.num_velocities())
 
 
+@dc.dataclass
+class LoopStart:
+    """The first half of a closed loop: a builder holding the plant, and the controller's
+    model. A family makes one with :func:`begin_loop`, reads joint counts and named
+    configurations from ``plant``/``robot`` to size its targets, then hands it to a
+    ``build_*`` function, so the robot file is parsed once per plant."""
+
+    builder: object
+    plant: object
+    scene_graph: object
+    robot: LoadedRobot
+    model: ControllerModel
+
+
+def begin_loop(robot: RobotSource, perturbation: Optional[ModelPerturbation] = None,
+               gravity=(0.0, 0.0, -9.81), end_effector: str = "") -> LoopStart:
+    """A ``DiagramBuilder`` with the simulated plant, and the controller's model plant."""
+    builder = DiagramBuilder()
+    plant, scene_graph, loaded = add_robot_plant(builder, robot, gravity)
+    model = make_controller_model(robot, perturbation, end_effector=end_effector,
+                                  gravity=gravity)
+    return LoopStart(builder, plant, scene_graph, loaded, model)
+
+
 def close_loop(builder, plant, scene_graph, loaded, model, controller, desired, desired_port: str,
                q0, v0, *, loggers=(), log_period: float = 0.0, meshcat=None,
                name: str = "loop", parts=None) -> Built:
@@ -124,14 +148,15 @@ def build_joint_pd_loop(
     gravity_compensation: bool = True,
     log_period: float = 0.0,
     meshcat=None,
+    start: Optional[LoopStart] = None,
 ) -> Built:
     """Plant + joint PD with gravity compensation (:class:`PdGravityController`).
 
     Loggers: ``state`` (plant ``[q; v]``), ``torque`` (controller output).
     """
-    builder = DiagramBuilder()
-    plant, scene_graph, loaded = add_robot_plant(builder, robot, gravity)
-    model = make_controller_model(robot, perturbation, gravity=gravity)
+    start = start or begin_loop(robot, perturbation, gravity)
+    builder, plant, scene_graph, loaded, model = (
+        start.builder, start.plant, start.scene_graph, start.robot, start.model)
     nv = plant.num_velocities()
     controller = builder.AddSystem(
         PdGravityController(model.plant, model.context, K_P, K_D, period, gravity_compensation)
@@ -162,6 +187,7 @@ def build_resolved_acceleration_loop(
     gravity=(0.0, 0.0, -9.81),
     log_period: float = 0.0,
     meshcat=None,
+    start: Optional[LoopStart] = None,
 ) -> Built:
     """Plant + resolved-acceleration control (RAC/DARAC/DRRAC) to a constant pose ``X_WD``.
 
@@ -176,10 +202,9 @@ def build_resolved_acceleration_loop(
         pose_vector,
     )
 
-    builder = DiagramBuilder()
-    plant, scene_graph, loaded = add_robot_plant(builder, robot, gravity)
-    model = make_controller_model(robot, perturbation, end_effector=end_effector,
-                                  gravity=gravity)
+    start = start or begin_loop(robot, perturbation, gravity, end_effector)
+    builder, plant, scene_graph, loaded, model = (
+        start.builder, start.plant, start.scene_graph, start.robot, start.model)
     controller = builder.AddSystem(
         ResolvedAccelerationController(
             model.plant, model.context, end_effector, method=method, task=task, K_P=K_P,

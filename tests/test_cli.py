@@ -164,3 +164,18 @@ def test_report_shows_the_paper_claims_in_their_section(tmp_path):
     assert "joints 4 and 6 keep rotating" in section and "does not hold" in section
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert len(summary["claims"]) == 1 and summary["claims"][0]["holds"] is False
+
+
+def test_a_scenario_build_parses_the_robot_once_per_plant(monkeypatch):
+    """Simulated plant + controller model: two parses, no throw-away plant."""
+    import diagrams.robots as robots
+    from diagrams.experiments import family
+
+    calls = []
+    original = robots.add_robot
+    monkeypatch.setattr(robots, "add_robot", lambda *a, **k: calls.append(1) or original(*a, **k))
+    for name in ("puma_pd_gravity", "wu_lin_ex1_drrac"):
+        calls.clear()
+        scenario = load_scenario(name)
+        family(scenario).build(scenario)
+        assert len(calls) == 2, name

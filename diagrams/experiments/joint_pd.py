@@ -6,18 +6,16 @@ import numpy as np
 
 from diagrams import metrics as m
 from diagrams import plots
-from diagrams.builders import build_joint_pd_loop
+from diagrams.builders import begin_loop, build_joint_pd_loop
 from diagrams.experiments.common import end_effector, initial_state, joint_metrics, joint_target
-from diagrams.robots import add_robot_plant
 from diagrams.scenario import ScenarioError
-from pydrake.systems.framework import DiagramBuilder
 
 
 def build(scenario, meshcat=None):
     c = scenario.controller
     source = scenario.robot.source()
-    # A throw-away plant gives the joint counts and named configurations for the targets.
-    plant, _, robot = add_robot_plant(DiagramBuilder(), source, scenario.robot.gravity)
+    start = begin_loop(source, c.model, scenario.robot.gravity)
+    plant, robot = start.plant, start.robot
     x0 = initial_state(scenario, plant, robot)
     q_d = joint_target(scenario, plant, robot)
     nq = plant.num_positions()
@@ -36,7 +34,7 @@ def build(scenario, meshcat=None):
             source, gains["K_P"], gains["K_D"], q_d, x0[:nq], x0[nq:],
             period=c.period, perturbation=c.model, gravity=scenario.robot.gravity,
             gravity_compensation=c.gravity_compensation,
-            log_period=scenario.simulation.log_period, meshcat=meshcat,
+            log_period=scenario.simulation.log_period, meshcat=meshcat, start=start,
         )
     except ValueError as exc:
         raise ScenarioError(f"controller.{exc}" if str(exc).startswith("K_") else str(exc)) \

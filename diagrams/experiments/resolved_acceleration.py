@@ -25,13 +25,12 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
-from pydrake.systems.framework import DiagramBuilder
 
 from diagrams import metrics as m
 from diagrams import plots
-from diagrams.builders import build_resolved_acceleration_loop
+from diagrams.builders import begin_loop, build_resolved_acceleration_loop
 from diagrams.experiments.common import end_effector, initial_state, joint_metrics
-from diagrams.robots import RobotModelError, add_robot_plant
+from diagrams.robots import RobotModelError
 from diagrams.scenario import ScenarioError
 from systems.damping import ConstantDamping, GaussianShoulderDamping
 from systems.kinematics import task_rows
@@ -75,7 +74,9 @@ def _ee_name(scenario, robot) -> str:
 def build(scenario, meshcat=None):
     c = scenario.controller
     source = scenario.robot.source()
-    plant, _, robot = add_robot_plant(DiagramBuilder(), source, scenario.robot.gravity)
+    start = begin_loop(source, c.model, scenario.robot.gravity,
+                       scenario.robot.end_effector)
+    plant, robot = start.plant, start.robot
     x0 = initial_state(scenario, plant, robot)
     nq = plant.num_positions()
     ee = _ee_name(scenario, robot)
@@ -86,7 +87,7 @@ def build(scenario, meshcat=None):
             method=c.method, task=c.task, K_P=c.K_P, K_D=c.K_D, period=c.period,
             damping=damping_schedule(c), orientation=c.orientation_error,
             perturbation=c.model, gravity=scenario.robot.gravity,
-            log_period=scenario.simulation.log_period, meshcat=meshcat,
+            log_period=scenario.simulation.log_period, meshcat=meshcat, start=start,
         )
     except RobotModelError:
         raise
