@@ -73,9 +73,16 @@ def test_project_package_uri_resolves(tmp_path):
     path = write(tmp_path, text)
     # The URI resolves to the project folder; the mesh itself is missing, and the error
     # names the resolved path, which shows the package was found.
-    builder = DiagramBuilder()
-    with pytest.raises(RobotModelError, match=r"urdf/none\.obj|none\.obj"):
-        add_robot_plant(builder, RobotSource(file=str(path)))
+    from diagrams.robots import urdf_dir
+
+    resolved = str(urdf_dir() / "none.obj")
+    with pytest.raises(RobotModelError, match="resolved to") as info:
+        add_robot_plant(DiagramBuilder(), RobotSource(file=str(path)))
+    assert resolved in str(info.value) and "arm.urdf" in str(info.value)
+    # an unknown package is an error naming the file and the package
+    write(tmp_path, text.replace("manipulator_diagrams", "nopkg"), "other.urdf")
+    with pytest.raises(RobotModelError, match=r"other\.urdf.*unknown package 'nopkg'"):
+        add_robot_plant(DiagramBuilder(), RobotSource(file=str(tmp_path / "other.urdf")))
 
 
 needs_erd = pytest.mark.skipif(example_robot_data_dir() is None,
