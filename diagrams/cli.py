@@ -23,6 +23,8 @@ def _parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("reproduce", help="run every shipped scenario and write the report")
     rep.add_argument("--out", default="results", help="output folder (default: results)")
     rep.add_argument("--only", default=None, help="only scenarios whose name contains this")
+    rep.add_argument("--jobs", type=int, default=1,
+                     help="worker processes (default 1; e.g. the number of cores)")
     rep.add_argument("--scenarios", default=None,
                      help="folder of scenario YAML files (default: the shipped ones)")
     return p
@@ -63,7 +65,12 @@ def _cmd_reproduce(args) -> int:
         from diagrams.scenario import ScenarioError
 
         raise ScenarioError(f"--scenarios: no such folder {str(folder)!r}")
-    outcomes = reproduce(Path(args.out), only=args.only, folder=folder, progress=progress)
+    if args.jobs < 1:
+        from diagrams.scenario import ScenarioError
+
+        raise ScenarioError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
+    outcomes = reproduce(Path(args.out), only=args.only, folder=folder, progress=progress,
+                         jobs=args.jobs)
     failed = [o.scenario for o in outcomes if o.status != "ok"]
     print(f"report: {Path(args.out) / 'index.html'}; {len(outcomes) - len(failed)} ok, "
           f"{len(failed)} failed" + (f": {', '.join(failed)}" if failed else ""))

@@ -25,6 +25,16 @@ def claims(outcomes) -> List[dict]:
     return rows
 
 
+def comparison_groups(items) -> List[list]:
+    """Runs that differ only in their last name part (``wu_lin_ex1_darac`` /
+    ``wu_lin_ex1_drrac``): the variants of one experiment, shown side by side."""
+    groups: Dict[str, list] = {}
+    for o in items:
+        if o.status == "ok" and "_" in o.scenario:
+            groups.setdefault(o.scenario.rsplit("_", 1)[0], []).append(o)
+    return [members for members in groups.values() if len(members) > 1]
+
+
 def summary(outcomes) -> dict:
     rows = claims(outcomes)
     return {
@@ -55,7 +65,8 @@ def render(outcomes, rows) -> str:
         "padding:0 1em;color:#222}table{border-collapse:collapse;margin:.5em 0}"
         "td,th{border:1px solid #ccc;padding:3px 8px;font-size:13px;text-align:left}"
         ".ok{color:#17702b}.bad{color:#b00020;font-weight:bold}img{max-width:48%;"
-        "margin:4px}h3{margin-top:1.5em}</style></head><body>",
+        "margin:4px}h3{margin-top:1.5em}table.cmp td{border:none;padding:0}"
+        "table.cmp img{max-width:100%}</style></head><body>",
         "<h1>manipulator-diagrams: reproduction report</h1>",
         f"<p>{len(outcomes)} scenarios, "
         f"{sum(o.status == 'ok' for o in outcomes)} ok; {len(rows)} claims checked, "
@@ -75,6 +86,23 @@ def render(outcomes, rows) -> str:
                              f"<td class='{cls}'>{'holds' if r['holds'] else 'does not hold'}"
                              "</td></tr>")
             parts.append("</table>")
+        groups = comparison_groups(items)
+        shown_in_comparison = set()
+        for members in groups:
+            common = [f for f in members[0].figures if all(f in m.figures for m in members)]
+            if not common:
+                continue
+            names = " vs ".join(html.escape(m.scenario) for m in members)
+            parts.append(f"<h3>side by side: {names}</h3><table class='cmp'><tr>"
+                         + "".join(f"<th>{html.escape(m.scenario)}</th>" for m in members)
+                         + "</tr>")
+            for fig in common:
+                parts.append("<tr>" + "".join(
+                    f"<td><img src='{html.escape(m.scenario)}/{html.escape(fig)}' "
+                    f"alt='{html.escape(m.scenario)}/{html.escape(fig)}'></td>"
+                    for m in members) + "</tr>")
+            parts.append("</table>")
+            shown_in_comparison.update((m.scenario, f) for m in members for f in common)
         for o in items:
             cls = "ok" if o.status == "ok" else "bad"
             parts.append(f"<h3 id='{html.escape(o.scenario)}'>{html.escape(o.scenario)}</h3>")
@@ -91,6 +119,8 @@ def render(outcomes, rows) -> str:
                 href = html.escape(f"{o.scenario}/{o.animation}")
                 parts.append(f"<p><a href='{href}'>3-D animation (Meshcat)</a></p>")
             for fig in o.figures:
+                if (o.scenario, fig) in shown_in_comparison:
+                    continue
                 src = html.escape(f"{o.scenario}/{fig}")
                 parts.append(f"<img src='{src}' alt='{src}'>")
     parts.append("</body></html>")

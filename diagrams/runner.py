@@ -36,6 +36,8 @@ class RunOutcome:
     figures: List[str]
     description: str = ""
     animation: str = ""
+    #: the YAML file's stem (equals ``scenario`` for shipped files)
+    scenario_file: str = ""
 
     def record(self) -> dict:
         out = {"scenario": self.scenario, "status": self.status,
@@ -170,31 +172,68 @@ def _write_failed(out_dir: Path, outcome: RunOutcome) -> None:
     _publish_dir(tmp, out_dir / outcome.scenario)
 
 
+def run_one(name: str, path: str, out_dir: str, animate: bool = True) -> RunOutcome:
+    """Load and run one scenario file into ``out_dir``; any failure becomes a failed outcome.
+
+    A plain function of strings, so a process pool can run it.
+    """
+    start = time.perf_counter()
+    out = Path(out_dir)
+    try:
+        scenario = load_scenario(path)
+        return run_scenario(scenario, out, animate=animate)
+    except (ScenarioError, ValueError, RuntimeError) as exc:
+        outcome = failed_outcome(name, str(exc).splitlines()[0] if str(exc) else repr(exc))
+        outcome.wall_time_s = time.perf_counter() - start
+        _write_failed(out, outcome)
+        return outcome
+
+
 def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] = None,
-              progress=None, animate: bool = True) -> List[RunOutcome]:
+              progress=None, animate: bool = True, jobs: int = 1) -> List[RunOutcome]:
     """Run every shipped scenario (or those whose name contains ``only``).
 
     A scenario that fails to load or run is reported as failed; the others still run.
-    Writes ``summary.json`` and ``index.html`` into ``out_dir``.
+    ``jobs > 1`` runs scenarios in that many worker processes (each builds its own
+    diagrams; results are identical to a serial run). Writes ``summary.json`` and
+    ``index.html`` into ``out_dir``; outcomes are returned in scenario-name order.
     """
     from diagrams import report
 
+    if int(jobs) != jobs or jobs < 1:
+        raise ValueError(f"jobs: expected a whole number >= 1, got {jobs!r}")
     out_dir = Path(out_dir)
     names = shipped_scenarios(folder)
     if only:
         names = {k: v for k, v in names.items() if only in k}
-    outcomes = []
-    for name, path in names.items():
-        start = time.perf_counter()
-        try:
-            scenario = load_scenario(str(path))
-            outcome = run_scenario(scenario, out_dir, animate=animate)
-        except (ScenarioError, ValueError, RuntimeError) as exc:
-            outcome = failed_outcome(name, str(exc).splitlines()[0])
-            outcome.wall_time_s = time.perf_counter() - start
-            _write_failed(out_dir, outcome)
-        outcomes.append(outcome)
+    done: Dict[str, RunOutcome] = {}
+
+    def finished(outcome):
+        done[outcome.scenario_file] = outcome
         if progress is not None:
-            progress(len(outcomes), len(names), outcome)
+            progress(len(done), len(names), outcome)
+
+    if jobs == 1 or len(names) <= 1:
+        for name, path in names.items():
+            outcome = run_one(name, str(path), str(out_dir), animate)
+            outcome.scenario_file = name
+            finished(outcome)
+    else:
+        import concurrent.futures as cf
+        import multiprocessing
+
+        context = multiprocessing.get_context("spawn")  # Drake objects are not fork-safe
+        with cf.ProcessPoolExecutor(max_workers=int(jobs), mp_context=context) as pool:
+            futures = {pool.submit(run_one, name, str(path), str(out_dir), animate): name
+                       for name, path in names.items()}
+            for future in cf.as_completed(futures):
+                name = futures[future]
+                try:
+                    outcome = future.result()
+                except Exception as exc:  # a worker that died
+                    outcome = failed_outcome(name, f"worker failed: {exc}")
+                outcome.scenario_file = name
+                finished(outcome)
+    outcomes = [done[name] for name in names]
     report.write_report(out_dir, outcomes)
     return outcomes

@@ -179,3 +179,42 @@ def test_a_scenario_build_parses_the_robot_once_per_plant(monkeypatch):
         scenario = load_scenario(name)
         family(scenario).build(scenario)
         assert len(calls) == 2, name
+
+
+def test_reproduce_in_parallel_matches_serial(tmp_path):
+    from diagrams.runner import reproduce
+
+    folder = tmp_path / "scenarios"
+    folder.mkdir()
+    write(folder, GOOD, "tiny_pd.yaml")
+    write(folder, GOOD.replace("name: tiny_pd", "name: tiny_pd_b").replace("[30, -20]", "[-10, 40]"),
+          "tiny_pd_b.yaml")
+    serial = reproduce(tmp_path / "serial", folder=folder, jobs=1)
+    parallel = reproduce(tmp_path / "parallel", folder=folder, jobs=2)
+    assert [o.scenario for o in parallel] == [o.scenario for o in serial] == ["tiny_pd", "tiny_pd_b"]
+    for a, b in zip(serial, parallel):
+        assert a.status == b.status == "ok"
+        assert a.metrics["final_joint_error_deg"] == b.metrics["final_joint_error_deg"]
+    assert json.loads((tmp_path / "parallel" / "summary.json").read_text())["failed"] == []
+    with pytest.raises(ValueError, match="jobs: expected a whole number >= 1"):
+        reproduce(tmp_path / "x", folder=folder, jobs=0)
+
+
+def test_report_puts_variants_of_one_experiment_side_by_side(tmp_path):
+    from diagrams.report import comparison_groups, render
+    from diagrams.runner import RunOutcome
+
+    def outcome(name, figures):
+        return RunOutcome(scenario=name, source="resolved_acceleration", status="ok",
+                          duration_s=1.0, wall_time_s=1.0, metrics={}, figures=figures)
+
+    items = [outcome("ex1_darac", ["path.png", "q.png"]), outcome("ex1_drrac", ["path.png"]),
+             outcome("ex2_drrac", ["path.png"])]
+    groups = comparison_groups(items)
+    assert [[o.scenario for o in g] for g in groups] == [["ex1_darac", "ex1_drrac"]]
+    page = render(items, [])
+    row = page.split("side by side: ex1_darac vs ex1_drrac")[1].split("</table>")[0]
+    assert "ex1_darac/path.png" in row and "ex1_drrac/path.png" in row
+    assert "q.png" not in row                     # only figures both runs have
+    assert page.count("ex1_darac/path.png") == 2  # src and alt, once: not repeated below
+    assert "ex1_darac/q.png" in page and "ex2_drrac/path.png" in page
