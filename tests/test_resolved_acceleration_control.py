@@ -17,6 +17,7 @@ from diagrams.builders import build_resolved_acceleration_loop
 from diagrams.robots import RobotSource, make_controller_model
 from diagrams.runner import execute
 from diagrams.scenario import ScenarioError, load_scenario, parse_scenario
+from diagrams.testing import assert_converges, assert_ok, assert_within_limits
 from systems.resolved_acceleration_control import (
     ResolvedAccelerationController,
     solve_generic,
@@ -25,18 +26,33 @@ from systems.resolved_acceleration_control import (
 PUMA = RobotSource(name="puma560")
 
 
+class _Runs:
+    """Shipped scenarios run once per module: ``runs(name)`` → metrics,
+    ``runs.result(name)`` → the simulation :class:`~diagrams.simulation.Result`."""
+
+    def __init__(self):
+        self._cache = {}
+
+    def _run(self, name):
+        if name not in self._cache:
+            built, result, metrics = execute(load_scenario(name))
+            assert_ok(result)
+            self._cache[name] = (built, result, metrics)
+        return self._cache[name]
+
+    def __call__(self, name):
+        return self._run(name)[2]
+
+    def result(self, name):
+        return self._run(name)[1]
+
+    def built(self, name):
+        return self._run(name)[0]
+
+
 @pytest.fixture(scope="module")
 def runs():
-    cache = {}
-
-    def get(name):
-        if name not in cache:
-            built, result, metrics = execute(load_scenario(name))
-            assert result.status == "ok", (name, result.status)
-            cache[name] = metrics
-        return cache[name]
-
-    return get
+    return _Runs()
 
 
 # ------------------------------------------------------------------ paper's examples
@@ -46,6 +62,20 @@ def test_example1_drrac_reaches_target_with_one_touch(runs):
     m = runs("wu_lin_ex1_drrac")
     assert m["final_position_error_m"] < 1e-3
     assert m["boundary_touches"] <= 1
+    # the same claim through the user-facing assertions: the logged wrist-centre position
+    # p_WE settles within 1 mm of the target and stays there over the last second
+    result = runs.result("wu_lin_ex1_drrac")
+    assert_converges(result, [0.15, -0.15, 0.6], 1e-3, within_s=3.0, signal="p_WE")
+
+
+@pytest.mark.parametrize("name", ["wu_lin_ex1_drrac", "wu_lin_ex2_drrac", "wu_lin_ex3_drrac"])
+def test_drrac_examples_stay_within_the_puma_joint_limits(runs, name):
+    """robots.md: the control examples must not be stopped by the joint limits."""
+    built = runs.built(name)
+    plant = built.plant
+    assert_within_limits(runs.result(name), plant.GetPositionLowerLimits(),
+                         plant.GetPositionUpperLimits(), columns=list(range(6)),
+                         names=[f"q{i + 1}" for i in range(6)])
 
 
 def test_example1_darac_touches_repeatedly(runs):

@@ -1,0 +1,87 @@
+"""DC-motor tables of the Cincinnati Milacron T3-776 simulations, as data.
+
+Source: S. Tosunoglu, "Adaptive control of robotic manipulators", PhD dissertation,
+University of Florida, 1986, table 6.8 (plant actuators) and table 6.9 (reference-model
+actuators); transcribed in the project spec ``robots.md`` with the tag
+"[RM column assignment]" (the assignment of the scanned columns to the parameters is a
+reconstruction). The thesis calls the values "representative of DC motors", not the real
+T3-776 motors.
+
+Reconstructions and guesses:
+
+* The power of ten of the rotor inertias was lost in the scan. :data:`ROTOR_INERTIA_EXPONENT`
+  ``k = -3`` is our reconstruction: it gives J = 0.1 … 0.02 lbm·ft² (4.2e-3 … 8.4e-4 kg·m²),
+  a small fraction of the T3-776 link inertias, as is usual for direct-drive-equivalent
+  reflected rotor inertias of motors this size. Every function takes ``k`` so it can be
+  aligned with the rotor inertia chosen in a T3-776 URDF (``drake:rotor_inertia``).
+* The inductances L = (0.5, 0.5, 0.4, 0.3, 0.25, 0.2) H are a guess [G] (spec robots.md).
+* Table 6.9 gives only J_r and D_r; the other reference-model values are the plant's.
+
+Tosunoglu's 3-link spatial arm is reconstructed as the first three T3-776 joints, so its
+motors are actuators 1–3 (spec robots.md, "Tosunoglu's 3-link spatial arm" [G]).
+
+Units below are the thesis's: J lbm·ft², D lbf·ft/(rad/s), K_T lbf·ft/A, R Ω, K_b V/(rad/s),
+L H. The functions return SI :class:`~systems.dc_motor.DcMotorParameters`.
+"""
+
+from __future__ import annotations
+
+from systems.dc_motor import DcMotorParameters
+
+#: Exponent k of the rotor inertias J = (…)·10^k lbm·ft² (lost in the scan; reconstruction).
+ROTOR_INERTIA_EXPONENT = -3
+
+SOURCE = (
+    "Tosunoglu 1986, PhD dissertation (University of Florida), tables 6.8 (plant) and "
+    "6.9 (reference model); spec robots.md [RM column assignment]; rotor-inertia exponent "
+    "and inductances reconstructed [G]"
+)
+
+#: Table 6.8, plant actuators (imperial units, J without the factor 10^k).
+T3_776_PLANT_TABLE = {
+    "J_mantissa_lbm_ft2": (100.0, 50.0, 50.0, 30.0, 30.0, 20.0),
+    "D_lbf_ft_per_rad_s": (0.30, 0.30, 0.20, 0.30, 0.25, 0.20),
+    "K_T_lbf_ft_per_A": (100.0, 100.0, 100.0, 80.0, 30.0, 10.0),
+    "R_ohm": (15.0, 15.0, 10.0, 8.0, 6.0, 6.0),
+    "K_b_V_per_rad_s": (0.8, 0.8, 0.8, 0.8, 0.7, 0.6),
+    "L_H": (0.5, 0.5, 0.4, 0.3, 0.25, 0.2),  # [G] a guess
+}
+
+#: Table 6.9, reference-model actuators: J_r and D_r; the rest as the plant's.
+T3_776_REFERENCE_TABLE = {
+    **T3_776_PLANT_TABLE,
+    "J_mantissa_lbm_ft2": (150.0, 45.0, 55.0, 25.0, 25.0, 25.0),
+    "D_lbf_ft_per_rad_s": (0.35, 0.35, 0.25, 0.25, 0.30, 0.25),
+}
+
+
+def _from_table(table, k) -> DcMotorParameters:
+    scale = 10.0 ** float(k)
+    return DcMotorParameters.from_imperial(
+        J_lbm_ft2=[j * scale for j in table["J_mantissa_lbm_ft2"]],
+        D_lbf_ft_per_rad_s=table["D_lbf_ft_per_rad_s"],
+        K_T_lbf_ft_per_A=table["K_T_lbf_ft_per_A"],
+        R_ohm=table["R_ohm"],
+        K_b_V_per_rad_s=table["K_b_V_per_rad_s"],
+        L_H=table["L_H"],
+    )
+
+
+def t3_776_plant_motors(k: float = ROTOR_INERTIA_EXPONENT) -> DcMotorParameters:
+    """The six plant motors of the T3-776 (table 6.8), SI; J = table·10^k lbm·ft²."""
+    return _from_table(T3_776_PLANT_TABLE, k)
+
+
+def t3_776_reference_motors(k: float = ROTOR_INERTIA_EXPONENT) -> DcMotorParameters:
+    """The six reference-model motors of the T3-776 (table 6.9), SI."""
+    return _from_table(T3_776_REFERENCE_TABLE, k)
+
+
+def three_link_plant_motors(k: float = ROTOR_INERTIA_EXPONENT) -> DcMotorParameters:
+    """Plant motors of the reconstructed 3-link spatial arm: T3-776 actuators 1–3."""
+    return t3_776_plant_motors(k).subset(range(3))
+
+
+def three_link_reference_motors(k: float = ROTOR_INERTIA_EXPONENT) -> DcMotorParameters:
+    """Reference-model motors of the reconstructed 3-link arm: T3-776 actuators 1–3."""
+    return t3_776_reference_motors(k).subset(range(3))
