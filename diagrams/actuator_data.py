@@ -10,10 +10,12 @@ T3-776 motors.
 Reconstructions and guesses:
 
 * The power of ten of the rotor inertias was lost in the scan. :data:`ROTOR_INERTIA_EXPONENT`
-  ``k = -3`` is our reconstruction: it gives J = 0.1 … 0.02 lbm·ft² (4.2e-3 … 8.4e-4 kg·m²),
-  a small fraction of the T3-776 link inertias, as is usual for direct-drive-equivalent
-  reflected rotor inertias of motors this size. Every function takes ``k`` so it can be
-  aligned with the rotor inertia chosen in a T3-776 URDF (``drake:rotor_inertia``).
+  ``k = -3`` is our reconstruction: J = 0.1 … 0.02 lbm·ft² (4.2e-3 … 8.4e-4 kg·m²). Against
+  the T3-776 link inertias about the joint axes (robots.md, 10³ lbm·in²) that is ≈ 0.01 % of
+  link 1 (Izz ≈ 694 lbm·ft²) and ≈ 1.4 % of link 6 (Izz ≈ 1.4 lbm·ft²); ``k = -2`` would give
+  up to ≈ 14 % at the wrist, ``k = -1`` a rotor heavier than link 6. Every function takes
+  ``k`` so it can be aligned with the rotor inertia of a T3-776 URDF
+  (``drake:rotor_inertia``).
 * The inductances L = (0.5, 0.5, 0.4, 0.3, 0.25, 0.2) H are a guess [G] (spec robots.md).
 * Table 6.9 gives only J_r and D_r; the other reference-model values are the plant's.
 

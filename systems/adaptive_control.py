@@ -70,7 +70,8 @@ def _diagonal_gain(name: str, value, n: Optional[int]) -> np.ndarray:
     if a.size == 0:
         raise ValueError(f"{name}: expected at least one joint")
     if n is not None and a.size != n:
-        raise ValueError(f"{name}: expected {n} per-joint gains (one per joint of K1), got {a.size}")
+        raise ValueError(f"{name}: expected {n} per-joint gains (one per joint of K1), "
+                         f"got {a.size}")
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name}: expected finite gains, got {a.tolist()}")
     a.setflags(write=False)

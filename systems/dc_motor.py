@@ -100,7 +100,7 @@ class DcMotorParameters:
         """A copy with inductance ``L`` (H): a scalar for every joint or a length-n vector."""
         if np.ndim(L) == 0:
             L = np.full(self.n, as_finite_vector("L", L, size=1)[0])
-        return dc.replace(self, L=L)
+        return dc.replace(self, L=as_finite_vector("L", L, size=self.n))
 
     def simplified(self) -> "DcMotorParameters":
         """A copy with L = 0 (the second-order motor model)."""

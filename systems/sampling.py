@@ -61,7 +61,7 @@ def declare_law_outputs(
     system.DeclareInitializationDiscreteUpdateEvent(update=update)
     for (name, size), start in zip(outputs, offsets[:-1]):
         def calc(context, output, start=int(start), size=int(size)):
-            output.SetFromVector(context.get_discrete_state(state_index).value()[start:start + size])
+            output.SetFromVector(context.get_discrete_state(state_index).CopyToVector()[start:start + size])
 
         ports.append(
             system.DeclareVectorOutputPort(

@@ -122,3 +122,28 @@ def test_non_finite_state_ends_with_a_status_not_nans():
     assert result.end_time_s < 0.6
     assert np.all(np.isfinite(result["x"].data))
     np.testing.assert_allclose(result["x"].data[:, 0], result["x"].t, atol=1e-9)
+
+
+def test_sampled_block_converts_to_autodiff_with_the_same_output(puma):
+    """A zero-order-held output reads its discrete state for any scalar type."""
+    from diagrams.robots import make_controller_model
+    from systems.joint_control import PdGravityController
+
+    model = make_controller_model(puma)
+    block = PdGravityController(model.plant, model.context, K_P, K_D, period=0.01)
+    x = np.concatenate([Q_EQ + 0.1, np.full(6, 0.2)])
+    xd = np.concatenate([Q_EQ, np.zeros(6)])
+    values = []
+    for system in (block, block.ToAutoDiffXd()):
+        ctx = system.CreateDefaultContext()
+        system.GetInputPort("estimated_state").FixValue(ctx, x)
+        system.GetInputPort("desired_state").FixValue(ctx, xd)
+        system.ExecuteInitializationEvents(ctx)  # as the simulator does at t = 0
+        out = system.GetOutputPort("generalized_force").Eval(ctx)
+        values.append(np.array([float(getattr(v, "value", lambda: v)()) for v in out]))
+    expected = K_P @ (xd[:6] - x[:6]) + K_D @ (-x[6:])
+    ctx = model.context.Clone()
+    model.plant.SetPositionsAndVelocities(ctx, x)
+    expected = expected - model.plant.CalcGravityGeneralizedForces(ctx)
+    np.testing.assert_allclose(values[0], expected, atol=1e-9)
+    np.testing.assert_allclose(values[1], expected, atol=1e-9)

@@ -1,0 +1,344 @@
+"""Joint-space model-reference adaptive controller (Tosunoglu 1986) as one Drake block.
+
+See :class:`ModelReferenceAdaptiveController_` and :mod:`systems.adaptive_control`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.systems.framework import EventStatus, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from systems.adaptive_control import (
+    ErrorSystemDesign,
+    pi_control,
+    pi_gain_derivatives,
+    structure4_control,
+)
+from systems.dynamics import model_for_scalar
+from systems.sampling import check_period
+from systems.validation import as_finite_vector, one_of, symmetric_positive_definite
+
+__all__ = ["ModelReferenceAdaptiveController_", "ModelReferenceAdaptiveController"]
+
+ADAPTATIONS = ("structure4", "pi", "none")
+OUTPUTS = ("voltage", "torque")
+
+
+def _motor_arrays(motor, n):
+    """``D, K_T, R, K_b`` (length n each) of a duck-typed motor object, checked."""
+    arrays = {}
+    for name in ("D", "K_T", "R", "K_b"):
+        if not hasattr(motor, name):
+            raise ValueError(f"motor: expected an object with attribute {name!r} "
+                             f"(per-joint D, K_T, R, K_b), got {type(motor).__name__}")
+        value = np.asarray(getattr(motor, name), dtype=float).reshape(-1)
+        if value.size == 1:
+            value = np.full(n, value[0])
+        arrays[name] = as_finite_vector(f"motor.{name}", value, n)
+    for name in ("K_T", "R"):
+        if np.any(arrays[name] <= 0):
+            raise ValueError(f"motor.{name}: expected values > 0, got {arrays[name].tolist()}")
+    for name in ("D", "K_b"):
+        if np.any(arrays[name] < 0):
+            raise ValueError(f"motor.{name}: expected values >= 0, got {arrays[name].tolist()}")
+    return arrays
+
+
+def _gain_triple(name, gains, n):
+    try:
+        gains = tuple(gains)
+    except TypeError as exc:
+        raise ValueError(f"{name}: expected three matrices (for x_p1, x_p2, u_r)") from exc
+    if len(gains) != 3:
+        raise ValueError(f"{name}: expected three matrices (for x_p1, x_p2, u_r), "
+                         f"got {len(gains)}")
+    return tuple(symmetric_positive_definite(f"{name}[{i}]", g, n) for i, g in enumerate(gains))
+
+
+@TemplateSystem.define("ModelReferenceAdaptiveController_", T_list=(float, AutoDiffXd))
+def ModelReferenceAdaptiveController_(T):
+    class Impl(LeafSystem_[T]):
+        """Model-reference adaptive control with optional integral feedback (Tosunoglu 1986).
+
+        .. pydrake_system::
+
+            name: ModelReferenceAdaptiveController
+            input_ports:
+            - estimated_state
+            - reference_state
+            - reference_acceleration
+            - reference_input
+            output_ports:
+            - control
+            - error
+            - augmented_error
+            - v
+            - lyapunov
+
+        (``augmented_error`` only with integral feedback, ``design.K3`` given.)
+
+        Plant (voltage output, simplified DC motors [G], spec "Actuator dynamics")::
+
+            (A_p(q) + J_m) θ̈ + (D + K_T K_b / R) θ̇ + g + f = (K_T / R) V
+
+        The rotor inertia ``J_m`` is in the model plant as reflected rotor inertia, so its
+        ``CalcMassMatrix`` is ``Â + Ĵ``; ``g + f`` is ``Cv − τ_g`` in Drake's sign
+        (``M v̇ + Cv = τ_g + τ``).  With ``output="torque"`` the arm is driven by torques
+        and the motor terms are omitted.
+
+        Law, with ``e = x_r − x_p = [e₁; e₂]`` (e₁ = θ_r − θ_p, e₂ = θ̇_r − θ̇_p), the
+        integral state ``e_a3`` (``ė_a3 = −e₁``, only with ``K3``) and
+        ``e_a = [e₁; e₂; e_a3]``:
+
+        * desired plant acceleration ``θ̈_p* = θ̈_r − (K₁ e₁ + K₂ e₂ [+ K₃ e_a3])``; if the
+          plant follows it, ``ė₂ = θ̈_r − θ̈_p = K₁ e₁ + K₂ e₂ + K₃ e_a3``, i.e. ``ė = A e``
+          (``ė_a = A_a e_a``);
+        * model-based part ``u_p′ = (R/K_T)[M θ̈_p* + (D + K_T K_b/R) θ̇_p + Cv − τ_g]``
+          (voltage) or ``u_p′ = M θ̈_p* + Cv − τ_g`` (torque); the model plant's own force
+          elements (e.g. URDF joint damping) are *not* compensated — viscous friction is the
+          motor's ``D``;
+        * adaptive part ``u_p″`` (added in the units of the output): ``"structure4"``
+          ``Σᵢ Rᵢ v xᵢᵀ Sᵢ xᵢ`` with ``x₁ = q_p``, ``x₂ = θ̇_p``, ``x₃ = u_r``, ``v = BᵀP e_a``
+          (3.69); ``"pi"`` ``Σᵢ (K_Iᵢ + Rᵢ′ v xᵢᵀ Sᵢ′) xᵢ`` with ``K̇_Iᵢ = Rᵢ v xᵢᵀ Sᵢ``
+          (continuous states, initial 0); ``"none"`` 0;
+        * ``u_p = u_p′ + u_p″``.
+
+        Provenance (spec ``adaptive_control.md``): the error system, ``v = BᵀPe``, the
+        integral feedback and the plant/reference-model structure are verbatim-level
+        reconstructions [RH]; structure 4 is reconstructed from the Lyapunov function
+        (3.71)–(3.72) [RH/RM]; the form of ``u_p′`` (exact model-based cancellation giving
+        ``ė = Ae``) is the spec's statement of its purpose, written out here; the PI
+        adaptation and the simplified DC-motor voltage form are guesses [G] (the thesis's
+        structures 1–3 and chapter 5 are lost); the refresh of the nonlinear terms at a
+        fixed rate follows the simulations (6 Hz / 50 Hz / 200 Hz) [V].
+
+        Refresh
+            ``refresh_period > 0``: ``M``, ``Cv`` and ``τ_g`` of the model are computed from
+            the current ``x_p`` at initialization and every ``refresh_period`` s into a
+            discrete state (n² + 2n, ``M`` row-major) and held; ``θ̈_p*``, the motor terms
+            and the adaptation are evaluated continuously with the held terms.
+            ``refresh_period == 0``: everything is evaluated at each evaluation.
+
+        State
+            Continuous: ``[e_a3 (n, with K3); vec K_I1; vec K_I2; vec K_I3 (n² each, row
+            major, with "pi")]``, all initially 0.  Discrete: the held model terms (with
+            ``refresh_period > 0``).
+
+        Parameters
+        ----------
+        model_plant, model_context
+            The controller's model of the arm (float ``MultibodyPlant``, n positions =
+            n velocities) and a context holding its parameters.
+        design
+            :class:`~systems.adaptive_control.ErrorSystemDesign` with ``n_joints == n``.
+        motor
+            Any object with per-joint arrays ``D``, ``K_T``, ``R``, ``K_b`` (e.g.
+            :class:`systems.dc_motor.DcMotorParameters`); required for ``output="voltage"``,
+            ignored for ``"torque"``.
+        adaptation
+            ``"structure4"`` (default), ``"pi"`` or ``"none"``.
+        R_gains, S_gains
+            ``(R₁, R₂, R₃)``, ``(S₁, S₂, S₃)``: symmetric positive-definite n×n (a scalar is
+            a multiple of I).  Default: the 3-link simulation's ``R = (2, 3, 1)``,
+            ``S = (2, 2, 1)`` [RM].
+        Rp_gains, Sp_gains
+            Proportional gains ``Rᵢ′``, ``Sᵢ′`` of the PI adaptation (default: ``R_gains``,
+            ``S_gains``).
+        refresh_period
+            Seconds between refreshes of the model terms (≥ 0; 0 = continuous).
+        output
+            ``"voltage"`` (default) or ``"torque"``.
+        """
+
+        def _construct(self, model_plant, model_context, design, motor=None,
+                       adaptation="structure4", R_gains=(2.0, 3.0, 1.0),
+                       S_gains=(2.0, 2.0, 1.0), refresh_period=0.0, output="voltage",
+                       Rp_gains=None, Sp_gains=None, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            n = model_plant.num_velocities()
+            if model_plant.num_positions() != n:
+                raise ValueError(
+                    "model_plant: joint-space control needs num_positions == num_velocities "
+                    f"(got {model_plant.num_positions()} and {n})")
+            if not isinstance(design, ErrorSystemDesign):
+                raise ValueError(
+                    f"design: expected an ErrorSystemDesign, got {type(design).__name__}")
+            if design.n_joints != n:
+                raise ValueError(
+                    f"design: has {design.n_joints} joints, the model plant has {n}")
+            self._adaptation = one_of("adaptation", adaptation, ADAPTATIONS)
+            self._output = one_of("output", output, OUTPUTS)
+            self._refresh = check_period(refresh_period, "refresh_period")
+            self._R = _gain_triple("R_gains", R_gains, n)
+            self._S = _gain_triple("S_gains", S_gains, n)
+            self._Rp = self._R if Rp_gains is None else _gain_triple("Rp_gains", Rp_gains, n)
+            self._Sp = self._S if Sp_gains is None else _gain_triple("Sp_gains", Sp_gains, n)
+            if self._output == "voltage":
+                if motor is None:
+                    raise ValueError('motor: required for output="voltage"')
+                m = _motor_arrays(motor, n)
+                self._gain_V = m["R"] / m["K_T"]                      # R/K_T
+                self._damping = m["D"] + m["K_T"] * m["K_b"] / m["R"]  # D + K_T K_b/R
+            else:
+                self._gain_V = None
+                self._damping = None
+            self._motor = motor
+            self._design = design
+            self._float_model = (model_plant, model_context)
+            self._plant, self._context = model_for_scalar(model_plant, model_context, T)
+            self._n = n
+            self._C = design.C
+            self._P = design.P
+            self._K1, self._K2 = np.diag(design.K1), np.diag(design.K2)
+            self._K3 = None if design.K3 is None else np.diag(design.K3)
+
+            self.estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
+            self.reference_state = self.DeclareVectorInputPort("reference_state", 2 * n)
+            self.reference_acceleration = self.DeclareVectorInputPort(
+                "reference_acceleration", n)
+            self.reference_input = self.DeclareVectorInputPort("reference_input", n)
+
+            self._n_integral = n if design.augmented else 0
+            self._n_pi = 3 * n * n if self._adaptation == "pi" else 0
+            n_xc = self._n_integral + self._n_pi
+            if n_xc:
+                self.DeclareContinuousState(n_xc)
+
+            self._held = None
+            if self._refresh > 0:
+                self._held = self.DeclareDiscreteState(n * n + 2 * n)
+                self.DeclarePeriodicDiscreteUpdateEvent(
+                    period_sec=self._refresh, offset_sec=0.0, update=self._refresh_update)
+                self.DeclareInitializationDiscreteUpdateEvent(update=self._refresh_update)
+
+            self.control = self.DeclareVectorOutputPort("control", n, self._calc_control)
+            self.error = self.DeclareVectorOutputPort("error", 2 * n, self._calc_error)
+            self.augmented_error = None
+            if design.augmented:
+                self.augmented_error = self.DeclareVectorOutputPort(
+                    "augmented_error", 3 * n, self._calc_augmented_error)
+            self.v = self.DeclareVectorOutputPort("v", n, self._calc_v)
+            self.lyapunov = self.DeclareVectorOutputPort("lyapunov", 1, self._calc_lyapunov)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(
+                self, *other._float_model, other._design, other._motor, other._adaptation,
+                other._R, other._S, other._refresh, other._output, other._Rp, other._Sp,
+                converter=converter)
+
+        # ------------------------------------------------------------ accessors
+        @property
+        def design(self) -> ErrorSystemDesign:
+            return self._design
+
+        @property
+        def refresh_period(self) -> float:
+            return self._refresh
+
+        # ------------------------------------------------------------ pieces
+        def _xc(self, context):
+            if self._n_integral + self._n_pi == 0:
+                return np.zeros(0)
+            return context.get_continuous_state_vector().CopyToVector()
+
+        def _error_parts(self, context):
+            """``(x_p, e (2n), e_a (2n or 3n))``."""
+            x_p = self.estimated_state.Eval(context)
+            e = self.reference_state.Eval(context) - x_p
+            if self._n_integral:
+                e_a = np.concatenate([e, self._xc(context)[:self._n]])
+            else:
+                e_a = e
+            return x_p, e, e_a
+
+        def _pi_gains(self, context):
+            n = self._n
+            k = self._xc(context)[self._n_integral:]
+            return tuple(k[i * n * n:(i + 1) * n * n].reshape(n, n) for i in range(3))
+
+        def _model_terms(self, context, x_p):
+            """``(M, Cv, τ_g)``: held (refresh > 0) or at ``x_p`` now."""
+            n = self._n
+            if self._held is not None:
+                h = context.get_discrete_state(self._held).CopyToVector()
+                return h[:n * n].reshape(n, n), h[n * n:n * n + n], h[n * n + n:]
+            self._plant.SetPositionsAndVelocities(self._context, x_p)
+            return (self._plant.CalcMassMatrix(self._context),
+                    self._plant.CalcBiasTerm(self._context),
+                    self._plant.CalcGravityGeneralizedForces(self._context))
+
+        def _refresh_update(self, context, discrete_state):
+            x_p = self.estimated_state.Eval(context)
+            self._plant.SetPositionsAndVelocities(self._context, x_p)
+            M = self._plant.CalcMassMatrix(self._context)
+            Cv = self._plant.CalcBiasTerm(self._context)
+            tau_g = self._plant.CalcGravityGeneralizedForces(self._context)
+            discrete_state.get_mutable_vector(self._held).SetFromVector(
+                np.concatenate([np.asarray(M).reshape(-1), Cv, tau_g]))
+            return EventStatus.Succeeded()
+
+        def _adaptive_part(self, context, x_p, v):
+            n = self._n
+            if self._adaptation == "none":
+                return None
+            u_r = self.reference_input.Eval(context)
+            x1, x2 = x_p[:n], x_p[n:]
+            if self._adaptation == "structure4":
+                return structure4_control(v, x1, x2, u_r, self._R, self._S)
+            return pi_control(self._pi_gains(context), v, x1, x2, u_r, self._Rp, self._Sp)
+
+        def _law(self, context):
+            n = self._n
+            x_p, e, e_a = self._error_parts(context)
+            e1, e2 = e[:n], e[n:]
+            feedback = self._K1 @ e1 + self._K2 @ e2
+            if self._K3 is not None:
+                feedback = feedback + self._K3 @ e_a[2 * n:]
+            qdd_star = self.reference_acceleration.Eval(context) - feedback
+            M, Cv, tau_g = self._model_terms(context, x_p)
+            qdot = x_p[n:]
+            torque = M @ qdd_star + Cv - tau_g
+            if self._output == "voltage":
+                u = self._gain_V * (torque + self._damping * qdot)
+            else:
+                u = torque
+            u2 = self._adaptive_part(context, x_p, self._C @ e_a)
+            return u if u2 is None else u + u2
+
+        # ------------------------------------------------------------ outputs
+        def _calc_control(self, context, output):
+            output.SetFromVector(self._law(context))
+
+        def _calc_error(self, context, output):
+            output.SetFromVector(self._error_parts(context)[1])
+
+        def _calc_augmented_error(self, context, output):
+            output.SetFromVector(self._error_parts(context)[2])
+
+        def _calc_v(self, context, output):
+            output.SetFromVector(self._C @ self._error_parts(context)[2])
+
+        def _calc_lyapunov(self, context, output):
+            e_a = self._error_parts(context)[2]
+            output.SetFromVector([e_a @ (self._P @ e_a)])
+
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            n = self._n
+            x_p, e, e_a = self._error_parts(context)
+            parts = []
+            if self._n_integral:
+                parts.append(-e[:n])
+            if self._n_pi:
+                v = self._C @ e_a
+                dK = pi_gain_derivatives(v, x_p[:n], x_p[n:], self.reference_input.Eval(context),
+                                         self._R, self._S)
+                parts.extend(np.asarray(k).reshape(-1) for k in dK)
+            if parts:
+                derivatives.get_mutable_vector().SetFromVector(np.concatenate(parts))
+
+    return Impl
+
+
+ModelReferenceAdaptiveController = ModelReferenceAdaptiveController_[None]
