@@ -10,12 +10,11 @@ T3-776 motors.
 Reconstructions and guesses:
 
 * The power of ten of the rotor inertias was lost in the scan. :data:`ROTOR_INERTIA_EXPONENT`
-  ``k = -3`` is our reconstruction: J = 0.1 … 0.02 lbm·ft² (4.2e-3 … 8.4e-4 kg·m²). Against
-  the T3-776 link inertias about the joint axes (robots.md, 10³ lbm·in²) that is ≈ 0.01 % of
-  link 1 (Izz ≈ 694 lbm·ft²) and ≈ 1.4 % of link 6 (Izz ≈ 1.4 lbm·ft²); ``k = -2`` would give
-  up to ≈ 14 % at the wrist, ``k = -1`` a rotor heavier than link 6. Every function takes
-  ``k`` so it can be aligned with the rotor inertia of a T3-776 URDF
-  (``drake:rotor_inertia``).
+  ``k = 2`` is our reconstruction, the same as ``urdf/t3_776.urdf`` (whose header gives the
+  reasoning): the torque constants (≈ 136 N·m/A) are referred to the joint, so J is taken as
+  already reflected to the joint (gear ratio 1): J = 421 … 84 kg·m², 0.44, 0.15 and 0.86 of
+  the link inertia seen by joints 1–3 at the initial pose (the wrist joints are dominated
+  by the rotors, as on a geared arm). Every function takes ``k``.
 * The inductances L = (0.5, 0.5, 0.4, 0.3, 0.25, 0.2) H are a guess [G] (spec robots.md).
 * Table 6.9 gives only J_r and D_r; the other reference-model values are the plant's.
 
@@ -31,7 +30,7 @@ from __future__ import annotations
 from systems.dc_motor import DcMotorParameters
 
 #: Exponent k of the rotor inertias J = (…)·10^k lbm·ft² (lost in the scan; reconstruction).
-ROTOR_INERTIA_EXPONENT = -3
+ROTOR_INERTIA_EXPONENT = 2
 
 SOURCE = (
     "Tosunoglu 1986, PhD dissertation (University of Florida), tables 6.8 (plant) and "

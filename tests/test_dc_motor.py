@@ -315,10 +315,10 @@ def test_t3_776_tables():
     plant = t3_776_plant_motors()
     ref = t3_776_reference_motors()
     assert plant.n == ref.n == 6
-    assert ROTOR_INERTIA_EXPONENT == -3
-    assert plant.J[0] == pytest.approx(100e-3 * 0.0421401101)
+    k = ROTOR_INERTIA_EXPONENT
+    assert plant.J[0] == pytest.approx(100 * 10.0**k * 0.0421401101)
     assert t3_776_plant_motors(k=-4).J[0] == pytest.approx(100e-4 * 0.0421401101)
-    assert ref.J[0] == pytest.approx(150e-3 * 0.0421401101)
+    assert ref.J[0] == pytest.approx(150 * 10.0**k * 0.0421401101)
     assert ref.D[5] == pytest.approx(0.25 * 1.3558179483)
     assert plant.K_T[3] == pytest.approx(80 * 1.3558179483)
     np.testing.assert_array_equal(plant.R, [15, 15, 10, 8, 6, 6])
@@ -329,3 +329,18 @@ def test_t3_776_tables():
     np.testing.assert_array_equal(three.K_b, plant.K_b[:3])
     np.testing.assert_array_equal(three_link_reference_motors().J, ref.J[:3])
     DcMotor(plant)  # all L > 0
+
+
+def test_motor_table_rotor_inertias_are_the_urdf_rotor_inertias():
+    """The plant's reflected rotor inertia (URDF) and the motor table agree (same k)."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from diagrams.robots import RobotSource, add_robot
+
+    for name, motors in (("t3_776", t3_776_plant_motors()), ("three_link", three_link_plant_motors())):
+        plant = MultibodyPlant(0.0)
+        add_robot(plant, RobotSource(name=name))
+        plant.Finalize()
+        J = [plant.get_joint_actuator(i).default_rotor_inertia()
+             for i in plant.GetJointActuatorIndices()]
+        np.testing.assert_allclose(J, motors.J, rtol=1e-9)
