@@ -86,3 +86,10 @@ def three_link_plant_motors(k: float = ROTOR_INERTIA_EXPONENT) -> DcMotorParamet
 def three_link_reference_motors(k: float = ROTOR_INERTIA_EXPONENT) -> DcMotorParameters:
     """Reference-model motors of the reconstructed 3-link arm: T3-776 actuators 1–3."""
     return t3_776_reference_motors(k).subset(range(3))
+
+
+#: Motor tables by name: ``(plant motors, reference-model motors)`` functions.
+MOTOR_TABLES = {
+    "t3_776": (t3_776_plant_motors, t3_776_reference_motors),
+    "three_link": (three_link_plant_motors, three_link_reference_motors),
+}

@@ -7,7 +7,7 @@ positive-definiteness happen when the block is built, with the same field names.
 
 
 import dataclasses as dc
-from typing import List
+from typing import List, Optional
 
 import numpy as np
 
@@ -106,5 +106,82 @@ class ResolvedAcceleration:
         _check_model(self.model)
 
 
+@dc.dataclass
+class ReferenceRobot:
+    """The reference-model robot of :class:`ModelReferenceAdaptive`: PD + gravity gains of
+    its own reference-input law ``u_r`` (one value or one per joint, N·m/rad, N·m·s/rad),
+    its payload (kg, at ``payload_frame``, default the end effector) and a payload step
+    (kg, added at ``payload_step_time_s``). Its start joints are ``command.q`` (at rest)
+    unless ``q0`` (degrees) is given."""
+
+    K_P: List[float] = dc.field(default_factory=lambda: [2000.0])
+    K_D: List[float] = dc.field(default_factory=lambda: [1000.0])
+    payload_kg: float = 0.0
+    payload_frame: str = ""
+    payload_step_kg: float = 0.0
+    payload_step_time_s: float = 0.0
+    q0: List[float] = dc.field(default_factory=list)
+
+
+@dc.dataclass
+class ModelReferenceAdaptive:
+    """Lyapunov-based model-reference adaptive control, Tosunoglu 1986
+    (``!ModelReferenceAdaptive``).
+
+    ``K1``, ``K2`` (negative, per joint) and optional ``K3`` (integral feedback, positive)
+    place the error poles; ``Q`` (times I) is the Lyapunov weight. ``adaptation``:
+    ``structure4``, ``pi`` or ``none``; ``R_gains``, ``S_gains``: three scalars (times I)
+    each. ``refresh_rate_hz``: rate of the model-based terms (null = continuous; > 0).
+    ``measurement_delay_s``, ``implementation_delay_s``: one-sample delays (0 = none).
+    ``plant_actuator``: ``third_order`` or ``second_order`` motors on the plant.
+    ``motors``: the motor tables (``t3_776`` or ``three_link``, tables 6.8/6.9).
+    """
+
+    K1: List[float] = dc.field(default_factory=list)
+    K2: List[float] = dc.field(default_factory=list)
+    K3: List[float] = dc.field(default_factory=list)
+    Q: float = 1.0
+    adaptation: str = "structure4"
+    R_gains: List[float] = dc.field(default_factory=lambda: [2.0, 3.0, 1.0])
+    S_gains: List[float] = dc.field(default_factory=lambda: [2.0, 2.0, 1.0])
+    refresh_rate_hz: Optional[float] = None
+    measurement_delay_s: float = 0.0
+    implementation_delay_s: float = 0.0
+    plant_actuator: str = "third_order"
+    motors: str = "three_link"
+    reference: ReferenceRobot = dc.field(default_factory=ReferenceRobot)
+
+    def validate(self) -> None:
+        if not self.K1 or len(self.K1) != len(self.K2):
+            _fail("K2", f"as many gains as K1 ({len(self.K1)})", self.K2)
+        if self.K3 and len(self.K3) != len(self.K1):
+            _fail("K3", f"none or as many gains as K1 ({len(self.K1)})", self.K3)
+        if not self.Q > 0:
+            _fail("Q", "a weight > 0 (Q = weight x I)", self.Q)
+        if self.adaptation not in ("structure4", "pi", "none"):
+            _fail("adaptation", "one of ['none', 'pi', 'structure4']", self.adaptation)
+        for field in ("R_gains", "S_gains"):
+            values = getattr(self, field)
+            if len(values) != 3 or not all(v > 0 for v in values):
+                _fail(field, "three gains > 0", values)
+        if self.refresh_rate_hz is not None and not (
+                np.isfinite(self.refresh_rate_hz) and self.refresh_rate_hz > 0):
+            _fail("refresh_rate_hz", "a rate > 0 Hz (or null for continuous)",
+                  self.refresh_rate_hz)
+        for field in ("measurement_delay_s", "implementation_delay_s"):
+            if not getattr(self, field) >= 0:
+                _fail(field, "a delay >= 0 s", getattr(self, field))
+        if self.plant_actuator not in ("third_order", "second_order"):
+            _fail("plant_actuator", "'third_order' or 'second_order'", self.plant_actuator)
+        from diagrams.actuator_data import MOTOR_TABLES
+
+        if self.motors not in MOTOR_TABLES:
+            _fail("motors", f"one of {sorted(MOTOR_TABLES)}", self.motors)
+        ref = self.reference
+        for field in ("payload_kg", "payload_step_kg", "payload_step_time_s"):
+            if not getattr(ref, field) >= 0:
+                _fail(f"reference.{field}", "a value >= 0", getattr(ref, field))
+
+
 #: Every controller family's config, in the order of the YAML choice.
-CONTROLLER_CONFIGS = (JointPd, ResolvedAcceleration)
+CONTROLLER_CONFIGS = (JointPd, ResolvedAcceleration, ModelReferenceAdaptive)

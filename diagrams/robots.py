@@ -496,12 +496,15 @@ def make_controller_model(
     perturbation: Optional[ModelPerturbation] = None,
     end_effector: str = "",
     gravity=(0.0, 0.0, -9.81),
+    rotor_inertia=None,
 ) -> ControllerModel:
     """Build a controller's model plant from the same file as the simulated plant.
 
     The model has no SceneGraph (meshes are never read) and is finalized. A payload body is
     added (welded at the payload frame) whenever ``perturbation.payload_kg`` is given, so
-    its mass can be changed at run time through the model's context.
+    its mass can be changed at run time through the model's context. ``rotor_inertia``
+    (one value per actuator, kg·m², in actuator order) replaces the file's reflected rotor
+    inertias, e.g. for a reference model with other motors.
     """
     perturbation = perturbation or ModelPerturbation()
     if perturbation.mass_scale <= 0 or not np.isfinite(perturbation.mass_scale):
@@ -531,6 +534,15 @@ def make_controller_model(
             ),
         )
         plant.WeldFrames(frame, payload_body.body_frame(), RigidTransform(offset))
+    if rotor_inertia is not None:
+        actuators = [plant.get_mutable_joint_actuator(i) for i in plant.GetJointActuatorIndices()
+                     if plant.get_joint_actuator(i).model_instance() == robot.model]
+        values = np.asarray(rotor_inertia, dtype=float).reshape(-1)
+        if values.size != len(actuators) or np.any(values < 0) or not np.all(np.isfinite(values)):
+            raise ValueError(f"rotor_inertia: expected {len(actuators)} finite values >= 0 "
+                             f"(kg m^2), got {values.tolist()}")
+        for actuator, value in zip(actuators, values):
+            actuator.set_default_rotor_inertia(float(value))
     plant.mutable_gravity_field().set_gravity_vector(np.asarray(gravity, dtype=float))
     plant.Finalize()
     context = plant.CreateDefaultContext()

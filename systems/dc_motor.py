@@ -152,6 +152,12 @@ def simplified_torque(p: DcMotorParameters, V, qdot):
     return p.K_T * simplified_current(p, V, qdot) - p.D * qdot
 
 
+def voltage_for_torque(p: DcMotorParameters, tau, qdot):
+    """The voltage that makes the simplified motor deliver ``τ``: the inverse of
+    :func:`simplified_torque`, ``V = (R / K_T)(τ + D θ̇) + K_b θ̇``."""
+    return p.R / p.K_T * (tau + p.D * qdot) + p.K_b * qdot
+
+
 def _check_parameters(parameters) -> DcMotorParameters:
     if not isinstance(parameters, DcMotorParameters):
         raise ValueError(
@@ -308,3 +314,44 @@ def DcMotorSimplified_(T):
 
 DcMotor = DcMotor_[None]
 DcMotorSimplified = DcMotorSimplified_[None]
+
+
+@TemplateSystem.define("MotorVoltageForTorque_", T_list=(float, AutoDiffXd))
+def MotorVoltageForTorque_(T):
+    class Impl(LeafSystem_[T]):
+        """Voltage command that makes the simplified motor apply a desired torque.
+
+        ``V = (R / K_T)(τ + D θ̇) + K_b θ̇`` (:func:`voltage_for_torque`): puts a torque-level
+        law (e.g. PD + gravity compensation) in front of a motor that takes voltages.
+
+        .. pydrake_system::
+
+            name: MotorVoltageForTorque
+            input_ports:
+            - desired_force
+            - estimated_state
+            output_ports:
+            - voltage
+        """
+
+        def _construct(self, parameters, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self._p = _check_parameters(parameters)
+            n = self._p.n
+            self.desired_force = self.DeclareVectorInputPort("desired_force", n)
+            self.estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
+            self.DeclareVectorOutputPort("voltage", n, self._calc)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other._p, converter=converter)
+
+        def _calc(self, context, output):
+            n = self._p.n
+            qdot = self.estimated_state.Eval(context)[n:]
+            output.SetFromVector(
+                voltage_for_torque(self._p, self.desired_force.Eval(context), qdot))
+
+    return Impl
+
+
+MotorVoltageForTorque = MotorVoltageForTorque_[None]

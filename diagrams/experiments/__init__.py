@@ -8,12 +8,13 @@ A new family adds its config to :mod:`diagrams.controller_configs` and its modul
 
 from __future__ import annotations
 
-from diagrams.controller_configs import JointPd, ResolvedAcceleration
-from diagrams.experiments import joint_pd, resolved_acceleration
+from diagrams.controller_configs import JointPd, ModelReferenceAdaptive, ResolvedAcceleration
+from diagrams.experiments import adaptive_control, joint_pd, resolved_acceleration
 
 FAMILIES = {
     JointPd: joint_pd,
     ResolvedAcceleration: resolved_acceleration,
+    ModelReferenceAdaptive: adaptive_control,
 }
 
 

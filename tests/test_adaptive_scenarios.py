@@ -1,0 +1,128 @@
+"""Tosunoglu (1986) model-reference adaptive control: whole diagrams and shipped scenarios.
+
+Plant + DC motors + reference-model robot + adaptive controller, as one Drake diagram: the
+linearisation of that graph, the Lyapunov function along its nonlinear runs, and the
+thesis's claims on the shipped scenarios.
+"""
+
+import numpy as np
+import pytest
+
+from diagrams.actuator_data import three_link_plant_motors
+from diagrams.analysis import linearize
+from diagrams.builders import build_adaptive_loop, build_reference_model
+from diagrams.robots import RobotSource
+from diagrams.runner import execute
+from diagrams.scenario import ScenarioError, load_scenario
+from diagrams.testing import assert_ok
+from systems.adaptive_control import error_system_design
+
+THREE = RobotSource(name="three_link")
+Q_REST = np.deg2rad([10.0, 60.0, -10.0])
+K_P_REF, K_D_REF = np.array([2000.0, 2000, 1000]), np.array([1000.0, 1000, 500])
+
+
+def _matched_loop(design):
+    """Plant = reference model = controller model (same motors, no payload), at rest."""
+    motors = three_link_plant_motors()
+    return build_adaptive_loop(THREE, design, motors, motors, Q_REST, Q_REST,
+                               reference_K_P=K_P_REF, reference_K_D=K_D_REF,
+                               plant_actuator="second_order", adaptation="none")
+
+
+def _reference_poles(motors):
+    reference, _ = build_reference_model(THREE, motors, Q_REST, K_P_REF, K_D_REF)
+    ctx = reference.CreateDefaultContext()
+    plant = reference.GetSubsystemByName("reference_plant")
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(ctx), Q_REST)
+    return np.linalg.eigvals(linearize(reference, ctx, method="autodiff").A)
+
+
+def _match(actual, expected, tol):
+    """Greedy one-to-one matching of two eigenvalue multisets; the largest mismatch."""
+    actual = list(actual)
+    worst = 0.0
+    for e in expected:
+        k = int(np.argmin([abs(a - e) for a in actual]))
+        worst = max(worst, abs(actual.pop(k) - e) / max(1.0, abs(e)))
+    assert not actual, f"{len(actual)} eigenvalues left unmatched: {actual}"
+    assert worst < tol, worst
+
+
+@pytest.mark.parametrize("gains", [
+    dict(K1=[-13.5, -13.5, -20], K2=[-10.5, -10.5, -12], Q=5.0),
+    dict(K1=[-79, -79, -79], K2=[-17, -17, -17], K3=[63, 63, 63], Q=0.5),
+], ids=["three_link", "three_link_integral"])
+def test_linearised_error_poles_are_the_designed_eigenvalues(gains):
+    """Closed loop (plant + motors + reference model + controller), matched, at rest: its
+    spectrum is the designed error poles plus the reference robot's own poles."""
+    design = error_system_design(**gains)
+    built = _matched_loop(design)
+    lin = linearize(built.diagram, built.context(), method="autodiff")
+    assert lin.method == "autodiff"
+    expected = np.concatenate([np.asarray(design.designed_eigenvalues, complex),
+                               _reference_poles(three_link_plant_motors())])
+    _match(np.linalg.eigvals(lin.A), expected, 1e-6)
+
+
+@pytest.fixture(scope="module")
+def runs():
+    cache = {}
+
+    def get(name):
+        if name not in cache:
+            built, result, metrics = execute(load_scenario(name))
+            assert_ok(result)
+            cache[name] = metrics
+        return cache[name]
+
+    return get
+
+
+def test_three_link_offset_without_and_none_with_integral_feedback(runs):
+    plain, integral = runs("three_link_mrac"), runs("three_link_mrac_integral")
+    assert max(plain["steady_state_error_deg"]) > 0.1       # an offset remains
+    assert max(integral["steady_state_error_deg"]) < 0.1    # on every joint
+
+
+@pytest.mark.parametrize("name", ["t3_776_mrac_50hz", "t3_776_mrac_200hz", "t3_776_mrac_delay"])
+def test_t3_776_tracks_the_reference_despite_the_payload(runs, name):
+    m = runs(name)
+    assert max(m["steady_state_error_deg"]) < 0.1
+    assert m["final_lyapunov"] < 1e-3 * m["max_tracking_error_deg"][0] ** 2
+
+
+def test_t3_776_faster_refresh_does_not_overshoot_more(runs):
+    assert runs("t3_776_mrac_200hz")["max_overshoot_deg"] <= runs("t3_776_mrac_50hz")["max_overshoot_deg"]
+
+
+@pytest.mark.parametrize("name", ["three_link_mrac", "three_link_mrac_integral",
+                                  "t3_776_mrac_50hz", "t3_776_mrac_delay"])
+def test_lyapunov_rate_matches_the_bound_and_decreases_outside_it(runs, name):
+    """V = eᵀPe logged from the controller, differentiated numerically, equals
+    −eᵀQe + 2vᵀz′ (3.72) with z′ from the logged accelerations, and V decreases wherever
+    ‖e‖ exceeds the bound 2 λ_max(P)‖z′‖/λ_min(Q)."""
+    m = runs(name)
+    assert m["lyapunov_bound_median_rel_error"] < 1e-3
+    assert m["lyapunov_decrease_fraction"] > 0.99
+
+
+@pytest.mark.parametrize("edit,field", [
+    (("refresh_rate_hz: 50.0", "refresh_rate_hz: 0.0"), "controller.refresh_rate_hz"),
+    (("K3: [63, 63, 63, 198, 198, 198]", "K3: [63, 63, 63, 198, 198, 9000]"), "K3"),
+    (("Q: 0.5", "Q: -1.0"), "controller.Q"),
+    (("K2: [-17, -17, -17, -22, -22, -22]", "K2: [-17, -17, -17, -22, -22, 22]"), "K2"),
+    (("K1: [-79, -79, -79, -139, -139, -139]", "K1: [-79, -79, -79]"), "controller.K"),
+])
+def test_bad_designs_are_clear_errors(tmp_path, edit, field):
+    from diagrams.scenario import scenarios_dir
+
+    text = (scenarios_dir() / "t3_776_mrac_50hz.yaml").read_text()
+    assert edit[0] in text
+    path = tmp_path / "bad.yaml"
+    path.write_text(text.replace(*edit))
+    with pytest.raises(ScenarioError, match=field):
+        scenario = load_scenario(str(path))
+        from diagrams.experiments import family
+
+        family(scenario).build(scenario)
