@@ -232,7 +232,7 @@ def build_resolved_acceleration_loop(
 def build_reference_model(robot: RobotSource, motors, q_command, K_P, K_D, *,
                           payload_kg: float = 0.0, payload_frame: str = "",
                           payload_step_kg: float = 0.0, payload_step_time_s: float = 0.0,
-                          gravity=(0.0, 0.0, -9.81)):
+                          gravity=(0.0, 0.0, -9.81), law=None):
     """The reference-model robot: the *ideal* manipulator as one sub-diagram.
 
     Its own nonlinear, coupled ``MultibodyPlant`` (nominal parameters, the reference motors'
@@ -240,8 +240,11 @@ def build_reference_model(robot: RobotSource, motors, q_command, K_P, K_D, *,
     reference parameters, and the reference input ``u_r`` that makes the ideal robot
     perform the commanded motion. The thesis leaves ``u_r`` to the task [G]; here it is the
     ideal robot's own PD + gravity law towards the commanded joints ``q_command``, turned
-    into voltages for its motors (``MotorVoltageForTorque``). Replace it by building the
-    sub-diagram with another law.
+    into voltages for its motors (``MotorVoltageForTorque``). Replace it with ``law``: a
+    function ``law(model) -> LeafSystem`` given the ideal robot's own
+    :class:`~diagrams.robots.ControllerModel`, returning a block with inputs
+    ``estimated_state`` and ``desired_state`` (``[q_command; 0]``) and output
+    ``generalized_force`` (e.g. a computed-torque law along a planned trajectory).
 
     Exported ports: output ``state`` (``x_r``), ``acceleration`` (``θ̈_r``) and
     ``reference_input`` (``u_r``, V). Returns ``(diagram, plant)``.
@@ -259,7 +262,9 @@ def build_reference_model(robot: RobotSource, motors, q_command, K_P, K_D, *,
     plant = builder.AddSystem(ideal.plant)
     plant.set_name("reference_plant")
     n = plant.num_velocities()
-    law = builder.AddSystem(PdGravityController(own_model.plant, own_model.context, K_P, K_D))
+    law = builder.AddSystem(
+        PdGravityController(own_model.plant, own_model.context, K_P, K_D) if law is None
+        else law(own_model))
     law.set_name("reference_law")
     to_voltage = builder.AddSystem(MotorVoltageForTorque(motors))
     motor = builder.AddSystem(DcMotorSimplified(motors))
@@ -316,6 +321,7 @@ def build_adaptive_loop(
     log_period: float = 0.0,
     meshcat=None,
     start: Optional[LoopStart] = None,
+    hand=None,
 ) -> Built:
     """Model-reference adaptive control with DC-motor actuators (Tosunoglu 1986).
 
@@ -326,6 +332,8 @@ def build_adaptive_loop(
     the adaptive controller (:class:`systems.adaptive_controller.ModelReferenceAdaptiveController`)
     whose model of the arm is the reference robot's nominal description (the ideal
     manipulator it is asked to imitate: same payload and motors, without the later step).
+    ``hand``: the controller's hand-coordinate version (a
+    :class:`systems.adaptive_controller.HandCoordinates`), else joint space.
     Optional measurement delay (plant state → controller) and implementation delay
     (controller → motors), as Drake ``DiscreteTimeDelay`` blocks of one sample.
 
@@ -373,7 +381,8 @@ def build_adaptive_loop(
         gravity=gravity, rotor_inertia=reference_motors.J)
     controller = builder.AddSystem(ModelReferenceAdaptiveController(
         model.plant, model.context, design, motor=reference_motors, adaptation=adaptation,
-        R_gains=R_gains, S_gains=S_gains, refresh_period=refresh_period, output="voltage"))
+        R_gains=R_gains, S_gains=S_gains, refresh_period=refresh_period, output="voltage",
+        hand=hand))
     controller.set_name("controller")
     delays = []
     measured = plant.get_state_output_port()

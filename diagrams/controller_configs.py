@@ -135,6 +135,10 @@ class ModelReferenceAdaptive:
     ``measurement_delay_s``, ``implementation_delay_s``: one-sample delays (0 = none).
     ``plant_actuator``: ``third_order`` or ``second_order`` motors on the plant.
     ``motors``: the motor tables (``t3_776`` or ``three_link``, tables 6.8/6.9).
+    ``coordinates``: ``joint`` or ``hand`` (chapter 4: the error in the end-effector
+    frame's ``task`` rows, as many as joints; emergency stop when ``σ_min(J)`` falls below
+    ``min_singular_value`` or the hand error exceeds ``stop_tolerance`` after
+    ``stop_after_s`` s, 0 = never).
     """
 
     K1: List[float] = dc.field(default_factory=list)
@@ -150,8 +154,22 @@ class ModelReferenceAdaptive:
     plant_actuator: str = "third_order"
     motors: str = "three_link"
     reference: ReferenceRobot = dc.field(default_factory=ReferenceRobot)
+    coordinates: str = "joint"
+    task: str = "position"
+    min_singular_value: float = 1e-3
+    stop_after_s: float = 0.0
+    stop_tolerance: float = 1e-2
 
     def validate(self) -> None:
+        if self.coordinates not in ("joint", "hand"):
+            _fail("coordinates", "'joint' or 'hand'", self.coordinates)
+        from systems.kinematics import TASK_ROWS
+
+        if self.task not in TASK_ROWS:
+            _fail("task", f"one of {sorted(TASK_ROWS)}", self.task)
+        for field in ("min_singular_value", "stop_after_s", "stop_tolerance"):
+            if not getattr(self, field) >= 0:
+                _fail(field, "a value >= 0", getattr(self, field))
         if not self.K1 or len(self.K1) != len(self.K2):
             _fail("K2", f"as many gains as K1 ({len(self.K1)})", self.K2)
         if self.K3 and len(self.K3) != len(self.K1):

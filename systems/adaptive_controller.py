@@ -5,6 +5,8 @@ See :class:`ModelReferenceAdaptiveController_` and :mod:`systems.adaptive_contro
 
 from __future__ import annotations
 
+import dataclasses as dc
+
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import EventStatus, LeafSystem_
@@ -17,12 +19,34 @@ from systems.adaptive_control import (
     structure4_control,
 )
 from systems.dynamics import model_for_scalar
+from systems.kinematics import jacobian, jdot_v, pose, task_error, task_rows
+from systems.resolved_acceleration_control import _val, solve_generic
 from systems.sampling import check_period
 from systems.validation import as_finite_vector, one_of, symmetric_positive_definite
 
 __all__ = ["ModelReferenceAdaptiveController_", "ModelReferenceAdaptiveController"]
 
 ADAPTATIONS = ("structure4", "pi", "none")
+
+
+@dc.dataclass(frozen=True)
+class HandCoordinates:
+    """Hand-coordinate version (thesis chapter 4): the error system in task space.
+
+    ``frame``: the hand frame of the controller's model; ``rows``: task rows (a name of
+    :data:`systems.kinematics.TASK_ROWS` such as ``"position"`` or ``"full"``, or indices)
+    — as many as joints, so ``J`` is square; the orientation error is
+    ``½ Σ u_p × u_r`` (the ``"lwp"`` error). Emergency stop [V: the thesis stops the arm]:
+    a ``RuntimeError`` (the simulation ends with a ``failed: emergency stop`` status) when
+    ``σ_min(J) < min_singular_value`` or, with ``stop_after_s > 0``, when the hand error
+    still exceeds ``stop_tolerance`` (m or rad) after ``stop_after_s`` seconds.
+    """
+
+    frame: str
+    rows: object = "position"
+    min_singular_value: float = 1e-3
+    stop_after_s: float = 0.0
+    stop_tolerance: float = 1e-2
 OUTPUTS = ("voltage", "torque")
 
 
@@ -150,14 +174,24 @@ def ModelReferenceAdaptiveController_(T):
             Seconds between refreshes of the model terms (≥ 0; 0 = continuous).
         output
             ``"voltage"`` (default) or ``"torque"``.
+        hand
+            ``None`` (joint space) or a :class:`HandCoordinates` (or a dict of its fields):
+            the hand-coordinate version. ``e`` is then the task-space error
+            ``[e_x; ẋ_r − ẋ_p]`` of the hand frame between the reference robot's and the
+            plant's joint states, ``θ̈* = J_p⁻¹(ẍ_r − K e − J̇_p θ̇_p)`` replaces
+            ``θ̈_r − K e``, and the adaptive part uses ``J_pᵀ v`` [G].
         """
 
         def _construct(self, model_plant, model_context, design, motor=None,
                        adaptation="structure4", R_gains=(2.0, 3.0, 1.0),
                        S_gains=(2.0, 2.0, 1.0), refresh_period=0.0, output="voltage",
-                       Rp_gains=None, Sp_gains=None, converter=None):
+                       Rp_gains=None, Sp_gains=None, hand=None, converter=None):
             LeafSystem_[T].__init__(self, converter)
             n = model_plant.num_velocities()
+            if hand is None or isinstance(hand, HandCoordinates):
+                self._hand = hand
+            else:
+                self._hand = HandCoordinates(**dict(hand))
             if model_plant.num_positions() != n:
                 raise ValueError(
                     "model_plant: joint-space control needs num_positions == num_velocities "
@@ -165,6 +199,11 @@ def ModelReferenceAdaptiveController_(T):
             if not isinstance(design, ErrorSystemDesign):
                 raise ValueError(
                     f"design: expected an ErrorSystemDesign, got {type(design).__name__}")
+            m_task = n if self._hand is None else len(task_rows(self._hand.rows))
+            if self._hand is not None and m_task != n:
+                raise ValueError(
+                    f"hand.rows: hand coordinates need as many task rows as joints ({n}), "
+                    f"got {m_task}")
             if design.n_joints != n:
                 raise ValueError(
                     f"design: has {design.n_joints} joints, the model plant has {n}")
@@ -189,6 +228,12 @@ def ModelReferenceAdaptiveController_(T):
             self._float_model = (model_plant, model_context)
             self._plant, self._context = model_for_scalar(model_plant, model_context, T)
             self._n = n
+            if self._hand is not None:
+                if not self._plant.HasFrameNamed(self._hand.frame):
+                    raise ValueError(f"hand.frame: unknown frame {self._hand.frame!r}")
+                self._frame = self._plant.GetFrameByName(self._hand.frame)
+                self._context_r = self._plant.CreateDefaultContext()
+                self._context_r.SetTimeStateAndParametersFrom(self._context)
             self._C = design.C
             self._P = design.P
             self._K1, self._K2 = np.diag(design.K1), np.diag(design.K2)
@@ -226,7 +271,7 @@ def ModelReferenceAdaptiveController_(T):
             Impl._construct(
                 self, *other._float_model, other._design, other._motor, other._adaptation,
                 other._R, other._S, other._refresh, other._output, other._Rp, other._Sp,
-                converter=converter)
+                other._hand, converter=converter)
 
         # ------------------------------------------------------------ accessors
         @property
@@ -246,12 +291,51 @@ def ModelReferenceAdaptiveController_(T):
         def _error_parts(self, context):
             """``(x_p, e (2n), e_a (2n or 3n))``."""
             x_p = self.estimated_state.Eval(context)
-            e = self.reference_state.Eval(context) - x_p
+            if self._hand is None:
+                e = self.reference_state.Eval(context) - x_p
+            else:
+                e = self._hand_kinematics(context, x_p)[0]
             if self._n_integral:
                 e_a = np.concatenate([e, self._xc(context)[:self._n]])
             else:
                 e_a = e
             return x_p, e, e_a
+
+        def _hand_kinematics(self, context, x_p):
+            """Hand coordinates (chapter 4): ``e = [e_x; ẋ_r − ẋ_p]`` with the pose error
+            ``e_x`` (position, and the orientation error ``½ Σ u_p × u_r``), and the pieces
+            of the law: ``J_p``, ``J̇_p θ̇_p`` and the reference hand acceleration
+            ``ẍ_r = J_r θ̈_r + J̇_r θ̇_r``."""
+            n, hand, plant = self._n, self._hand, self._plant
+            x_r = self.reference_state.Eval(context)
+            plant.SetPositionsAndVelocities(self._context, x_p)
+            plant.SetPositionsAndVelocities(self._context_r, x_r)
+            X_p = pose(plant, self._context, self._frame)
+            X_r = pose(plant, self._context_r, self._frame)
+            J_p = jacobian(plant, self._context, self._frame, hand.rows)
+            J_r = jacobian(plant, self._context_r, self._frame, hand.rows)
+            e1 = task_error(X_r, X_p, hand.rows, orientation="lwp")
+            e2 = J_r @ x_r[n:] - J_p @ x_p[n:]
+            xdd_r = (J_r @ self.reference_acceleration.Eval(context)
+                     + jdot_v(plant, self._context_r, self._frame, hand.rows))
+            bias_p = jdot_v(plant, self._context, self._frame, hand.rows)
+            return np.concatenate([e1, e2]), J_p, bias_p, xdd_r
+
+        def _emergency_stop(self, context, e, J_p):
+            hand = self._hand
+            sigma = np.linalg.svd(np.vectorize(_val, otypes=[float])(J_p), compute_uv=False)
+            if sigma[-1] < hand.min_singular_value:
+                raise RuntimeError(
+                    f"emergency stop: hand Jacobian nearly singular (sigma_min = "
+                    f"{sigma[-1]:.3g} < {hand.min_singular_value:g}) at t = "
+                    f"{context.get_time():.3f} s: keep singular configurations out of the "
+                    "commands")
+            if hand.stop_after_s > 0 and context.get_time() > hand.stop_after_s:
+                size = float(np.max(np.abs(np.vectorize(_val, otypes=[float])(e[:self._n]))))
+                if size > hand.stop_tolerance:
+                    raise RuntimeError(
+                        f"emergency stop: hand error {size:.3g} still above "
+                        f"{hand.stop_tolerance:g} after {hand.stop_after_s:g} s")
 
         def _pi_gains(self, context):
             n = self._n
@@ -296,7 +380,16 @@ def ModelReferenceAdaptiveController_(T):
             feedback = self._K1 @ e1 + self._K2 @ e2
             if self._K3 is not None:
                 feedback = feedback + self._K3 @ e_a[2 * n:]
-            qdd_star = self.reference_acceleration.Eval(context) - feedback
+            if self._hand is None:
+                qdd_star = self.reference_acceleration.Eval(context) - feedback
+                J_p = None
+            else:
+                _, J_p, bias_p, xdd_r = self._hand_kinematics(context, x_p)
+                self._emergency_stop(context, e, J_p)
+                # θ̈* = J_p⁻¹ (ẍ_p* − J̇_p θ̇_p) with ẍ_p* = ẍ_r − feedback
+                rhs = xdd_r - feedback - bias_p
+                qdd_star = (np.linalg.solve(J_p, rhs) if T is float
+                            else solve_generic(J_p, rhs))
             M, Cv, tau_g = self._model_terms(context, x_p)
             qdot = x_p[n:]
             torque = M @ qdd_star + Cv - tau_g
@@ -304,7 +397,9 @@ def ModelReferenceAdaptiveController_(T):
                 u = self._gain_V * (torque + self._damping * qdot)
             else:
                 u = torque
-            u2 = self._adaptive_part(context, x_p, self._C @ e_a)
+            v = self._C @ e_a
+            # hand coordinates: the task-space v acts on the joints through J_pᵀ [G]
+            u2 = self._adaptive_part(context, x_p, v if J_p is None else J_p.T @ v)
             return u if u2 is None else u + u2
 
         # ------------------------------------------------------------ outputs
@@ -332,6 +427,8 @@ def ModelReferenceAdaptiveController_(T):
                 parts.append(-e[:n])
             if self._n_pi:
                 v = self._C @ e_a
+                if self._hand is not None:
+                    v = self._hand_kinematics(context, x_p)[1].T @ v
                 dK = pi_gain_derivatives(v, x_p[:n], x_p[n:], self.reference_input.Eval(context),
                                          self._R, self._S)
                 parts.extend(np.asarray(k).reshape(-1) for k in dK)

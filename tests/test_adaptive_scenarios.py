@@ -15,19 +15,21 @@ from diagrams.robots import RobotSource
 from diagrams.runner import execute
 from diagrams.scenario import ScenarioError, load_scenario
 from diagrams.testing import assert_ok
+from diagrams.simulation import simulate
 from systems.adaptive_control import error_system_design
+from systems.adaptive_controller import HandCoordinates
 
 THREE = RobotSource(name="three_link")
 Q_REST = np.deg2rad([10.0, 60.0, -10.0])
 K_P_REF, K_D_REF = np.array([2000.0, 2000, 1000]), np.array([1000.0, 1000, 500])
 
 
-def _matched_loop(design):
+def _matched_loop(design, hand=None, q0=Q_REST):
     """Plant = reference model = controller model (same motors, no payload), at rest."""
     motors = three_link_plant_motors()
-    return build_adaptive_loop(THREE, design, motors, motors, Q_REST, Q_REST,
+    return build_adaptive_loop(THREE, design, motors, motors, q0, Q_REST,
                                reference_K_P=K_P_REF, reference_K_D=K_D_REF,
-                               plant_actuator="second_order", adaptation="none")
+                               plant_actuator="second_order", adaptation="none", hand=hand)
 
 
 def _reference_poles(motors):
@@ -49,15 +51,18 @@ def _match(actual, expected, tol):
     assert worst < tol, worst
 
 
-@pytest.mark.parametrize("gains", [
-    dict(K1=[-13.5, -13.5, -20], K2=[-10.5, -10.5, -12], Q=5.0),
-    dict(K1=[-79, -79, -79], K2=[-17, -17, -17], K3=[63, 63, 63], Q=0.5),
-], ids=["three_link", "three_link_integral"])
-def test_linearised_error_poles_are_the_designed_eigenvalues(gains):
+@pytest.mark.parametrize("gains,hand", [
+    (dict(K1=[-13.5, -13.5, -20], K2=[-10.5, -10.5, -12], Q=5.0), None),
+    (dict(K1=[-79, -79, -79], K2=[-17, -17, -17], K3=[63, 63, 63], Q=0.5), None),
+    (dict(K1=[-79, -79, -79], K2=[-17, -17, -17], K3=[63, 63, 63], Q=0.5),
+     HandCoordinates(frame="tip", rows="position")),
+], ids=["three_link", "three_link_integral", "three_link_integral_hand"])
+def test_linearised_error_poles_are_the_designed_eigenvalues(gains, hand):
     """Closed loop (plant + motors + reference model + controller), matched, at rest: its
-    spectrum is the designed error poles plus the reference robot's own poles."""
+    spectrum is the designed error poles plus the reference robot's own poles (in joint
+    or in hand coordinates: the change of coordinates keeps the eigenvalues)."""
     design = error_system_design(**gains)
-    built = _matched_loop(design)
+    built = _matched_loop(design, hand)
     lin = linearize(built.diagram, built.context(), method="autodiff")
     assert lin.method == "autodiff"
     expected = np.concatenate([np.asarray(design.designed_eigenvalues, complex),
@@ -126,3 +131,50 @@ def test_bad_designs_are_clear_errors(tmp_path, edit, field):
         from diagrams.experiments import family
 
         family(scenario).build(scenario)
+
+
+def test_hand_coordinates_emergency_stop_ends_the_run_with_a_status():
+    design = error_system_design([-79] * 3, [-17] * 3, 0.5, K3=[63] * 3)
+    # the hand error (tens of cm at the start) is not within 1 mm after 0.2 s: stop
+    built = _matched_loop(design, HandCoordinates(frame="tip", rows="position",
+                                                  stop_after_s=0.2, stop_tolerance=1e-3),
+                          q0=Q_REST + np.deg2rad([20, -20, 20]))
+    result = simulate(built.diagram, 2.0, built.context())
+    assert result.status.startswith("failed: emergency stop: hand error"), result.status
+    assert 0.2 <= result.end_time_s < 0.3
+    # near a singular configuration (σ_min below the threshold) it stops at once
+    built = _matched_loop(design, HandCoordinates(frame="tip", rows="position",
+                                                  min_singular_value=1e3))
+    result = simulate(built.diagram, 1.0, built.context())
+    assert "nearly singular" in result.status and result.end_time_s < 0.01
+
+
+def test_hand_coordinate_scenario_tracks_without_offset(runs):
+    m = runs("three_link_mrac_hand")
+    assert max(m["steady_state_error_deg"]) < 0.1
+    assert m["final_controller_error"] < 1e-3            # hand position error (m)
+    assert m["lyapunov_bound_median_rel_error"] < 1e-3
+    assert m["lyapunov_decrease_fraction"] > 0.99
+
+
+def test_reference_input_law_is_replaceable():
+    """A different u_r law (here PD without gravity compensation) changes where the ideal
+    robot settles: under gravity it sags below the command by K_P⁻¹ τ_g."""
+    from systems.joint_control import PdGravityController
+
+    motors = three_link_plant_motors()
+    K = np.array([2.0e5, 2.0e5, 1.0e5])
+    law = lambda model: PdGravityController(model.plant, model.context, K, 0.5 * K,  # noqa: E731
+                                            gravity_compensation=False)
+    reference, plant = build_reference_model(THREE, motors, Q_REST, K, 0.5 * K, law=law)
+    ctx = reference.CreateDefaultContext()
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(ctx), Q_REST)
+    result = simulate(reference, 3.0, ctx)
+    assert_ok(result)
+    final = reference.GetOutputPort("state").Eval(ctx)[:3]  # the simulator ran in ctx
+    plant_ctx = plant.CreateDefaultContext()
+    plant.SetPositions(plant_ctx, final)
+    tau_g = plant.CalcGravityGeneralizedForces(plant_ctx)
+    # static balance of the PD law and gravity: K (q_c − q) + τ_g = 0
+    np.testing.assert_allclose(K * (Q_REST - final) + tau_g, 0.0, atol=0.05 * np.abs(tau_g).max())
+    assert np.abs(final - Q_REST).max() > 1e-4

@@ -18,7 +18,7 @@ import numpy as np
 from diagrams import plots
 from diagrams.actuator_data import MOTOR_TABLES
 from diagrams.builders import begin_loop, build_adaptive_loop
-from diagrams.experiments.common import initial_state, joint_target
+from diagrams.experiments.common import end_effector, initial_state, joint_target
 from diagrams.scenario import ScenarioError
 from systems.adaptive_control import error_system_design
 
@@ -62,6 +62,13 @@ def build(scenario, meshcat=None):
         if len(ref.q0) != n:
             raise ScenarioError(f"controller.reference.q0: expected {n} joint values")
         reference_q0 = np.deg2rad(ref.q0)
+    hand = None
+    if c.coordinates == "hand":
+        from systems.adaptive_controller import HandCoordinates
+
+        hand = HandCoordinates(frame=end_effector(scenario, robot).name(), rows=c.task,
+                               min_singular_value=c.min_singular_value,
+                               stop_after_s=c.stop_after_s, stop_tolerance=c.stop_tolerance)
     try:
         return build_adaptive_loop(
             source, design, plant_motors, reference_motors, x0[:n], q_command,
@@ -76,7 +83,7 @@ def build(scenario, meshcat=None):
             reference_payload_kg=ref.payload_kg, payload_frame=ref.payload_frame,
             payload_step_kg=ref.payload_step_kg, payload_step_time_s=ref.payload_step_time_s,
             gravity=scenario.robot.gravity, log_period=scenario.simulation.log_period,
-            meshcat=meshcat, start=start,
+            meshcat=meshcat, start=start, hand=hand,
         )
     except ValueError as exc:
         raise ScenarioError(str(exc)) from None
@@ -94,6 +101,12 @@ def lyapunov_check(built, result):
     e = result["error"].data
     v = result["v"].data
     z = result["reference_acceleration"].data - result["plant_acceleration"].data
+    hand = built.controller._hand
+    if hand is not None:
+        z = _task_acceleration(built, hand, result["reference_state"].data,
+                               result["reference_acceleration"].data) \
+            - _task_acceleration(built, hand, result["state"].data,
+                                 result["plant_acceleration"].data)
     K = [design.K1, design.K2] + ([design.K3] if design.augmented else [])
     for j, gain in enumerate(K):
         gain = np.asarray(gain, float)
@@ -108,10 +121,25 @@ def lyapunov_check(built, result):
     return t, Vdot, bound, outside
 
 
+def _task_acceleration(built, hand, states, accelerations):
+    """``ẍ = J θ̈ + J̇ θ̇`` of the hand frame along logged joint states (hand coordinates)."""
+    from systems.kinematics import jacobian, jdot_v
+
+    plant = built.plant
+    ctx = plant.CreateDefaultContext()
+    frame = built.robot.frame(hand.frame)
+    out = np.empty((len(states), accelerations.shape[1]))
+    for k, (x, qdd) in enumerate(zip(states, accelerations)):
+        plant.SetPositionsAndVelocities(ctx, x)
+        out[k] = jacobian(plant, ctx, frame, hand.rows) @ qdd + jdot_v(plant, ctx, frame, hand.rows)
+    return out
+
+
 def metrics(scenario, built, result) -> dict:
     n = built.plant.num_velocities()
-    t = result["error"].t
-    e = np.rad2deg(result["error"].data[:, :n])
+    # joint-space tracking error q_r − q_p (deg), whatever coordinates the controller uses
+    t = result["state"].t
+    e = np.rad2deg(result["reference_state"].data[:, :n] - result["state"].data[:, :n])
     keep = t >= t[-1] - STEADY_STATE_WINDOW_S
     e0 = e[0]
     overshoot = np.maximum(0.0, np.max(-e * np.sign(np.where(e0 == 0, 1.0, e0)), axis=0))
@@ -132,6 +160,7 @@ def metrics(scenario, built, result) -> dict:
         "lyapunov_bound_median_rel_error": float(np.median(
             np.abs(Vdot[interior] - bound[interior]) / scale)),
         "final_lyapunov": float(result["lyapunov"].data[-1, 0]),
+        "final_controller_error": float(np.max(np.abs(result["error"].data[-1, :n]))),
     }
 
 
@@ -149,8 +178,9 @@ def figures(scenario, built, result) -> dict:
            title="plant (solid) and reference model (dashed)")
     ax.legend(ncols=min(n, 3))
     ax = axes[0, 1]
+    joint_error = result["reference_state"].data[:, :n] - result["state"].data[:, :n]
     for j in range(n):
-        ax.plot(result["error"].t, result["error"].data[:, j] * deg, label=f"$e_{{{j + 1}}}$")
+        ax.plot(t, joint_error[:, j] * deg, label=f"$e_{{{j + 1}}}$")
     ax.set(xlabel="time $t$ (s)", ylabel=r"tracking error $e_1 = q_r - q_p$ (deg)",
            title="tracking errors")
     ax.legend(ncols=min(n, 3))
