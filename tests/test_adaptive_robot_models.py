@@ -15,19 +15,15 @@ The inertial data are compared with the tables through the exact unit factors.
 from __future__ import annotations
 
 import re
-from importlib.resources import files
-from pathlib import Path
 
 import numpy as np
 import pytest
-from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.robots import ROBOTS, RobotSource, add_robot_plant
+from model_helpers import URDF_DIR, frame_pose, load, random_q  # noqa: E402
 
-URDF_DIR = Path(str(files("diagrams.urdf")))
 
 N_SAMPLES = 25
 POS_TOL = 1e-9
@@ -62,37 +58,20 @@ ROTOR_SI = [j * 10.0**ROTOR_K * LBM_FT2 for j in (100, 50, 50, 30, 30, 20)]
 # --------------------------------------------------------------------------
 # loading helpers
 # --------------------------------------------------------------------------
-def _load(*, filename: str | None = None, text: str | None = None):
-    plant = MultibodyPlant(0.0)
-    parser = Parser(plant)
-    parser.SetStrictParsing()
-    if filename is not None:
-        parser.AddModels(str(URDF_DIR / filename))
-    else:
-        parser.AddModelsFromString(text, "urdf")
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base"))
-    plant.Finalize()
-    return plant, plant.CreateDefaultContext()
 
 
 @pytest.fixture(scope="module")
 def t3():
-    return _load(filename="t3_776.urdf")
+    return load(filename="t3_776.urdf")
 
 
 @pytest.fixture(scope="module")
 def three():
-    return _load(filename="three_link.urdf")
+    return load(filename="three_link.urdf")
 
 
-def _random_q(seed: int, n: int, count: int = N_SAMPLES, span: float = np.pi):
-    rng = np.random.default_rng(seed)
-    return rng.uniform(-span, span, size=(count, n))
 
 
-def _pose(plant, context, frame_name: str):
-    X = plant.GetFrameByName(frame_name).CalcPoseInWorld(context)
-    return X.translation(), X.rotation().matrix()
 
 
 # --------------------------------------------------------------------------
@@ -150,18 +129,18 @@ def duffy_wrist_centre(q3):
 def test_t3_forward_kinematics_matches_duffy(t3):
     plant, context = t3
     assert plant.num_positions() == 6
-    for q in _random_q(seed=776, n=6):
+    for q in random_q(seed=776, n=6):
         plant.SetPositions(context, q)
         frames = duffy_frames(q)
         for j, T in enumerate(frames, start=1):
-            p, R = _pose(plant, context, f"link{j}")
+            p, R = frame_pose(plant, context, f"link{j}")
             np.testing.assert_allclose(p, T[:3, 3], rtol=0, atol=POS_TOL)
             np.testing.assert_allclose(R, T[:3, :3], rtol=0, atol=ROT_TOL)
-        p, R = _pose(plant, context, "hand")
+        p, R = frame_pose(plant, context, "hand")
         np.testing.assert_allclose(p, frames[5][:3, 3], rtol=0, atol=POS_TOL)
         np.testing.assert_allclose(R, frames[5][:3, :3], rtol=0, atol=ROT_TOL)
         W = duffy_wrist_centre(q[:3])
-        p, R = _pose(plant, context, "wrist_center")
+        p, R = frame_pose(plant, context, "wrist_center")
         np.testing.assert_allclose(p, W[:3, 3], rtol=0, atol=POS_TOL)
         np.testing.assert_allclose(R, W[:3, :3], rtol=0, atol=ROT_TOL)
 
@@ -171,30 +150,30 @@ def test_t3_wrist_and_tool_point_as_vector_sums(t3):
     the tool point = wrist + S6 s6, with s_j = z_j and r_j = x_j of the Drake frames;
     axes 4, 5, 6 meet at the wrist centre (F_4, F_5 share its origin)."""
     plant, context = t3
-    for q in _random_q(seed=61, n=6):
+    for q in random_q(seed=61, n=6):
         plant.SetPositions(context, q)
-        axes = {j: _pose(plant, context, f"link{j}")[1] for j in range(1, 7)}
+        axes = {j: frame_pose(plant, context, f"link{j}")[1] for j in range(1, 7)}
         s = {j: R[:, 2] for j, R in axes.items()}
         r2 = axes[2][:, 0]
         wrist = (S_IN[0] * s[1] + A_IN[1] * r2 + S_IN[3] * s[4]) * IN
-        np.testing.assert_allclose(_pose(plant, context, "wrist_center")[0], wrist,
+        np.testing.assert_allclose(frame_pose(plant, context, "wrist_center")[0], wrist,
                                    rtol=0, atol=POS_TOL)
         for j in (4, 5):
-            np.testing.assert_allclose(_pose(plant, context, f"link{j}")[0], wrist,
+            np.testing.assert_allclose(frame_pose(plant, context, f"link{j}")[0], wrist,
                                        rtol=0, atol=POS_TOL)
-        np.testing.assert_allclose(_pose(plant, context, "hand")[0],
+        np.testing.assert_allclose(frame_pose(plant, context, "hand")[0],
                                    wrist + S_IN[5] * IN * s[6], rtol=0, atol=POS_TOL)
         # twist angles between successive axes
         for j, alpha in enumerate(ALPHA_DEG, start=1):
             assert np.dot(s[j], s[j + 1]) == pytest.approx(np.cos(alpha * DEG), abs=1e-12)
 
 
-def test_t3_home_pose(t3):
+def test_t3_homeframe_pose(t3):
     """theta_2 = 90 deg: upper arm straight up; theta_3 = 0: forearm horizontal along
     +x0.  Wrist centre at (55, 0, 32 + 44) in, forearm axis = +x0."""
     plant, context = t3
     plant.SetPositions(context, np.array([0, 90, 0, 0, 0, 0]) * DEG)
-    p, R = _pose(plant, context, "wrist_center")
+    p, R = frame_pose(plant, context, "wrist_center")
     np.testing.assert_allclose(p, np.array([55.0, 0.0, 76.0]) * IN, rtol=0, atol=1e-12)
     np.testing.assert_allclose(R[:, 2], [1, 0, 0], atol=1e-12)
     # initial plant pose of the thesis' T3-776 simulation is inside the limits
@@ -207,18 +186,18 @@ def test_three_link_kinematics_matches_duffy_and_t3_wrist(t3, three):
     plant3, context3 = three
     plant6, context6 = t3
     assert plant3.num_positions() == 3
-    for q in _random_q(seed=3, n=6):
+    for q in random_q(seed=3, n=6):
         plant3.SetPositions(context3, q[:3])
         plant6.SetPositions(context6, q)
         for j, T in enumerate(duffy_frames(q[:3]), start=1):
-            p, R = _pose(plant3, context3, f"link{j}")
+            p, R = frame_pose(plant3, context3, f"link{j}")
             np.testing.assert_allclose(p, T[:3, 3], rtol=0, atol=POS_TOL)
             np.testing.assert_allclose(R, T[:3, :3], rtol=0, atol=ROT_TOL)
-        p_tip, R_tip = _pose(plant3, context3, "tip")
+        p_tip, R_tip = frame_pose(plant3, context3, "tip")
         W = duffy_wrist_centre(q[:3])
         np.testing.assert_allclose(p_tip, W[:3, 3], rtol=0, atol=POS_TOL)
         np.testing.assert_allclose(R_tip, W[:3, :3], rtol=0, atol=ROT_TOL)
-        p_wc, R_wc = _pose(plant6, context6, "wrist_center")
+        p_wc, R_wc = frame_pose(plant6, context6, "wrist_center")
         np.testing.assert_allclose(p_tip, p_wc, rtol=0, atol=POS_TOL)
         np.testing.assert_allclose(R_tip, R_wc, rtol=0, atol=ROT_TOL)
 
@@ -228,7 +207,7 @@ def test_three_link_kinematics_matches_duffy_and_t3_wrist(t3, three):
 # --------------------------------------------------------------------------
 @pytest.mark.parametrize("filename, n", [("t3_776.urdf", 6), ("three_link.urdf", 3)])
 def test_joint_limits_in_radians(filename, n):
-    plant, _ = _load(filename=filename)
+    plant, _ = load(filename=filename)
     lower = np.array([lo for lo, _ in LIMITS_DEG[:n]]) * DEG
     upper = np.array([hi for _, hi in LIMITS_DEG[:n]]) * DEG
     np.testing.assert_allclose(plant.GetPositionLowerLimits(), lower, rtol=0, atol=1e-12)
@@ -237,7 +216,7 @@ def test_joint_limits_in_radians(filename, n):
 
 @pytest.mark.parametrize("filename, n", [("t3_776.urdf", 6), ("three_link.urdf", 3)])
 def test_actuators_rotor_inertia_si(filename, n):
-    plant, context = _load(filename=filename)
+    plant, context = load(filename=filename)
     assert plant.num_actuators() == n
     for j in range(1, n + 1):
         actuator = plant.GetJointActuatorByName(f"motor{j}")
@@ -268,7 +247,7 @@ def _all_bodies(plant):
 
 @pytest.mark.parametrize("filename", ["t3_776.urdf", "three_link.urdf"])
 def test_spatial_inertias_are_physically_valid(filename):
-    plant, context = _load(filename=filename)
+    plant, context = load(filename=filename)
     for body in _all_bodies(plant):
         if body.name() in ("world", "base"):
             continue
@@ -336,8 +315,8 @@ def test_t3_link1_transverse_inertia_does_not_enter_dynamics(t3):
     block = re.search(r'<link name="link1">.*?</link>', text, flags=re.S).group(0)
     new = re.sub(r'ixx="[^"]*"', 'ixx="40"', block, count=1)
     new = re.sub(r'iyy="[^"]*"', 'iyy="55"', new, count=1)
-    altered, altered_context = _load(text=text.replace(block, new))
-    for q in _random_q(seed=100, n=6, count=10):
+    altered, altered_context = load(text=text.replace(block, new))
+    for q in random_q(seed=100, n=6, count=10):
         plant.SetPositions(context, q)
         altered.SetPositions(altered_context, q)
         np.testing.assert_allclose(altered.CalcMassMatrix(altered_context),
@@ -389,9 +368,9 @@ def test_three_link_lump_is_exact_for_mass_and_gravity(t3, three):
     text = _set_link_inertial_origin(text, "link4", "0 0 0")
     # (link 5's centroid is already at the wrist centre)
     text = _set_link_inertial_origin(text, "link6", f"0 0 {-S_IN[5] * IN!r}")
-    moved, moved_context = _load(text=text)
+    moved, moved_context = load(text=text)
     max_difference = 0.0
-    for q in _random_q(seed=290, n=6):
+    for q in random_q(seed=290, n=6):
         moved.SetPositions(moved_context, q)
         plant3.SetPositions(context3, q[:3])
         plant6.SetPositions(context6, q)

@@ -8,7 +8,6 @@ the PUMA 560, sums of cosines/sines for the planar arms).
 from __future__ import annotations
 
 import re
-from importlib.resources import files
 from pathlib import Path
 
 import numpy as np
@@ -16,8 +15,8 @@ import pytest
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
+from model_helpers import URDF_DIR, frame_pose, load, random_q  # noqa: E402
 
-URDF_DIR = Path(str(files("diagrams.urdf")))
 
 N_SAMPLES = 25
 POS_TOL = 1e-9
@@ -27,44 +26,25 @@ ROT_TOL = 1e-9
 # --------------------------------------------------------------------------
 # loading helpers
 # --------------------------------------------------------------------------
-def _load(*, filename: str | None = None, text: str | None = None):
-    """Parse one model (from the urdf folder or from URDF text), weld 'base'
-    to the world, finalise; return (plant, context)."""
-    plant = MultibodyPlant(0.0)
-    parser = Parser(plant)
-    parser.package_map().PopulateFromFolder(str(URDF_DIR))
-    if filename is not None:
-        parser.AddModels(str(URDF_DIR / filename))
-    else:
-        parser.AddModelsFromString(text, "urdf")
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base"))
-    plant.Finalize()
-    return plant, plant.CreateDefaultContext()
 
 
 @pytest.fixture(scope="module")
 def puma():
-    return _load(filename="puma560.urdf")
+    return load(filename="puma560.urdf")
 
 
 @pytest.fixture(scope="module")
 def two_link():
-    return _load(filename="planar_2link.urdf")
+    return load(filename="planar_2link.urdf")
 
 
 @pytest.fixture(scope="module")
 def four_link():
-    return _load(filename="planar_4link.urdf")
+    return load(filename="planar_4link.urdf")
 
 
-def _random_q(seed: int, n: int, count: int = N_SAMPLES, span: float = np.pi):
-    rng = np.random.default_rng(seed)
-    return rng.uniform(-span, span, size=(count, n))
 
 
-def _pose(plant, context, frame_name: str):
-    X = plant.GetFrameByName(frame_name).CalcPoseInWorld(context)
-    return X.translation(), X.rotation().matrix()
 
 
 # --------------------------------------------------------------------------
@@ -126,24 +106,24 @@ def puma_mdh_frames(q):
 def test_puma_forward_kinematics_matches_modified_dh(puma):
     plant, context = puma
     assert plant.num_positions() == 6
-    for q in _random_q(seed=560, n=6):
+    for q in random_q(seed=560, n=6):
         plant.SetPositions(context, q)
         frames = puma_mdh_frames(q)
         for i, T in enumerate(frames, start=1):
-            p, R = _pose(plant, context, f"link{i}")
+            p, R = frame_pose(plant, context, f"link{i}")
             np.testing.assert_allclose(p, T[:3, 3], rtol=0, atol=POS_TOL)
             np.testing.assert_allclose(R, T[:3, :3], rtol=0, atol=ROT_TOL)
         # wrist_center (and the default tool frame) coincide with frame 6
         for name in ("wrist_center", "tool"):
-            p, R = _pose(plant, context, name)
+            p, R = frame_pose(plant, context, name)
             np.testing.assert_allclose(p, frames[5][:3, 3], rtol=0, atol=POS_TOL)
             np.testing.assert_allclose(R, frames[5][:3, :3], rtol=0, atol=ROT_TOL)
 
 
-def test_puma_ready_pose(puma):
+def test_puma_readyframe_pose(puma):
     plant, context = puma
     plant.SetPositions(context, np.array([0, -90, 90, 0, 0, 0]) * DEG)
-    p, R = _pose(plant, context, "wrist_center")
+    p, R = frame_pose(plant, context, "wrist_center")
     np.testing.assert_allclose(p, [-0.0203, 0.1501, 0.8649], rtol=0, atol=1e-9)
     np.testing.assert_allclose(R, np.eye(3), rtol=0, atol=1e-9)
 
@@ -157,7 +137,7 @@ def test_puma_wrist_centre_stays_outside_shoulder_cylinder(puma):
     link1 = plant.GetFrameByName("link1")
     wc = plant.GetFrameByName("wrist_center")
     radii = []
-    for q in _random_q(seed=1501, n=6, count=200):
+    for q in random_q(seed=1501, n=6, count=200):
         plant.SetPositions(context, q)
         p = wc.CalcPoseInWorld(context).translation()
         radii.append(np.hypot(p[0], p[1]))
@@ -195,7 +175,7 @@ def _all_bodies(plant):
     "filename", ["puma560.urdf", "planar_2link.urdf", "planar_4link.urdf"]
 )
 def test_spatial_inertias_are_physically_valid(filename):
-    plant, context = _load(filename=filename)
+    plant, context = load(filename=filename)
     for body in _all_bodies(plant):
         if body.index() == plant.world_body().index():
             continue  # the world body's default spatial inertia is NaN
@@ -229,14 +209,14 @@ def _dynamics_terms(plant, context, q):
 def test_puma_link1_mass_and_transverse_inertia_do_not_enter_dynamics(puma):
     plant, context = puma
     text = (URDF_DIR / "puma560.urdf").read_text()
-    altered, altered_context = _load(text=_alter_link1_inertial(text, 7.5, 0.9, 0.6))
+    altered, altered_context = load(text=_alter_link1_inertial(text, 7.5, 0.9, 0.6))
     # negative control: changing Izz of link 1 *must* show up in M11
     izz_text = re.sub(
         r'(<link name="link1">.*?)izz="0\.35"', r'\1izz="0.30"', text, count=1, flags=re.S
     )
     assert izz_text != text
-    izz_plant, izz_context = _load(text=izz_text)
-    for q in _random_q(seed=11, n=6):
+    izz_plant, izz_context = load(text=izz_text)
+    for q in random_q(seed=11, n=6):
         M, g = _dynamics_terms(plant, context, q)
         M_alt, g_alt = _dynamics_terms(altered, altered_context, q)
         np.testing.assert_allclose(M_alt, M, rtol=0, atol=1e-12)
@@ -257,19 +237,19 @@ I1, I2 = M1 * L1**2 / 12, M2 * L2**2 / 12
 def test_two_link_forward_kinematics(two_link):
     plant, context = two_link
     assert plant.num_positions() == 2
-    for q1, q2 in _random_q(seed=2, n=2):
+    for q1, q2 in random_q(seed=2, n=2):
         plant.SetPositions(context, [q1, q2])
         p_elbow = np.array([L1 * np.cos(q1), L1 * np.sin(q1), 0.0])
         p_tip = p_elbow + [L2 * np.cos(q1 + q2), L2 * np.sin(q1 + q2), 0.0]
-        np.testing.assert_allclose(_pose(plant, context, "link2")[0], p_elbow, atol=POS_TOL)
-        np.testing.assert_allclose(_pose(plant, context, "tip")[0], p_tip, atol=POS_TOL)
+        np.testing.assert_allclose(frame_pose(plant, context, "link2")[0], p_elbow, atol=POS_TOL)
+        np.testing.assert_allclose(frame_pose(plant, context, "tip")[0], p_tip, atol=POS_TOL)
     plant.SetPositions(context, [0.0, 0.0])
-    np.testing.assert_allclose(_pose(plant, context, "tip")[0], [1.0, 0, 0], atol=POS_TOL)
+    np.testing.assert_allclose(frame_pose(plant, context, "tip")[0], [1.0, 0, 0], atol=POS_TOL)
 
 
 def test_two_link_mass_matrix_closed_form(two_link):
     plant, context = two_link
-    for q1, q2 in _random_q(seed=22, n=2):
+    for q1, q2 in random_q(seed=22, n=2):
         plant.SetPositions(context, [q1, q2])
         c2 = np.cos(q2)
         m11 = I1 + I2 + M1 * LC1**2 + M2 * (L1**2 + LC2**2 + 2 * L1 * LC2 * c2)
@@ -307,21 +287,21 @@ def paper_to_urdf(q_paper):
 def test_four_link_forward_kinematics(four_link):
     plant, context = four_link
     assert plant.num_positions() == 4
-    for q in _random_q(seed=4, n=4):
+    for q in random_q(seed=4, n=4):
         plant.SetPositions(context, q)
         points = four_link_points_x_convention(q)
         for name, pt in zip(FOUR_LINK_FRAMES, points):
-            p = _pose(plant, context, name)[0]
+            p = frame_pose(plant, context, name)[0]
             np.testing.assert_allclose(p, [pt[0], pt[1], 0.0], rtol=0, atol=POS_TOL)
 
 
 def test_four_link_paper_convention_mapping(four_link):
     plant, context = four_link
-    for q_paper in _random_q(seed=44, n=4):
+    for q_paper in random_q(seed=44, n=4):
         plant.SetPositions(context, paper_to_urdf(q_paper))
         points = four_link_points_paper_convention(q_paper)
         for name, pt in zip(FOUR_LINK_FRAMES, points):
-            p = _pose(plant, context, name)[0]
+            p = frame_pose(plant, context, name)[0]
             np.testing.assert_allclose(p, [pt[0], pt[1], 0.0], rtol=0, atol=POS_TOL)
 
 
@@ -331,7 +311,7 @@ def test_four_link_paper_initial_posture(four_link):
     q0_urdf = paper_to_urdf(q0_paper)
     np.testing.assert_allclose(q0_urdf, np.array([-90, 30, 90, 30]) * DEG, atol=1e-15)
     plant.SetPositions(context, q0_urdf)
-    tip = _pose(plant, context, "tip")[0]
+    tip = frame_pose(plant, context, "tip")[0]
     # phi = (180, 150, 60, 30) deg: x = 0.3 (0 + 1/2 + sqrt(3)/2 + 1/2),
     # y = 0.3 (-1 - sqrt(3)/2 + 1/2 + sqrt(3)/2) = -0.15
     exact = [0.3 * (1 + np.sqrt(3) / 2), -0.15, 0.0]
