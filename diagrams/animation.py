@@ -65,6 +65,38 @@ def _visualizers(diagram):
     return found
 
 
+def _record(scenario: Scenario, meshcat) -> None:
+    """Clear ``meshcat``, simulate ``scenario`` into it and publish the recording."""
+    from diagrams.experiments import family
+    from diagrams.simulation import simulate
+
+    meshcat.Delete()
+    meshcat.DeleteRecording()
+    built = family(scenario).build(scenario, meshcat=meshcat)
+    visualizers = _visualizers(built.diagram)
+    if not visualizers:
+        raise RuntimeError(f"{scenario.name}: the built diagram has no MeshcatVisualizer")
+    for vis in visualizers:
+        vis.StartRecording(set_transforms_while_recording=False)
+    sim = scenario.simulation
+    simulate(built.diagram, scenario.duration, built.context(),
+             state_bound=sim.state_bound, integrator=sim.integrator,
+             accuracy=sim.accuracy, max_step=sim.max_step)
+    for vis in visualizers:
+        vis.StopRecording()
+        vis.PublishRecording()
+
+
+def show(scenario: Scenario, meshcat=None) -> str:
+    """Play ``scenario`` in a live Meshcat view (notebooks): simulate it into the shared
+    Meshcat, publish the recording (replay it with the view's animation controls) and
+    return the view's URL."""
+    meshcat = shared_meshcat() if meshcat is None else meshcat
+    with _lock:
+        _record(scenario, meshcat)
+    return meshcat.web_url()
+
+
 def record_animation(scenario: Scenario, path, meshcat=None) -> Path:
     """Simulate ``scenario`` with a Meshcat visualizer and write the animation to ``path``.
 
@@ -72,27 +104,10 @@ def record_animation(scenario: Scenario, path, meshcat=None) -> Path:
     written atomically (temporary file in the same folder, then renamed). Returns ``path``.
     A run that stops early (diverges) is still recorded up to where it stopped.
     """
-    from diagrams.experiments import family
-    from diagrams.simulation import simulate
-
     path = Path(path)
     meshcat = shared_meshcat() if meshcat is None else meshcat
     with _lock:
-        meshcat.Delete()
-        meshcat.DeleteRecording()
-        built = family(scenario).build(scenario, meshcat=meshcat)
-        visualizers = _visualizers(built.diagram)
-        if not visualizers:
-            raise RuntimeError(f"{scenario.name}: the built diagram has no MeshcatVisualizer")
-        for vis in visualizers:
-            vis.StartRecording(set_transforms_while_recording=False)
-        sim = scenario.simulation
-        simulate(built.diagram, scenario.duration, built.context(),
-                 state_bound=sim.state_bound, integrator=sim.integrator,
-                 accuracy=sim.accuracy, max_step=sim.max_step)
-        for vis in visualizers:
-            vis.StopRecording()
-            vis.PublishRecording()
+        _record(scenario, meshcat)
         page = meshcat.StaticHtml()
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)

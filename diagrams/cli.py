@@ -56,9 +56,16 @@ def _cmd_run(args) -> int:
 def _cmd_reproduce(args) -> int:
     from diagrams.runner import reproduce
 
+    terminal = sys.stdout.isatty()
+
     def progress(i, n, outcome):
-        print(f"[{i}/{n}] {outcome.scenario}: {outcome.status} ({outcome.wall_time_s:.1f} s)",
-              flush=True)
+        line = f"[{i}/{n}] {outcome.scenario}: {outcome.status} ({outcome.wall_time_s:.1f} s)"
+        if terminal:  # a bar redrawn in place; failures stay on their own line
+            bar = "#" * round(30 * i / n) + "." * (30 - round(30 * i / n))
+            end = "\n" if i == n or outcome.status != "ok" else ""
+            print(f"\r\033[K{bar} {line}", end=end, flush=True)
+        else:
+            print(line, flush=True)
 
     folder = Path(args.scenarios) if args.scenarios else None
     if folder is not None and not folder.is_dir():

@@ -55,3 +55,13 @@ def test_no_visualizer_unless_asked():
     built, result, _ = execute(load_scenario("puma_pd_gravity"))
     assert result.ok
     assert not any(isinstance(s, MeshcatVisualizer) for s in built.diagram.GetSystems())
+
+
+def test_show_plays_the_run_in_the_live_view():
+    from diagrams.animation import embedded_commands, shared_meshcat, show
+    from diagrams.scenario import load_scenario
+
+    url = show(load_scenario("puma_pd_gravity"))
+    assert url.startswith("http://") and str(shared_meshcat().port()) in url
+    commands = embedded_commands(shared_meshcat().StaticHtml())
+    assert sum(b"set_animation" in c for c in commands) == 1
