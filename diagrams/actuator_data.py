@@ -2,9 +2,8 @@
 
 Source: S. Tosunoglu, "Adaptive control of robotic manipulators", PhD dissertation,
 University of Florida, 1986, table 6.8 (plant actuators) and table 6.9 (reference-model
-actuators); transcribed in the project spec ``robots.md`` with the tag
-"[RM column assignment]" (the assignment of the scanned columns to the parameters is a
-reconstruction). The thesis calls the values "representative of DC motors", not the real
+actuators). The assignment of the scanned columns to the parameters is a reconstruction
+[RM column assignment]. The thesis calls the values "representative of DC motors", not the real
 T3-776 motors.
 
 Reconstructions and guesses:
@@ -15,11 +14,11 @@ Reconstructions and guesses:
   already reflected to the joint (gear ratio 1): J = 421 … 84 kg·m², 0.44, 0.15 and 0.86 of
   the link inertia seen by joints 1–3 at the initial pose (the wrist joints are dominated
   by the rotors, as on a geared arm). Every function takes ``k``.
-* The inductances L = (0.5, 0.5, 0.4, 0.3, 0.25, 0.2) H are a guess [G] (spec robots.md).
+* The inductances L = (0.5, 0.5, 0.4, 0.3, 0.25, 0.2) H are a guess [G]: the thesis's scan gives none.
 * Table 6.9 gives only J_r and D_r; the other reference-model values are the plant's.
 
 Tosunoglu's 3-link spatial arm is reconstructed as the first three T3-776 joints, so its
-motors are actuators 1–3 (spec robots.md, "Tosunoglu's 3-link spatial arm" [G]).
+motors are actuators 1–3 [G].
 
 Units below are the thesis's: J lbm·ft², D lbf·ft/(rad/s), K_T lbf·ft/A, R Ω, K_b V/(rad/s),
 L H. The functions return SI :class:`~systems.dc_motor.DcMotorParameters`.
@@ -34,7 +33,7 @@ ROTOR_INERTIA_EXPONENT = 2
 
 SOURCE = (
     "Tosunoglu 1986, PhD dissertation (University of Florida), tables 6.8 (plant) and "
-    "6.9 (reference model); spec robots.md [RM column assignment]; rotor-inertia exponent "
+    "6.9 (reference model); column assignment reconstructed [RM]; rotor-inertia exponent "
     "and inductances reconstructed [G]"
 )
 

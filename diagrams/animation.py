@@ -13,14 +13,18 @@ and reused: starting one per scenario is slow. Its scene is cleared before each 
 from __future__ import annotations
 
 import base64
-import os
 import re
-import tempfile
 import threading
 from pathlib import Path
 from typing import List
 
+from pydrake.geometry import MeshcatVisualizer, StartMeshcat
+
+from diagrams.experiments import family
+from diagrams.files import write_text
+from diagrams.robots import ROBOTS
 from diagrams.scenario import Scenario
+from diagrams.simulation import simulate
 
 _meshcat = None
 _lock = threading.Lock()
@@ -35,27 +39,20 @@ def shared_meshcat():
     global _meshcat
     with _lock:
         if _meshcat is None:
-            from pydrake.geometry import StartMeshcat
-
             _meshcat = StartMeshcat()
         return _meshcat
 
 
 def spatial(scenario: Scenario) -> bool:
-    """Whether ``scenario``'s robot is spatial (worth a 3-D animation), i.e. not planar.
-
-    A robot is planar when its name (or, for a robot file, the file's name) starts with
-    ``planar_``.
-    """
-    robot = scenario.robot
-    name = robot.name or (Path(robot.file).name if robot.file else "")
-    return not name.lower().startswith("planar_")
+    """Whether ``scenario``'s robot is spatial (worth a 3-D animation): the robot
+    catalogue marks the planar ones (:attr:`diagrams.robots.NamedRobot.planar`); a robot
+    file is taken as spatial."""
+    info = ROBOTS.get(scenario.robot.name)
+    return not (info is not None and info.planar)
 
 
 def _visualizers(diagram):
     """Every ``MeshcatVisualizer`` in ``diagram`` (searched recursively)."""
-    from pydrake.geometry import MeshcatVisualizer
-
     found = []
     for system in diagram.GetSystems():
         if isinstance(system, MeshcatVisualizer):
@@ -67,9 +64,6 @@ def _visualizers(diagram):
 
 def _record(scenario: Scenario, meshcat) -> None:
     """Clear ``meshcat``, simulate ``scenario`` into it and publish the recording."""
-    from diagrams.experiments import family
-    from diagrams.simulation import simulate
-
     meshcat.Delete()
     meshcat.DeleteRecording()
     built = family(scenario).build(scenario, meshcat=meshcat)
@@ -104,25 +98,11 @@ def record_animation(scenario: Scenario, path, meshcat=None) -> Path:
     written atomically (temporary file in the same folder, then renamed). Returns ``path``.
     A run that stops early (diverges) is still recorded up to where it stopped.
     """
-    path = Path(path)
     meshcat = shared_meshcat() if meshcat is None else meshcat
     with _lock:
         _record(scenario, meshcat)
         page = meshcat.StaticHtml()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(page)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
+    return write_text(path, page)
 
 
 def embedded_commands(page: str) -> List[bytes]:

@@ -1,4 +1,8 @@
-"""Command line: ``python -m diagrams list | run SCENARIO_OR_YAML | reproduce``.
+"""Command line: ``python -m diagrams [--family MODULE] list | run SCENARIO_OR_YAML | reproduce``.
+
+``--family MODULE`` (repeatable) imports a family module of your own and registers it
+(:func:`diagrams.experiments.register`), so its YAML tag, ``list``, ``run`` and the report
+know it.
 
 Exit status: 0 on success, 1 if a run failed (diverged, or a scenario in ``reproduce``
 failed), 2 for bad input (unknown scenario, invalid YAML field, unknown robot or frame),
@@ -12,11 +16,20 @@ import sys
 import warnings
 from pathlib import Path
 
+from diagrams.errors import ScenarioError
+from diagrams.experiments import register_module
+from diagrams.runner import reproduce, run_scenario
+from diagrams.scenario import load_scenario, shipped_scenarios
+
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m diagrams", description=__doc__.splitlines()[0])
+    p.add_argument("--family", action="append", default=[], metavar="MODULE",
+                   help="import and register an experiment family module (repeatable)")
     sub = p.add_subparsers(dest="command", required=True)
-    sub.add_parser("list", help="shipped scenarios with one-line descriptions")
+    lst = sub.add_parser("list", help="shipped scenarios with one-line descriptions")
+    lst.add_argument("--scenarios", default=None,
+                     help="folder of scenario YAML files (default: the shipped ones)")
     run = sub.add_parser("run", help="run one scenario (a shipped name or a YAML file)")
     run.add_argument("scenario")
     run.add_argument("--out", default="results", help="output folder (default: results)")
@@ -30,10 +43,9 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _cmd_list() -> int:
-    from diagrams.scenario import load_scenario, shipped_scenarios
-
-    for name, path in shipped_scenarios().items():
+def _cmd_list(args) -> int:
+    folder = Path(args.scenarios) if args.scenarios else None
+    for name, path in shipped_scenarios(folder).items():
         try:
             description = load_scenario(str(path)).description
         except ValueError as exc:
@@ -43,9 +55,6 @@ def _cmd_list() -> int:
 
 
 def _cmd_run(args) -> int:
-    from diagrams.runner import run_scenario
-    from diagrams.scenario import load_scenario
-
     scenario = load_scenario(args.scenario)
     outcome = run_scenario(scenario, Path(args.out))
     print(f"{outcome.scenario}: {outcome.status} ({outcome.wall_time_s:.2f} s) -> "
@@ -54,8 +63,6 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_reproduce(args) -> int:
-    from diagrams.runner import reproduce
-
     terminal = sys.stdout.isatty()
 
     def progress(i, n, outcome):
@@ -69,15 +76,11 @@ def _cmd_reproduce(args) -> int:
 
     folder = Path(args.scenarios) if args.scenarios else None
     if folder is not None and not folder.is_dir():
-        from diagrams.scenario import ScenarioError
-
         raise ScenarioError(f"--scenarios: no such folder {str(folder)!r}")
     if args.jobs < 1:
-        from diagrams.scenario import ScenarioError
-
         raise ScenarioError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
     outcomes = reproduce(Path(args.out), only=args.only, folder=folder, progress=progress,
-                         jobs=args.jobs)
+                         jobs=args.jobs, family_modules=tuple(args.family))
     failed = [o.scenario for o in outcomes if o.status != "ok"]
     print(f"report: {Path(args.out) / 'index.html'}; {len(outcomes) - len(failed)} ok, "
           f"{len(failed)} failed" + (f": {', '.join(failed)}" if failed else ""))
@@ -86,17 +89,19 @@ def _cmd_reproduce(args) -> int:
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
-    from diagrams.robots import RobotModelError
-    from diagrams.scenario import ScenarioError
-
     warnings.simplefilter("default")
     try:
+        for module in args.family:
+            try:
+                register_module(module)
+            except ValueError as exc:
+                raise ScenarioError("--family", str(exc)) from None
         if args.command == "list":
-            return _cmd_list()
+            return _cmd_list(args)
         if args.command == "run":
             return _cmd_run(args)
         return _cmd_reproduce(args)
-    except (ScenarioError, RobotModelError) as exc:
+    except ScenarioError as exc:
         print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2
 

@@ -1,8 +1,9 @@
 """The report of a ``reproduce`` run: ``summary.json`` and a self-contained ``index.html``.
 
-One section per source document: each scenario's status, metrics and figures, and the
-paper's claims as rows *claim / what we measured / holds?* (from each experiment family's
-``claims(outcomes)``, when it has one).
+One section per source document (the registered families' ``SOURCE``, with its
+citation): each scenario's status, metrics and figures, the variants of one experiment side
+by side, and the paper's claims as rows *claim / what we measured / holds?* (from each
+experiment family's ``claims(runs)``, when it has one).
 """
 
 from __future__ import annotations
@@ -11,27 +12,28 @@ import html
 from pathlib import Path
 from typing import Dict, List
 
-from diagrams.experiments import FAMILIES
-from diagrams.scenario import SOURCES
+from diagrams import experiments
+from diagrams.experiments.common import Runs
+from diagrams.files import write_json, write_text
 
 
 def claims(outcomes) -> List[dict]:
     """Every family's claim rows for these outcomes."""
-    by_name = {o.scenario: o for o in outcomes}
+    runs = Runs(outcomes)
     rows = []
-    for module in dict.fromkeys(FAMILIES.values()):
+    for module in experiments.families():
         if hasattr(module, "claims"):
-            rows.extend(module.claims(by_name))
+            rows.extend(module.claims(runs))
     return rows
 
 
 def comparison_groups(items) -> List[list]:
-    """Runs that differ only in their last name part (``wu_lin_ex1_darac`` /
-    ``wu_lin_ex1_drrac``): the variants of one experiment, shown side by side."""
+    """Successful runs that declare the same ``experiment`` (e.g. ``wu_lin_ex1`` with
+    variants ``darac`` and ``drrac``): shown side by side, in the order given."""
     groups: Dict[str, list] = {}
     for o in items:
-        if o.status == "ok" and "_" in o.scenario:
-            groups.setdefault(o.scenario.rsplit("_", 1)[0], []).append(o)
+        if o.status == "ok" and o.experiment:
+            groups.setdefault(o.experiment, []).append(o)
     return [members for members in groups.values() if len(members) > 1]
 
 
@@ -54,6 +56,23 @@ def _fmt(value) -> str:
     return html.escape(str(value))
 
 
+def _is_table(value) -> bool:
+    """A metric that is a table: ``{row: {column: value}}`` (e.g. one row per strategy)."""
+    return (isinstance(value, dict) and bool(value)
+            and all(isinstance(row, dict) for row in value.values()))
+
+
+def _table(name: str, rows: dict) -> str:
+    columns = list(dict.fromkeys(c for row in rows.values() for c in row))
+    out = [f"<table class='metrics-table'><caption>{html.escape(name)}</caption><tr><th></th>"
+           + "".join(f"<th>{html.escape(c)}</th>" for c in columns) + "</tr>"]
+    for label, row in rows.items():
+        out.append(f"<tr><td>{html.escape(str(label))}</td>"
+                   + "".join(f"<td>{_fmt(row.get(c, ''))}</td>" for c in columns) + "</tr>")
+    out.append("</table>")
+    return "".join(out)
+
+
 def render(outcomes, rows) -> str:
     by_source: Dict[str, list] = {}
     for o in outcomes:
@@ -66,14 +85,19 @@ def render(outcomes, rows) -> str:
         "td,th{border:1px solid #ccc;padding:3px 8px;font-size:13px;text-align:left}"
         ".ok{color:#17702b}.bad{color:#b00020;font-weight:bold}img{max-width:48%;"
         "margin:4px}h3{margin-top:1.5em}table.cmp td{border:none;padding:0}"
-        "table.cmp img{max-width:100%}</style></head><body>",
+        "table.cmp img{max-width:100%}.cite{color:#555;font-size:13px}"
+        "caption{text-align:left;font-weight:bold}</style></head><body>",
         "<h1>manipulator-diagrams: reproduction report</h1>",
         f"<p>{len(outcomes)} scenarios, "
         f"{sum(o.status == 'ok' for o in outcomes)} ok; {len(rows)} claims checked, "
         f"{sum(bool(r['holds']) for r in rows)} hold.</p>",
     ]
+    documents = experiments.sources()
     for source, items in by_source.items():
-        parts.append(f"<h2>{html.escape(SOURCES.get(source, source))}</h2>")
+        document = documents.get(source)
+        parts.append(f"<h2>{html.escape(document.title if document else source)}</h2>")
+        if document is not None and document.citation:
+            parts.append(f"<p class='cite'>{html.escape(document.citation)}</p>")
         source_rows = [r for r in rows if r.get("section") == source]
         if source_rows:
             parts.append("<table><tr><th>claim</th><th>where</th><th>what we measured</th>"
@@ -113,8 +137,12 @@ def render(outcomes, rows) -> str:
             if o.metrics:
                 parts.append("<table><tr><th>metric</th><th>value</th></tr>")
                 for k, v in o.metrics.items():
-                    parts.append(f"<tr><td>{html.escape(k)}</td><td>{_fmt(v)}</td></tr>")
+                    if not _is_table(v):
+                        parts.append(f"<tr><td>{html.escape(k)}</td><td>{_fmt(v)}</td></tr>")
                 parts.append("</table>")
+                for k, v in o.metrics.items():
+                    if _is_table(v):
+                        parts.append(_table(k, v))
             if o.animation:
                 href = html.escape(f"{o.scenario}/{o.animation}")
                 parts.append(f"<p><a href='{href}'>3-D animation (Meshcat)</a></p>")
@@ -128,8 +156,6 @@ def render(outcomes, rows) -> str:
 
 
 def write_report(out_dir: Path, outcomes) -> None:
-    from diagrams.runner import write_json, write_text
-
     out_dir = Path(out_dir)
     rows = claims(outcomes)
     write_json(out_dir / "summary.json", summary(outcomes))

@@ -7,14 +7,21 @@ Two plants come from one file:
 * the **controller model**, a separate ``MultibodyPlant`` without geometry that a controller
   block owns (:func:`make_controller_model`). It can be perturbed (a payload welded at a
   frame, link masses scaled) without touching the simulated plant: that is how model
-  mismatch is expressed (DESIGN.md, "Block conventions").
+  mismatch is expressed (docs/architecture.md, "Block conventions").
 
 Published URDFs load as they are: ``package://`` URIs resolve (the project's own
 ``manipulator_diagrams`` package and ``example-robot-data`` from PyPI are always known),
-a floating base is welded to the world at a named frame, and meshes that Drake's SceneGraph
-cannot use for collision (STL, DAE) are dropped from the *collision* role with a warning,
-in memory, never by editing the file. Drake's warning about an invalid inertia is an
-error here, naming the file.
+a floating base is welded to the world at a named frame, and Drake's warning about an
+invalid inertia is an error here, naming the file.
+
+Meshes Drake cannot use (STL anywhere; COLLADA for collision: see :mod:`diagrams.meshes`)
+are converted once to cached OBJ files when the plant has a ``SceneGraph``, so published
+arms are drawn in Meshcat and collide. The description is parsed as an XML tree
+(:mod:`xml.etree.ElementTree`), each such mesh reference is pointed at its OBJ, every other
+mesh reference is made an absolute ``file://`` URI (Drake resolves no relative path in a
+string), and Drake parses the edited text (``Parser.AddModelsFromString``). The user's file
+is never changed. A description whose meshes are all usable, and every controller model
+(no ``SceneGraph``: meshes are never read), is parsed from the file itself.
 """
 
 
@@ -22,7 +29,9 @@ import dataclasses as dc
 import logging
 import re
 import warnings
+import xml.etree.ElementTree as ET
 from importlib import metadata, resources
+from xml.parsers import expat
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
@@ -32,14 +41,15 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import SpatialInertia, UnitInertia
 
-#: Mesh formats Drake's SceneGraph can use in the proximity (collision) role.
-COLLISION_MESH_FORMATS = (".obj", ".vtk", ".gltf")
+from diagrams import meshes
+from diagrams.errors import ScenarioError
 
 PROJECT_PACKAGE = "manipulator_diagrams"
 
 
-class RobotModelError(ValueError):
-    """A robot description could not be loaded; the message names the file and the problem."""
+class RobotModelError(ScenarioError):
+    """A robot description could not be loaded, or a frame or configuration is not in it;
+    the message names the file (or the field, as ``field``) and the problem."""
 
 
 def urdf_dir() -> Path:
@@ -65,6 +75,34 @@ def example_robot_data_dir() -> Optional[Path]:
 
 
 @dc.dataclass(frozen=True)
+class ReachBoundary:
+    """A known workspace boundary of a named robot's frame: a vertical cylinder about the
+    base ``z`` axis, ``radius`` m.
+
+    ``side="inner"``: points with ``x² + y² < radius²`` cannot be reached (the PUMA 560's
+    wrist centre stays outside the cylinder of radius ``d2 + d3``); ``side="outer"``:
+    points beyond ``radius`` cannot be reached (a planar arm's reach circle).
+    ``position_only``: the boundary holds for position tasks of ``frame`` only.
+    """
+
+    frame: str
+    radius: float
+    side: str
+    label: str
+    position_only: bool = False
+
+    def nearest_reachable(self, p) -> Optional[np.ndarray]:
+        """The reachable point nearest ``p`` (moved radially onto the cylinder at the same
+        height) when ``p`` is on the unreachable side, else ``None``."""
+        p = np.asarray(p, float)
+        r = float(np.hypot(p[0], p[1]))
+        unreachable = (0 < r < self.radius) if self.side == "inner" else (r > self.radius)
+        if not unreachable:
+            return None
+        return np.array([p[0] * self.radius / r, p[1] * self.radius / r, p[2]])
+
+
+@dc.dataclass(frozen=True)
 class NamedRobot:
     """A robot the toolkit knows by name.
 
@@ -83,6 +121,17 @@ class NamedRobot:
     strict: bool = False
     reflected_inertia: bool = True
     configurations: Dict[str, Sequence[float]] = dc.field(default_factory=dict)
+    #: moves in a plane (no 3-D animation is worth recording)
+    planar: bool = False
+    #: known workspace boundaries (:class:`ReachBoundary`), for metrics and figures
+    boundaries: Sequence[ReachBoundary] = ()
+
+    def boundary_for(self, frame: str, position_task: bool) -> Optional[ReachBoundary]:
+        """The boundary of ``frame`` that applies to this task, if the catalogue has one."""
+        for b in self.boundaries:
+            if b.frame == frame and (position_task or not b.position_only):
+                return b
+        return None
 
     def path(self) -> Path:
         if self.root == "project":
@@ -108,6 +157,9 @@ ROBOTS: Dict[str, NamedRobot] = {
             strict=True,
             reflected_inertia=False,
             configurations={"ready": (0, -90, 90, 0, 0, 0), "zero": (0,) * 6},
+            # d2 + d3 = 0.2435 - 0.0934 m (Armstrong, Khatib & Burdick 1986)
+            boundaries=(ReachBoundary("wrist_center", 0.1501, "inner",
+                                      "singular circle $r = d_2 + d_3$", position_only=True),),
         ),
         NamedRobot(
             "planar_2link",
@@ -116,6 +168,8 @@ ROBOTS: Dict[str, NamedRobot] = {
             "planar_2link.urdf",
             "tip",
             strict=True,
+            planar=True,
+            boundaries=(ReachBoundary("tip", 1.0, "outer", "workspace boundary $r = l_1 + l_2$"),),
         ),
         NamedRobot(
             "planar_4link",
@@ -124,6 +178,7 @@ ROBOTS: Dict[str, NamedRobot] = {
             "planar_4link.urdf",
             "tip",
             strict=True,
+            planar=True,
         ),
         NamedRobot(
             "t3_776",
@@ -251,52 +306,148 @@ def _summarise_parser_warnings(messages: List[str], path: Path) -> None:
 
 
 _INERTIA_WARNING = re.compile(r"inertia|physically valid|triangle inequality", re.IGNORECASE)
-_MESH_ELEMENT = re.compile(r"<collision\b.*?</collision>", re.DOTALL)
-_MESH_FILENAME = re.compile(r"""<mesh\b[^>]*filename\s*=\s*["']([^"']+)["']""")
-_SDF_MESH_URI = re.compile(r"<mesh\b.*?<uri>\s*([^<\s]+)\s*</uri>", re.DOTALL)
 
 
-def _strip_unusable_collisions(text: str, path: Path) -> str:
-    """Drop collision elements whose mesh format SceneGraph cannot use, with one warning."""
-    dropped: Dict[str, int] = {}
+def _parse_xml(data: bytes) -> tuple[ET.Element, int]:
+    """The element tree of an XML document, read *without* namespace processing, and the
+    line on which its root element starts.
 
-    def repl(match):
-        element = match.group(0)
-        files = _MESH_FILENAME.findall(element) + _SDF_MESH_URI.findall(element)
-        bad = [f for f in files if not f.lower().endswith(COLLISION_MESH_FORMATS)]
-        if not bad:
-            return element
-        for f in bad:
-            ext = Path(f).suffix.lower() or "(none)"
-            dropped[ext] = dropped.get(ext, 0) + 1
-        return ""
+    Drake's parsers (tinyxml2) read ``drake:rotor_inertia`` as a plain element name, and
+    accept such prefixes undeclared. Read the same way (expat without a namespace separator,
+    into an :class:`~xml.etree.ElementTree.TreeBuilder`), prefixed names and ``xmlns:*``
+    attributes stay plain names, and :func:`xml.etree.ElementTree.tostring` writes them back
+    unchanged. Comments inside the root are kept (so are line breaks between elements);
+    processing instructions and anything outside the root are dropped.
+    """
+    builder = ET.TreeBuilder(insert_comments=True)
+    parser = expat.ParserCreate()
+    parser.buffer_text = True
+    root_line = []
 
-    out = _MESH_ELEMENT.sub(repl, text)
-    if dropped:
-        what = ", ".join(f"{n} {ext}" for ext, n in sorted(dropped.items()))
-        warnings.warn(
-            f"{path.name}: dropped {what} collision mesh(es): Drake's SceneGraph accepts only "
-            f"{', '.join(COLLISION_MESH_FORMATS)} for collision; visuals are kept "
-            "(file left unchanged)",
-            RuntimeWarning,
-            stacklevel=3,
-        )
-    return out
+    def start(tag, attributes):
+        if not root_line:
+            root_line.append(parser.CurrentLineNumber)
+        builder.start(tag, attributes)
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = builder.end
+    parser.CharacterDataHandler = builder.data
+    parser.CommentHandler = builder.comment
+    parser.Parse(data, True)
+    return builder.close(), root_line[0]
 
 
-def _absolute_relative_mesh_paths(text: str, folder: Path) -> str:
-    """Make relative mesh paths absolute, so the text can be parsed from a string."""
+def _file_uri(path: Path) -> str:
+    """``file://`` + the absolute path, unescaped: how Drake reads a file URI."""
+    return "file://" + str(path)
 
-    def fix(match):
-        uri = match.group(1)
-        if "://" in uri or uri.startswith("/"):
-            return match.group(0)
-        return match.group(0).replace(uri, str((folder / uri).resolve()))
 
-    text = _MESH_FILENAME.sub(fix, text)
-    return re.sub(r"(<uri>\s*)([^<\s]+)(\s*</uri>)",
-                  lambda m: m.group(0) if ("://" in m.group(2) or m.group(2).startswith("/"))
-                  else m.group(1) + str((folder / m.group(2)).resolve()) + m.group(3), text)
+@dc.dataclass
+class _MeshReference:
+    """One mesh reference of a description: URDF ``<mesh filename=...>`` (``element`` is
+    the ``mesh``) or SDFormat ``<mesh><uri>...</uri>`` (``element`` is the ``uri``)."""
+
+    element: ET.Element
+    role: str
+    urdf: bool
+
+    @property
+    def uri(self) -> str:
+        if self.urdf:
+            return self.element.get("filename", "").strip()
+        return (self.element.text or "").strip()
+
+    @uri.setter
+    def uri(self, value: str) -> None:
+        if self.urdf:
+            self.element.set("filename", value)
+        else:
+            self.element.text = value
+
+
+def _mesh_references(root: ET.Element) -> List[_MeshReference]:
+    """Every mesh reference under a ``visual`` or ``collision`` element of ``root``."""
+    urdf = root.tag == "robot"
+    found = []
+    for role in meshes.ROLES:
+        for holder in root.iter(role):
+            for mesh in holder.iter("mesh"):
+                element = mesh if urdf else mesh.find("uri")
+                if element is not None:
+                    found.append(_MeshReference(element, role, urdf))
+    return found
+
+
+def _mesh_file(uri: str, folder: Path, parser: Parser) -> Optional[Path]:
+    """The file a mesh URI names: ``package://``/``model://`` through the parser's package
+    map (raises ``RuntimeError`` for an unknown package), ``file://``, absolute, or relative
+    to ``folder``; ``None`` for another URL scheme (left to Drake)."""
+    if uri.startswith(("package://", "model://")):
+        return Path(parser.package_map().ResolveUrl(uri)).absolute()
+    if uri.startswith("file://"):
+        return Path(uri[len("file://"):])
+    if "://" in uri:
+        return None
+    return (folder / uri).absolute()
+
+
+def _with_usable_meshes(path: Path, parser: Parser) -> Optional[tuple[str, str]]:
+    """The description ``path`` with every mesh Drake cannot use replaced by its OBJ.
+
+    Returns ``(text, file_type)`` for ``Parser.AddModelsFromString``, with every mesh
+    reference that resolves written as an absolute ``file://`` URI (Drake rejects relative
+    and plain absolute paths in a string), or ``None`` when the file needs no change (every
+    mesh usable as it is, or not a URDF/SDFormat document).
+
+    Raises
+    ------
+    RobotModelError
+        The file is not well-formed XML, or a mesh that needs converting cannot be found
+        or converted (the message names the file and the mesh).
+    """
+    try:
+        root, root_line = _parse_xml(path.read_bytes())
+    except expat.ExpatError as exc:
+        raise RobotModelError(f"{path}: not well-formed XML: {exc}") from None
+    file_type = {"robot": "urdf", "sdf": "sdf"}.get(root.tag)
+    if file_type is None:
+        return None
+    references = _mesh_references(root)
+    unusable = [r for r in references
+                if not meshes.usable(r.uri, r.role) and meshes.convertible(r.uri)]
+    if not unusable:
+        return None
+    converted: Dict[Path, Path] = {}
+    for reference in unusable:
+        try:
+            source = _mesh_file(reference.uri, path.parent, parser)
+        except RuntimeError as exc:
+            raise RobotModelError(f"{path}: mesh {reference.uri!r}: {exc}") from None
+        if source is None:
+            continue
+        if source not in converted:
+            try:
+                converted[source] = meshes.converted_obj(source)
+            except meshes.MeshConversionError as exc:
+                raise RobotModelError(f"{path}: {reference.role} {exc}") from None
+        reference.uri = _file_uri(converted[source])
+    for reference in references:
+        if not reference.uri or reference.uri.startswith("file://"):
+            continue
+        try:
+            target = _mesh_file(reference.uri, path.parent, parser)
+        except RuntimeError:
+            continue  # an unknown package: Drake reports it, naming the URI
+        if target is not None:
+            reference.uri = _file_uri(target)
+    if file_type == "sdf":
+        # SDFormat's <include> URIs are resolved against the file too: keep them working.
+        for include in root.iter("include"):
+            uri = include.find("uri")
+            if uri is not None and uri.text and "://" not in uri.text:
+                uri.text = _file_uri((path.parent / uri.text.strip()).absolute())
+    # Blank lines before the root keep Drake's line numbers those of the user's file.
+    return "\n" * (root_line - 1) + ET.tostring(root, encoding="unicode"), file_type
 
 
 def _make_parser(plant: MultibodyPlant, source: RobotSource, path: Path) -> Parser:
@@ -322,27 +473,28 @@ def _make_parser(plant: MultibodyPlant, source: RobotSource, path: Path) -> Pars
 def add_robot(plant: MultibodyPlant, source: RobotSource) -> "LoadedRobot":
     """Parse ``source`` into ``plant`` (not yet finalized), weld a floating base, return it.
 
+    When ``plant`` has a SceneGraph, meshes Drake cannot use are replaced by cached OBJ
+    conversions (module docstring); the file itself is never changed.
+
     Raises :class:`RobotModelError` naming the file for a missing or malformed file, an
-    invalid inertia, or an unknown weld frame.
+    invalid inertia, an unknown weld frame, or a mesh that cannot be converted.
     """
     path, info = source.resolve()
     strict = info.strict if info else False
     parser = _make_parser(plant, source, path)
     if strict:
         parser.SetStrictParsing()
-    text = path.read_text(encoding="utf-8", errors="replace")
-    uses_geometry = plant.geometry_source_is_registered()
-    processed = _strip_unusable_collisions(text, path) if uses_geometry else text
+    # Only a plant with a SceneGraph registers geometry: only then are meshes converted.
+    edited = _with_usable_meshes(path, parser) if plant.geometry_source_is_registered() \
+        else None
     capture = _DrakeLogCapture()
     drake_logger = logging.getLogger("drake")
     drake_logger.addFilter(capture)
     try:
-        if processed is text:
+        if edited is None:
             models = parser.AddModels(str(path))
         else:
-            processed = _absolute_relative_mesh_paths(processed, path.parent)
-            file_type = "sdf" if path.suffix.lower() == ".sdf" else "urdf"
-            models = parser.AddModelsFromString(processed, file_type)
+            models = parser.AddModelsFromString(*edited)
     except RuntimeError as exc:
         raise RobotModelError(f"{path}: {exc}") from None
     finally:
@@ -423,16 +575,16 @@ class LoadedRobot:
         """The frame ``name`` of this robot, or an error listing the frames."""
         if not self.plant.HasFrameNamed(name, self.model):
             raise RobotModelError(
-                f"{parameter}: unknown frame {name!r} in {self.path.name}; "
+                parameter, f"unknown frame {name!r} in {self.path.name}; "
                 f"frames: {frame_names(self.plant, self.model)}"
             )
         return self.plant.GetFrameByName(name, self.model)
 
-    def configuration(self, name: str) -> np.ndarray:
+    def configuration(self, name: str, parameter: str = "configuration") -> np.ndarray:
         """A named configuration (e.g. the PUMA's ``ready``) as joint positions in radians."""
         table = self.info.configurations if self.info else {}
         if name not in table:
-            raise RobotModelError(f"configuration: unknown {name!r}; known: {sorted(table)}")
+            raise RobotModelError(parameter, f"unknown {name!r}; known: {sorted(table)}")
         return np.deg2rad(np.asarray(table[name], dtype=float))
 
 

@@ -7,19 +7,19 @@ so ``--out`` never holds a half-written result.
 from __future__ import annotations
 
 import dataclasses as dc
-import json
-import math
-import os
 import shutil
-import tempfile
 import time
 from pathlib import Path
 from typing import Dict, List, Optional
 
 import numpy as np
 
-from diagrams.experiments import family
-from diagrams.scenario import Scenario, ScenarioError, load_scenario, shipped_scenarios
+from diagrams import report
+from diagrams.animation import record_animation, spatial
+from diagrams.errors import ScenarioError
+from diagrams.experiments import family, register_module
+from diagrams.files import publish_dir, temporary_dir, write_json
+from diagrams.scenario import Scenario, load_scenario, shipped_scenarios
 from diagrams.simulation import simulate
 
 
@@ -38,65 +38,16 @@ class RunOutcome:
     animation: str = ""
     #: the YAML file's stem (equals ``scenario`` for shipped files)
     scenario_file: str = ""
+    #: the experiment this run belongs to and its variant (from the scenario file)
+    experiment: str = ""
+    variant: str = ""
 
     def record(self) -> dict:
-        out = {"scenario": self.scenario, "status": self.status,
+        out = {"scenario": self.scenario, "experiment": self.experiment,
+               "variant": self.variant, "status": self.status,
                "duration_s": self.duration_s, "wall_time_s": self.wall_time_s}
         out.update(self.metrics)
         return out
-
-
-def _jsonable(value):
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, np.ndarray):
-        value = value.tolist()
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (np.floating, float)):
-        v = float(value)
-        return v if math.isfinite(v) else (None if math.isnan(v) else ("inf" if v > 0 else "-inf"))
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value
-
-
-def write_json(path: Path, data) -> None:
-    """Write JSON atomically (temporary file in the same folder, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(fd, "w", encoding="utf-8") as f:
-        json.dump(_jsonable(data), f, indent=2)
-        f.write("\n")
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
-
-
-def write_text(path: Path, text: str) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(fd, "w", encoding="utf-8") as f:
-        f.write(text)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
-
-
-def _publish_dir(tmp: Path, final: Path) -> None:
-    """Move a finished temporary folder into place, replacing an older result."""
-    os.chmod(tmp, 0o755)  # mkdtemp makes it owner-only; results are for everyone to read
-    for item in tmp.iterdir():
-        os.chmod(item, 0o644)
-    if final.exists():
-        trash = final.with_name(f".{final.name}.old-{os.getpid()}-{time.monotonic_ns()}")
-        os.replace(final, trash)
-        os.replace(tmp, final)
-        shutil.rmtree(trash, ignore_errors=True)
-    else:
-        os.replace(tmp, final)
 
 
 def execute(scenario: Scenario, meshcat=None):
@@ -128,7 +79,7 @@ def run_scenario(scenario: Scenario, out_dir: Optional[Path] = None,
     if out_dir is not None:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{scenario.name}.", dir=out_dir))
+        tmp = temporary_dir(out_dir, scenario.name)
         try:
             np.savez_compressed(tmp / "timeseries.npz", **result.arrays())
             if figures and result.signals and all(len(s.t) > 1 for s in result.signals.values()):
@@ -136,16 +87,13 @@ def run_scenario(scenario: Scenario, out_dir: Optional[Path] = None,
                     fig.savefig(tmp / f"{name}.png")
                     fig_names.append(f"{name}.png")
             animation = ""
-            if animate and result.ok:
-                from diagrams.animation import record_animation, spatial
-
-                if spatial(scenario):
-                    record_animation(scenario, tmp / "animation.html")
-                    animation = "animation.html"
+            if animate and result.ok and spatial(scenario):
+                record_animation(scenario, tmp / "animation.html")
+                animation = "animation.html"
             outcome = _outcome(scenario, result, metrics, fig_names, start)
             outcome.animation = animation
             write_json(tmp / "metrics.json", outcome.record())
-            _publish_dir(tmp, out_dir / scenario.name)
+            publish_dir(tmp, out_dir / scenario.name)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
@@ -156,7 +104,8 @@ def run_scenario(scenario: Scenario, out_dir: Optional[Path] = None,
 def _outcome(scenario, result, metrics, fig_names, start) -> RunOutcome:
     return RunOutcome(scenario=scenario.name, source=scenario.source, status=result.status,
                       duration_s=result.end_time_s, wall_time_s=time.perf_counter() - start,
-                      metrics=metrics, figures=fig_names, description=scenario.description)
+                      metrics=metrics, figures=fig_names, description=scenario.description,
+                      experiment=scenario.experiment, variant=scenario.variant)
 
 
 def failed_outcome(name: str, message: str, source: str = "", description: str = "") -> RunOutcome:
@@ -166,20 +115,23 @@ def failed_outcome(name: str, message: str, source: str = "", description: str =
 
 
 def _write_failed(out_dir: Path, outcome: RunOutcome) -> None:
-    out_dir.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{outcome.scenario}.", dir=out_dir))
+    tmp = temporary_dir(out_dir, outcome.scenario)
     write_json(tmp / "metrics.json", outcome.record())
-    _publish_dir(tmp, out_dir / outcome.scenario)
+    publish_dir(tmp, out_dir / outcome.scenario)
 
 
-def run_one(name: str, path: str, out_dir: str, animate: bool = True) -> RunOutcome:
+def run_one(name: str, path: str, out_dir: str, animate: bool = True,
+            family_modules: tuple = ()) -> RunOutcome:
     """Load and run one scenario file into ``out_dir``; any failure becomes a failed outcome.
 
-    A plain function of strings, so a process pool can run it.
+    A plain function of strings, so a process pool can run it; ``family_modules`` are
+    imported and registered first (a spawned worker starts with the built-in families).
     """
     start = time.perf_counter()
     out = Path(out_dir)
     try:
+        for module in family_modules:
+            register_module(module)
         scenario = load_scenario(path)
         return run_scenario(scenario, out, animate=animate)
     except (ScenarioError, ValueError, RuntimeError) as exc:
@@ -190,18 +142,20 @@ def run_one(name: str, path: str, out_dir: str, animate: bool = True) -> RunOutc
 
 
 def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] = None,
-              progress=None, animate: bool = True, jobs: int = 1) -> List[RunOutcome]:
+              progress=None, animate: bool = True, jobs: int = 1,
+              family_modules: tuple = ()) -> List[RunOutcome]:
     """Run every shipped scenario (or those whose name contains ``only``).
 
     A scenario that fails to load or run is reported as failed; the others still run.
     ``jobs > 1`` runs scenarios in that many worker processes (each builds its own
-    diagrams; results are identical to a serial run). Writes ``summary.json`` and
+    diagrams; results are identical to a serial run). ``family_modules``: names of family
+    modules to register (in this process and in each worker). Writes ``summary.json`` and
     ``index.html`` into ``out_dir``; outcomes are returned in scenario-name order.
     """
-    from diagrams import report
-
     if int(jobs) != jobs or jobs < 1:
         raise ValueError(f"jobs: expected a whole number >= 1, got {jobs!r}")
+    for module in family_modules:  # the report's claims need them here too
+        register_module(module)
     out_dir = Path(out_dir)
     names = shipped_scenarios(folder)
     if only:
@@ -215,7 +169,7 @@ def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] 
 
     if jobs == 1 or len(names) <= 1:
         for name, path in names.items():
-            outcome = run_one(name, str(path), str(out_dir), animate)
+            outcome = run_one(name, str(path), str(out_dir), animate, family_modules)
             outcome.scenario_file = name
             finished(outcome)
     else:
@@ -224,7 +178,8 @@ def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] 
 
         context = multiprocessing.get_context("spawn")  # Drake objects are not fork-safe
         with cf.ProcessPoolExecutor(max_workers=int(jobs), mp_context=context) as pool:
-            futures = {pool.submit(run_one, name, str(path), str(out_dir), animate): name
+            futures = {pool.submit(run_one, name, str(path), str(out_dir), animate,
+                                   family_modules): name
                        for name, path in names.items()}
             for future in cf.as_completed(futures):
                 name = futures[future]

@@ -1,8 +1,11 @@
 """Scenarios: one experiment as a typed dataclass that is also its YAML schema.
 
 A scenario names the robot (a known name or any URDF/SDFormat path, and the end-effector
-frame), the controller and its parameters (a YAML-tagged choice, e.g. ``!JointPd``), the
-initial state, the command and the duration. Shipped scenarios live in
+frame), the controller and its parameters (a YAML-tagged choice among the registered
+experiment families' configs, e.g. ``!JointPd``: :mod:`diagrams.experiments`), the
+initial state, the command and the duration, and, for the report, the ``experiment`` it
+belongs to and its ``variant`` (runs of one experiment are shown side by side, and a
+family's claims find their runs by these two names). Shipped scenarios live in
 ``diagrams/scenarios/*.yaml``; a user's own YAML file loads the same way
 (:func:`load_scenario`). Loading uses Drake's ``pydrake.common.yaml.yaml_load_typed``;
 any problem (unknown key, wrong type, bad value) raises :class:`ScenarioError` with a
@@ -11,20 +14,19 @@ one-line message naming the field.
 
 
 import dataclasses as dc
+import functools
 import typing
 from importlib import resources
 from pathlib import Path
-from typing import Dict, List, Optional, Union
+from typing import Dict, List, Optional, Tuple, Union
 
 import numpy as np
-from pydrake.common.yaml import yaml_load_typed
+from pydrake.common.yaml import yaml_load, yaml_load_typed
 
-from diagrams.controller_configs import CONTROLLER_CONFIGS, JointPd, ResolvedAcceleration
+from diagrams import experiments
+from diagrams.errors import ScenarioError
 from diagrams.robots import ROBOTS, RobotSource
-
-
-class ScenarioError(ValueError):
-    """A scenario file or value is invalid; the message names the field."""
+from diagrams.simulation import INTEGRATORS
 
 
 @dc.dataclass
@@ -84,35 +86,53 @@ class SimulationConfig:
     state_bound: float = 1e6
 
 
-ControllerConfig = Union[tuple(CONTROLLER_CONFIGS)]
-
-
 @dc.dataclass
 class Scenario:
-    """One experiment. ``source`` is the document it reproduces (see ``SOURCES``)."""
+    """One experiment run.
+
+    ``controller`` is the config of one registered family (its YAML tag picks it; default:
+    the first family's defaults). ``experiment`` and ``variant`` are free names: runs with
+    the same ``experiment`` are variants of one experiment (e.g. ``wu_lin_ex1`` with
+    variants ``darac`` and ``drrac``), shown side by side in the report and found by the
+    family's claims. The document a scenario reproduces is its family's ``SOURCE``.
+    """
 
     name: str = ""
     description: str = ""
-    source: str = "foundation"
+    experiment: str = ""
+    variant: str = ""
     robot: RobotConfig = dc.field(default_factory=RobotConfig)
-    controller: ControllerConfig = dc.field(default_factory=JointPd)
+    controller: object = None
     initial: InitialState = dc.field(default_factory=InitialState)
     command: Command = dc.field(default_factory=Command)
     duration: float = 1.0
     simulation: SimulationConfig = dc.field(default_factory=SimulationConfig)
-    #: folder the scenario was loaded from (relative robot files resolve against it)
-    base_dir: str = ""
+    #: folder the scenario was loaded from (relative robot files resolve against it); set
+    #: by the loader, never from the file
+    base_dir: str = dc.field(default="", metadata={"internal": True})
+
+    def __post_init__(self):
+        if self.controller is None:
+            self.controller = experiments.controller_configs()[0]()
+
+    @property
+    def source(self) -> str:
+        """Section key of the document this scenario reproduces (its family's)."""
+        return experiments.family(self).SOURCE.key
 
 
-#: Source documents, for the report's sections.
-SOURCES = {
-    "foundation": "Foundation: joint-space PD with gravity compensation",
-    "resolved_acceleration": "Wu & Lin 1996, damped-rate resolved-acceleration control",
-    "singularity_robust": "Chiaverini, Sciavicco & Siciliano, control through singularities",
-    "redundant_clik": "Sciavicco & Siciliano 1987, CLIK for redundant arms",
-    "trussarm": "Lee 2000, Trussarm",
-    "adaptive_control": "Tosunoglu 1986, model-reference adaptive control",
-}
+def scenario_schema() -> type:
+    """The YAML schema: :class:`Scenario` with ``controller`` typed as the union of the
+    registered families' configs (rebuilt when a family is registered)."""
+    return _schema(experiments.controller_configs())
+
+
+@functools.lru_cache(maxsize=8)
+def _schema(configs: tuple) -> type:
+    controller = Union[configs] if len(configs) > 1 else configs[0]
+    return dc.make_dataclass(
+        "Scenario", [("controller", controller, dc.field(default_factory=configs[0]))],
+        bases=(Scenario,))
 
 
 def scenarios_dir() -> Path:
@@ -130,19 +150,20 @@ def _type_name(t) -> str:
     return getattr(t, "__name__", str(t))
 
 
-def _locate(data, schema, path: str) -> Optional[str]:
-    """Walk raw YAML ``data`` against dataclass ``schema``; the first problem, with its path."""
+def _locate(data, schema, path: str) -> Optional[Tuple[str, str]]:
+    """Walk raw YAML ``data`` against dataclass ``schema``; the first problem as
+    ``(field path, detail)``, or ``None``."""
     if dc.is_dataclass(schema):
         if not isinstance(data, dict):
-            return f"{path or 'scenario'}: expected a mapping, got {type(data).__name__}"
+            return (path or "scenario", f"expected a mapping, got {type(data).__name__}")
         hints = typing.get_type_hints(schema)
-        names = {f.name for f in dc.fields(schema)}
+        names = {f.name for f in dc.fields(schema) if not f.metadata.get("internal")}
         for key, value in data.items():
             if key == "_tag":
                 continue
             where = f"{path}.{key}" if path else str(key)
             if key not in names:
-                return f"{where}: unknown field; expected one of {sorted(names - {'base_dir'})}"
+                return (where, f"unknown field; expected one of {sorted(names)}")
             found = _locate(value, hints[key], where)
             if found:
                 return found
@@ -160,12 +181,12 @@ def _locate(data, schema, path: str) -> Optional[str]:
         if not chosen and dc.is_dataclass(options[0]):
             names = ", ".join("!" + o.__name__ for o in options)
             if tag:
-                return f"{path}: unknown tag {tag!r}; expected one of {names}"
+                return (path, f"unknown tag {tag!r}; expected one of {names}")
             chosen = [options[0]]  # untagged: the first option is the default
         return _locate(data, chosen[0], path) if chosen else None
     if origin in (list, List):
         if not isinstance(data, list):
-            return f"{path}: expected a list, got {data!r}"
+            return (path, f"expected a list, got {data!r}")
         for i, item in enumerate(data):
             found = _locate(item, args[0], f"{path}[{i}]")
             if found:
@@ -173,42 +194,41 @@ def _locate(data, schema, path: str) -> Optional[str]:
         return None
     if origin in (dict, Dict):
         if not isinstance(data, dict):
-            return f"{path}: expected a mapping, got {data!r}"
+            return (path, f"expected a mapping, got {data!r}")
         return None
     if schema is float:
         if isinstance(data, bool) or not isinstance(data, (int, float)):
             try:
                 float(data)
             except (TypeError, ValueError):
-                return f"{path}: expected a number, got {data!r}"
+                return (path, f"expected a number, got {data!r}")
     elif schema is int:
         if isinstance(data, bool) or not isinstance(data, int):
-            return f"{path}: expected an integer, got {data!r}"
+            return (path, f"expected an integer, got {data!r}")
     elif schema is bool:
         if not isinstance(data, bool):
-            return f"{path}: expected true or false, got {data!r}"
+            return (path, f"expected true or false, got {data!r}")
     elif schema is str:
         if not isinstance(data, str):
-            return f"{path}: expected a string, got {data!r}"
+            return (path, f"expected a string, got {data!r}")
     return None
 
 
 def parse_scenario(text: str, name: str = "", base_dir: str = "") -> Scenario:
     """Parse YAML ``text`` into a validated :class:`Scenario`."""
     try:
-        from pydrake.common.yaml import yaml_load
-
         raw = yaml_load(data=text)
     except Exception as exc:  # malformed YAML
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ScenarioError(f"{name or 'scenario'}: malformed YAML: {first}") from None
     if raw is None:
         raw = {}
-    problem = _locate(raw, Scenario, "")
+    schema = scenario_schema()
+    problem = _locate(raw, schema, "")
     if problem:
-        raise ScenarioError(problem)
+        raise ScenarioError(*problem)
     try:
-        scenario = yaml_load_typed(schema=Scenario, data=text)
+        scenario = yaml_load_typed(schema=schema, data=text)
     except (RuntimeError, ValueError, TypeError) as exc:
         raise ScenarioError(_drake_message(str(exc))) from None
     if not scenario.name:
@@ -222,7 +242,7 @@ def _drake_message(message: str) -> str:
     line = message.strip().splitlines()[0] if message.strip() else "invalid scenario"
     if "type tag" in line and "controller" in line:
         return ("controller: unknown controller tag; expected one of "
-                + ", ".join("!" + c.__name__ for c in CONTROLLER_CONFIGS))
+                + ", ".join("!" + c.__name__ for c in experiments.controller_configs()))
     return line
 
 
@@ -240,73 +260,54 @@ def load_scenario(name_or_path: str) -> Scenario:
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"scenario: cannot read {path}: {exc}") from None
+        raise ScenarioError("scenario", f"cannot read {path}: {exc}") from None
     return parse_scenario(text, name=path.stem, base_dir=str(path.parent.resolve()))
 
 
 def validate(s: Scenario) -> None:
     """Checks that need no robot model: names, signs, units, shapes of 3-vectors."""
     if not s.name or not s.name.replace("_", "").replace("-", "").isalnum():
-        raise ScenarioError(f"name: expected letters, digits, '_' or '-', got {s.name!r}")
-    if s.source not in SOURCES:
-        raise ScenarioError(f"source: expected one of {sorted(SOURCES)}, got {s.source!r}")
+        raise ScenarioError("name", f"expected letters, digits, '_' or '-', got {s.name!r}")
+    for field in ("experiment", "variant"):
+        value = getattr(s, field)
+        if value and not value.replace("_", "").replace("-", "").isalnum():
+            raise ScenarioError(field, f"expected letters, digits, '_' or '-', got {value!r}")
     if not (np.isfinite(s.duration) and s.duration > 0):
-        raise ScenarioError(f"duration: expected a time > 0 s, got {s.duration!r}")
+        raise ScenarioError("duration", f"expected a time > 0 s, got {s.duration!r}")
     if bool(s.robot.name) == bool(s.robot.file):
-        raise ScenarioError("robot: give exactly one of 'name' or 'file'")
+        raise ScenarioError("robot", "give exactly one of 'name' or 'file'")
     if s.robot.name and s.robot.name not in ROBOTS:
-        raise ScenarioError(
-            f"robot.name: unknown robot {s.robot.name!r}; known: {sorted(ROBOTS)}"
-        )
+        raise ScenarioError("robot.name",
+                            f"unknown robot {s.robot.name!r}; known: {sorted(ROBOTS)}")
     if s.robot.file:
         path = Path(s.robot.file)
         if not path.is_absolute() and s.base_dir:
             path = Path(s.base_dir) / path
         if not path.is_file():
-            raise ScenarioError(f"robot.file: no such file {str(path)!r}")
+            raise ScenarioError("robot.file", f"no such file {str(path)!r}")
         s.robot.file = str(path.resolve())
     if len(s.robot.gravity) != 3:
-        raise ScenarioError("robot.gravity: expected 3 values (m/s^2)")
+        raise ScenarioError("robot.gravity", "expected 3 values (m/s^2)")
     for field, unit in (("initial.unit", s.initial.unit), ("command.unit", s.command.unit)):
         if unit not in ("deg", "rad"):
-            raise ScenarioError(f"{field}: expected 'deg' or 'rad', got {unit!r}")
+            raise ScenarioError(field, f"expected 'deg' or 'rad', got {unit!r}")
     if s.command.position and len(s.command.position) != 3:
-        raise ScenarioError(f"command.position: expected 3 values (m), got {len(s.command.position)}")
+        raise ScenarioError("command.position",
+                            f"expected 3 values (m), got {len(s.command.position)}")
     if s.command.rpy and len(s.command.rpy) != 3:
-        raise ScenarioError("command.rpy: expected 3 angles (deg)")
+        raise ScenarioError("command.rpy", "expected 3 angles (deg)")
     sim = s.simulation
     for field in ("accuracy", "max_step", "state_bound"):
         if not getattr(sim, field) > 0:
-            raise ScenarioError(f"simulation.{field}: expected a value > 0")
+            raise ScenarioError(f"simulation.{field}", "expected a value > 0")
     if sim.log_period < 0:
-        raise ScenarioError("simulation.log_period: expected a period >= 0 s")
-    from diagrams.simulation import INTEGRATORS
-
+        raise ScenarioError("simulation.log_period", "expected a period >= 0 s")
     if sim.integrator not in INTEGRATORS:
-        raise ScenarioError(
-            f"simulation.integrator: expected one of {list(INTEGRATORS)}, got {sim.integrator!r}"
-        )
+        raise ScenarioError("simulation.integrator",
+                            f"expected one of {list(INTEGRATORS)}, got {sim.integrator!r}")
     s.controller.validate()
-
-
-def joint_vector(values, unit: str, plant, field: str) -> np.ndarray:
-    """Joint positions from the scenario's units (revolute in deg or rad) to SI."""
-    q = np.asarray(values, float)
-    if q.shape != (plant.num_positions(),):
-        raise ScenarioError(
-            f"{field}: expected {plant.num_positions()} joint values, got {q.size}"
-        )
-    if not np.all(np.isfinite(q)):
-        raise ScenarioError(f"{field}: expected finite values")
-    if unit == "deg":
-        q = q.copy()
-        for index in plant.GetJointIndices():
-            joint = plant.get_joint(index)
-            if joint.num_positions() == 1 and joint.type_name() == "revolute":
-                q[joint.position_start()] = np.deg2rad(q[joint.position_start()])
-    return q
 
 
 __all__ = ["Scenario", "RobotConfig", "InitialState", "Command", "SimulationConfig",
            "ScenarioError", "load_scenario", "parse_scenario", "shipped_scenarios",
-           "JointPd", "ResolvedAcceleration", "joint_vector", "SOURCES"]
+           "scenario_schema"]

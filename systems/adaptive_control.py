@@ -1,10 +1,12 @@
 """Kernels of model-reference adaptive control with a Lyapunov-designed error system.
 
 Tosunoglu, "Adaptive control of robotic manipulators", PhD dissertation, University of
-Florida, 1986 (see ``/work/shared/spec/adaptive_control.md``; equation numbers below are
-the thesis's).
+Florida, 1986; equation numbers below are the thesis's.  The scanned thesis is incomplete,
+so each piece carries a provenance tag: [V] stated in the surviving text, [RH]
+reconstructed with high confidence (verbatim level), [RM] reconstructed with medium
+confidence, [G] a guess standing in for a lost part.
 
-Error-driven system (3.21)–(3.30), [RH] in the spec
+Error-driven system (3.21)–(3.30), [RH]
     ``e = x_r − x_p = [e₁; e₂]`` (position and velocity errors), ``ė = A e + B z`` with
     ``A = [[0, I], [K₁, K₂]]``, ``B = [0; I]``, ``K₁``, ``K₂`` diagonal and negative, ``z``
     the model mismatch.  ``AᵀP + PA = −Q`` (``Q > 0``) and ``v = BᵀP e = P₂ᵀ e₁ + P₃ e₂``
@@ -39,7 +41,7 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 from pydrake.math import RealContinuousLyapunovEquation
 
-from systems.validation import symmetric_positive_definite
+from systems.validation import ParameterError, symmetric_positive_definite
 
 __all__ = [
     "ErrorSystemDesign",
@@ -56,24 +58,25 @@ def _diagonal_gain(name: str, value, n: Optional[int]) -> np.ndarray:
     try:
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name}: expected per-joint gains (numbers), got {value!r}") from exc
+        raise ParameterError(
+            name, f"expected per-joint gains (numbers), got {value!r}") from exc
     if a.ndim == 0:
         if n is None:
-            raise ValueError(f"{name}: expected a vector or diagonal matrix of per-joint gains")
+            raise ParameterError(name, "expected a vector or diagonal matrix of per-joint gains")
         a = np.full(n, float(a))
     elif a.ndim == 2:
         if a.shape[0] != a.shape[1] or np.any(a - np.diag(np.diag(a))):
-            raise ValueError(f"{name}: expected a diagonal matrix, got {a.tolist()}")
+            raise ParameterError(name, f"expected a diagonal matrix, got {a.tolist()}")
         a = np.diag(a).copy()
     elif a.ndim != 1:
-        raise ValueError(f"{name}: expected a vector or diagonal matrix, got shape {a.shape}")
+        raise ParameterError(name, f"expected a vector or diagonal matrix, got shape {a.shape}")
     if a.size == 0:
-        raise ValueError(f"{name}: expected at least one joint")
+        raise ParameterError(name, "expected at least one joint")
     if n is not None and a.size != n:
-        raise ValueError(f"{name}: expected {n} per-joint gains (one per joint of K1), "
-                         f"got {a.size}")
+        raise ParameterError(name, f"expected {n} per-joint gains (one per joint of K1), "
+                             f"got {a.size}")
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name}: expected finite gains, got {a.tolist()}")
+        raise ParameterError(name, f"expected finite gains, got {a.tolist()}")
     a.setflags(write=False)
     return a
 
@@ -104,7 +107,7 @@ class ErrorSystemDesign:
 
     Raises
     ------
-    ValueError
+    systems.validation.ParameterError
         Mismatched dimensions (names ``K2``, ``K3`` or ``Q``); a joint whose gains do not
         make its error dynamics Hurwitz (names the joint, the gain and the inequality:
         ``K1 < 0``, ``K2 < 0`` without ``K3``; Routh ``K2 < 0``, ``K1*K2 > K3``, ``K3 > 0``
@@ -126,23 +129,23 @@ class ErrorSystemDesign:
             joint = f"joint {j + 1}"
             if K3 is None:
                 if not K1[j] < 0:
-                    raise ValueError(
-                        f"K1: {joint} gain {K1[j]:g} violates K1 < 0 (A must be Hurwitz)")
+                    raise ParameterError(
+                        "K1", f"{joint} gain {K1[j]:g} violates K1 < 0 (A must be Hurwitz)")
                 if not K2[j] < 0:
-                    raise ValueError(
-                        f"K2: {joint} gain {K2[j]:g} violates K2 < 0 (A must be Hurwitz)")
+                    raise ParameterError(
+                        "K2", f"{joint} gain {K2[j]:g} violates K2 < 0 (A must be Hurwitz)")
             else:
                 if not K2[j] < 0:
-                    raise ValueError(
-                        f"K2: {joint} gain {K2[j]:g} violates the Routh condition K2 < 0 "
+                    raise ParameterError(
+                        "K2", f"{joint} gain {K2[j]:g} violates the Routh condition K2 < 0 "
                         "of s^3 - K2 s^2 - K1 s + K3")
                 if not K3[j] > 0:
-                    raise ValueError(
-                        f"K3: {joint} gain {K3[j]:g} violates the Routh condition K3 > 0 "
+                    raise ParameterError(
+                        "K3", f"{joint} gain {K3[j]:g} violates the Routh condition K3 > 0 "
                         "of s^3 - K2 s^2 - K1 s + K3")
                 if not K1[j] * K2[j] > K3[j]:
-                    raise ValueError(
-                        f"K3: {joint} violates the Routh condition K1*K2 > K3 "
+                    raise ParameterError(
+                        "K3", f"{joint} violates the Routh condition K1*K2 > K3 "
                         f"({K1[j]:g}*{K2[j]:g} = {K1[j] * K2[j]:g} <= {K3[j]:g})")
         m = (2 if K3 is None else 3) * n
         Q = symmetric_positive_definite("Q", self.Q, m)
@@ -210,7 +213,7 @@ class ErrorSystemDesign:
     def _check_e(self, e) -> np.ndarray:
         e = np.asarray(e).reshape(-1)
         if e.size != self.n_error:
-            raise ValueError(f"e: expected {self.n_error} entries, got {e.size}")
+            raise ParameterError("e", f"expected {self.n_error} entries, got {e.size}")
         return e
 
     def v(self, e) -> np.ndarray:
@@ -227,7 +230,7 @@ class ErrorSystemDesign:
         e = self._check_e(e)
         z = np.asarray(z_prime).reshape(-1)
         if z.size != self.n_joints:
-            raise ValueError(f"z_prime: expected {self.n_joints} entries, got {z.size}")
+            raise ParameterError("z_prime", f"expected {self.n_joints} entries, got {z.size}")
         return -(e @ (self.Q @ e)) + 2.0 * (self.v(e) @ z)
 
 

@@ -9,7 +9,8 @@ import dataclasses as dc
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.systems.framework import EventStatus, LeafSystem_
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import EventStatus, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from systems.adaptive_control import (
@@ -20,13 +21,31 @@ from systems.adaptive_control import (
 )
 from systems.dynamics import model_for_scalar
 from systems.kinematics import jacobian, jdot_v, pose, task_error, task_rows
-from systems.resolved_acceleration_control import _val, solve_generic
+from systems.linalg import solve_generic, values
 from systems.sampling import check_period
-from systems.validation import as_finite_vector, one_of, symmetric_positive_definite
+from systems.validation import (
+    ParameterError,
+    as_finite_vector,
+    one_of,
+    symmetric_positive_definite,
+)
 
-__all__ = ["ModelReferenceAdaptiveController_", "ModelReferenceAdaptiveController"]
+__all__ = [
+    "ADAPTATIONS",
+    "COORDINATES",
+    "OUTPUTS",
+    "HandCoordinates",
+    "ModelReferenceAdaptiveController_",
+    "ModelReferenceAdaptiveController",
+]
 
+#: Adaptation laws (``adaptation``): structure 4 (3.69), the PI guess [G], none.
 ADAPTATIONS = ("structure4", "pi", "none")
+#: Coordinates of the error system: joint space, or the hand (chapter 4,
+#: :class:`HandCoordinates`).
+COORDINATES = ("joint", "hand")
+#: What the ``control`` output is (``output``): motor voltages or joint torques.
+OUTPUTS = ("voltage", "torque")
 
 
 @dc.dataclass(frozen=True)
@@ -47,7 +66,6 @@ class HandCoordinates:
     min_singular_value: float = 1e-3
     stop_after_s: float = 0.0
     stop_tolerance: float = 1e-2
-OUTPUTS = ("voltage", "torque")
 
 
 def _motor_arrays(motor, n):
@@ -55,18 +73,20 @@ def _motor_arrays(motor, n):
     arrays = {}
     for name in ("D", "K_T", "R", "K_b"):
         if not hasattr(motor, name):
-            raise ValueError(f"motor: expected an object with attribute {name!r} "
-                             f"(per-joint D, K_T, R, K_b), got {type(motor).__name__}")
+            raise ParameterError("motor", f"expected an object with attribute {name!r} "
+                                 f"(per-joint D, K_T, R, K_b), got {type(motor).__name__}")
         value = np.asarray(getattr(motor, name), dtype=float).reshape(-1)
         if value.size == 1:
             value = np.full(n, value[0])
         arrays[name] = as_finite_vector(f"motor.{name}", value, n)
     for name in ("K_T", "R"):
         if np.any(arrays[name] <= 0):
-            raise ValueError(f"motor.{name}: expected values > 0, got {arrays[name].tolist()}")
+            raise ParameterError(f"motor.{name}",
+                                 f"expected values > 0, got {arrays[name].tolist()}")
     for name in ("D", "K_b"):
         if np.any(arrays[name] < 0):
-            raise ValueError(f"motor.{name}: expected values >= 0, got {arrays[name].tolist()}")
+            raise ParameterError(f"motor.{name}",
+                                 f"expected values >= 0, got {arrays[name].tolist()}")
     return arrays
 
 
@@ -74,10 +94,10 @@ def _gain_triple(name, gains, n):
     try:
         gains = tuple(gains)
     except TypeError as exc:
-        raise ValueError(f"{name}: expected three matrices (for x_p1, x_p2, u_r)") from exc
+        raise ParameterError(name, "expected three matrices (for x_p1, x_p2, u_r)") from exc
     if len(gains) != 3:
-        raise ValueError(f"{name}: expected three matrices (for x_p1, x_p2, u_r), "
-                         f"got {len(gains)}")
+        raise ParameterError(name, "expected three matrices (for x_p1, x_p2, u_r), "
+                             f"got {len(gains)}")
     return tuple(symmetric_positive_definite(f"{name}[{i}]", g, n) for i, g in enumerate(gains))
 
 
@@ -103,7 +123,7 @@ def ModelReferenceAdaptiveController_(T):
 
         (``augmented_error`` only with integral feedback, ``design.K3`` given.)
 
-        Plant (voltage output, simplified DC motors [G], spec "Actuator dynamics")::
+        Plant (voltage output, simplified DC motors [G], see :mod:`systems.dc_motor`)::
 
             (A_p(q) + J_m) θ̈ + (D + K_T K_b / R) θ̇ + g + f = (K_T / R) V
 
@@ -129,11 +149,11 @@ def ModelReferenceAdaptiveController_(T):
           (continuous states, initial 0); ``"none"`` 0;
         * ``u_p = u_p′ + u_p″``.
 
-        Provenance (spec ``adaptive_control.md``): the error system, ``v = BᵀPe``, the
-        integral feedback and the plant/reference-model structure are verbatim-level
-        reconstructions [RH]; structure 4 is reconstructed from the Lyapunov function
-        (3.71)–(3.72) [RH/RM]; the form of ``u_p′`` (exact model-based cancellation giving
-        ``ė = Ae``) is the spec's statement of its purpose, written out here; the PI
+        Provenance (tags as in :mod:`systems.adaptive_control`): the error system,
+        ``v = BᵀPe``, the integral feedback and the plant/reference-model structure are
+        verbatim-level reconstructions [RH]; structure 4 is reconstructed from the
+        Lyapunov function (3.71)–(3.72) [RH/RM]; the form of ``u_p′`` (exact model-based
+        cancellation giving ``ė = Ae``) is its stated purpose, written out here; the PI
         adaptation and the simplified DC-motor voltage form are guesses [G] (the thesis's
         structures 1–3 and chapter 5 are lost); the refresh of the nonlinear terms at a
         fixed rate follows the simulations (6 Hz / 50 Hz / 200 Hz) [V].
@@ -193,20 +213,21 @@ def ModelReferenceAdaptiveController_(T):
             else:
                 self._hand = HandCoordinates(**dict(hand))
             if model_plant.num_positions() != n:
-                raise ValueError(
-                    "model_plant: joint-space control needs num_positions == num_velocities "
+                raise ParameterError(
+                    "model_plant", "joint-space control needs num_positions == num_velocities "
                     f"(got {model_plant.num_positions()} and {n})")
             if not isinstance(design, ErrorSystemDesign):
-                raise ValueError(
-                    f"design: expected an ErrorSystemDesign, got {type(design).__name__}")
-            m_task = n if self._hand is None else len(task_rows(self._hand.rows))
+                raise ParameterError(
+                    "design", f"expected an ErrorSystemDesign, got {type(design).__name__}")
+            self._hand_rows = None if self._hand is None else list(task_rows(self._hand.rows))
+            m_task = n if self._hand is None else len(self._hand_rows)
             if self._hand is not None and m_task != n:
-                raise ValueError(
-                    f"hand.rows: hand coordinates need as many task rows as joints ({n}), "
+                raise ParameterError(
+                    "hand.rows", f"hand coordinates need as many task rows as joints ({n}), "
                     f"got {m_task}")
             if design.n_joints != n:
-                raise ValueError(
-                    f"design: has {design.n_joints} joints, the model plant has {n}")
+                raise ParameterError(
+                    "design", f"has {design.n_joints} joints, the model plant has {n}")
             self._adaptation = one_of("adaptation", adaptation, ADAPTATIONS)
             self._output = one_of("output", output, OUTPUTS)
             self._refresh = check_period(refresh_period, "refresh_period")
@@ -216,7 +237,7 @@ def ModelReferenceAdaptiveController_(T):
             self._Sp = self._S if Sp_gains is None else _gain_triple("Sp_gains", Sp_gains, n)
             if self._output == "voltage":
                 if motor is None:
-                    raise ValueError('motor: required for output="voltage"')
+                    raise ParameterError("motor", 'required for output="voltage"')
                 m = _motor_arrays(motor, n)
                 self._gain_V = m["R"] / m["K_T"]                      # R/K_T
                 self._damping = m["D"] + m["K_T"] * m["K_b"] / m["R"]  # D + K_T K_b/R
@@ -230,7 +251,7 @@ def ModelReferenceAdaptiveController_(T):
             self._n = n
             if self._hand is not None:
                 if not self._plant.HasFrameNamed(self._hand.frame):
-                    raise ValueError(f"hand.frame: unknown frame {self._hand.frame!r}")
+                    raise ParameterError("hand.frame", f"unknown frame {self._hand.frame!r}")
                 self._frame = self._plant.GetFrameByName(self._hand.frame)
                 self._context_r = self._plant.CreateDefaultContext()
                 self._context_r.SetTimeStateAndParametersFrom(self._context)
@@ -244,6 +265,18 @@ def ModelReferenceAdaptiveController_(T):
             self.reference_acceleration = self.DeclareVectorInputPort(
                 "reference_acceleration", n)
             self.reference_input = self.DeclareVectorInputPort("reference_input", n)
+            if self._hand is not None:
+                # Hand kinematics of plant and reference robot: computed once per context
+                # and shared by the law, the error outputs and the PI derivatives.
+                self._hand_entry = self.DeclareCacheEntry(
+                    description="hand kinematics (e, J_p, J̇_p θ̇_p, ẍ_r)",
+                    value_producer=ValueProducer(
+                        allocate=lambda: AbstractValue.Make(()),
+                        calc=self._calc_hand_kinematics),
+                    prerequisites_of_calc={self.estimated_state.ticket(),
+                                           self.reference_state.ticket(),
+                                           self.reference_acceleration.ticket()},
+                )
 
             self._n_integral = n if design.augmented else 0
             self._n_pi = 3 * n * n if self._adaptation == "pi" else 0
@@ -282,6 +315,11 @@ def ModelReferenceAdaptiveController_(T):
         def refresh_period(self) -> float:
             return self._refresh
 
+        @property
+        def coordinates(self) -> str:
+            """``"joint"`` or ``"hand"`` (one of :data:`COORDINATES`)."""
+            return COORDINATES[0] if self._hand is None else COORDINATES[1]
+
         # ------------------------------------------------------------ pieces
         def _xc(self, context):
             if self._n_integral + self._n_pi == 0:
@@ -294,36 +332,42 @@ def ModelReferenceAdaptiveController_(T):
             if self._hand is None:
                 e = self.reference_state.Eval(context) - x_p
             else:
-                e = self._hand_kinematics(context, x_p)[0]
+                e = self._hand_kinematics(context)[0]
             if self._n_integral:
                 e_a = np.concatenate([e, self._xc(context)[:self._n]])
             else:
                 e_a = e
             return x_p, e, e_a
 
-        def _hand_kinematics(self, context, x_p):
-            """Hand coordinates (chapter 4): ``e = [e_x; ẋ_r − ẋ_p]`` with the pose error
-            ``e_x`` (position, and the orientation error ``½ Σ u_p × u_r``), and the pieces
-            of the law: ``J_p``, ``J̇_p θ̇_p`` and the reference hand acceleration
-            ``ẍ_r = J_r θ̈_r + J̇_r θ̇_r``."""
-            n, hand, plant = self._n, self._hand, self._plant
+        def _hand_kinematics(self, context):
+            """Hand coordinates (chapter 4): ``(e, J_p, J̇_p θ̇_p, ẍ_r)`` with
+            ``e = [e_x; ẋ_r − ẋ_p]``, the pose error ``e_x`` (position, and the orientation
+            error ``½ Σ u_p × u_r``), and the pieces of the law: ``J_p``, ``J̇_p θ̇_p`` and
+            the reference hand acceleration ``ẍ_r = J_r θ̈_r + J̇_r θ̇_r``.  A cache entry:
+            evaluated once per context (read-only arrays for the callers)."""
+            return self._hand_entry.Eval(context)
+
+        def _calc_hand_kinematics(self, context, value):
+            n, plant = self._n, self._plant
+            x_p = self.estimated_state.Eval(context)
             x_r = self.reference_state.Eval(context)
             plant.SetPositionsAndVelocities(self._context, x_p)
             plant.SetPositionsAndVelocities(self._context_r, x_r)
             X_p = pose(plant, self._context, self._frame)
             X_r = pose(plant, self._context_r, self._frame)
-            J_p = jacobian(plant, self._context, self._frame, hand.rows)
-            J_r = jacobian(plant, self._context_r, self._frame, hand.rows)
-            e1 = task_error(X_r, X_p, hand.rows, orientation="lwp")
+            rows = self._hand_rows
+            J_p = jacobian(plant, self._context, self._frame, rows, check=False)
+            J_r = jacobian(plant, self._context_r, self._frame, rows, check=False)
+            e1 = task_error(X_r, X_p, rows, orientation="lwp", check=False)
             e2 = J_r @ x_r[n:] - J_p @ x_p[n:]
             xdd_r = (J_r @ self.reference_acceleration.Eval(context)
-                     + jdot_v(plant, self._context_r, self._frame, hand.rows))
-            bias_p = jdot_v(plant, self._context, self._frame, hand.rows)
-            return np.concatenate([e1, e2]), J_p, bias_p, xdd_r
+                     + jdot_v(plant, self._context_r, self._frame, rows, check=False))
+            bias_p = jdot_v(plant, self._context, self._frame, rows, check=False)
+            value.set_value((np.concatenate([e1, e2]), J_p, bias_p, xdd_r))
 
         def _emergency_stop(self, context, e, J_p):
             hand = self._hand
-            sigma = np.linalg.svd(np.vectorize(_val, otypes=[float])(J_p), compute_uv=False)
+            sigma = np.linalg.svd(values(J_p), compute_uv=False)
             if sigma[-1] < hand.min_singular_value:
                 raise RuntimeError(
                     f"emergency stop: hand Jacobian nearly singular (sigma_min = "
@@ -331,7 +375,7 @@ def ModelReferenceAdaptiveController_(T):
                     f"{context.get_time():.3f} s: keep singular configurations out of the "
                     "commands")
             if hand.stop_after_s > 0 and context.get_time() > hand.stop_after_s:
-                size = float(np.max(np.abs(np.vectorize(_val, otypes=[float])(e[:self._n]))))
+                size = float(np.max(np.abs(values(e[:self._n]))))
                 if size > hand.stop_tolerance:
                     raise RuntimeError(
                         f"emergency stop: hand error {size:.3g} still above "
@@ -384,7 +428,7 @@ def ModelReferenceAdaptiveController_(T):
                 qdd_star = self.reference_acceleration.Eval(context) - feedback
                 J_p = None
             else:
-                _, J_p, bias_p, xdd_r = self._hand_kinematics(context, x_p)
+                _, J_p, bias_p, xdd_r = self._hand_kinematics(context)
                 self._emergency_stop(context, e, J_p)
                 # θ̈* = J_p⁻¹ (ẍ_p* − J̇_p θ̇_p) with ẍ_p* = ẍ_r − feedback
                 rhs = xdd_r - feedback - bias_p
@@ -428,7 +472,7 @@ def ModelReferenceAdaptiveController_(T):
             if self._n_pi:
                 v = self._C @ e_a
                 if self._hand is not None:
-                    v = self._hand_kinematics(context, x_p)[1].T @ v
+                    v = self._hand_kinematics(context)[1].T @ v
                 dK = pi_gain_derivatives(v, x_p[:n], x_p[n:], self.reference_input.Eval(context),
                                          self._R, self._S)
                 parts.extend(np.asarray(k).reshape(-1) for k in dK)

@@ -28,8 +28,9 @@ schedule's output **as ρ_r directly** (it does *not* multiply it by δt).  To g
 from __future__ import annotations
 
 import math
+from types import MappingProxyType
 
-from systems.validation import positive
+from systems.validation import ParameterError, positive
 
 __all__ = ["GaussianShoulderDamping", "ConstantDamping", "DAMPING_SCHEDULES"]
 
@@ -55,7 +56,7 @@ class GaussianShoulderDamping:
     (there ρ = ρ_max · e^{−1/2} with the default width).
 
     Parameters: ``rho_max > 0`` (0.02), ``sigma_0 > 0`` (0.02), ``width > 0`` or ``None``.
-    Invalid values raise :class:`ValueError` naming the parameter.
+    Invalid values raise :class:`~systems.validation.ParameterError` naming the parameter.
     """
 
     __slots__ = ("rho_max", "sigma_0", "width", "piecewise", "threshold")
@@ -73,7 +74,7 @@ class GaussianShoulderDamping:
             width = 1.0 / (2.0 * self.sigma_0**2)
         self.width = positive("width", width)
         if not isinstance(piecewise, bool):
-            raise ValueError(f"piecewise: expected True or False, got {piecewise!r}")
+            raise ParameterError("piecewise", f"expected True or False, got {piecewise!r}")
         self.piecewise = piecewise
         self.threshold = self.sigma_0
 
@@ -134,8 +135,8 @@ class ConstantDamping:
         return hash((type(self), self.rho, self.threshold))
 
 
-#: Schedule classes by the name used in scenario files.
-DAMPING_SCHEDULES = {
+#: Schedule classes by the name used in scenario files (read-only: the one list of names).
+DAMPING_SCHEDULES = MappingProxyType({
     "wu_lin_eq26": GaussianShoulderDamping,
     "constant": ConstantDamping,
-}
+})

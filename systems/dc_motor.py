@@ -1,7 +1,8 @@
 """Armature-controlled DC motors, one per joint, direct drive (gear ratio 1).
 
-Spec: ``adaptive_control.md``, "Actuator dynamics" (Tosunoglu 1986, chapter 5 is missing
-from the scan, so this is the standard armature-controlled DC motor [G]).
+The actuators of Tosunoglu 1986 (see :mod:`systems.adaptive_control`): the thesis's
+chapter 5 is missing from the scan, so this is the standard armature-controlled DC motor
+[G].
 
 Per joint, in the arm's joint coordinates (θ = q, θ̇ = v):
 
@@ -33,7 +34,7 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from systems.validation import as_finite_vector
+from systems.validation import ParameterError, as_finite_vector, one_of
 
 #: 1 lbf·ft in N·m.
 LBF_FT_TO_N_M = 1.3558179483
@@ -41,6 +42,10 @@ LBF_FT_TO_N_M = 1.3558179483
 LBM_FT2_TO_KG_M2 = 0.0421401101
 
 _FIELDS = ("J", "D", "K_T", "R", "K_b", "L")
+
+#: Motor models (:func:`motor_block`): ``"third_order"`` is :class:`DcMotor` (armature
+#: current state, needs L > 0), ``"second_order"`` is :class:`DcMotorSimplified` (L = 0).
+ACTUATOR_MODELS = ("third_order", "second_order")
 
 
 @dc.dataclass(frozen=True, eq=False)
@@ -75,18 +80,18 @@ class DcMotorParameters:
         values = {name: as_finite_vector(name, getattr(self, name)) for name in _FIELDS}
         sizes = {name: v.size for name, v in values.items()}
         if len(set(sizes.values())) != 1:
-            raise ValueError(
-                "DcMotorParameters: all fields need the same length (one entry per joint), "
+            raise ParameterError(
+                "DcMotorParameters", "all fields need the same length (one entry per joint), "
                 f"got {sizes}"
             )
         if sizes["J"] == 0:
-            raise ValueError("J: expected at least one joint, got an empty vector")
+            raise ParameterError("J", "expected at least one joint, got an empty vector")
         for name in ("J", "D", "K_b", "L"):
             if np.any(values[name] < 0):
-                raise ValueError(f"{name}: expected values >= 0, got {values[name].tolist()}")
+                raise ParameterError(name, f"expected values >= 0, got {values[name].tolist()}")
         for name in ("K_T", "R"):
             if np.any(values[name] <= 0):
-                raise ValueError(f"{name}: expected values > 0, got {values[name].tolist()}")
+                raise ParameterError(name, f"expected values > 0, got {values[name].tolist()}")
         for name, v in values.items():
             v.setflags(write=False)
             object.__setattr__(self, name, v)
@@ -160,8 +165,8 @@ def voltage_for_torque(p: DcMotorParameters, tau, qdot):
 
 def _check_parameters(parameters) -> DcMotorParameters:
     if not isinstance(parameters, DcMotorParameters):
-        raise ValueError(
-            f"parameters: expected a DcMotorParameters, got {type(parameters).__name__}"
+        raise ParameterError(
+            "parameters", f"expected a DcMotorParameters, got {type(parameters).__name__}"
         )
     return parameters
 
@@ -200,8 +205,8 @@ def DcMotor_(T):
             LeafSystem_[T].__init__(self, converter)
             p = _check_parameters(parameters)
             if np.any(p.L <= 0):
-                raise ValueError(
-                    f"L: DcMotor needs inductances > 0, got {p.L.tolist()}; "
+                raise ParameterError(
+                    "L", f"DcMotor needs inductances > 0, got {p.L.tolist()}; "
                     "for L = 0 use DcMotorSimplified (or parameters.simplified())"
                 )
             self._p = p
@@ -314,6 +319,17 @@ def DcMotorSimplified_(T):
 
 DcMotor = DcMotor_[None]
 DcMotorSimplified = DcMotorSimplified_[None]
+
+
+def motor_block(parameters, actuator_model: str = "third_order"):
+    """The motor block of ``actuator_model`` (one of :data:`ACTUATOR_MODELS`):
+    :class:`DcMotor` for ``"third_order"``, :class:`DcMotorSimplified` for
+    ``"second_order"``.  Raises :class:`~systems.validation.ParameterError` naming
+    ``actuator_model`` (or the motor parameter at fault)."""
+    one_of("actuator_model", actuator_model, ACTUATOR_MODELS)
+    if actuator_model == "third_order":
+        return DcMotor(parameters)
+    return DcMotorSimplified(parameters)
 
 
 @TemplateSystem.define("MotorVoltageForTorque_", T_list=(float, AutoDiffXd))

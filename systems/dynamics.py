@@ -9,6 +9,9 @@ from __future__ import annotations
 import dataclasses as dc
 
 import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.multibody.plant import MultibodyPlant_
+from pydrake.multibody.tree import MultibodyForces_
 
 
 @dc.dataclass
@@ -46,8 +49,6 @@ def computed_torque(plant, context, vdot_desired, forces=None) -> np.ndarray:
     a control loop).
     """
     if forces is None:
-        from pydrake.multibody.tree import MultibodyForces_
-
         forces = MultibodyForces_[_scalar(plant)](plant)
     else:
         forces.SetZero()
@@ -56,7 +57,4 @@ def computed_torque(plant, context, vdot_desired, forces=None) -> np.ndarray:
 
 
 def _scalar(plant):
-    from pydrake.autodiffutils import AutoDiffXd
-    from pydrake.multibody.plant import MultibodyPlant_
-
     return AutoDiffXd if isinstance(plant, MultibodyPlant_[AutoDiffXd]) else float

@@ -15,7 +15,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from systems.dynamics import model_for_scalar
 from systems.sampling import check_period, declare_law_outputs
-from systems.validation import symmetric_positive_definite
+from systems.validation import ParameterError, symmetric_positive_definite
 
 
 @TemplateSystem.define("PdGravityController_", T_list=(float, AutoDiffXd))
@@ -50,8 +50,8 @@ def PdGravityController_(T):
             LeafSystem_[T].__init__(self, converter)
             n = model_plant.num_velocities()
             if model_plant.num_positions() != n:
-                raise ValueError(
-                    "model_plant: PD control needs num_positions == num_velocities "
+                raise ParameterError(
+                    "model_plant", "PD control needs num_positions == num_velocities "
                     f"(got {model_plant.num_positions()} and {n})"
                 )
             self._K_P = symmetric_positive_definite("K_P", K_P, n)

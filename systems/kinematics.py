@@ -50,14 +50,15 @@ References
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from types import MappingProxyType
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.math import RotationMatrix_, atan2, sqrt
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from systems.validation import one_of
+from systems.validation import ParameterError, one_of
 
 __all__ = [
     "TASK_ROWS",
@@ -74,13 +75,14 @@ __all__ = [
 
 #: Named subsets of the 6-row task vector ``[ωx, ωy, ωz, vx, vy, vz]``.
 #: ``"planar"`` is the (yaw, x, y) task of an arm moving in the world x-y plane.
-TASK_ROWS: dict[str, tuple[int, ...]] = {
+#: Read-only: the one list of row names.
+TASK_ROWS: Mapping[str, tuple[int, ...]] = MappingProxyType({
     "full": (0, 1, 2, 3, 4, 5),
     "position": (3, 4, 5),
     "orientation": (0, 1, 2),
     "xy": (3, 4),
     "planar": (2, 3, 4),
-}
+})
 
 #: Names accepted by :func:`orientation_error` (``kind``).
 ORIENTATION_ERRORS: tuple[str, ...] = ("angle_axis", "rodrigues", "lwp", "quaternion")
@@ -116,7 +118,7 @@ def task_rows(rows="full") -> tuple[int, ...]:
 
     Raises
     ------
-    ValueError
+    systems.validation.ParameterError
         If ``rows`` is an unknown name, empty, contains a non-integer, an index
         outside ``0..5`` or a repeated index.
     """
@@ -124,22 +126,26 @@ def task_rows(rows="full") -> tuple[int, ...]:
         one_of("rows", rows, TASK_ROWS)
         return TASK_ROWS[rows]
     if not isinstance(rows, (Sequence, np.ndarray)):
-        raise ValueError(
-            f"rows: expected a name in {sorted(TASK_ROWS)} or a sequence of row "
+        raise ParameterError(
+            "rows", f"expected a name in {sorted(TASK_ROWS)} or a sequence of row "
             f"indices in 0..5, got {rows!r}"
         )
     out = []
     for r in rows:
         if isinstance(r, (bool, np.bool_)) or not isinstance(r, (int, np.integer)):
-            raise ValueError(f"rows: expected integer row indices in 0..5, got {r!r}")
+            raise ParameterError("rows", f"expected integer row indices in 0..5, got {r!r}")
         if not 0 <= int(r) <= 5:
-            raise ValueError(f"rows: row index {int(r)} is outside 0..5")
+            raise ParameterError("rows", f"row index {int(r)} is outside 0..5")
         out.append(int(r))
     if not out:
-        raise ValueError("rows: expected at least one row index, got an empty sequence")
+        raise ParameterError("rows", "expected at least one row index, got an empty sequence")
     if len(set(out)) != len(out):
-        raise ValueError(f"rows: expected distinct row indices, got {out}")
+        raise ParameterError("rows", f"expected distinct row indices, got {out}")
     return tuple(out)
+
+
+def _row_list(rows, check: bool) -> list:
+    return list(task_rows(rows)) if check else list(rows)
 
 
 # ---------------------------------------------------------------------- plant maps
@@ -166,7 +172,7 @@ def pose(plant, context, frame_E, frame_A=None):
     return frame_E.CalcPose(context, frame_A)
 
 
-def jacobian(plant, context, frame_E, rows="full") -> np.ndarray:
+def jacobian(plant, context, frame_E, rows="full", *, check: bool = True) -> np.ndarray:
     """World-frame geometric Jacobian of frame E's origin, rows ``[angular; translational]``.
 
     The full Jacobian maps generalized velocities to the spatial velocity of E's
@@ -186,13 +192,16 @@ def jacobian(plant, context, frame_E, rows="full") -> np.ndarray:
         As in :func:`pose`.
     rows : str or sequence of int
         Row selection, see :func:`task_rows`.
+    check : bool
+        ``False`` skips resolving and checking ``rows``, which must then already be a
+        sequence of valid indices (e.g. from :func:`task_rows`, for a control loop).
 
     Returns
     -------
     ndarray, shape (len(rows), nv)
         ``float`` for a float plant, ``object`` (AutoDiffXd) for an AutoDiff plant.
     """
-    idx = list(task_rows(rows))
+    idx = _row_list(rows, check)
     world = plant.world_frame()
     J = plant.CalcJacobianSpatialVelocity(
         context, JacobianWrtVariable.kV, frame_E, np.zeros(3), world, world
@@ -200,7 +209,7 @@ def jacobian(plant, context, frame_E, rows="full") -> np.ndarray:
     return J[idx, :]
 
 
-def jdot_v(plant, context, frame_E, rows="full") -> np.ndarray:
+def jdot_v(plant, context, frame_E, rows="full", *, check: bool = True) -> np.ndarray:
     """Bias acceleration ``J̇ v`` of frame E's origin, rows ``[angular; translational]``.
 
     Differentiating eq. (6) in time gives the spatial acceleration
@@ -218,12 +227,14 @@ def jdot_v(plant, context, frame_E, rows="full") -> np.ndarray:
         As in :func:`pose`.
     rows : str or sequence of int
         Row selection, see :func:`task_rows`.
+    check : bool
+        As in :func:`jacobian`.
 
     Returns
     -------
     ndarray, shape (len(rows),)
     """
-    idx = list(task_rows(rows))
+    idx = _row_list(rows, check)
     world = plant.world_frame()
     A = plant.CalcBiasSpatialAcceleration(
         context, JacobianWrtVariable.kV, frame_E, np.zeros(3), world, world
@@ -231,17 +242,18 @@ def jdot_v(plant, context, frame_E, rows="full") -> np.ndarray:
     return np.asarray(A.get_coeffs())[idx]
 
 
-def task_velocity(plant, context, frame_E, rows="full") -> np.ndarray:
+def task_velocity(plant, context, frame_E, rows="full", *, check: bool = True) -> np.ndarray:
     """Task velocity ``J v`` of frame E's origin (eq. 6), rows selected.
 
     Evaluated as ``frame_E.CalcSpatialVelocityInWorld(context)``, which equals the
-    product of :func:`jacobian` with the context's generalized velocities.
+    product of :func:`jacobian` with the context's generalized velocities (``check`` as
+    in :func:`jacobian`).
 
     Returns
     -------
     ndarray, shape (len(rows),)
     """
-    idx = list(task_rows(rows))
+    idx = _row_list(rows, check)
     V = frame_E.CalcSpatialVelocityInWorld(context)
     return np.asarray(V.get_coeffs())[idx]
 
@@ -265,41 +277,38 @@ def _as_rotation_array(name: str, R) -> np.ndarray:
     else:
         M = np.asarray(R)
     if M.shape != (3, 3):
-        raise ValueError(f"{name}: expected a RotationMatrix or a 3x3 array, got shape {M.shape}")
+        raise ParameterError(
+            name, f"expected a RotationMatrix or a 3x3 array, got shape {M.shape}")
     if M.dtype == object:
         scalars = (AutoDiffXd, float, int, np.floating, np.integer)
         if not all(isinstance(m, scalars) for m in M.flat):
-            raise ValueError(f"{name}: expected float or AutoDiffXd entries")
+            raise ParameterError(name, "expected float or AutoDiffXd entries")
         vals = np.array([_value(m) for m in M.flat])
     else:
         try:
             M = M.astype(float)
         except (TypeError, ValueError) as exc:
-            raise ValueError(f"{name}: expected numeric entries") from exc
+            raise ParameterError(name, "expected numeric entries") from exc
         vals = M.reshape(-1)
     if not np.all(np.isfinite(vals)):
-        raise ValueError(f"{name}: expected finite entries")
+        raise ParameterError(name, "expected finite entries")
     V = vals.reshape(3, 3)  # float values: checking them does not touch derivatives
     if np.abs(V.T @ V - np.eye(3)).max() > _ROTATION_TOL or np.linalg.det(V) <= 0.0:
-        raise ValueError(f"{name}: expected a proper rotation matrix (RᵀR = I, det R = 1)")
+        raise ParameterError(name, "expected a proper rotation matrix (RᵀR = I, det R = 1)")
     return M
+
+
+def _rotation_array(R) -> np.ndarray:
+    """3×3 array of a rotation given in any form, unchecked (``check=False``); the same
+    array as :func:`_as_rotation_array` returns for a valid rotation."""
+    M = np.asarray(R.matrix()) if hasattr(R, "matrix") else np.asarray(R)
+    return M if M.dtype == object else M.astype(float)
 
 
 def _to_autodiff(M: np.ndarray) -> np.ndarray:
     """Object array whose every entry is an AutoDiffXd (floats get empty gradients)."""
     return np.vectorize(lambda m: m if isinstance(m, AutoDiffXd) else AutoDiffXd(float(m)),
                         otypes=[object])(M)
-
-
-def _cross(a, b) -> np.ndarray:
-    """Cross product written out, so it works on object (AutoDiffXd) arrays."""
-    return np.array(
-        [
-            a[1] * b[2] - a[2] * b[1],
-            a[2] * b[0] - a[0] * b[2],
-            a[0] * b[1] - a[1] * b[0],
-        ]
-    )
 
 
 def _error_quaternion(R_e: np.ndarray):
@@ -353,7 +362,7 @@ def _angle_axis(w, v) -> np.ndarray:
 # ------------------------------------------------------------------------- errors
 
 
-def orientation_error(R_d, R, kind: str = "quaternion") -> np.ndarray:
+def orientation_error(R_d, R, kind: str = "quaternion", *, check: bool = True) -> np.ndarray:
     """Orientation error vector of Wu & Lin (1996) between ``R_d`` and ``R``.
 
     With :math:`R_e = R_d R^T = \\mathrm{Rot}(\\mathbf{u}, \\theta)`, eq. (1),
@@ -382,6 +391,10 @@ def orientation_error(R_d, R, kind: str = "quaternion") -> np.ndarray:
         freely (the result is AutoDiffXd if either is).
     kind : str
         One of :data:`ORIENTATION_ERRORS`.
+    check : bool
+        ``False`` skips checking ``kind`` and that the inputs are rotations (for a control
+        loop that validated ``kind`` at construction; the result is the same for valid
+        arguments).  The ``rodrigues`` singularity at θ = π raises either way.
 
     Returns
     -------
@@ -389,7 +402,7 @@ def orientation_error(R_d, R, kind: str = "quaternion") -> np.ndarray:
 
     Raises
     ------
-    ValueError
+    systems.validation.ParameterError
         For an unknown ``kind``, an input that is not a finite 3×3 rotation matrix
         (to 1e-6 in :math:`R^T R = I`, with :math:`\\det R > 0`), or for
         ``kind="rodrigues"`` when :math:`\\theta` is within ~2e-9 rad of
@@ -398,14 +411,18 @@ def orientation_error(R_d, R, kind: str = "quaternion") -> np.ndarray:
         ``"quaternion"``/``"angle_axis"`` are finite at :math:`\\theta = \\pi`, but
         ``"lwp"`` vanishes there and the axis of the other two flips discontinuously.
     """
-    one_of("kind", kind, ORIENTATION_ERRORS)
-    Md = _as_rotation_array("R_d", R_d)
-    M = _as_rotation_array("R", R)
+    if check:
+        one_of("kind", kind, ORIENTATION_ERRORS)
+        Md = _as_rotation_array("R_d", R_d)
+        M = _as_rotation_array("R", R)
+    else:
+        Md, M = _rotation_array(R_d), _rotation_array(R)
 
     if kind == "lwp":
-        half = 0.5 * (_cross(M[:, 0], Md[:, 0]) + _cross(M[:, 1], Md[:, 1])
-                      + _cross(M[:, 2], Md[:, 2]))
-        return np.asarray(half)
+        # n × n_d, s × s_d, a × a_d: the rows of the column-wise cross product
+        # (np.cross acts elementwise, so it also works on AutoDiffXd object arrays).
+        c = np.cross(M.T, Md.T)
+        return np.asarray(0.5 * (c[0] + c[1] + c[2]))
 
     R_e = Md @ M.T
     w, v = _error_quaternion(R_e)
@@ -413,8 +430,8 @@ def orientation_error(R_d, R, kind: str = "quaternion") -> np.ndarray:
         return v
     if kind == "rodrigues":
         if _value(w) < _RODRIGUES_MIN_QW:
-            raise ValueError(
-                "kind: 'rodrigues' error u tan(θ/2) is unbounded at θ = π "
+            raise ParameterError(
+                "kind", "'rodrigues' error u tan(θ/2) is unbounded at θ = π "
                 f"(q_w = {_value(w):.3g}); use another kind for errors near π"
             )
         return v / w
@@ -432,11 +449,12 @@ def position_error(p_d, p) -> np.ndarray:
     a, b = np.asarray(p_d).reshape(-1), np.asarray(p).reshape(-1)
     for name, x in (("p_d", a), ("p", b)):
         if x.size != 3:
-            raise ValueError(f"{name}: expected 3 values, got {x.size}")
+            raise ParameterError(name, f"expected 3 values, got {x.size}")
     return a - b
 
 
-def task_error(X_WD, X_WE, rows="full", orientation: str = "quaternion") -> np.ndarray:
+def task_error(X_WD, X_WE, rows="full", orientation: str = "quaternion", *,
+               check: bool = True) -> np.ndarray:
     """Task-space error of pose ``X_WE`` relative to the desired pose ``X_WD``.
 
     .. math::
@@ -456,17 +474,21 @@ def task_error(X_WD, X_WE, rows="full", orientation: str = "quaternion") -> np.n
     orientation : str
         One of :data:`ORIENTATION_ERRORS`; only evaluated if an angular row is
         selected.
+    check : bool
+        ``False`` skips checking ``rows`` (then a sequence of valid indices), ``orientation``
+        and the rotations, as in :func:`jacobian` and :func:`orientation_error`.
 
     Returns
     -------
     ndarray, shape (len(rows),)
     """
-    idx = task_rows(rows)
-    one_of("orientation", orientation, ORIENTATION_ERRORS)
+    idx = _row_list(rows, check)
+    if check:
+        one_of("orientation", orientation, ORIENTATION_ERRORS)
     e_p = position_error(X_WD.translation(), X_WE.translation())
     if any(i < 3 for i in idx):
-        e_o = orientation_error(X_WD.rotation(), X_WE.rotation(), orientation)
+        e_o = orientation_error(X_WD.rotation(), X_WE.rotation(), orientation, check=check)
     else:
         e_o = np.zeros(3, dtype=e_p.dtype)
     e = np.concatenate([np.asarray(e_o), e_p])  # float + object -> object
-    return e[list(idx)]
+    return e[idx]

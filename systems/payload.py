@@ -15,6 +15,16 @@ from pydrake.systems.framework import LeafSystem
 
 from systems.validation import as_finite_vector, positive
 
+__all__ = ["PayloadStep"]
+
+
+def _force_list(body_index, p_BoBq_B, f_W):
+    force = ExternallyAppliedSpatialForce()
+    force.body_index = body_index
+    force.p_BoBq_B = p_BoBq_B
+    force.F_Bq_W = SpatialForce(np.zeros(3), f_W)
+    return [force]
+
 
 class PayloadStep(LeafSystem):
     """Weight of a mass ``mass_kg`` at point ``p_BoBq_B`` of body ``body_index``, from
@@ -25,6 +35,14 @@ class PayloadStep(LeafSystem):
         name: PayloadStep
         output_ports:
         - applied_spatial_force
+
+    The two possible outputs (a zero force before ``t_step``, the weight ``m g`` from then
+    on) are built once at construction; the output is whichever applies at the context's
+    time (the same two list objects every time: no force is built per evaluation; the
+    port's value, a C++ ``std::vector``, receives a copy of the chosen one).  The output
+    depends on time only.
+    Raises :class:`~systems.validation.ParameterError` naming ``mass_kg`` (> 0),
+    ``t_step`` (>= 0), ``p_BoBq_B`` or ``gravity`` (3 finite values).
     """
 
     def __init__(self, body_index, p_BoBq_B, mass_kg: float, t_step: float,
@@ -34,14 +52,11 @@ class PayloadStep(LeafSystem):
         self._p = as_finite_vector("p_BoBq_B", p_BoBq_B, 3)
         self._weight = positive("mass_kg", mass_kg) * as_finite_vector("gravity", gravity, 3)
         self._t = positive("t_step", t_step, allow_zero=True)
+        self._off = _force_list(body_index, self._p, np.zeros(3))
+        self._on = _force_list(body_index, self._p, self._weight)
         self.DeclareAbstractOutputPort(
-            "applied_spatial_force", lambda: Value([ExternallyAppliedSpatialForce()]),
-            self._calc)
+            "applied_spatial_force", lambda: Value(self._off), self._calc,
+            prerequisites_of_calc={self.time_ticket()})
 
     def _calc(self, context, output):
-        force = ExternallyAppliedSpatialForce()
-        force.body_index = self._body
-        force.p_BoBq_B = self._p
-        on = context.get_time() >= self._t
-        force.F_Bq_W = SpatialForce(np.zeros(3), self._weight if on else np.zeros(3))
-        output.set_value([force])
+        output.set_value(self._on if context.get_time() >= self._t else self._off)

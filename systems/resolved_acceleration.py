@@ -62,8 +62,8 @@ Rank cut-off
 Performance
     These kernels run at every controller sample (δt = 3 ms).  Public functions validate
     their arguments by default; pass ``check=False`` in a hot loop to skip validation
-    (arguments must then already be float ndarrays of the right shapes, and gains
-    scalars or m×m matrices).  :func:`resolve_acceleration` performs a single SVD per call
+    (arguments must then already be float ndarrays of the right shapes, gains scalars or
+    m×m matrices, and ``method`` one of :data:`METHODS`).  :func:`resolve_acceleration` performs a single SVD per call
     and reuses it for σ_min, the damping and the solve.
 """
 
@@ -75,6 +75,7 @@ import numpy as np
 from scipy.linalg import lapack as _lapack
 
 from systems.validation import (
+    ParameterError,
     as_finite_vector,
     one_of,
     positive,
@@ -118,11 +119,11 @@ def _check_jacobian(J) -> np.ndarray:
     try:
         a = np.asarray(J, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"J: expected a matrix of numbers, got {J!r}") from exc
+        raise ParameterError("J", f"expected a matrix of numbers, got {J!r}") from exc
     if a.ndim != 2 or a.shape[0] == 0 or a.shape[1] == 0:
-        raise ValueError(f"J: expected a non-empty 2-D matrix, got shape {a.shape}")
+        raise ParameterError("J", f"expected a non-empty 2-D matrix, got shape {a.shape}")
     if not np.all(np.isfinite(a)):
-        raise ValueError("J: expected finite entries")
+        raise ParameterError("J", "expected finite entries")
     return a
 
 
@@ -348,19 +349,20 @@ def resolve_acceleration(
 
     Returns ``ResolvedAcceleration(qdd_star, sigma_min, rho)``.
     """
-    if method not in METHODS:
-        one_of("method", method, METHODS)
     if check:
+        one_of("method", method, METHODS)
         J = _check_jacobian(J)
         m, n = J.shape
         a_star = as_finite_vector("a_star", a_star, m)
         if method != "rac" and damping is None:
-            raise ValueError(f"damping: a damping schedule is required for method {method!r}")
+            raise ParameterError(
+                "damping", f"a damping schedule is required for method {method!r}")
         if method == "drrac":
             if qdot is None:
-                raise ValueError("qdot: the joint velocity is required for method 'drrac'")
+                raise ParameterError(
+                    "qdot", "the joint velocity is required for method 'drrac'")
             if dt is None:
-                raise ValueError("dt: the sample period is required for method 'drrac'")
+                raise ParameterError("dt", "the sample period is required for method 'drrac'")
             qdot = as_finite_vector("qdot", qdot, n)
             dt = positive("dt", dt)
     U, s, Vt = _svd(J)

@@ -27,15 +27,19 @@ Ports
 Sampling
     ``period > 0``: the law runs every ``period`` s (and at initialization) and all outputs
     are held in between (zero-order hold).  ``period == 0``: continuous, direct feedthrough
-    (RAC/DARAC only: DRRAC's rate damping uses δt = ``period`` and needs ``period > 0``).
+    (RAC/DARAC only: DRRAC's rate damping uses δt = ``period`` and needs ``period > 0``);
+    the law then runs once per context for all five outputs (one cache entry,
+    :func:`systems.sampling.declare_law_outputs`).  Choices (``method``, ``task``,
+    ``orientation``) are checked at construction, the per-sample kernels run with
+    ``check=False``.
 
 Scalar types
     The block is a ``TemplateSystem`` over ``float`` and ``AutoDiffXd``.  The float law uses
     the SVD kernels with ``check=False`` (validated once at construction).  SVD has no
     AutoDiff version, so for ``AutoDiffXd`` only ``method="rac"`` is supported (used to
-    linearise continuous RAC loops); it solves ``J q̈* = a*`` with a small scalar-generic
-    LU factorisation with partial pivoting (:func:`solve_generic`; pivots are chosen on the
-    values, and the derivatives of the chosen elimination are exact).  A square ``J`` is
+    linearise continuous RAC loops); it solves ``J q̈* = a*`` with
+    :func:`systems.linalg.solve_generic` (LAPACK on the values, exact derivatives from
+    ``d(A⁻¹b) = A⁻¹(db − dA x)``).  A square ``J`` is
     solved directly; a wide full-row-rank ``J`` uses ``Jᵀ (J Jᵀ)⁻¹ a*`` and a tall
     full-column-rank ``J`` uses ``(JᵀJ)⁻¹ Jᵀ a*`` — the same pseudoinverse as the float
     kernel away from singularities.  Converting a DARAC/DRRAC block to AutoDiffXd raises
@@ -61,20 +65,20 @@ from systems.kinematics import (
     orientation_error,
     task_rows,
 )
+from systems.linalg import solve_generic, values
 from systems.resolved_acceleration import (
     METHODS,
     commanded_task_acceleration,
     resolve_acceleration,
 )
 from systems.sampling import check_period, declare_law_outputs
-from systems.validation import one_of, symmetric_positive_definite
+from systems.validation import ParameterError, one_of, symmetric_positive_definite
 
 __all__ = [
     "ResolvedAccelerationController_",
     "ResolvedAccelerationController",
     "pose_vector",
     "pose_from_vector",
-    "solve_generic",
 ]
 
 #: Size of the ``desired_pose`` input: position (3) + column-major rotation matrix (9).
@@ -91,43 +95,6 @@ def pose_from_vector(x):
     """``(p_WD, R_WD)`` as arrays from a 12-vector of :func:`pose_vector`."""
     x = np.asarray(x)
     return x[:3], x[3:12].reshape(3, 3, order="F")
-
-
-def _val(x) -> float:
-    return x.value() if isinstance(x, AutoDiffXd) else float(x)
-
-
-def solve_generic(A, b) -> np.ndarray:
-    """Solve ``A x = b`` for a square ``A`` with float or AutoDiffXd entries.
-
-    Gaussian elimination (LU) with partial pivoting; the pivot row is chosen on the
-    values, so the derivatives are those of the chosen elimination, which are exact
-    wherever ``A`` is non-singular.  Raises ``ValueError`` for an (exactly) singular ``A``.
-    Meant for small systems (the task dimension, ≤ 6).
-    """
-    A = np.array(A, dtype=object)
-    x = np.array(b, dtype=object).reshape(-1)
-    n = A.shape[0]
-    if A.shape != (n, n) or x.size != n:
-        raise ValueError(f"A: expected a square matrix matching b, got {A.shape} and {x.size}")
-    for k in range(n):
-        p = k + int(np.argmax([abs(_val(A[i, k])) for i in range(k, n)]))
-        if _val(A[p, k]) == 0.0:
-            raise ValueError("A: singular matrix")
-        if p != k:
-            A[[k, p]] = A[[p, k]]
-            x[[k, p]] = x[[p, k]]
-        for i in range(k + 1, n):
-            f = A[i, k] / A[k, k]
-            if _val(f) != 0.0:
-                A[i, k:] = A[i, k:] - f * A[k, k:]
-                x[i] = x[i] - f * x[k]
-    for k in range(n - 1, -1, -1):
-        s = x[k]
-        for j in range(k + 1, n):
-            s = s - A[k, j] * x[j]
-        x[k] = s / A[k, k]
-    return x
 
 
 def _rac_generic(J, a_star):
@@ -194,8 +161,8 @@ def ResolvedAccelerationController_(T):
                 )
             n = model_plant.num_velocities()
             if model_plant.num_positions() != n:
-                raise ValueError(
-                    "model_plant: needs num_positions == num_velocities "
+                raise ParameterError(
+                    "model_plant", "needs num_positions == num_velocities "
                     f"(got {model_plant.num_positions()} and {n})"
                 )
             rows = task_rows(task)
@@ -204,8 +171,8 @@ def ResolvedAccelerationController_(T):
             self._K_D = symmetric_positive_definite("K_D", K_D, m)
             self._period = check_period(period)
             if method == "drrac" and self._period <= 0.0:
-                raise ValueError(
-                    f"period: DRRAC needs a sample period > 0 s (δt of eq. 21), got {period!r}"
+                raise ParameterError(
+                    "period", f"DRRAC needs a sample period > 0 s (δt of eq. 21), got {period!r}"
                 )
             one_of("orientation", orientation, ORIENTATION_ERRORS)
             if not isinstance(end_effector, str) or not model_plant.HasFrameNamed(end_effector):
@@ -214,14 +181,15 @@ def ResolvedAccelerationController_(T):
                                  for i in model_plant.GetFrameIndices(ModelInstanceIndex(k))}
                                 - {""})
                 frames = [f for f in frames if not f.endswith(("_parent", "_child"))]
-                raise ValueError(
-                    f"end_effector: unknown frame {end_effector!r} in the controller model; "
+                raise ParameterError(
+                    "end_effector", f"unknown frame {end_effector!r} in the controller model; "
                     f"frames: {frames}"
                 )
             if damping is None:
                 damping = GaussianShoulderDamping()
             if method != "rac" and not callable(damping):
-                raise ValueError(f"damping: expected a schedule sigma_min -> rho, got {damping!r}")
+                raise ParameterError("damping",
+                                     f"expected a schedule sigma_min -> rho, got {damping!r}")
             self._args = dict(end_effector=end_effector, method=method, task=task, K_P=K_P,
                               K_D=K_D, period=period, damping=damping,
                               orientation=orientation)
@@ -289,12 +257,12 @@ def ResolvedAccelerationController_(T):
             p_d, R_d = pose_from_vector(pose_d)
             e_p = p_d - p
             if self._angular:
-                e_o = orientation_error(R_d, X_WE.rotation(), self._orientation)
+                e_o = orientation_error(R_d, X_WE.rotation(), self._orientation, check=False)
                 e = np.concatenate([np.asarray(e_o), e_p])[self._rows_list]
             else:
                 e = e_p[[r - 3 for r in self._rows]]
-            J = jacobian(plant, pc, frame, self._rows)
-            jdv = jdot_v(plant, pc, frame, self._rows)
+            J = jacobian(plant, pc, frame, self._rows_list, check=False)
+            jdv = jdot_v(plant, pc, frame, self._rows_list, check=False)
             v = J @ qdot
             a_star = commanded_task_acceleration(
                 e, v, jdv, self._kp, self._kd,
@@ -308,8 +276,8 @@ def ResolvedAccelerationController_(T):
                 qdd, sigma_min, rho = res.qdd_star, res.sigma_min, res.rho
             else:
                 qdd = _rac_generic(J, a_star)
-                Jv = np.vectorize(_val, otypes=[float])(J)
-                sigma_min, rho = float(np.linalg.svd(Jv, compute_uv=False)[-1]), 0.0
+                sigma_min = float(np.linalg.svd(values(J), compute_uv=False)[-1])
+                rho = 0.0
             # Computed torque (eq. 4): τ = M q̈* + C q̇ − τ_g by recursive Newton–Euler, with
             # the force elements (gravity) of the model as the applied forces.
             tau = computed_torque(plant, pc, qdd, self._forces)

@@ -1,8 +1,9 @@
 """Sampled or continuous evaluation of a control law inside a LeafSystem.
 
-DESIGN.md: a sampled controller declares a periodic discrete update and holds its output
-between samples (zero-order hold); with period 0 the same block is continuous
-(direct feedthrough), so the closed loop can be linearised.
+docs/architecture.md: a sampled controller declares a periodic discrete update and holds
+its output between samples (zero-order hold); with period 0 the same block is continuous
+(direct feedthrough), so the closed loop can be linearised.  Either way the law runs once
+per context, whatever number of output ports the block has.
 """
 
 from __future__ import annotations
@@ -10,7 +11,12 @@ from __future__ import annotations
 from typing import Callable, Sequence, Tuple
 
 import numpy as np
-from pydrake.systems.framework import EventStatus
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import EventStatus, LeafSystem_, ValueProducer
+
+from systems.validation import ParameterError
+
+__all__ = ["check_period", "declare_law_outputs"]
 
 
 def check_period(period, name: str = "period", allow_zero: bool = True) -> float:
@@ -18,10 +24,10 @@ def check_period(period, name: str = "period", allow_zero: bool = True) -> float
     try:
         value = float(period)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name}: expected a number of seconds, got {period!r}") from exc
+        raise ParameterError(name, f"expected a number of seconds, got {period!r}") from exc
     if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
         bound = ">= 0 (0 = continuous)" if allow_zero else "> 0"
-        raise ValueError(f"{name}: expected a finite period {bound} s, got {period!r}")
+        raise ParameterError(name, f"expected a finite period {bound} s, got {period!r}")
     return value
 
 
@@ -33,22 +39,41 @@ def declare_law_outputs(
 ):
     """Declare output ports computed together by ``law(context) -> 1-D array``.
 
-    ``outputs`` lists ``(port_name, size)``; ``law`` returns their concatenation.
+    ``outputs`` lists ``(port_name, size)``; ``law`` returns their concatenation as a new
+    array (float or AutoDiffXd entries, as the system's scalar type), which the ports
+    only read.
+
     ``period > 0``: the law runs at initialization and every ``period`` s into one discrete
-    state that the ports slice (zero-order hold between samples).
-    ``period == 0``: every port evaluates the law directly (continuous, direct feedthrough).
+    state that the ports slice (zero-order hold between samples; the ports depend on that
+    state only, so they are not direct feedthrough).
+
+    ``period == 0``: continuous, direct feedthrough.  The law's value is one cache entry
+    of the system (it depends on every source: inputs, time, state, parameters), so it is
+    evaluated once per context however many ports are evaluated; the ports slice it.
+
     Returns the list of output ports, in the order of ``outputs``.
     """
     period = check_period(period)
     offsets = np.cumsum([0] + [size for _, size in outputs])
     total = int(offsets[-1])
+    slices = [(name, int(size), int(start)) for (name, size), start in zip(outputs, offsets[:-1])]
     ports = []
     if period == 0:
-        for (name, size), start in zip(outputs, offsets[:-1]):
-            def calc(context, output, start=int(start), size=int(size)):
-                output.SetFromVector(law(context)[start:start + size])
+        def calc_law(context, value):
+            value.set_value(law(context))
 
-            ports.append(system.DeclareVectorOutputPort(name, size, calc))
+        entry = system.DeclareCacheEntry(
+            description=f"control law ({total} values: {', '.join(n for n, _ in outputs)})",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros(total)), calc=calc_law),
+            prerequisites_of_calc={system.all_sources_ticket()},
+        )
+        for name, size, start in slices:
+            def calc(context, output, start=start, stop=start + size):
+                output.SetFromVector(entry.Eval(context)[start:stop])
+
+            ports.append(system.DeclareVectorOutputPort(
+                name, size, calc, prerequisites_of_calc={entry.ticket()}))
         return ports
 
     state_index = system.DeclareDiscreteState(total)
@@ -59,9 +84,13 @@ def declare_law_outputs(
 
     system.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=0.0, update=update)
     system.DeclareInitializationDiscreteUpdateEvent(update=update)
-    for (name, size), start in zip(outputs, offsets[:-1]):
-        def calc(context, output, start=int(start), size=int(size)):
-            output.SetFromVector(context.get_discrete_state(state_index).CopyToVector()[start:start + size])
+    # A float discrete state is read through a view (no copy of the whole state per port);
+    # AutoDiffXd entries cannot be referenced from Python, so they are copied.
+    by_view = isinstance(system, LeafSystem_[float])
+    for name, size, start in slices:
+        def calc(context, output, start=start, stop=start + size):
+            held = context.get_discrete_state(state_index)
+            output.SetFromVector((held.value() if by_view else held.CopyToVector())[start:stop])
 
         ports.append(
             system.DeclareVectorOutputPort(

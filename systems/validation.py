@@ -1,12 +1,41 @@
 """Argument checks shared by every block and kernel.
 
-Each check raises :class:`ValueError` whose message names the parameter and what was
-expected, so bad input fails early and readably (DESIGN.md, "Block conventions").
+Each check raises :class:`ParameterError` (a :class:`ValueError`) that carries the name of
+the offending parameter as data (``exc.parameter``) next to what was expected
+(``exc.detail``), so bad input fails early and readably and callers can map the error to
+their own field names without parsing the message (docs/architecture.md, "Block
+conventions").
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+__all__ = [
+    "ParameterError",
+    "as_finite_vector",
+    "as_square_matrix",
+    "symmetric_positive_definite",
+    "positive",
+    "one_of",
+]
+
+
+class ParameterError(ValueError):
+    """A parameter of a block or kernel has a bad value.
+
+    ``ParameterError(parameter, detail)``: ``parameter`` is the parameter's name as the
+    block or kernel spells it (``"K_P"``, ``"motor.R"``, ``"R_gains[1]"``), ``detail``
+    says what was expected and what was given; ``str(exc)`` is ``"parameter: detail"``.
+    """
+
+    def __init__(self, parameter: str, detail: str):
+        self.parameter = str(parameter)
+        self.detail = str(detail)
+        super().__init__(f"{self.parameter}: {self.detail}")
+
+    def __reduce__(self):  # picklable across processes (the args are not the message)
+        return (type(self), (self.parameter, self.detail))
 
 
 def as_finite_vector(name: str, value, size: int | None = None) -> np.ndarray:
@@ -14,11 +43,11 @@ def as_finite_vector(name: str, value, size: int | None = None) -> np.ndarray:
     try:
         x = np.asarray(value, dtype=float).reshape(-1)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name}: expected a vector of numbers, got {value!r}") from exc
+        raise ParameterError(name, f"expected a vector of numbers, got {value!r}") from exc
     if size is not None and x.size != size:
-        raise ValueError(f"{name}: expected {size} values, got {x.size}")
+        raise ParameterError(name, f"expected {size} values, got {x.size}")
     if not np.all(np.isfinite(x)):
-        raise ValueError(f"{name}: expected finite values, got {x.tolist()}")
+        raise ParameterError(name, f"expected finite values, got {x.tolist()}")
     return x
 
 
@@ -27,17 +56,20 @@ def as_square_matrix(name: str, value, size: int) -> np.ndarray:
 
     A scalar ``k`` means ``k I`` and a vector means ``diag(vector)``.
     """
-    a = np.asarray(value, dtype=float)
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(name, f"expected a matrix of numbers, got {value!r}") from exc
     if a.ndim == 0:
         a = float(a) * np.eye(size)
     elif a.ndim == 1:
         if a.size != size:
-            raise ValueError(f"{name}: expected {size} diagonal entries, got {a.size}")
+            raise ParameterError(name, f"expected {size} diagonal entries, got {a.size}")
         a = np.diag(a)
     if a.shape != (size, size):
-        raise ValueError(f"{name}: expected a {size}x{size} matrix, got shape {a.shape}")
+        raise ParameterError(name, f"expected a {size}x{size} matrix, got shape {a.shape}")
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name}: expected finite entries")
+        raise ParameterError(name, "expected finite entries")
     return a
 
 
@@ -45,12 +77,11 @@ def symmetric_positive_definite(name: str, value, size: int) -> np.ndarray:
     """Return ``value`` as a symmetric positive-definite ``size``×``size`` matrix or raise."""
     a = as_square_matrix(name, value, size)
     if not np.allclose(a, a.T, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(a).max())):
-        raise ValueError(f"{name}: expected a symmetric matrix, got {a.tolist()}")
+        raise ParameterError(name, f"expected a symmetric matrix, got {a.tolist()}")
     eig_min = float(np.linalg.eigvalsh(a).min())
     if eig_min <= 0.0:
-        raise ValueError(
-            f"{name}: expected a positive-definite matrix, smallest eigenvalue is {eig_min:g}"
-        )
+        raise ParameterError(
+            name, f"expected a positive-definite matrix, smallest eigenvalue is {eig_min:g}")
     return a
 
 
@@ -59,16 +90,24 @@ def positive(name: str, value, allow_zero: bool = False) -> float:
     try:
         x = float(value)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name}: expected a number, got {value!r}") from exc
+        raise ParameterError(name, f"expected a number, got {value!r}") from exc
     ok = (x >= 0.0) if allow_zero else (x > 0.0)
     if not np.isfinite(x) or not ok:
         bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name}: expected a finite number {bound}, got {x!r}")
+        raise ParameterError(name, f"expected a finite number {bound}, got {x!r}")
     return x
 
 
 def one_of(name: str, value: str, allowed) -> str:
-    """Return ``value`` if it is one of ``allowed``, else raise naming the choices."""
-    if value not in allowed:
-        raise ValueError(f"{name}: expected one of {sorted(allowed)}, got {value!r}")
+    """Return ``value`` if it is one of ``allowed``, else raise naming the choices.
+
+    ``allowed`` is one of the modules' choice constants (``METHODS``, ``TASK_ROWS``, …):
+    a tuple, set or mapping of names.
+    """
+    try:
+        ok = value in allowed
+    except TypeError:  # unhashable value against a set or mapping
+        ok = False
+    if not ok:
+        raise ParameterError(name, f"expected one of {sorted(allowed)}, got {value!r}")
     return value

@@ -1,10 +1,12 @@
-"""Helpers shared by the robot-model tests: load a project URDF with plain pydrake."""
+"""Helpers shared by the robot-model tests: load a project URDF with plain pydrake, and
+the homogeneous transforms of the independent closed-form kinematics."""
 
 from pathlib import Path
 
 import numpy as np
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import BodyIndex
 
 import diagrams.urdf
 
@@ -34,3 +36,39 @@ def random_q(seed: int, n: int, count: int = 25, span: float = np.pi):
 def frame_pose(plant, context, frame_name: str):
     X = plant.GetFrameByName(frame_name).CalcPoseInWorld(context)
     return X.translation(), X.rotation().matrix()
+
+
+def all_bodies(plant):
+    return [plant.get_body(BodyIndex(i)) for i in range(plant.num_bodies())]
+
+
+# --------------------------------------------------------------------------
+# homogeneous transforms (4x4 numpy arrays)
+# --------------------------------------------------------------------------
+def rot_x(a):
+    """Rotation by ``a`` about x."""
+    c, s = np.cos(a), np.sin(a)
+    T = np.eye(4)
+    T[1:3, 1:3] = [[c, -s], [s, c]]
+    return T
+
+
+def rot_z(a):
+    """Rotation by ``a`` about z."""
+    c, s = np.cos(a), np.sin(a)
+    T = np.eye(4)
+    T[0:2, 0:2] = [[c, -s], [s, c]]
+    return T
+
+
+def trans(x=0.0, y=0.0, z=0.0):
+    """Translation by ``(x, y, z)``."""
+    T = np.eye(4)
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+def modified_dh(alpha, a, theta, d):
+    """One modified-DH (Craig) link transform ``Rx(alpha) Tx(a) Rz(theta) Tz(d)``; also
+    Duffy's ``^(j-1)T_j`` with ``alpha = alpha_(j-1)j``, ``a = a_(j-1)j``, ``d = S_j``."""
+    return rot_x(alpha) @ trans(x=a) @ rot_z(theta) @ trans(z=d)

@@ -10,6 +10,8 @@ error dynamics, which the AutoDiff linearisation of the diagram checks.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from pydrake.multibody.parsing import Parser
@@ -430,7 +432,7 @@ def test_design_joint_count_must_match_model():
 def test_design_is_frozen():
     d = error_system_design(K1_3, K2_3, 5.0)
     assert isinstance(d, ErrorSystemDesign)
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError, match="cannot assign to field 'P'"):
         d.P = None
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="read-only"):
         d.P[0, 0] = 1.0

@@ -18,11 +18,12 @@ import re
 
 import numpy as np
 import pytest
-from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.robots import ROBOTS, RobotSource, add_robot_plant
-from model_helpers import URDF_DIR, frame_pose, load, random_q  # noqa: E402
+from model_helpers import (  # noqa: E402
+    URDF_DIR, all_bodies, frame_pose, load, modified_dh, random_q,
+)
 
 
 N_SAMPLES = 25
@@ -77,26 +78,6 @@ def three():
 # --------------------------------------------------------------------------
 # independent Duffy-notation kinematics (inches, converted at the end)
 # --------------------------------------------------------------------------
-def _rot_x(a):
-    c, s = np.cos(a), np.sin(a)
-    T = np.eye(4)
-    T[1:3, 1:3] = [[c, -s], [s, c]]
-    return T
-
-
-def _rot_z(a):
-    c, s = np.cos(a), np.sin(a)
-    T = np.eye(4)
-    T[0:2, 0:2] = [[c, -s], [s, c]]
-    return T
-
-
-def _trans(x=0.0, y=0.0, z=0.0):
-    T = np.eye(4)
-    T[:3, 3] = (x, y, z)
-    return T
-
-
 def _to_m(T):
     T = T.copy()
     T[:3, 3] *= IN
@@ -110,7 +91,7 @@ def duffy_frames(q):
     for j, theta in enumerate(q):
         alpha = 0.0 if j == 0 else ALPHA_DEG[j - 1] * DEG
         a = 0.0 if j == 0 else A_IN[j - 1]
-        T = T @ _rot_x(alpha) @ _trans(x=a) @ _rot_z(theta) @ _trans(z=S_IN[j])
+        T = T @ modified_dh(alpha, a, theta, S_IN[j])
         out.append(T)
     return [_to_m(X) for X in out]
 
@@ -119,7 +100,7 @@ def duffy_wrist_centre(q3):
     """Frame F_4 at theta_4 = 0: the wrist centre with z along the forearm."""
     T3 = duffy_frames(q3)[2].copy()
     T3[:3, 3] /= IN
-    T = T3 @ _rot_x(ALPHA_DEG[2] * DEG) @ _trans(x=A_IN[2]) @ _trans(z=S_IN[3])
+    T = T3 @ modified_dh(ALPHA_DEG[2] * DEG, A_IN[2], 0.0, S_IN[3])
     return _to_m(T)
 
 
@@ -241,21 +222,17 @@ def test_actuators_rotor_inertia_si(filename, n):
 # --------------------------------------------------------------------------
 # inertial data
 # --------------------------------------------------------------------------
-def _all_bodies(plant):
-    return [plant.get_body(BodyIndex(i)) for i in range(plant.num_bodies())]
-
-
 @pytest.mark.parametrize("filename", ["t3_776.urdf", "three_link.urdf"])
 def test_spatial_inertias_are_physically_valid(filename):
     plant, context = load(filename=filename)
-    for body in _all_bodies(plant):
+    for body in all_bodies(plant):
         if body.name() in ("world", "base"):
             continue
         M = body.default_spatial_inertia()
         assert M.IsPhysicallyValid(), body.name()
         if body.name().startswith("link"):
             assert M.get_mass() > 0, body.name()
-    moving = [b.index() for b in _all_bodies(plant) if b.name() not in ("world", "base")]
+    moving = [b.index() for b in all_bodies(plant) if b.name() not in ("world", "base")]
     total = plant.CalcSpatialInertia(context, plant.GetFrameByName("base"), moving)
     assert total.IsPhysicallyValid()
 

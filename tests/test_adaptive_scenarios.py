@@ -10,7 +10,11 @@ import pytest
 
 from diagrams.actuator_data import three_link_plant_motors
 from diagrams.analysis import linearize
-from diagrams.builders import build_adaptive_loop, build_reference_model
+from diagrams.experiments.adaptive_control import (
+    ReferenceModel,
+    build_adaptive_loop,
+    build_reference_model,
+)
 from diagrams.robots import RobotSource
 from diagrams.runner import execute
 from diagrams.scenario import ScenarioError, load_scenario
@@ -27,13 +31,13 @@ K_P_REF, K_D_REF = np.array([2000.0, 2000, 1000]), np.array([1000.0, 1000, 500])
 def _matched_loop(design, hand=None, q0=Q_REST):
     """Plant = reference model = controller model (same motors, no payload), at rest."""
     motors = three_link_plant_motors()
-    return build_adaptive_loop(THREE, design, motors, motors, q0, Q_REST,
-                               reference_K_P=K_P_REF, reference_K_D=K_D_REF,
+    reference = ReferenceModel(motors, Q_REST, K_P=K_P_REF, K_D=K_D_REF)
+    return build_adaptive_loop(THREE, design, motors, reference, q0,
                                plant_actuator="second_order", adaptation="none", hand=hand)
 
 
 def _reference_poles(motors):
-    reference, _ = build_reference_model(THREE, motors, Q_REST, K_P_REF, K_D_REF)
+    reference, _ = build_reference_model(THREE, ReferenceModel(motors, Q_REST, K_P_REF, K_D_REF))
     ctx = reference.CreateDefaultContext()
     plant = reference.GetSubsystemByName("reference_plant")
     plant.SetPositions(plant.GetMyMutableContextFromRoot(ctx), Q_REST)
@@ -166,7 +170,8 @@ def test_reference_input_law_is_replaceable():
     K = np.array([2.0e5, 2.0e5, 1.0e5])
     law = lambda model: PdGravityController(model.plant, model.context, K, 0.5 * K,  # noqa: E731
                                             gravity_compensation=False)
-    reference, plant = build_reference_model(THREE, motors, Q_REST, K, 0.5 * K, law=law)
+    reference, plant = build_reference_model(THREE, ReferenceModel(motors, Q_REST, K, 0.5 * K,
+                                                                   law=law))
     ctx = reference.CreateDefaultContext()
     plant.SetPositions(plant.GetMyMutableContextFromRoot(ctx), Q_REST)
     result = simulate(reference, 3.0, ctx)

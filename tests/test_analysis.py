@@ -7,7 +7,8 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LinearSystem
 
 from diagrams.analysis import linearize, lyapunov, lyapunov_along
-from diagrams.builders import add_logger, build_joint_pd_loop
+from diagrams.builders import add_logger
+from diagrams.experiments.joint_pd import build_joint_pd_loop
 from diagrams.simulation import simulate
 
 Q_EQ = np.deg2rad([15, -75, 80, 10, 25, 30])

@@ -4,7 +4,9 @@ Runs a one-scenario report (``reproduce(only="puma_pd_gravity")``) and its 3-D a
 serves them from a loopback HTTP server and checks, in Chromium: no console errors or
 uncaught exceptions, every ``<img>`` of ``index.html`` decoded (``naturalWidth > 0``), and
 the animation's WebGL canvas drew the robot (a screenshot of the canvas that is not blank
-and that changes where the robot is hidden).
+and that changes where the robot is hidden). The same canvas check runs on short
+animations of the published arms (xArm7: STL meshes, drawn from their converted OBJ
+files; UR5: COLLADA visuals), recorded with ``record_animation`` alone.
 
 Chromium is driven through ``--remote-debugging-pipe`` (DevTools protocol messages on file
 descriptors 3 and 4, NUL-separated JSON): no websocket client and no browser download, only
@@ -33,6 +35,13 @@ import pytest
 pytestmark = pytest.mark.browser
 
 SCENARIO = "puma_pd_gravity"
+
+#: Scenarios of published arms (example-robot-data meshes) and the robot's node in the
+#: Meshcat scene (``/drake/visualizer/<model instance>``: the URDF's robot name).
+PUBLISHED_ARMS = {"xarm7_drrac_pose": "UF_ROBOT", "ur5_pd_gravity": "ur5"}
+
+#: Simulated time of their animations (s): the robot's pose matters, not the motion.
+ARM_DURATION = 0.2
 
 
 def _chromium():
@@ -257,12 +266,36 @@ def site(tmp_path_factory):
     # reproduce records the animation of a spatial scenario and links it from the report
     assert outcomes[0].animation == "animation.html"
     assert f"{SCENARIO}/animation.html" in (out / "index.html").read_text()
-    handler = functools.partial(_QuietHandler, directory=str(out))
+    yield from _serve(out)
+
+
+@pytest.fixture(scope="module")
+def arm_site(tmp_path_factory):
+    """Short animations of the published arms (``<scenario>/animation.html``), served."""
+    from diagrams.animation import record_animation
+    from diagrams.robots import example_robot_data_dir
+    from diagrams.scenario import load_scenario
+
+    if CHROMIUM is None:
+        pytest.skip("headless Chromium not installed (apt-get install chromium)")
+    if example_robot_data_dir() is None:
+        pytest.skip("example-robot-data is not installed")
+    out = tmp_path_factory.mktemp("arms")
+    for name in PUBLISHED_ARMS:
+        scenario = load_scenario(name)
+        scenario.duration = ARM_DURATION
+        record_animation(scenario, out / name / "animation.html")
+    yield from _serve(out)
+
+
+def _serve(folder):
+    """Serve ``folder`` on 127.0.0.1 while the generator is open: yields ``(folder, url)``."""
+    handler = functools.partial(_QuietHandler, directory=str(folder))
     server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
     try:
-        yield out, f"http://127.0.0.1:{server.server_address[1]}"
+        yield folder, f"http://127.0.0.1:{server.server_address[1]}"
     finally:
         server.shutdown()
         server.server_close()
@@ -301,17 +334,34 @@ def _offline(url: str, base: str) -> bool:
 
 def test_animation_canvas_renders(site, browser):
     out, base = site
-    session = browser.open(f"{base}/{SCENARIO}/animation.html")
+    _check_robot_drawn(browser, base, f"{SCENARIO}/animation.html", "puma560")
+
+
+@pytest.mark.parametrize("scenario", sorted(PUBLISHED_ARMS))
+def test_published_arm_is_visible(arm_site, browser, scenario):
+    """The xArm7 (STL meshes, converted to OBJ) and the UR5 (COLLADA visuals) are drawn."""
+    out, base = arm_site
+    _check_robot_drawn(browser, base, f"{scenario}/animation.html", PUBLISHED_ARMS[scenario])
+
+
+def _check_robot_drawn(browser, base: str, page: str, robot: str) -> None:
+    """Open ``page`` and check that its WebGL canvas shows the robot ``robot``.
+
+    The robot's meshes must load (``/drake/visualizer/<robot>`` has children, the scene
+    has meshes), the canvas must not be blank, and hiding ``/drake/visualizer`` must
+    change a share of its pixels. No console error; nothing fetched from outside.
+    """
+    session = browser.open(f"{base}/{page}")
     # Let the embedded commands (data: fetches) load the robot, and a few frames draw.
     deadline = time.monotonic() + 20
     while True:
         loaded = browser.evaluate(session, """(() => {
-            const node = viewer.scene_tree.find(['drake', 'visualizer']);
+            const node = viewer.scene_tree.find(['drake', 'visualizer', %s]);
             let meshes = 0;
             viewer.scene.traverse(o => { if (o.isMesh) meshes += 1; });
             return {meshes: meshes, children: Object.keys(node.children).length,
                     clips: viewer.animator.clips ? viewer.animator.clips.length : null};
-        })()""")
+        })()""" % json.dumps(robot))
         if loaded["meshes"] > 0 and loaded["children"] > 0 or time.monotonic() > deadline:
             break
         browser.pump(0.25)
@@ -332,12 +382,15 @@ def test_animation_canvas_renders(site, browser):
     clip = {k: webgl[k] for k in ("x", "y", "width", "height")}
     shown = browser.screenshot(session, clip)[..., :3]
     assert shown.std() > 0.01, f"blank canvas (pixel std {shown.std():.4f})"
-    # Something was drawn besides the background: hide the robot, redraw, compare.
-    browser.evaluate(session, "viewer.set_property(['drake', 'visualizer'], 'visible', false)")
+    # Something was drawn besides the background: hide the robot, redraw, compare. Meshcat
+    # draws on demand: once a short recording has played, a changed property is drawn only
+    # when the viewer is marked dirty.
+    browser.evaluate(session, "viewer.set_property(['drake', 'visualizer'], 'visible', false);"
+                              "viewer.set_dirty()")
     browser.pump(0.5)
     hidden = browser.screenshot(session, clip)[..., :3]
     changed = float(np.mean(np.abs(shown - hidden).max(axis=-1) > 0.1))
-    assert changed > 0.001, f"the robot is not visible on the canvas ({changed:.2%} pixels)"
+    assert changed > 0.001, f"{robot} is not visible on the canvas ({changed:.2%} pixels)"
     assert not browser.errors(session), browser.errors(session)
     # Self-contained: nothing requested beyond the page itself and its data:/blob: URLs.
     external = [u for u in browser.requests(session) if not _offline(u, base)]

@@ -152,13 +152,16 @@ def test_report_shows_the_paper_claims_in_their_section(tmp_path):
     from diagrams.report import write_report
     from diagrams.runner import RunOutcome
 
-    def outcome(name, rate):
+    def outcome(name, variant, rate):
         return RunOutcome(scenario=name, source="resolved_acceleration", status="ok",
                           duration_s=4.0, wall_time_s=1.0, figures=[],
-                          metrics={"q4_q6_counter_rotation": rate})
+                          metrics={"q4_q6_counter_rotation": rate},
+                          experiment="wu_lin_ex3", variant=variant)
 
-    # DARAC 0.2 rad/s vs DRRAC 0.05: only 4x, so the 10x claim must be reported as failing
-    write_report(tmp_path, [outcome("wu_lin_ex3_darac", 0.2), outcome("wu_lin_ex3_drrac", 0.05)])
+    # DARAC 0.2 rad/s vs DRRAC 0.05: only 4x, so the 10x claim must be reported as failing;
+    # the runs are found by experiment and variant, whatever their file names
+    write_report(tmp_path, [outcome("my_darac_copy", "darac", 0.2),
+                            outcome("another_name", "drrac", 0.05)])
     page = (tmp_path / "index.html").read_text()
     section = page.split("damped-rate resolved-acceleration")[1]
     assert "joints 4 and 6 keep rotating" in section and "does not hold" in section
@@ -204,12 +207,15 @@ def test_report_puts_variants_of_one_experiment_side_by_side(tmp_path):
     from diagrams.report import comparison_groups, render
     from diagrams.runner import RunOutcome
 
-    def outcome(name, figures):
+    def outcome(name, experiment, figures):
         return RunOutcome(scenario=name, source="resolved_acceleration", status="ok",
-                          duration_s=1.0, wall_time_s=1.0, metrics={}, figures=figures)
+                          duration_s=1.0, wall_time_s=1.0, metrics={}, figures=figures,
+                          experiment=experiment, variant=name[-5:])
 
-    items = [outcome("ex1_darac", ["path.png", "q.png"]), outcome("ex1_drrac", ["path.png"]),
-             outcome("ex2_drrac", ["path.png"])]
+    # grouped by the declared experiment, not by the names (ex2_darac is another experiment)
+    items = [outcome("ex1_darac", "ex1", ["path.png", "q.png"]),
+             outcome("ex1_drrac", "ex1", ["path.png"]),
+             outcome("ex2_drrac", "ex2", ["path.png"]), outcome("ex1_rac", "", ["path.png"])]
     groups = comparison_groups(items)
     assert [[o.scenario for o in g] for g in groups] == [["ex1_darac", "ex1_drrac"]]
     page = render(items, [])

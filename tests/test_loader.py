@@ -4,6 +4,7 @@ import warnings
 
 import numpy as np
 import pytest
+from pydrake.geometry import Role
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
@@ -94,18 +95,20 @@ needs_erd = pytest.mark.skipif(example_robot_data_dir() is None,
 def test_published_arms_load_as_they_are(name, dofs):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        plant, _, robot = add_robot_plant(DiagramBuilder(), RobotSource(name=name))
+        plant, scene_graph, robot = add_robot_plant(DiagramBuilder(), RobotSource(name=name))
     assert plant.num_positions() == dofs  # the published Panda includes its two fingers
     assert plant.num_velocities() == dofs
     robot.frame(robot.end_effector)
-    messages = [str(w.message) for w in caught]
-    if name == "xarm7":  # STL collision meshes: dropped with a warning, file untouched
-        assert any("collision mesh" in m and ".stl" in m for m in messages), messages
-    # The controller model needs no geometry at all, so it never warns about meshes.
-    with warnings.catch_warnings(record=True) as caught_model:
-        warnings.simplefilter("always")
-        model = make_controller_model(RobotSource(name=name))
-    assert not [w for w in caught_model if "collision mesh" in str(w.message)]
+    # STL collision meshes are converted (tests/test_meshes.py), not dropped: no warning
+    # about meshes, and every link that is drawn also collides.
+    assert not [w for w in caught if "mesh" in str(w.message)], [str(w.message) for w in caught]
+    inspector = scene_graph.model_inspector()
+    for body in (plant.get_body(i) for i in plant.GetBodyIndices(robot.model)):
+        frame = plant.GetBodyFrameIdOrThrow(body.index())
+        if inspector.GetGeometries(frame, Role.kIllustration):
+            assert inspector.GetGeometries(frame, Role.kProximity), body.name()
+    assert inspector.NumGeometriesWithRole(Role.kProximity) >= dofs
+    model = make_controller_model(RobotSource(name=name))
     ctx = model.plant.CreateDefaultContext()
     M = model.plant.CalcMassMatrix(ctx)
     assert np.all(np.linalg.eigvalsh(M) > 0)

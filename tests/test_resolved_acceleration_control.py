@@ -13,15 +13,14 @@ import numpy as np
 import pytest
 
 from diagrams.analysis import linearize
-from diagrams.builders import build_resolved_acceleration_loop
+from diagrams.experiments.resolved_acceleration import build_resolved_acceleration_loop
 from diagrams.robots import RobotSource, make_controller_model
 from diagrams.runner import execute
 from diagrams.scenario import ScenarioError, load_scenario, parse_scenario
 from diagrams.testing import assert_converges, assert_ok, assert_within_limits
-from systems.resolved_acceleration_control import (
-    ResolvedAccelerationController,
-    solve_generic,
-)
+from systems.linalg import solve_generic
+from systems.resolved_acceleration_control import ResolvedAccelerationController
+from systems.validation import ParameterError
 
 PUMA = RobotSource(name="puma560")
 
@@ -70,7 +69,8 @@ def test_example1_drrac_reaches_target_with_one_touch(runs):
 
 @pytest.mark.parametrize("name", ["wu_lin_ex1_drrac", "wu_lin_ex2_drrac", "wu_lin_ex3_drrac"])
 def test_drrac_examples_stay_within_the_puma_joint_limits(runs, name):
-    """robots.md: the control examples must not be stopped by the joint limits."""
+    """The Wu & Lin (1996) control examples must not be stopped by the PUMA 560 joint
+    limits."""
     built = runs.built(name)
     plant = built.plant
     assert_within_limits(runs.result(name), plant.GetPositionLowerLimits(),
@@ -105,18 +105,22 @@ def test_example3_darac_wrist_counter_rotates(runs):
 
 def test_claims_rows_hold(runs):
     from diagrams.experiments import resolved_acceleration as fam
+    from diagrams.experiments.common import Runs
     from diagrams.runner import RunOutcome
 
-    outcomes = {}
+    outcomes = []
     for i in (1, 2, 3):
         for method in ("darac", "drrac"):
             name = f"wu_lin_ex{i}_{method}"
-            outcomes[name] = RunOutcome(name, "resolved_acceleration", "ok", 0.0, 0.0,
-                                        runs(name), [])
-    rows = fam.claims(outcomes)
+            scenario = load_scenario(name)
+            assert (scenario.experiment, scenario.variant) == (f"wu_lin_ex{i}", method)
+            outcomes.append(RunOutcome(name, "resolved_acceleration", "ok", 0.0, 0.0,
+                                       runs(name), [], experiment=scenario.experiment,
+                                       variant=scenario.variant))
+    rows = fam.claims(Runs(outcomes))
     assert len(rows) == 5
     assert all(r["holds"] for r in rows), rows
-    assert fam.claims({}) == []
+    assert fam.claims(Runs([])) == []
 
 
 # ------------------------------------------------------------------------- stability
@@ -192,13 +196,13 @@ def puma_model():
 def test_invalid_parameters_raise_naming_the_parameter(puma_model, kwargs, field):
     kwargs = dict(kwargs)
     ee = kwargs.pop("end_effector", "wrist_center")
-    with pytest.raises(ValueError, match=rf"^{field}:"):
+    with pytest.raises(ParameterError, match=rf"^{field}:") as info:
         ResolvedAccelerationController(puma_model.plant, puma_model.context, ee, **kwargs)
+    assert info.value.parameter == field
 
 
 BAD = """
 name: bad_drrac
-source: resolved_acceleration
 robot: {{name: puma560, end_effector: {ee}}}
 controller: !ResolvedAcceleration {{method: drrac, period: {period}}}
 initial: {{q: [-21.27, -82.41, 54.18, 0, 0, 0]}}

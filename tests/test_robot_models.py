@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import BodyIndex
-from model_helpers import URDF_DIR, frame_pose, load, random_q  # noqa: E402
+from model_helpers import (  # noqa: E402
+    URDF_DIR, all_bodies, frame_pose, load, modified_dh, random_q,
+)
 
 
 N_SAMPLES = 25
@@ -73,32 +74,12 @@ PUMA_MDH = [
 ]
 
 
-def _rot_x(a):
-    c, s = np.cos(a), np.sin(a)
-    T = np.eye(4)
-    T[1:3, 1:3] = [[c, -s], [s, c]]
-    return T
-
-
-def _rot_z(a):
-    c, s = np.cos(a), np.sin(a)
-    T = np.eye(4)
-    T[0:2, 0:2] = [[c, -s], [s, c]]
-    return T
-
-
-def _trans(x=0.0, y=0.0, z=0.0):
-    T = np.eye(4)
-    T[:3, 3] = (x, y, z)
-    return T
-
-
 def puma_mdh_frames(q):
     """Closed-form ^0T_i for i = 1..6 (list of 4x4 arrays)."""
     T = np.eye(4)
     out = []
     for (alpha, a, d), theta in zip(PUMA_MDH, q):
-        T = T @ _rot_x(alpha) @ _trans(x=a) @ _rot_z(theta) @ _trans(z=d)
+        T = T @ modified_dh(alpha, a, theta, d)
         out.append(T)
     return out
 
@@ -167,22 +148,18 @@ def test_puma_limits_and_actuators(puma):
         assert actuator.default_gear_ratio() == pytest.approx(gear[i - 1])
 
 
-def _all_bodies(plant):
-    return [plant.get_body(BodyIndex(i)) for i in range(plant.num_bodies())]
-
-
 @pytest.mark.parametrize(
     "filename", ["puma560.urdf", "planar_2link.urdf", "planar_4link.urdf"]
 )
 def test_spatial_inertias_are_physically_valid(filename):
     plant, context = load(filename=filename)
-    for body in _all_bodies(plant):
+    for body in all_bodies(plant):
         if body.index() == plant.world_body().index():
             continue  # the world body's default spatial inertia is NaN
         M = body.default_spatial_inertia()
         assert M.IsPhysicallyValid(), body.name()
     # ... and the inertia of the whole arm about the base origin is too.
-    moving = [b.index() for b in _all_bodies(plant) if b.name() not in ("world", "base")]
+    moving = [b.index() for b in all_bodies(plant) if b.name() not in ("world", "base")]
     total = plant.CalcSpatialInertia(context, plant.GetFrameByName("base"), moving)
     assert total.IsPhysicallyValid()
     assert total.get_mass() > 0

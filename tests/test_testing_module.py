@@ -231,7 +231,7 @@ K_D = np.diag([20.0, 20.0])
 
 @pytest.fixture(scope="module")
 def two_link():
-    from diagrams.builders import build_joint_pd_loop
+    from diagrams.experiments.joint_pd import build_joint_pd_loop
     from diagrams.robots import RobotSource
 
     built = build_joint_pd_loop(RobotSource(name="planar_2link"), K_P, K_D, Q_D, [0.0, 0.0],

@@ -3,7 +3,7 @@
   Cincinnati Milacron T3-776, 6R industrial arm, as modelled in
   S. Tosunoglu, "Adaptive control of robotic manipulators", PhD dissertation,
   University of Florida, 1986, section 6.3 (tables 6.6-6.8, plant parameters).
-  Project spec: /work/shared/spec/robots.md, "Cincinnati Milacron T3-776".
+  Every number below is cited to its table in that dissertation.
 
   SOURCES OF THE NUMBERS
   * Table 6.6 (kinematics, Duffy's notation; row j gives S_j, a_j(j+1), alpha_j(j+1),

@@ -3,11 +3,10 @@
   RECONSTRUCTION of Tosunoglu's 3-link spatial arm (S. Tosunoglu, "Adaptive
   control of robotic manipulators", PhD dissertation, University of Florida, 1986,
   section 6.2).  The thesis' tables for this arm are on pages missing from the
-  scan; THESE ARE NOT TOSUNOGLU'S NUMBERS.  Per the project spec
-  (/work/shared/spec/robots.md, "Tosunoglu's 3-link spatial arm") the arm is
-  rebuilt as the regional structure (joints/links 1-3) of the Cincinnati
-  Milacron T3-776 of t3_776.urdf (thesis tables 6.6-6.8), with the wrist links
-  lumped into link 3.
+  scan; THESE ARE NOT TOSUNOGLU'S NUMBERS.  By a choice of this project (not of
+  the thesis) the arm is rebuilt as the regional structure (joints/links 1-3) of
+  the Cincinnati Milacron T3-776 of t3_776.urdf (same dissertation, section 6.3,
+  tables 6.6-6.8), with the wrist links lumped into link 3.
 
   * Joints 1-3, links 1-2, base, frame conventions, units, joint limits, visuals
     and the link-1 / link-2 inertia fixes: identical to t3_776.urdf (see its

@@ -1,28 +1,121 @@
-"""Experiment families: for each controller config, how to build, measure and plot a run.
+"""The registry of experiment families: one module per family, one line per module here.
 
-Each family module provides ``build(scenario, meshcat=None) -> Built``,
-``metrics(scenario, built, result) -> dict`` and ``figures(scenario, built, result) ->
-{name: Figure}``; :data:`FAMILIES` maps the config class (the scenario's YAML tag) to it.
-A new family adds its config to :mod:`diagrams.controller_configs` and its module here.
+A family module holds everything about one kind of experiment:
+
+``CONFIG``
+    its controller config, a dataclass that is the scenario's ``controller:`` entry, chosen
+    in YAML by the tag ``!<CONFIG.__name__>``; its ``validate()`` checks the values that
+    need no robot (choices against the constants beside the kernels, signs, ranges) and
+    raises :class:`diagrams.errors.ScenarioError` naming the field;
+``SOURCE``
+    its :class:`~diagrams.experiments.common.SourceDocument` (the report's section);
+``build(scenario, meshcat=None) -> Built``, ``metrics(scenario, built, result) -> dict``,
+``figures(scenario, built, result) -> {name: Figure}``
+    the run;
+``claims(runs) -> [row]`` (optional)
+    the document's claims checked on the runs of a report
+    (:class:`~diagrams.experiments.common.Runs`, found by ``experiment``/``variant``).
+
+The scenario schema's controller choice (:func:`diagrams.scenario.scenario_schema`), the
+report's sections and ``python -m diagrams list`` are derived from :func:`families`. A
+family outside the project is added with :func:`register` (or ``python -m diagrams
+--family MODULE ...``).
 """
 
 from __future__ import annotations
 
-from diagrams.controller_configs import JointPd, ModelReferenceAdaptive, ResolvedAcceleration
-from diagrams.experiments import adaptive_control, joint_pd, resolved_acceleration
+import dataclasses as dc
+import importlib
+from types import ModuleType
+from typing import Dict, Tuple
 
-FAMILIES = {
-    JointPd: joint_pd,
-    ResolvedAcceleration: resolved_acceleration,
-    ModelReferenceAdaptive: adaptive_control,
-}
+from diagrams.experiments import (
+    adaptive_control,
+    joint_pd,
+    resolved_acceleration,
+)
+
+_REQUIRED = ("CONFIG", "SOURCE", "build", "metrics", "figures")
+_FAMILIES: list = []
 
 
-def family(scenario):
-    """The experiment family of ``scenario`` (by its controller config type)."""
+def register(module: ModuleType) -> ModuleType:
+    """Add a family module (see the module docstring for what it must define).
+
+    Registering the same module twice is a no-op; two families with the same config tag
+    name are an error.
+    """
+    missing = [name for name in _REQUIRED if not hasattr(module, name)]
+    if missing:
+        raise ValueError(f"family {module.__name__}: missing {missing}; "
+                         f"a family module defines {list(_REQUIRED)} (and optionally claims)")
+    if module in _FAMILIES:
+        return module
+    _check_config(module)
+    tag = module.CONFIG.__name__
+    for other in _FAMILIES:
+        if other.CONFIG.__name__ == tag:
+            raise ValueError(f"family {module.__name__}: tag !{tag} is already used by "
+                             f"{other.__name__}")
+    _FAMILIES.append(module)
+    return module
+
+
+def _check_config(module) -> None:
+    """The config must be a dataclass whose field types are types, not strings: Drake's
+    YAML reader takes ``field.type`` as written, so a module with
+    ``from __future__ import annotations`` cannot define a config."""
+    config = module.CONFIG
+    if not dc.is_dataclass(config) or not hasattr(config, "validate"):
+        raise ValueError(f"family {module.__name__}: CONFIG must be a dataclass with a "
+                         "validate() method")
+    for field in dc.fields(config):
+        if isinstance(field.type, str):
+            raise ValueError(
+                f"family {module.__name__}: CONFIG field {field.name!r} has the string "
+                f"annotation {field.type!r}; define the config without "
+                "'from __future__ import annotations'")
+
+
+def register_module(name: str) -> ModuleType:
+    """Import the module ``name`` (e.g. ``my_lab.my_family``) and :func:`register` it."""
     try:
-        return FAMILIES[type(scenario.controller)]
-    except KeyError:
-        raise ValueError(
-            f"controller: no experiment family for {type(scenario.controller).__name__}"
-        ) from None
+        module = importlib.import_module(name)
+    except ImportError as exc:
+        raise ValueError(f"--family: cannot import {name!r}: {exc}") from None
+    return register(module)
+
+
+for _module in (joint_pd, resolved_acceleration, adaptive_control):
+    register(_module)
+
+
+def families() -> Tuple[ModuleType, ...]:
+    """The registered family modules, in registration order (the first is the default)."""
+    return tuple(_FAMILIES)
+
+
+def controller_configs() -> tuple:
+    """The config classes of every family, in the order of the YAML choice."""
+    return tuple(module.CONFIG for module in _FAMILIES)
+
+
+def sources() -> Dict[str, object]:
+    """Source documents by section key, in registration order."""
+    out: Dict[str, object] = {}
+    for module in _FAMILIES:
+        out.setdefault(module.SOURCE.key, module.SOURCE)
+    return out
+
+
+def family_of(config) -> ModuleType:
+    """The family whose ``CONFIG`` is the type of ``config``."""
+    for module in _FAMILIES:
+        if type(config) is module.CONFIG:
+            return module
+    raise ValueError(f"controller: no experiment family for {type(config).__name__}")
+
+
+def family(scenario) -> ModuleType:
+    """The experiment family of ``scenario`` (by its controller config type)."""
+    return family_of(scenario.controller)

@@ -1,11 +1,76 @@
-"""Pieces every experiment family shares: initial state, targets, generic metrics."""
+"""Pieces every experiment family shares: its source document, config checks, initial
+state, targets, generic metrics, and the look-up of runs by experiment and variant."""
 
 from __future__ import annotations
+
+import dataclasses as dc
+from typing import Dict, Mapping, Optional
 
 import numpy as np
 
 from diagrams import metrics as m
-from diagrams.scenario import ScenarioError, joint_vector
+from diagrams.errors import ScenarioError
+from diagrams.robots import ModelPerturbation
+
+
+@dc.dataclass(frozen=True)
+class SourceDocument:
+    """The document a family reproduces: ``key`` names its report section, ``title`` is
+    the section heading and ``citation`` the bibliographic entry shown under it."""
+
+    key: str
+    title: str
+    citation: str = ""
+
+
+# ------------------------------------------------------------------- config checks
+
+
+def fail(field: str, expected: str, got) -> None:
+    """Raise the :class:`ScenarioError` of controller field ``field``."""
+    raise ScenarioError(f"controller.{field}", f"expected {expected}, got {got!r}")
+
+
+def check_choice(field: str, value, allowed) -> None:
+    """``value`` must be one of ``allowed`` (the constant beside the kernel)."""
+    if value not in allowed:
+        fail(field, f"one of {sorted(allowed)}", value)
+
+
+def check_period(field: str, value: float, allow_zero: bool) -> None:
+    if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+        fail(field, "a period >= 0 s (0 = continuous)" if allow_zero else "a period > 0 s",
+             value)
+
+
+def check_model(model: ModelPerturbation, field: str = "model") -> None:
+    """The controller-model perturbation of a config (``controller.model``)."""
+    if not (np.isfinite(model.mass_scale) and model.mass_scale > 0):
+        fail(f"{field}.mass_scale", "a finite factor > 0", model.mass_scale)
+    if not (np.isfinite(model.payload_kg) and model.payload_kg >= 0):
+        fail(f"{field}.payload_kg", "a finite mass >= 0 kg", model.payload_kg)
+    if len(model.payload_offset) != 3:
+        fail(f"{field}.payload_offset", "3 values (m)", model.payload_offset)
+
+
+# --------------------------------------------------------------- joints and targets
+
+
+def joint_vector(values, unit: str, plant, field: str) -> np.ndarray:
+    """Joint positions from the scenario's units (revolute in deg or rad) to SI."""
+    q = np.asarray(values, float)
+    if q.shape != (plant.num_positions(),):
+        raise ScenarioError(field, f"expected {plant.num_positions()} joint values, "
+                                   f"got {q.size}")
+    if not np.all(np.isfinite(q)):
+        raise ScenarioError(field, "expected finite values")
+    if unit == "deg":
+        q = q.copy()
+        for index in plant.GetJointIndices():
+            joint = plant.get_joint(index)
+            if joint.num_positions() == 1 and joint.type_name() == "revolute":
+                q[joint.position_start()] = np.deg2rad(q[joint.position_start()])
+    return q
 
 
 def initial_state(scenario, plant, robot) -> np.ndarray:
@@ -13,7 +78,7 @@ def initial_state(scenario, plant, robot) -> np.ndarray:
     init = scenario.initial
     nq, nv = plant.num_positions(), plant.num_velocities()
     if init.q and init.configuration:
-        raise ScenarioError("initial: give either 'q' or 'configuration', not both")
+        raise ScenarioError("initial", "give either 'q' or 'configuration', not both")
     if init.configuration:
         q0 = _configuration(robot, init.configuration, "initial.configuration")
     elif init.q:
@@ -23,7 +88,7 @@ def initial_state(scenario, plant, robot) -> np.ndarray:
     v0 = np.zeros(nv)
     if init.v:
         if len(init.v) != nv:
-            raise ScenarioError(f"initial.v: expected {nv} joint velocities, got {len(init.v)}")
+            raise ScenarioError("initial.v", f"expected {nv} joint velocities, got {len(init.v)}")
         v0 = np.asarray(init.v, float)
         if init.unit == "deg":
             v0 = np.deg2rad(v0)
@@ -34,30 +99,29 @@ def joint_target(scenario, plant, robot) -> np.ndarray:
     """The commanded joint positions (``command.q`` or ``command.configuration``)."""
     cmd = scenario.command
     if cmd.q and cmd.configuration:
-        raise ScenarioError("command: give either 'q' or 'configuration', not both")
+        raise ScenarioError("command", "give either 'q' or 'configuration', not both")
     if cmd.configuration:
         return _configuration(robot, cmd.configuration, "command.configuration")
     if cmd.q:
         return joint_vector(cmd.q, cmd.unit, plant, "command.q")
-    raise ScenarioError("command.q: this controller needs a joint target (q or configuration)")
+    raise ScenarioError("command.q", "this controller needs a joint target (q or configuration)")
 
 
 def _configuration(robot, name, field):
-    try:
-        return robot.configuration(name)
-    except ValueError as exc:
-        raise ScenarioError(f"{field}: {exc}") from None
+    return robot.configuration(name, field)
 
 
-def end_effector(scenario, robot):
-    """The end-effector frame (``robot.end_effector`` or the named robot's default)."""
+def end_effector_name(scenario, robot) -> str:
+    """The end-effector frame's name (``robot.end_effector`` or the named robot's
+    default), checked against the model."""
     name = scenario.robot.end_effector or robot.end_effector
     if not name:
-        raise ScenarioError("robot.end_effector: this robot has no default; give a frame name")
-    try:
-        return robot.frame(name, "robot.end_effector")
-    except ValueError as exc:
-        raise ScenarioError(str(exc)) from None
+        raise ScenarioError("robot.end_effector", "this robot has no default; give a frame name")
+    robot.frame(name, "robot.end_effector")  # an unknown frame raises, naming the field
+    return name
+
+
+# -------------------------------------------------------------------------- metrics
 
 
 def joint_metrics(result, nq: int) -> dict:
@@ -70,3 +134,37 @@ def joint_metrics(result, nq: int) -> dict:
     if "torque" in result.signals:
         out["max_torque"] = m.max_abs(result["torque"].data)
     return out
+
+
+def end_effector_position(plant, frame_name: str, q) -> np.ndarray:
+    """Position of frame ``frame_name`` at joints ``q``, from ``plant``'s own kinematics."""
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q)
+    return plant.GetFrameByName(frame_name).CalcPoseInWorld(ctx).translation()
+
+
+# --------------------------------------------------------------------------- claims
+
+
+class Runs:
+    """The successful runs of a report, found by the ``experiment`` and ``variant``
+    declared in their scenario files (never by file name).
+
+    ``runs.metrics("wu_lin_ex1", "drrac")`` is the metrics dict of that run, or ``None``
+    when it did not run or failed.
+    """
+
+    def __init__(self, outcomes):
+        self._by_key: Dict[tuple, Mapping] = {}
+        for o in outcomes:
+            if o.status == "ok" and o.metrics and o.experiment:
+                self._by_key.setdefault((o.experiment, o.variant), o.metrics)
+
+    def metrics(self, experiment: str, variant: str = "") -> Optional[Mapping]:
+        return self._by_key.get((experiment, variant))
+
+
+def claim_row(section: str, source: str, claim: str, measured: str, holds: bool) -> dict:
+    """One row of a report's claim table."""
+    return {"section": section, "source": source, "claim": claim, "measured": measured,
+            "holds": bool(holds)}

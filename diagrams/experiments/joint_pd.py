@@ -1,17 +1,117 @@
-"""Joint PD with gravity compensation on any arm: the foundation's reference experiment."""
+"""Joint PD with gravity compensation on any arm: the foundation's reference experiment.
 
-from __future__ import annotations
+Config ``!JointPd``; loop :func:`build_joint_pd_loop`. Metrics: ``final_joint_error_deg``
+(largest joint error at the end), ``settling_time_s`` (to within 0.1°),
+``final_position_error_m`` (end-effector distance to the target pose's position, when the
+robot has an end-effector frame) and the generic joint metrics.
+"""
+
+
+import dataclasses as dc
+from typing import List, Optional, Sequence
 
 import numpy as np
 
 from diagrams import metrics as m
 from diagrams import plots
-from diagrams.builders import begin_loop, build_joint_pd_loop
-from diagrams.experiments.common import end_effector, initial_state, joint_metrics, joint_target
-from diagrams.scenario import ScenarioError
+from diagrams.builders import Built, LoopStart, add_constant, begin_loop, check_state, close_loop
+from diagrams.errors import fields_of
+from diagrams.experiments.common import (
+    SourceDocument,
+    check_model,
+    check_period,
+    end_effector_name,
+    end_effector_position,
+    fail,
+    initial_state,
+    joint_metrics,
+    joint_target,
+)
+from diagrams.robots import ModelPerturbation, RobotSource
+from systems.joint_control import PdGravityController
+
+SOURCE = SourceDocument(
+    "foundation", "Foundation: joint-space PD with gravity compensation",
+    "Reference experiment of the toolkit (PD plus gravity compensation, e.g. Spong, "
+    "Hutchinson & Vidyasagar, Robot Modeling and Control, 2006, ch. 8).")
 
 
-def build(scenario, meshcat=None):
+@dc.dataclass
+class JointPd:
+    """Joint-space PD with gravity compensation (``!JointPd``).
+
+    ``K_P``, ``K_D``: one value (times I) or one per joint (diagonal), N·m/rad and
+    N·m·s/rad; ``period`` (s, 0 = continuous); ``model``: how the controller's model
+    differs from the plant.
+    """
+
+    K_P: List[float] = dc.field(default_factory=lambda: [100.0])
+    K_D: List[float] = dc.field(default_factory=lambda: [20.0])
+    period: float = 0.0
+    gravity_compensation: bool = True
+    model: ModelPerturbation = dc.field(default_factory=ModelPerturbation)
+
+    def validate(self) -> None:
+        for field in ("K_P", "K_D"):
+            if len(getattr(self, field)) == 0:
+                fail(field, "one gain or one per joint", getattr(self, field))
+        check_period("period", self.period, allow_zero=True)
+        check_model(self.model)
+
+
+CONFIG = JointPd
+
+
+@dc.dataclass(kw_only=True)
+class JointPdBuilt(Built):
+    """The joint-PD loop; ``q_desired`` is the commanded joint vector (rad)."""
+
+    q_desired: np.ndarray
+
+
+def build_joint_pd_loop(
+    robot: RobotSource,
+    K_P,
+    K_D,
+    q_desired: Sequence[float],
+    q0: Sequence[float],
+    v0: Optional[Sequence[float]] = None,
+    *,
+    period: float = 0.0,
+    perturbation: Optional[ModelPerturbation] = None,
+    gravity=(0.0, 0.0, -9.81),
+    gravity_compensation: bool = True,
+    log_period: float = 0.0,
+    meshcat=None,
+    start: Optional[LoopStart] = None,
+) -> JointPdBuilt:
+    """Plant + joint PD with gravity compensation (:class:`PdGravityController`).
+
+    Loggers: ``state`` (plant ``[q; v]``), ``torque`` (controller output).
+    """
+    start = start or begin_loop(robot, perturbation, gravity)
+    plant, model = start.plant, start.model
+    controller = start.builder.AddSystem(
+        PdGravityController(model.plant, model.context, K_P, K_D, period, gravity_compensation)
+    )
+    q_desired = np.asarray(q_desired, float)
+    x_desired = check_state("command.q", np.concatenate([q_desired,
+                                                         np.zeros(plant.num_velocities())]),
+                            plant)
+    desired = add_constant(start.builder, x_desired, "desired_state")
+    return close_loop(start, controller, desired, "desired_state", q0, v0,
+                      log_period=log_period, meshcat=meshcat, name="joint_pd_loop",
+                      built_type=JointPdBuilt, q_desired=q_desired)
+
+
+def _gain(value, nq: int, field: str):
+    value = np.asarray(value, float)
+    if value.size not in (1, nq):
+        fail(field, f"1 or {nq} gains", value.tolist())
+    return value[0] if value.size == 1 else value
+
+
+def build(scenario, meshcat=None) -> JointPdBuilt:
     c = scenario.controller
     source = scenario.robot.source()
     start = begin_loop(source, c.model, scenario.robot.gravity)
@@ -20,64 +120,44 @@ def build(scenario, meshcat=None):
     q_d = joint_target(scenario, plant, robot)
     nq = plant.num_positions()
     if scenario.robot.end_effector or robot.end_effector:
-        end_effector(scenario, robot)  # an unknown frame is an error even if unused
-    gains = {}
-    for field in ("K_P", "K_D"):
-        value = np.asarray(getattr(c, field), float)
-        if value.size not in (1, nq):
-            raise ScenarioError(
-                f"controller.{field}: expected 1 or {nq} gains, got {value.size}"
-            )
-        gains[field] = value[0] if value.size == 1 else value
-    try:
+        end_effector_name(scenario, robot)  # an unknown frame is an error even if unused
+    with fields_of("controller"):
         return build_joint_pd_loop(
-            source, gains["K_P"], gains["K_D"], q_d, x0[:nq], x0[nq:],
+            source, _gain(c.K_P, nq, "K_P"), _gain(c.K_D, nq, "K_D"), q_d, x0[:nq], x0[nq:],
             period=c.period, perturbation=c.model, gravity=scenario.robot.gravity,
             gravity_compensation=c.gravity_compensation,
             log_period=scenario.simulation.log_period, meshcat=meshcat, start=start,
         )
-    except ValueError as exc:
-        raise ScenarioError(f"controller.{exc}" if str(exc).startswith("K_") else str(exc)) \
-            from None
 
 
-def metrics(scenario, built, result) -> dict:
+def _ee_frame(scenario, built) -> str:
+    return scenario.robot.end_effector or built.robot.end_effector
+
+
+def metrics(scenario, built: JointPdBuilt, result) -> dict:
     nq = built.plant.num_positions()
     t, q, _ = m.split_state(result["state"], nq)
-    q_d = built.parts["desired"].get_output_port().Eval(
-        built.parts["desired"].CreateDefaultContext())[:nq]
-    error = q - q_d
+    error = q - built.q_desired
     out = {
         "final_joint_error_deg": float(np.rad2deg(np.max(np.abs(error[-1])))),
         "settling_time_s": m.settling_time(t, error, np.deg2rad(0.1)),
     }
     out.update(joint_metrics(result, nq))
     frame = _ee_frame(scenario, built)
-    if frame is not None:
-        plant = built.plant
-        ctx = plant.CreateDefaultContext()
-        plant.SetPositions(ctx, q_d)
-        p_d = frame.CalcPoseInWorld(ctx).translation()
-        plant.SetPositions(ctx, q[-1])
-        out["final_position_error_m"] = float(
-            np.linalg.norm(frame.CalcPoseInWorld(ctx).translation() - p_d))
+    if frame:
+        p_d = end_effector_position(built.plant, frame, built.q_desired)
+        p = end_effector_position(built.plant, frame, q[-1])
+        out["final_position_error_m"] = float(np.linalg.norm(p - p_d))
     return out
 
 
-def _ee_frame(scenario, built):
-    name = scenario.robot.end_effector or built.robot.end_effector
-    return built.robot.frame(name) if name else None
-
-
-def figures(scenario, built, result) -> dict:
+def figures(scenario, built: JointPdBuilt, result) -> dict:
     nq = built.plant.num_positions()
     t, q, _ = m.split_state(result["state"], nq)
-    q_d = built.parts["desired"].get_output_port().Eval(
-        built.parts["desired"].CreateDefaultContext())[:nq]
     return {
         "joints": plots.joint_traces(t, q, "joint angle $q_i$ (deg)",
                                      f"{scenario.name}: joint angles", scale=180 / np.pi,
-                                     target=q_d),
+                                     target=built.q_desired),
         "torques": plots.joint_traces(result["torque"].t, result["torque"].data,
                                       r"joint torque $\tau_i$ (N$\cdot$m)",
                                       f"{scenario.name}: joint torques",

@@ -8,11 +8,11 @@ without either the desired rotation is the identity).
 Metrics
     ``final_position_error_m`` (end-effector to target, from the plant's own forward
     kinematics at the final state), ``final_orientation_error_rad`` (tasks with angular
-    rows), ``final_boundary_error_m`` when the target is unreachable for the two known
-    boundaries (PUMA 560 wrist centre inside the singular cylinder ``x² + y² < 0.1501²``:
-    the nearest reachable point is the target moved radially onto the cylinder at the
-    same height; planar two-link tip beyond the reach of 1.0 m: the target moved radially
-    onto the reach circle), ``boundary_touches`` (separate episodes with
+    rows), ``final_boundary_error_m`` when the target is unreachable by a boundary the robot
+    catalogue knows for the end-effector frame (:class:`diagrams.robots.ReachBoundary`:
+    the PUMA 560 wrist centre inside the singular cylinder ``x² + y² < 0.1501²``, the
+    planar two-link tip beyond its reach of 1.0 m; the nearest reachable point is the
+    target moved radially onto the cylinder at the same height), ``boundary_touches`` (separate episodes with
     ``σ_min < damping.threshold``; episodes less than :data:`TOUCH_MERGE_S` apart count
     once), ``min_sigma_min``, ``final_sigma_min``, the generic joint metrics
     (``max_joint_speed``, ``residual_joint_speed`` over the last 0.5 s, ``max_torque``)
@@ -21,57 +21,170 @@ Metrics
     and 6 spin in opposite directions.
 """
 
-from __future__ import annotations
+
+import dataclasses as dc
+from typing import Optional, Sequence
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from diagrams import metrics as m
 from diagrams import plots
-from diagrams.builders import begin_loop, build_resolved_acceleration_loop
-from diagrams.experiments.common import end_effector, initial_state, joint_metrics
-from diagrams.robots import RobotModelError
-from diagrams.scenario import ScenarioError
-from systems.damping import ConstantDamping, GaussianShoulderDamping
-from systems.kinematics import task_rows
+from diagrams.builders import Built, LoopStart, add_constant, begin_loop, close_loop
+from diagrams.errors import ScenarioError, fields_of
+from diagrams.experiments.common import (
+    SourceDocument,
+    check_choice,
+    check_model,
+    check_period,
+    claim_row,
+    end_effector_name,
+    fail,
+    initial_state,
+    joint_metrics,
+)
+from diagrams.robots import ModelPerturbation, RobotSource
+from systems.damping import DAMPING_SCHEDULES, ConstantDamping, GaussianShoulderDamping
+from systems.kinematics import ORIENTATION_ERRORS, TASK_ROWS, task_rows
+from systems.resolved_acceleration import METHODS
+from systems.resolved_acceleration_control import ResolvedAccelerationController, pose_vector
 
-#: Radius of the PUMA 560 wrist-centre singular cylinder, d2 + d3 = 0.2435 − 0.0934 (m).
-PUMA_SINGULAR_RADIUS = 0.1501
-#: Reach of the planar two-link arm of Wu & Lin Fig. 1 (two 0.5 m links), m.
-TWO_LINK_REACH = 1.0
+SOURCE = SourceDocument(
+    "resolved_acceleration", "Wu & Lin 1996, damped-rate resolved-acceleration control",
+    "C.-H. Wu and C.-H. Lin, \u201cDamped-rate resolved-acceleration control for "
+    "manipulators\u201d, Proc. 13th IFAC World Congress, San Francisco, 1996.")
+
 #: Boundary-touch episodes closer than this (s) are merged (σ_min chattering on the level).
 TOUCH_MERGE_S = 0.05
 #: Window (s) of the q4/q6 counter-rotation mean.
 COUNTER_ROTATION_WINDOW_S = 1.0
 
 
-def damping_schedule(c):
-    """The damping schedule of a :class:`~diagrams.controller_configs.ResolvedAcceleration`.
+@dc.dataclass
+class ResolvedAcceleration:
+    """Resolved-acceleration control, Wu & Lin 1996 (``!ResolvedAcceleration``).
 
-    ``constant`` counts boundary touches against ``sigma_0`` (a constant has no plateau
-    edge of its own).
+    ``method``: ``rac`` (exact/pseudo inverse, eq. 6), ``darac`` (damped least squares on
+    accelerations, eq. 12) or ``drrac`` (damped rate, eq. 23). ``task``: rows of the task
+    (``position``, ``orientation``, ``full``, ``xy`` or ``planar``). ``K_P``, ``K_D``:
+    scalar task gains (times I; paper: 64 and 16). ``period``: sample period (paper: 3 ms;
+    0 = continuous, RAC only). ``damping``: ``wu_lin_eq26`` (eq. 26, parameters
+    ``rho_max``, ``sigma_0``) or ``constant`` (``rho``).
     """
-    if c.damping == "constant":
-        return ConstantDamping(c.rho, threshold=c.sigma_0)
-    return GaussianShoulderDamping(rho_max=c.rho_max, sigma_0=c.sigma_0)
+
+    method: str = "drrac"
+    task: str = "position"
+    orientation_error: str = "quaternion"
+    K_P: float = 64.0
+    K_D: float = 16.0
+    period: float = 0.003
+    damping: str = "wu_lin_eq26"
+    rho_max: float = 0.02
+    sigma_0: float = 0.02
+    rho: float = 0.02
+    model: ModelPerturbation = dc.field(default_factory=ModelPerturbation)
+
+    def validate(self) -> None:
+        check_choice("method", self.method, METHODS)
+        check_choice("task", self.task, TASK_ROWS)
+        check_choice("orientation_error", self.orientation_error, ORIENTATION_ERRORS)
+        for field in ("K_P", "K_D"):
+            if not getattr(self, field) > 0:
+                fail(field, "a gain > 0", getattr(self, field))
+        check_period("period", self.period, allow_zero=self.method != "drrac")
+        check_choice("damping", self.damping, DAMPING_SCHEDULES)
+        for field in ("rho_max", "sigma_0"):
+            if not getattr(self, field) > 0:
+                fail(field, "a value > 0", getattr(self, field))
+        if not self.rho >= 0:
+            fail("rho", "a value >= 0", self.rho)
+        check_model(self.model)
+
+    def damping_schedule(self):
+        """The damping schedule object (:mod:`systems.damping`).
+
+        ``constant`` counts boundary touches against ``sigma_0`` (a constant has no
+        plateau edge of its own).
+        """
+        if self.damping == "constant":
+            return ConstantDamping(self.rho, threshold=self.sigma_0)
+        return GaussianShoulderDamping(rho_max=self.rho_max, sigma_0=self.sigma_0)
+
+
+CONFIG = ResolvedAcceleration
+
+#: Block parameter → config field, where the names differ.
+_FIELDS = {"orientation": "orientation_error", "rows": "task"}
+
+
+@dc.dataclass(kw_only=True)
+class ResolvedAccelerationBuilt(Built):
+    """The resolved-acceleration loop: the controlled frame, the target pose and the
+    damping schedule (its ``threshold`` defines a boundary touch)."""
+
+    end_effector: str
+    X_WD: RigidTransform
+    damping: object
+    task: object
+
+
+def build_resolved_acceleration_loop(
+    robot: RobotSource,
+    end_effector: str,
+    X_WD,
+    q0: Sequence[float],
+    v0: Optional[Sequence[float]] = None,
+    *,
+    method: str = "drrac",
+    task="position",
+    K_P=64.0,
+    K_D=16.0,
+    period: float = 0.003,
+    damping=None,
+    orientation: str = "quaternion",
+    perturbation: Optional[ModelPerturbation] = None,
+    gravity=(0.0, 0.0, -9.81),
+    log_period: float = 0.0,
+    meshcat=None,
+    start: Optional[LoopStart] = None,
+) -> ResolvedAccelerationBuilt:
+    """Plant + resolved-acceleration control (RAC/DARAC/DRRAC) to a constant pose ``X_WD``.
+
+    The controller is :class:`systems.resolved_acceleration_control.ResolvedAccelerationController`
+    on its own model plant; the desired pose is a constant ``desired_pose`` source (the
+    12-vector of :func:`systems.resolved_acceleration_control.pose_vector`).
+    Loggers: ``state`` (plant ``[q; v]``), ``torque``, ``qdd_star``, ``sigma_min``, ``rho``
+    and ``p_WE`` (controller outputs; sampled and held when ``period > 0``).
+    """
+    start = start or begin_loop(robot, perturbation, gravity, end_effector)
+    model = start.model
+    damping = GaussianShoulderDamping() if damping is None else damping
+    controller = start.builder.AddSystem(
+        ResolvedAccelerationController(
+            model.plant, model.context, end_effector, method=method, task=task, K_P=K_P,
+            K_D=K_D, period=period, damping=damping, orientation=orientation,
+        )
+    )
+    desired = add_constant(start.builder, pose_vector(X_WD), "desired_pose")
+    return close_loop(start, controller, desired, "desired_pose", q0, v0,
+                      loggers=("qdd_star", "sigma_min", "rho", "p_WE"), log_period=log_period,
+                      meshcat=meshcat, name="resolved_acceleration_loop",
+                      built_type=ResolvedAccelerationBuilt, end_effector=end_effector,
+                      X_WD=X_WD, damping=damping, task=task)
 
 
 def target_pose(scenario) -> RigidTransform:
     cmd = scenario.command
     if not cmd.position:
-        raise ScenarioError("command.position: this controller needs a task-space target (m)")
+        raise ScenarioError("command.position", "this controller needs a task-space target (m)")
     if cmd.q or cmd.configuration:
-        raise ScenarioError("command: a resolved-acceleration scenario takes 'position' "
-                            "(and 'rpy'), not a joint target")
+        raise ScenarioError("command", "a resolved-acceleration scenario takes 'position' "
+                                       "(and 'rpy'), not a joint target")
     R = RotationMatrix(RollPitchYaw(np.deg2rad(cmd.rpy))) if cmd.rpy else RotationMatrix()
     return RigidTransform(R, np.asarray(cmd.position, float))
 
 
-def _ee_name(scenario, robot) -> str:
-    return end_effector(scenario, robot).name()
-
-
-def build(scenario, meshcat=None):
+def build(scenario, meshcat=None) -> ResolvedAccelerationBuilt:
     c = scenario.controller
     source = scenario.robot.source()
     start = begin_loop(source, c.model, scenario.robot.gravity,
@@ -79,60 +192,45 @@ def build(scenario, meshcat=None):
     plant, robot = start.plant, start.robot
     x0 = initial_state(scenario, plant, robot)
     nq = plant.num_positions()
-    ee = _ee_name(scenario, robot)
+    ee = end_effector_name(scenario, robot)
     X_WD = target_pose(scenario)
-    try:
+    with fields_of("controller", _FIELDS):
         return build_resolved_acceleration_loop(
             source, ee, X_WD, x0[:nq], x0[nq:],
             method=c.method, task=c.task, K_P=c.K_P, K_D=c.K_D, period=c.period,
-            damping=damping_schedule(c), orientation=c.orientation_error,
+            damping=c.damping_schedule(), orientation=c.orientation_error,
             perturbation=c.model, gravity=scenario.robot.gravity,
             log_period=scenario.simulation.log_period, meshcat=meshcat, start=start,
         )
-    except RobotModelError:
-        raise
-    except ValueError as exc:
-        message = str(exc)
-        field = message.split(":", 1)[0]
-        if field in ("K_P", "K_D", "period", "method", "damping", "orientation"):
-            field = {"orientation": "orientation_error"}.get(field, field)
-            raise ScenarioError(f"controller.{field}:{message.split(':', 1)[1]}") from None
-        if field == "end_effector":
-            raise ScenarioError(f"robot.{message}") from None
-        raise ScenarioError(message) from None
 
 
-def nearest_reachable(scenario, built):
-    """The reachable point nearest the target for the known boundaries, else ``None``."""
-    p_d = np.asarray(scenario.command.position, float)
-    name = scenario.robot.name
-    ee = scenario.robot.end_effector or built.robot.end_effector
-    rows = task_rows(scenario.controller.task)
-    if name == "puma560" and ee == "wrist_center" and not any(r < 3 for r in rows):
-        r = np.hypot(p_d[0], p_d[1])
-        if 0 < r < PUMA_SINGULAR_RADIUS:
-            return np.array([p_d[0] * PUMA_SINGULAR_RADIUS / r,
-                             p_d[1] * PUMA_SINGULAR_RADIUS / r, p_d[2]])
-    if name == "planar_2link" and ee == "tip":
-        r = np.hypot(p_d[0], p_d[1])
-        if r > TWO_LINK_REACH:
-            return np.array([p_d[0] * TWO_LINK_REACH / r, p_d[1] * TWO_LINK_REACH / r, p_d[2]])
-    return None
+def nearest_reachable(built: ResolvedAccelerationBuilt):
+    """The reachable point nearest the target by the robot catalogue's boundary of the
+    end-effector frame (:class:`diagrams.robots.ReachBoundary`), else ``None``."""
+    boundary = _boundary(built)
+    return None if boundary is None else boundary.nearest_reachable(built.X_WD.translation())
+
+
+def _boundary(built: ResolvedAccelerationBuilt):
+    info = built.robot.info
+    if info is None:
+        return None
+    position_task = not any(r < 3 for r in task_rows(built.task))
+    return info.boundary_for(built.end_effector, position_task)
 
 
 def _final_pose(built, q):
     plant = built.plant
     ctx = plant.CreateDefaultContext()
     plant.SetPositions(ctx, q)
-    frame = plant.GetFrameByName(built.controller._args["end_effector"])
-    return frame.CalcPoseInWorld(ctx)
+    return plant.GetFrameByName(built.end_effector).CalcPoseInWorld(ctx)
 
 
 def metrics(scenario, built, result) -> dict:
     nq = built.plant.num_positions()
     t, q, v = m.split_state(result["state"], nq)
-    X_WD = built.parts["X_WD"]
-    rows = task_rows(scenario.controller.task)
+    X_WD = built.X_WD
+    rows = task_rows(built.task)
     X = _final_pose(built, q[-1])
     p_d = X_WD.translation()
     sel = [r - 3 for r in rows if r >= 3]
@@ -140,12 +238,12 @@ def metrics(scenario, built, result) -> dict:
     if any(r < 3 for r in rows):
         R_e = X_WD.rotation().multiply(X.rotation().inverse())
         out["final_orientation_error_rad"] = float(R_e.ToAngleAxis().angle())
-    nearest = nearest_reachable(scenario, built)
+    nearest = nearest_reachable(built)
     if nearest is not None:
         out["final_boundary_error_m"] = float(np.linalg.norm(X.translation() - nearest))
         out["nearest_reachable_point_m"] = [float(x) for x in nearest]
     sigma = result["sigma_min"]
-    threshold = built.controller.damping.threshold
+    threshold = built.damping.threshold
     out["boundary_touches"] = m.count_episodes(sigma.t, sigma.data[:, 0], threshold,
                                                TOUCH_MERGE_S)
     out["min_sigma_min"] = float(np.min(sigma.data[:, 0]))
@@ -160,25 +258,26 @@ def metrics(scenario, built, result) -> dict:
 # ---------------------------------------------------------------------------- figures
 
 
-def _boundary_circle(scenario):
-    if scenario.robot.name == "puma560":
-        return PUMA_SINGULAR_RADIUS, "singular circle $r = d_2 + d_3$"
-    if scenario.robot.name == "planar_2link":
-        return TWO_LINK_REACH, "workspace boundary $r = l_1 + l_2$"
-    return None, ""
+def _boundary_for_figure(built):
+    """The catalogue boundary of the end-effector frame, whatever the task."""
+    info = built.robot.info
+    if info is None:
+        return None
+    return next((b for b in info.boundaries if b.frame == built.end_effector), None)
 
 
 def _path_axes(ax, scenario, built, result, label=None):
     p = result["p_WE"].data
-    radius, circle_label = _boundary_circle(scenario)
-    if radius is not None:
+    boundary = _boundary_for_figure(built)
+    if boundary is not None:
         th = np.linspace(0, 2 * np.pi, 361)
-        ax.plot(radius * np.cos(th), radius * np.sin(th), "k--", lw=0.9, label=circle_label)
+        ax.plot(boundary.radius * np.cos(th), boundary.radius * np.sin(th), "k--", lw=0.9,
+                label=boundary.label)
     ax.plot(p[:, 0], p[:, 1], label=label or "end-effector path")
     ax.plot(p[0, 0], p[0, 1], "o", color="C2", label="start")
-    p_d = built.parts["X_WD"].translation()
+    p_d = built.X_WD.translation()
     ax.plot(p_d[0], p_d[1], "x", color="C3", ms=8, label="target")
-    nearest = nearest_reachable(scenario, built)
+    nearest = nearest_reachable(built)
     if nearest is not None:
         ax.plot(nearest[0], nearest[1], "+", color="C4", ms=9, label="nearest reachable")
     ax.set_aspect("equal", adjustable="datalim")
@@ -206,7 +305,7 @@ def figures(scenario, built, result) -> dict:
     fig, axes = plots.figure(height=3.0)
     ax = axes[0, 0]
     ax.plot(sigma.t, sigma.data[:, 0], label=r"$\sigma_{min}(J)$")
-    ax.axhline(built.controller.damping.threshold, color="k", ls="--", lw=0.8,
+    ax.axhline(built.damping.threshold, color="k", ls="--", lw=0.8,
                label="damping threshold")
     ax.plot(result["rho"].t, result["rho"].data[:, 0], label=r"$\rho$ ($\rho_r$ for DRRAC)")
     ax.set_xlabel("time $t$ (s)")
@@ -230,25 +329,17 @@ def comparison_figure(runs):
 
 # ----------------------------------------------------------------------------- claims
 
-_EXAMPLES = "wu_lin_ex{}_{}"
 
-
-def _metrics(outcomes, name):
-    o = outcomes.get(name)
-    if o is None or o.status != "ok" or not o.metrics:
-        return None
-    return o.metrics
-
-
-def claims(outcomes_by_name) -> list:
-    """Claim rows of Wu & Lin 1996 from the outcomes present (others are skipped)."""
+def claims(runs) -> list:
+    """Claim rows of Wu & Lin 1996 from the runs present (by ``experiment``/``variant``:
+    ``wu_lin_ex1``…``wu_lin_ex3``, variants ``darac``/``drrac``; absent runs are skipped)."""
     rows = []
 
     def row(reference, claim, measured, holds):
-        rows.append({"section": "resolved_acceleration", "source": f"Wu & Lin 1996, {reference}",
-            "claim": claim, "measured": measured, "holds": bool(holds)})
-    dr1 = _metrics(outcomes_by_name, _EXAMPLES.format(1, "drrac"))
-    da1 = _metrics(outcomes_by_name, _EXAMPLES.format(1, "darac"))
+        rows.append(claim_row(SOURCE.key, f"Wu & Lin 1996, {reference}", claim, measured,
+                              holds))
+
+    dr1, da1 = runs.metrics("wu_lin_ex1", "drrac"), runs.metrics("wu_lin_ex1", "darac")
     if dr1:
         ok = dr1["final_position_error_m"] < 1e-3 and dr1["boundary_touches"] <= 1
         row("ex. 1, Fig. 3(b)",
@@ -265,8 +356,7 @@ def claims(outcomes_by_name) -> list:
             f"{da1['boundary_touches']} touch(es), final error "
             f"{da1['final_position_error_m'] * 1e3:.3g} mm",
             ok)
-    dr2 = _metrics(outcomes_by_name, _EXAMPLES.format(2, "drrac"))
-    da2 = _metrics(outcomes_by_name, _EXAMPLES.format(2, "darac"))
+    dr2, da2 = runs.metrics("wu_lin_ex2", "drrac"), runs.metrics("wu_lin_ex2", "darac")
     if dr2:
         ok = (dr2.get("final_boundary_error_m", np.inf) < 2e-3
               and dr2["residual_joint_speed"] < 1e-3)
@@ -285,10 +375,9 @@ def claims(outcomes_by_name) -> list:
             "DARAC fluctuates around the workspace boundary",
             f"{da2['boundary_touches']} touch(es), residual speed "
             f"{da2['residual_joint_speed']:.3g} rad/s"
-                                 + (f" (DRRAC {ref:.3g})" if ref is not None else ""),
+            + (f" (DRRAC {ref:.3g})" if ref is not None else ""),
             ok)
-    dr3 = _metrics(outcomes_by_name, _EXAMPLES.format(3, "drrac"))
-    da3 = _metrics(outcomes_by_name, _EXAMPLES.format(3, "darac"))
+    dr3, da3 = runs.metrics("wu_lin_ex3", "drrac"), runs.metrics("wu_lin_ex3", "darac")
     if da3 and dr3:
         a, b = abs(da3["q4_q6_counter_rotation"]), abs(dr3["q4_q6_counter_rotation"])
         row("ex. 3, Fig. 5",

@@ -4,7 +4,8 @@
 # of 1.0 m.  The nearest reachable point is the boundary point B = (0, 1.0).
 name: planar_2link_boundary_darac
 description: "planar two-link arm, DARAC: tip along the y axis to a target outside the reach"
-source: resolved_acceleration
+experiment: planar_2link_boundary
+variant: darac
 robot:
   name: planar_2link
   end_effector: tip

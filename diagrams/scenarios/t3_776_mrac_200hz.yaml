@@ -9,7 +9,8 @@
 # -40) deg [RM]; reference joints (-5, 70, -25, 100, 50, -90) deg [G: joint 2 lost].
 name: t3_776_mrac_200hz
 description: "T3-776, MRAC with integral feedback, payload discrepancy, model terms at 200 Hz"
-source: adaptive_control
+experiment: t3_776_mrac
+variant: 200hz
 robot: {name: t3_776}
 controller: !ModelReferenceAdaptive
   K1: [-79, -79, -79, -139, -139, -139]

@@ -9,7 +9,8 @@
 # -40) deg [RM]; reference joints (-5, 70, -25, 100, 50, -90) deg [G: joint 2 lost].
 name: t3_776_mrac_delay
 description: "T3-776, MRAC with integral feedback, 50 Hz model terms, 1 ms measurement delay"
-source: adaptive_control
+experiment: t3_776_mrac
+variant: delay
 robot: {name: t3_776}
 controller: !ModelReferenceAdaptive
   K1: [-79, -79, -79, -139, -139, -139]

@@ -7,11 +7,12 @@
 # listed R = (2, 3, 1) makes the adaptive voltage dominate (tens of kV), so it is scaled.
 # Parameter mismatch: the ideal robot (reference model, and the controller's model of the
 # arm) carries a 20 kg payload at the wrist and has the table-6.9 motors; the plant has none
-# and the table-6.8 motors. Plant: third-order motors (inductance a guess, robots.md).
+# and the table-6.8 motors. Plant: third-order motors (inductances a guess [G]).
 # The reference robot rests at the commanded joints; the plant starts 5-35 deg away.
 name: three_link_mrac
 description: "3-link arm, MRAC (structure 4) without integral feedback: steady-state offset"
-source: adaptive_control
+experiment: three_link_mrac
+variant: plain
 robot: {name: three_link}
 controller: !ModelReferenceAdaptive
   K1: [-13.5, -13.5, -20]

@@ -5,7 +5,8 @@
 # the paper's rounded values give (-0.09997, 0.19999, 0.8).
 name: wu_lin_ex1_darac
 description: "PUMA 560, DARAC, example 1: infeasible region between start and target"
-source: resolved_acceleration
+experiment: wu_lin_ex1
+variant: darac
 robot:
   name: puma560
   end_effector: wrist_center

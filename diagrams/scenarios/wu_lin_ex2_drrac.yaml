@@ -5,7 +5,8 @@
 # paper's (-21.27, -82.41, 54.18) deg for the wrist centre at (-0.1, 0.2, 0.8)).
 name: wu_lin_ex2_drrac
 description: "PUMA 560, DRRAC, example 2: target outside the workspace"
-source: resolved_acceleration
+experiment: wu_lin_ex2
+variant: drrac
 robot:
   name: puma560
   end_effector: wrist_center

@@ -5,7 +5,8 @@
 # The desired rotation R = I: command.rpy = (0, 0, 0).
 name: wu_lin_ex3_darac
 description: "PUMA 560, DARAC, example 3: wrist singularity at the target (q5 = 0)"
-source: resolved_acceleration
+experiment: wu_lin_ex3
+variant: darac
 robot:
   name: puma560
   end_effector: wrist_center

@@ -10,7 +10,7 @@
 # error stalls around 0.05-0.1 rad).
 name: xarm7_drrac_pose
 description: "xArm7, DRRAC, full 6-D pose step to a reachable pose"
-source: resolved_acceleration
+experiment: xarm7_drrac_pose
 robot:
   name: xarm7
   end_effector: link_eef

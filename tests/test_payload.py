@@ -1,0 +1,100 @@
+"""systems.payload.PayloadStep: zero before the step, the weight m·g at the body point after,
+from force lists built once; bad arguments raise ParameterError naming the parameter."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.multibody.tree import BodyIndex
+
+import systems.payload as payload_module
+from systems.payload import PayloadStep
+from systems.validation import ParameterError
+
+BODY = BodyIndex(4)
+POINT = [0.0, 0.02, 0.15]
+GRAVITY = (0.0, 0.0, -9.81)
+
+
+class _Recorder:
+    """Stands in for the output AbstractValue: keeps what ``set_value`` received."""
+
+    def __init__(self):
+        self.values = []
+
+    def set_value(self, value):
+        self.values.append(value)
+
+
+def _force(step, t):
+    context = step.CreateDefaultContext()
+    context.SetTime(t)
+    forces = step.get_output_port().Eval(context)
+    assert len(forces) == 1
+    return forces[0]
+
+
+def test_force_is_zero_before_the_step_and_the_weight_after():
+    step = PayloadStep(BODY, POINT, 2.5, 0.7, GRAVITY)
+    for t in (0.0, 0.3, 0.6999):
+        f = _force(step, t)
+        assert f.body_index == BODY
+        np.testing.assert_array_equal(f.p_BoBq_B, POINT)
+        np.testing.assert_array_equal(f.F_Bq_W.rotational(), np.zeros(3))
+        np.testing.assert_array_equal(f.F_Bq_W.translational(), np.zeros(3))
+    for t in (0.7, 1.0, 5.0):
+        f = _force(step, t)
+        assert f.body_index == BODY
+        np.testing.assert_array_equal(f.p_BoBq_B, POINT)
+        np.testing.assert_array_equal(f.F_Bq_W.rotational(), np.zeros(3))
+        np.testing.assert_allclose(f.F_Bq_W.translational(), [0.0, 0.0, -2.5 * 9.81],
+                                   rtol=1e-15)
+
+
+def test_step_at_time_zero_is_on_from_the_start():
+    f = _force(PayloadStep(BODY, POINT, 1.0, 0.0, (0.0, -9.8, 0.0)), 0.0)
+    np.testing.assert_allclose(f.F_Bq_W.translational(), [0.0, -9.8, 0.0])
+
+
+def test_the_same_force_lists_are_output_every_time(monkeypatch):
+    step = PayloadStep(BODY, POINT, 2.5, 0.7, GRAVITY)
+
+    def no_allocation(*args, **kwargs):
+        raise AssertionError("PayloadStep allocated a force while evaluating its output")
+
+    monkeypatch.setattr(payload_module, "ExternallyAppliedSpatialForce", no_allocation)
+    monkeypatch.setattr(payload_module, "SpatialForce", no_allocation)
+    context = step.CreateDefaultContext()
+    recorder = _Recorder()
+    for t in (0.0, 0.1, 0.8, 0.9, 0.2):
+        context.SetTime(t)
+        step._calc(context, recorder)
+        step.get_output_port().Eval(context)  # the port itself allocates nothing either
+    off, _, on, on_again, off_again = recorder.values
+    assert off is recorder.values[1] is off_again
+    assert on is on_again
+    assert on is not off
+    np.testing.assert_allclose(on[0].F_Bq_W.translational(), [0.0, 0.0, -2.5 * 9.81])
+
+
+@pytest.mark.parametrize("mass", [0.0, -1.0, float("nan"), "heavy"])
+def test_bad_mass_names_mass_kg(mass):
+    with pytest.raises(ParameterError, match=r"^mass_kg: expected") as info:
+        PayloadStep(BODY, POINT, mass, 0.7)
+    assert info.value.parameter == "mass_kg"
+
+
+@pytest.mark.parametrize("t_step", [-0.1, float("inf"), None])
+def test_bad_step_time_names_t_step(t_step):
+    with pytest.raises(ParameterError, match=r"^t_step: expected") as info:
+        PayloadStep(BODY, POINT, 1.0, t_step)
+    assert info.value.parameter == "t_step"
+
+
+def test_bad_point_and_gravity_name_their_parameter():
+    with pytest.raises(ParameterError, match=r"^p_BoBq_B: expected 3 values, got 2") as info:
+        PayloadStep(BODY, [0.0, 1.0], 1.0, 0.5)
+    assert info.value.parameter == "p_BoBq_B"
+    with pytest.raises(ParameterError, match=r"^gravity: expected finite values") as info:
+        PayloadStep(BODY, POINT, 1.0, 0.5, gravity=(0.0, 0.0, float("nan")))
+    assert info.value.parameter == "gravity"
