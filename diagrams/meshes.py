@@ -13,8 +13,8 @@ collision. Drake 1.51 accepts neither everywhere:
 :func:`converted_obj` converts one that cannot (with ``trimesh``; ``.dae`` files also need
 ``pycollada``) and returns the OBJ's path. Conversion happens once per mesh *content*:
 the OBJ is named by the SHA-256 of the source file's bytes and kept in
-:func:`cache_dir` (``$XDG_CACHE_HOME/manipulator-diagrams/meshes``, by default
-``~/.cache/manipulator-diagrams/meshes``), outside the package and never beside the
+:func:`cache_dir` (``$XDG_CACHE_HOME/manipulator-diagrams/meshes``, by default under ``.cache`` in the
+user's home folder), outside the package and never beside the
 user's files, and it is written atomically (:func:`diagrams.files.write_text`: a temporary
 file in the cache folder, then ``os.replace``), so concurrent runs never see half a file.
 
@@ -64,7 +64,7 @@ def cache_dir() -> Path:
     """The folder holding converted meshes (created on first conversion, not here).
 
     ``$XDG_CACHE_HOME/manipulator-diagrams/meshes``; ``$XDG_CACHE_HOME`` defaults to
-    ``~/.cache`` when unset, empty or relative (as the XDG Base Directory specification
+    ``.cache`` in the home folder when unset, empty or relative (as the XDG Base Directory specification
     prescribes).
     """
     base = os.environ.get("XDG_CACHE_HOME", "")

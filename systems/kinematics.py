@@ -56,12 +56,13 @@ from types import MappingProxyType
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.math import RotationMatrix_, atan2, sqrt
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.multibody.tree import JacobianWrtVariable, ModelInstanceIndex
 
 from systems.validation import ParameterError, one_of
 
 __all__ = [
     "TASK_ROWS",
+    "check_frame",
     "ORIENTATION_ERRORS",
     "task_rows",
     "pose",
@@ -492,3 +493,16 @@ def task_error(X_WD, X_WE, rows="full", orientation: str = "quaternion", *,
         e_o = np.zeros(3, dtype=e_p.dtype)
     e = np.concatenate([np.asarray(e_o), e_p])  # float + object -> object
     return e[idx]
+
+
+def check_frame(plant, name, parameter: str = "frame") -> None:
+    """Raise :class:`ParameterError` naming ``parameter`` unless ``plant`` has a frame
+    ``name``; the message lists the frames (without Drake's generated joint frames)."""
+    if isinstance(name, str) and plant.HasFrameNamed(name):
+        return
+    frames = sorted({plant.get_frame(i).name()
+                     for k in range(plant.num_model_instances())
+                     for i in plant.GetFrameIndices(ModelInstanceIndex(k))} - {""})
+    frames = [f for f in frames if not f.endswith(("_parent", "_child"))]
+    raise ParameterError(parameter, f"unknown frame {name!r} in the controller model; "
+                                    f"frames: {frames}")

@@ -11,6 +11,7 @@ first derivatives wherever ``A`` is non-singular; the approach of Drake's C++
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import lapack as _lapack
 from pydrake.autodiffutils import (
     AutoDiffXd,
     ExtractGradient,
@@ -20,7 +21,34 @@ from pydrake.autodiffutils import (
 
 from systems.validation import ParameterError
 
-__all__ = ["solve_generic", "scalar_value", "values"]
+__all__ = ["solve_generic", "scalar_value", "values", "thin_svd", "solve_float"]
+
+
+def thin_svd(J: np.ndarray):
+    """Thin SVD ``J = U diag(s) Vt`` (s descending) of a float matrix, via LAPACK gesdd.
+
+    Calling the LAPACK wrapper skips some of ``numpy.linalg.svd``'s per-call overhead
+    (this runs every controller sample); if gesdd reports a failure it falls back to
+    NumPy, which retries and raises :class:`numpy.linalg.LinAlgError` if it must.
+    """
+    U, s, Vt, info = _lapack.dgesdd(J, compute_uv=1, full_matrices=0)
+    if info != 0:
+        return np.linalg.svd(J, full_matrices=False)
+    return U, s, Vt
+
+
+def solve_float(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``A x = b`` for float arrays by LAPACK ``gesv`` (LU), the routine
+    :func:`numpy.linalg.solve` calls, without its per-call overhead (~1 µs instead of
+    ~9 µs for 6×6). Same failure mode: :class:`numpy.linalg.LinAlgError` for an exactly
+    singular ``A``. ``b`` may be a vector or a matrix.
+    """
+    _, _, x, info = _lapack.dgesv(A, b)
+    if info > 0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    if info < 0:  # a bad argument (cannot happen for float arrays): let NumPy say why
+        return np.linalg.solve(A, b)
+    return x
 
 
 def scalar_value(x) -> float:

@@ -72,9 +72,11 @@ from __future__ import annotations
 from typing import Callable, NamedTuple
 
 import numpy as np
-from scipy.linalg import lapack as _lapack
 
+from systems.inverses import dls_gains, svd_apply
+from systems.linalg import thin_svd
 from systems.validation import (
+    as_finite_matrix,
     ParameterError,
     as_finite_vector,
     one_of,
@@ -115,18 +117,6 @@ class ResolvedAcceleration(NamedTuple):
 # --------------------------------------------------------------------------- checks
 
 
-def _check_jacobian(J) -> np.ndarray:
-    try:
-        a = np.asarray(J, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError("J", f"expected a matrix of numbers, got {J!r}") from exc
-    if a.ndim != 2 or a.shape[0] == 0 or a.shape[1] == 0:
-        raise ParameterError("J", f"expected a non-empty 2-D matrix, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ParameterError("J", "expected finite entries")
-    return a
-
-
 def _check_rcond(rcond, J: np.ndarray) -> float:
     if rcond is None:
         return max(J.shape) * _EPS
@@ -136,19 +126,6 @@ def _check_rcond(rcond, J: np.ndarray) -> float:
 # ------------------------------------------------------------- SVD-based internals
 
 
-def _svd(J: np.ndarray):
-    """Thin SVD ``J = U diag(s) Vt`` (s descending), via LAPACK gesdd directly.
-
-    Calling the LAPACK wrapper skips some of ``numpy.linalg.svd``'s per-call overhead
-    (this runs every controller sample); if gesdd reports a failure we fall back to
-    NumPy, which retries and raises :class:`numpy.linalg.LinAlgError` if it must.
-    """
-    U, s, Vt, info = _lapack.dgesdd(J, compute_uv=1, full_matrices=0)
-    if info != 0:
-        return np.linalg.svd(J, full_matrices=False)
-    return U, s, Vt
-
-
 def _gains_and_keep(s: np.ndarray, rho: float, rcond: float):
     """Per-singular-value gains of the damped inverse and the 'kept' velocity fraction.
 
@@ -156,21 +133,15 @@ def _gains_and_keep(s: np.ndarray, rho: float, rcond: float):
     DRRAC correction factor ρ²/(σ²+ρ²)).  At ρ = 0 (or ρ² underflowing) singular values
     at or below ``rcond·σ_max`` are treated as zero: gain 0 and keep 0.
     """
+    gain = dls_gains(s, rho, rcond)  # the one DLS inverse, shared with systems.inverses
     rho2 = rho * rho
-    s2 = s * s
     if rho2 > 0.0:
-        denom = s2 + rho2
-        return s / denom, s2 / denom
-    mask = s > rcond * s[0]
-    gain = np.zeros_like(s)
-    keep = np.zeros_like(s)
-    gain[mask] = 1.0 / s[mask]
-    keep[mask] = 1.0
-    return gain, keep
+        return gain, (s * s) / (s * s + rho2)
+    return gain, (s > rcond * s[0]).astype(float)
 
 
 def _apply_inverse(U, gain, Vt, b):
-    return Vt.T @ (gain * (U.T @ b))
+    return svd_apply(U, gain, Vt, b)
 
 
 def _drrac_from_svd(U, s, Vt, a_star, qdot, dt, rho_r, rcond):
@@ -186,7 +157,7 @@ def _drrac_from_svd(U, s, Vt, a_star, qdot, dt, rho_r, rcond):
 
 def smallest_singular_value(J) -> float:
     """Smallest of the min(m, n) singular values of the m×n matrix ``J``."""
-    J = _check_jacobian(J)
+    J = as_finite_matrix("J", J)
     return float(np.linalg.svd(J, compute_uv=False)[-1])
 
 
@@ -243,10 +214,10 @@ def dls_inverse(J, rho: float, *, rcond: float | None = None, check: bool = True
     m×n shape.
     """
     if check:
-        J = _check_jacobian(J)
+        J = as_finite_matrix("J", J)
         rho = positive("rho", rho, allow_zero=True)
     rc = _check_rcond(rcond, J) if check or rcond is None else rcond
-    U, s, Vt = _svd(J)
+    U, s, Vt = thin_svd(J)
     gain, _ = _gains_and_keep(s, rho, rc)
     return (Vt.T * gain) @ U.T
 
@@ -260,10 +231,10 @@ def rac_acceleration(J, a_star, *, rcond: float | None = None, check: bool = Tru
     very large accelerations (use DARAC/DRRAC there).
     """
     if check:
-        J = _check_jacobian(J)
+        J = as_finite_matrix("J", J)
         a_star = as_finite_vector("a_star", a_star, J.shape[0])
     rc = _check_rcond(rcond, J) if check or rcond is None else rcond
-    U, s, Vt = _svd(J)
+    U, s, Vt = thin_svd(J)
     gain, _ = _gains_and_keep(s, 0.0, rc)
     return _apply_inverse(U, gain, Vt, a_star)
 
@@ -271,10 +242,10 @@ def rac_acceleration(J, a_star, *, rcond: float | None = None, check: bool = Tru
 def darac_acceleration(J, a_star, rho: float, *, check: bool = True) -> np.ndarray:
     """DARAC joint acceleration ``q̈* = J_ρ# a*`` (eq. 12), n-vector; ``rho >= 0``."""
     if check:
-        J = _check_jacobian(J)
+        J = as_finite_matrix("J", J)
         a_star = as_finite_vector("a_star", a_star, J.shape[0])
         rho = positive("rho", rho, allow_zero=True)
-    U, s, Vt = _svd(J)
+    U, s, Vt = thin_svd(J)
     gain, _ = _gains_and_keep(s, rho, max(J.shape) * _EPS)
     return _apply_inverse(U, gain, Vt, a_star)
 
@@ -290,13 +261,13 @@ def drrac_acceleration(
     notes).  Computed from one thin SVD.
     """
     if check:
-        J = _check_jacobian(J)
+        J = as_finite_matrix("J", J)
         m, n = J.shape
         a_star = as_finite_vector("a_star", a_star, m)
         qdot = as_finite_vector("qdot", qdot, n)
         dt = positive("dt", dt)
         rho_r = positive("rho_r", rho_r, allow_zero=True)
-    U, s, Vt = _svd(J)
+    U, s, Vt = thin_svd(J)
     return _drrac_from_svd(U, s, Vt, a_star, qdot, dt, rho_r, max(J.shape) * _EPS)
 
 
@@ -310,7 +281,7 @@ def drrac_correction(J, qdot, dt: float, rho_r: float, *, check: bool = True) ->
     ``σᵢ <= max(m, n)·eps·σ_max``, 0 elsewhere.
     """
     if check:
-        J = _check_jacobian(J)
+        J = as_finite_matrix("J", J)
         qdot = as_finite_vector("qdot", qdot, J.shape[1])
         dt = positive("dt", dt)
         rho_r = positive("rho_r", rho_r, allow_zero=True)
@@ -351,7 +322,7 @@ def resolve_acceleration(
     """
     if check:
         one_of("method", method, METHODS)
-        J = _check_jacobian(J)
+        J = as_finite_matrix("J", J)
         m, n = J.shape
         a_star = as_finite_vector("a_star", a_star, m)
         if method != "rac" and damping is None:
@@ -365,7 +336,7 @@ def resolve_acceleration(
                 raise ParameterError("dt", "the sample period is required for method 'drrac'")
             qdot = as_finite_vector("qdot", qdot, n)
             dt = positive("dt", dt)
-    U, s, Vt = _svd(J)
+    U, s, Vt = thin_svd(J)
     sigma_min = float(s[-1])
     rcond = max(J.shape) * _EPS
     if method == "rac":

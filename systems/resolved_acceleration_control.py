@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.multibody.tree import ModelInstanceIndex, MultibodyForces_
+from pydrake.multibody.tree import MultibodyForces_
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
@@ -60,6 +60,7 @@ from systems.damping import GaussianShoulderDamping
 from systems.dynamics import computed_torque, model_for_scalar
 from systems.kinematics import (
     ORIENTATION_ERRORS,
+    check_frame,
     jacobian,
     jdot_v,
     orientation_error,
@@ -175,16 +176,7 @@ def ResolvedAccelerationController_(T):
                     "period", f"DRRAC needs a sample period > 0 s (δt of eq. 21), got {period!r}"
                 )
             one_of("orientation", orientation, ORIENTATION_ERRORS)
-            if not isinstance(end_effector, str) or not model_plant.HasFrameNamed(end_effector):
-                frames = sorted({model_plant.get_frame(i).name()
-                                 for k in range(model_plant.num_model_instances())
-                                 for i in model_plant.GetFrameIndices(ModelInstanceIndex(k))}
-                                - {""})
-                frames = [f for f in frames if not f.endswith(("_parent", "_child"))]
-                raise ParameterError(
-                    "end_effector", f"unknown frame {end_effector!r} in the controller model; "
-                    f"frames: {frames}"
-                )
+            check_frame(model_plant, end_effector, "end_effector")
             if damping is None:
                 damping = GaussianShoulderDamping()
             if method != "rac" and not callable(damping):

@@ -111,3 +111,16 @@ def one_of(name: str, value: str, allowed) -> str:
     if not ok:
         raise ParameterError(name, f"expected one of {sorted(allowed)}, got {value!r}")
     return value
+
+
+def as_finite_matrix(name: str, value) -> np.ndarray:
+    """Return ``value`` as a non-empty 2-D float array with finite entries (a Jacobian)."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(name, f"expected a matrix of numbers, got {value!r}") from exc
+    if a.ndim != 2 or a.shape[0] == 0 or a.shape[1] == 0:
+        raise ParameterError(name, f"expected a non-empty 2-D matrix, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ParameterError(name, "expected finite entries")
+    return a

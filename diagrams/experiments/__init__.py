@@ -33,6 +33,7 @@ from diagrams.experiments import (
     adaptive_control,
     joint_pd,
     resolved_acceleration,
+    singularity_robust,
 )
 
 _REQUIRED = ("CONFIG", "SOURCE", "build", "metrics", "figures")
@@ -86,7 +87,7 @@ def register_module(name: str) -> ModuleType:
     return register(module)
 
 
-for _module in (joint_pd, resolved_acceleration, adaptive_control):
+for _module in (joint_pd, resolved_acceleration, singularity_robust, adaptive_control):
     register(_module)
 
 

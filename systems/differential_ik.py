@@ -1,0 +1,434 @@
+"""Closed-loop inverse kinematics (CLIK) and resolved-rate control as Drake blocks.
+
+Sciavicco & Siciliano (1987); Chiaverini, Sciavicco & Siciliano (1991).  From the task
+error of the end-effector frame E of a *model* plant,
+
+.. math::
+
+    e(q) = \\begin{bmatrix} e_o(R_d, R(q)) \\\\ p_d - p(q) \\end{bmatrix}_{\\text{rows}},
+    \\tag{1}
+
+(rows of ``[ω; v]`` selected by ``task``, :data:`systems.kinematics.TASK_ROWS`;
+``e_o`` the :func:`systems.kinematics.orientation_error` of kind ``orientation_error``,
+default ``"angle_axis"``), the joint rate is obtained by an inverse strategy
+(:mod:`systems.inverses`: pseudoinverse, damped least squares, modified pseudoinverse, …)
+applied to the Jacobian ``J(q)`` (:func:`systems.kinematics.jacobian`, same rows):
+
+.. math::
+
+    \\dot q = J^{\\#}(q)\\,\\bigl(v_d + K e(q)\\bigr),   \\tag{2}
+
+with ``v_d`` the task rows of ``desired_twist`` (feedforward; zero when that input is not
+connected) and ``K`` a symmetric positive-definite gain (1/s).  For a strategy with
+``uses_error_gain`` (the Jacobian transpose) the strategy receives the error ``e`` itself
+and applies its own gain,
+
+.. math::
+
+    \\dot q = J^T(q)\\,K\\,e(q),   \\tag{3}
+
+with no feedforward (eq. 6 of Chiaverini et al.: ``desired_twist`` and the block's ``K``
+are then unused; ``½ eᵀ K e`` is a Lyapunov function for a constant target).
+
+For the square nonsingular case with (2), an angle-axis orientation error and ``K = k I``,
+``d/dt ½|e|² = −k|e|² + eᵀ(V_d − v_d)`` where ``V_d`` is the true rate of the reference
+(the world-frame angle-axis error satisfies ``eᵀ ė_o = eᵀ(ω_d − ω)`` exactly), so
+``|e(t)| ≤ max(|e(0)|, sup|V_d − v_d| / k)``: zero error growth with the feedforward,
+a lag ≤ ``sup|V_d| / k`` without it.
+
+:class:`ClosedLoopInverseKinematics`
+    Integrates (2)/(3) in its own state ``q``: continuous (``period = 0``,
+    ``q̇`` the time derivative of the state) or discrete (``period = T > 0``:
+    ``q_{k+1} = q_k + T q̇_k``, the discrete CLIK; stable for (2) when
+    ``T λ_max(K) < 2``, since ``J J^# ≼ I`` for the pseudoinverse and DLS).
+:class:`ResolvedRateController`
+    The same law as a controller of a plant whose measured state ``[q; v]`` is an input;
+    its ``commanded_velocity`` feeds a joint-velocity servo (e.g. ``τ = K_v (q̇_c − v)``
+    + gravity) or a kinematic plant.
+
+Both blocks are float only (the strategies use an SVD), validate every argument at
+construction (:class:`~systems.validation.ParameterError` naming it), evaluate the law once
+per context (continuous) or once per sample (sampled, all outputs held), and evaluate the
+kinematics on their own model plant: one scratch context for the current ``q`` and a second
+one behind the strategy's ``jacobian_at(q) -> J`` (other configurations, e.g. for the
+modified pseudoinverse), so the current context is never disturbed.
+
+``sigma_min`` is the strategy's ``σ_min(J)`` when it computed one, otherwise one SVD of
+``J`` by the block.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import (
+    BasicVector,
+    EventStatus,
+    LeafSystem,
+    ValueProducer,
+)
+
+from systems.kinematics import ORIENTATION_ERRORS, check_frame, jacobian, task_rows
+from systems.kinematics import orientation_error as _orientation_error
+from systems.resolved_acceleration_control import POSE_VECTOR_SIZE, pose_from_vector
+from systems.sampling import check_period, declare_law_outputs
+from systems.validation import (
+    ParameterError,
+    as_finite_vector,
+    one_of,
+    symmetric_positive_definite,
+)
+
+__all__ = ["ClosedLoopInverseKinematics", "ResolvedRateController", "TaskRateLaw"]
+
+
+class TaskRateLaw:
+    """The kernel shared by both blocks: eqs. (1)-(3) at a given ``q`` on a model plant.
+
+    ``TaskRateLaw(model_plant, model_context, end_effector, strategy, task, K,
+    orientation_error)`` validates its arguments (see :class:`ClosedLoopInverseKinematics`);
+    :meth:`evaluate` returns ``[q̇ (n); e (m); damping; σ_min; p_WE (3)]``.
+    """
+
+    def __init__(self, model_plant, model_context, end_effector, strategy, task="full",
+                 K=10.0, orientation_error="angle_axis"):
+        if not isinstance(model_plant, MultibodyPlant):
+            raise ParameterError(
+                "model_plant", f"expected a float MultibodyPlant, got {type(model_plant).__name__}")
+        if not model_plant.is_finalized():
+            raise ParameterError("model_plant", "the model plant must be finalized")
+        n = model_plant.num_positions()
+        if model_plant.num_velocities() != n:
+            raise ParameterError(
+                "model_plant", "needs num_positions == num_velocities "
+                f"(got {n} and {model_plant.num_velocities()})")
+        try:
+            model_plant.ValidateContext(model_context)
+        except (RuntimeError, TypeError) as exc:
+            raise ParameterError("model_context",
+                                 "expected a context of the model plant") from exc
+        check_frame(model_plant, end_effector, "end_effector")
+        if not callable(getattr(strategy, "solve", None)):
+            raise ParameterError(
+                "strategy", "expected an inverse strategy with a solve(J, xdot, q, "
+                f"jacobian_at=None) method (systems.inverses.make_strategy), got {strategy!r}")
+        try:
+            rows = task_rows(task)
+        except ParameterError as exc:
+            raise ParameterError("task", exc.detail) from exc
+        m = len(rows)
+        self.K = symmetric_positive_definite("K", K, m)
+        one_of("orientation_error", orientation_error, ORIENTATION_ERRORS)
+
+        self.uses_error_gain = bool(getattr(strategy, "uses_error_gain", False))
+        if self.uses_error_gain:
+            K_s = getattr(strategy, "K", None)
+            if np.ndim(K_s) >= 1 and np.shape(K_s)[0] != m:
+                raise ParameterError(
+                    "strategy", f"the {getattr(strategy, 'name', 'strategy')!r} gain K has "
+                    f"size {np.shape(K_s)[0]}, the task has {m} rows")
+        self.plant = model_plant
+        self.n, self.m = n, m
+        self.rows = rows
+        self.strategy = strategy
+        self.orientation_error = orientation_error
+        self._rows = list(rows)
+        self._angular = any(r < 3 for r in rows)
+        self._position_rows = [r - 3 for r in rows]
+        d = float(self.K[0, 0])
+        self._k = d if np.array_equal(self.K, d * np.eye(m)) else self.K
+        self._frame = model_plant.GetFrameByName(end_effector)
+        self._context = model_plant.CreateDefaultContext()
+        self._context.SetTimeStateAndParametersFrom(model_context)
+        self._context_at = model_plant.CreateDefaultContext()
+        self._context_at.SetTimeStateAndParametersFrom(model_context)
+        self.jacobian_at = self._jacobian_at  # bound once, handed to every solve
+        self.size = n + m + 5
+
+    def _jacobian_at(self, q) -> np.ndarray:
+        """``J(q)`` (task rows) on the second scratch context."""
+        self.plant.SetPositions(self._context_at, q)
+        return jacobian(self.plant, self._context_at, self._frame, self._rows, check=False)
+
+    def error_and_jacobian(self, q, pose_d):
+        """``(e, J, p_WE)`` at ``q`` for the desired 12-vector pose ``pose_d``."""
+        plant, pc, frame = self.plant, self._context, self._frame
+        plant.SetPositions(pc, q)
+        X_WE = frame.CalcPoseInWorld(pc)
+        p = X_WE.translation()
+        p_d, R_d = pose_from_vector(pose_d)
+        e_p = p_d - p
+        if self._angular:
+            e_o = _orientation_error(R_d, X_WE.rotation(), self.orientation_error, check=False)
+            e = np.concatenate([e_o, e_p])[self._rows]
+        else:
+            e = e_p[self._position_rows]
+        return e, jacobian(plant, pc, frame, self._rows, check=False), p
+
+    def evaluate(self, q, pose_d, twist_d=None) -> np.ndarray:
+        """``[q̇; e; damping; σ_min; p_WE]`` at ``q`` (``twist_d``: the full 6-vector
+        ``[ω; v]`` or ``None``)."""
+        e, J, p = self.error_and_jacobian(q, pose_d)
+        if self.uses_error_gain:
+            xdot = e  # eq. (3): the strategy applies its own gain, no feedforward
+        else:
+            xdot = self._k * e if isinstance(self._k, float) else self._k @ e
+            if twist_d is not None:
+                xdot = xdot + np.asarray(twist_d)[self._rows]
+        solution = self.strategy.solve(J, xdot, q, jacobian_at=self.jacobian_at)
+        sigma_min = float(solution.sigma_min)
+        if not np.isfinite(sigma_min):
+            sigma_min = float(np.linalg.svd(J, compute_uv=False)[-1])
+        out = np.empty(self.size)
+        n, m = self.n, self.m
+        out[:n] = solution.qdot
+        out[n:n + m] = e
+        out[n + m] = solution.damping
+        out[n + m + 1] = sigma_min
+        out[n + m + 2:] = p
+        return out
+
+
+def _law_outputs(n, m):
+    return [("qdot", n), ("task_error", m), ("damping", 1), ("sigma_min", 1), ("p_WE", 3)]
+
+
+class ClosedLoopInverseKinematics(LeafSystem):
+    """Closed-loop inverse kinematics integrator with state ``q`` (float only).
+
+    .. pydrake_system::
+
+        name: ClosedLoopInverseKinematics
+        input_ports:
+        - desired_pose
+        - desired_twist (optional)
+        output_ports:
+        - q
+        - qdot
+        - task_error
+        - damping
+        - sigma_min
+        - p_WE
+
+    Parameters
+    ----------
+    model_plant, model_context
+        The model of the arm (finalized float ``MultibodyPlant``, ``num_positions ==
+        num_velocities``) and a context holding its parameters (``model.plant``,
+        ``model.context`` of :func:`diagrams.robots.make_controller_model`).
+    end_effector : str
+        Name of the task frame in ``model_plant``.
+    strategy
+        An inverse strategy (:func:`systems.inverses.make_strategy`): ``solve(J, xdot, q,
+        jacobian_at=None)`` returning ``qdot``, ``damping``, ``sigma_min`` (nan when not
+        computed), and ``uses_error_gain``.
+    task : str or sequence of int
+        Task rows of ``[ω; v]`` (:data:`systems.kinematics.TASK_ROWS`), m of them.
+    K
+        Symmetric positive-definite m×m error gain (1/s); a scalar means ``k I``, a vector
+        a diagonal.  Unused by a ``uses_error_gain`` strategy (eq. 3).
+    orientation_error : str
+        :data:`systems.kinematics.ORIENTATION_ERRORS`, default ``"angle_axis"``.
+    period : float
+        0: continuous state ``q`` with ``dq/dt = q̇``.  ``T > 0``: discrete state updated
+        ``q⁺ = q + T q̇`` every ``T`` s.
+    q0
+        Initial joint positions (n); default: the positions in ``model_context``.  Also
+        settable per context with :meth:`set_q` (before ``Simulator.Initialize``).
+
+    Ports
+    -----
+    ``desired_pose`` (12, :func:`systems.resolved_acceleration_control.pose_vector`),
+    ``desired_twist`` (6, ``[ω; v]`` in the world frame, optional: zero when not connected;
+    the block selects the task rows).  Outputs ``q`` (n, the state), ``qdot`` (n, the rate
+    (2)/(3) at the current state or sample), ``task_error`` (m, eq. 1), ``damping`` (1, the
+    strategy's), ``sigma_min`` (1), ``p_WE`` (3, the frame's position at ``q``).
+
+    Sampling
+        ``period = 0``: the law is one cache entry (one evaluation per context); ``q`` reads
+        the continuous state (not direct feedthrough), the other outputs are direct
+        feedthrough of the inputs.  ``period = T``: at initialization the law is evaluated
+        at ``q_0``; at every later sample ``t_k`` the state steps ``q_k = q_{k-1} + T
+        q̇_{k-1}`` and the law is evaluated once at ``(q_k, inputs(t_k))``.  On
+        ``[t_k, t_{k+1})`` every output holds the values of sample k (``q`` is ``q_k`` and
+        ``qdot`` the rate applied over the interval), none is direct feedthrough.  The
+        periodic event Drake also runs at the initial time does not step again.
+    """
+
+    def __init__(self, model_plant, model_context, end_effector, strategy, task="full",
+                 K=10.0, orientation_error="angle_axis", period=0.0, q0=None):
+        super().__init__()
+        law = TaskRateLaw(model_plant, model_context, end_effector, strategy, task, K,
+                          orientation_error)
+        self._period = check_period(period)
+        n, m = law.n, law.m
+        if q0 is None:
+            q0 = model_plant.GetPositions(model_context)
+        q0 = as_finite_vector("q0", q0, n)
+        self._law = law
+        self._n, self._m = n, m
+        self.desired_pose = self.DeclareVectorInputPort("desired_pose", POSE_VECTOR_SIZE)
+        self.desired_twist = self.DeclareVectorInputPort("desired_twist", 6)
+        outputs = _law_outputs(n, m)
+        offsets = np.cumsum([0] + [size for _, size in outputs])
+        slices = [(name, int(size), int(start))
+                  for (name, size), start in zip(outputs, offsets[:-1])]
+
+        if self._period == 0.0:
+            self._q_index = self.DeclareContinuousState(BasicVector(q0))
+
+            def calc_law(context, value):
+                q = context.get_continuous_state_vector().CopyToVector()
+                value.set_value(self._evaluate(context, q))
+
+            entry = self.DeclareCacheEntry(
+                description="CLIK law (qdot, task_error, damping, sigma_min, p_WE)",
+                value_producer=ValueProducer(
+                    allocate=lambda: AbstractValue.Make(np.zeros(law.size)), calc=calc_law),
+                prerequisites_of_calc={self.all_sources_ticket()},
+            )
+            self._entry = entry
+            self.DeclareVectorOutputPort(
+                "q", n, lambda context, output: output.SetFromVector(
+                    context.get_continuous_state_vector().CopyToVector()),
+                prerequisites_of_calc={self.xc_ticket()})
+            for name, size, start in slices:
+                def calc(context, output, start=start, stop=start + size):
+                    output.SetFromVector(entry.Eval(context)[start:stop])
+
+                self.DeclareVectorOutputPort(name, size, calc,
+                                             prerequisites_of_calc={entry.ticket()})
+            return
+
+        self._entry = None
+        self._q_index = self.DeclareDiscreteState(q0)
+        self._held_index = self.DeclareDiscreteState(law.size)
+        # Time of the last sample (-inf: none yet); keeps the periodic event Drake runs at
+        # the initial time from stepping q again after the initialization event.
+        self._clock_index = self.DeclareDiscreteState(np.array([-np.inf]))
+        T = self._period
+        qi, hi, ci = self._q_index, self._held_index, self._clock_index
+
+        def write(context, discrete_state, q):
+            discrete_state.get_mutable_vector(qi).SetFromVector(q)
+            discrete_state.get_mutable_vector(hi).SetFromVector(self._evaluate(context, q))
+            discrete_state.get_mutable_vector(ci).SetAtIndex(0, context.get_time())
+
+        def initialize(context, discrete_state):
+            write(context, discrete_state, context.get_discrete_state(qi).CopyToVector())
+            return EventStatus.Succeeded()
+
+        def step(context, discrete_state):
+            if context.get_time() > context.get_discrete_state(ci).GetAtIndex(0):
+                q = context.get_discrete_state(qi).value()
+                qdot = context.get_discrete_state(hi).value()[:n]
+                write(context, discrete_state, q + T * qdot)
+            else:  # already sampled at this time (initialization): keep the state
+                discrete_state.SetFrom(context.get_discrete_state())
+            return EventStatus.Succeeded()
+
+        self.DeclareInitializationDiscreteUpdateEvent(update=initialize)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=T, offset_sec=0.0, update=step)
+        self.DeclareVectorOutputPort(
+            "q", n, lambda context, output: output.SetFromVector(
+                context.get_discrete_state(qi).value()),
+            prerequisites_of_calc={self.discrete_state_ticket(qi)})
+        for name, size, start in slices:
+            def calc(context, output, start=start, stop=start + size):
+                output.SetFromVector(context.get_discrete_state(hi).value()[start:stop])
+
+            self.DeclareVectorOutputPort(name, size, calc,
+                                         prerequisites_of_calc={self.discrete_state_ticket(hi)})
+
+    def _evaluate(self, context, q):
+        twist = self.desired_twist.Eval(context) if self.desired_twist.HasValue(context) else None
+        return self._law.evaluate(q, self.desired_pose.Eval(context), twist)
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        derivatives.get_mutable_vector().SetFromVector(self._entry.Eval(context)[:self._n])
+
+    @property
+    def period(self) -> float:
+        return self._period
+
+    @property
+    def law(self) -> TaskRateLaw:
+        """The kernel (rows, gain, strategy, :meth:`TaskRateLaw.evaluate`)."""
+        return self._law
+
+    def set_q(self, context, q) -> None:
+        """Set the joint positions of this block's ``context`` (its own, e.g. from
+        ``GetMyMutableContextFromRoot``).  Sampled: do it before ``Simulator.Initialize``,
+        whose initialization event evaluates the law at the new ``q``."""
+        q = as_finite_vector("q", q, self._n)
+        if self._period == 0.0:
+            context.get_mutable_continuous_state_vector().SetFromVector(q)
+        else:
+            context.get_mutable_discrete_state(self._q_index).SetFromVector(q)
+            context.get_mutable_discrete_state(self._clock_index).SetAtIndex(0, -np.inf)
+
+    def get_q(self, context) -> np.ndarray:
+        """The joint positions held in this block's ``context``."""
+        if self._period == 0.0:
+            return context.get_continuous_state_vector().CopyToVector()
+        return context.get_discrete_state(self._q_index).CopyToVector()
+
+
+class ResolvedRateController(LeafSystem):
+    """Resolved-rate control: the CLIK law (2)/(3) at the measured ``q`` (float only).
+
+    .. pydrake_system::
+
+        name: ResolvedRateController
+        input_ports:
+        - estimated_state
+        - desired_pose
+        - desired_twist (optional)
+        output_ports:
+        - commanded_velocity
+        - task_error
+        - damping
+        - sigma_min
+        - p_WE
+
+    Parameters are those of :class:`ClosedLoopInverseKinematics` without ``q0``
+    (``period`` > 0: zero-order hold, the law runs at initialization and every ``period``
+    s; 0: continuous, direct feedthrough, one evaluation per context —
+    :func:`systems.sampling.declare_law_outputs`).
+
+    Ports
+    -----
+    ``estimated_state`` (2n, ``[q; v]`` of the plant; only ``q`` is used),
+    ``desired_pose`` (12), ``desired_twist`` (6, optional).  Outputs
+    ``commanded_velocity`` (n, ``q̇_c``), ``task_error`` (m), ``damping`` (1),
+    ``sigma_min`` (1), ``p_WE`` (3, of the model at the measured ``q``).
+    """
+
+    def __init__(self, model_plant, model_context, end_effector, strategy, task="full",
+                 K=10.0, orientation_error="angle_axis", period=0.0):
+        super().__init__()
+        law = TaskRateLaw(model_plant, model_context, end_effector, strategy, task, K,
+                          orientation_error)
+        self._period = check_period(period)
+        self._law = law
+        n, m = law.n, law.m
+        self._n = n
+        self.estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
+        self.desired_pose = self.DeclareVectorInputPort("desired_pose", POSE_VECTOR_SIZE)
+        self.desired_twist = self.DeclareVectorInputPort("desired_twist", 6)
+        outputs = [("commanded_velocity", n)] + _law_outputs(n, m)[1:]
+        declare_law_outputs(self, outputs, self._evaluate, self._period)
+
+    def _evaluate(self, context):
+        q = self.estimated_state.Eval(context)[:self._n]
+        twist = self.desired_twist.Eval(context) if self.desired_twist.HasValue(context) else None
+        return self._law.evaluate(q, self.desired_pose.Eval(context), twist)
+
+    @property
+    def period(self) -> float:
+        return self._period
+
+    @property
+    def law(self) -> TaskRateLaw:
+        return self._law

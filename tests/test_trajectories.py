@@ -1,0 +1,221 @@
+"""systems.trajectories: the straight Cartesian line, its time laws and the block."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+
+from systems.kinematics import orientation_error
+from systems.resolved_acceleration_control import pose_from_vector, pose_vector
+from systems.trajectories import (
+    TIME_LAWS,
+    CartesianLine,
+    line_acceleration,
+    line_pose,
+    line_twist,
+    time_law,
+)
+from systems.validation import ParameterError
+
+X0 = RigidTransform(RollPitchYaw(0.1, -0.4, 0.3), [0.4, -0.1, 0.6])
+X1 = RigidTransform(RollPitchYaw(-0.5, 0.2, 1.4), [0.1, 0.5, 0.3])
+
+
+def _rotation_rate(R_plus, R_minus, h):
+    """ω ≈ log(R(t+h) R(t−h)ᵀ) / 2h (world frame)."""
+    return orientation_error(R_plus, R_minus, "angle_axis") / (2 * h)
+
+
+def _poses():
+    angles = st.floats(-3.0, 3.0)
+    coords = st.floats(-1.0, 1.0)
+    return st.builds(
+        lambda r, p, y, a, b, c: RigidTransform(RollPitchYaw(r, p, y), [a, b, c]),
+        angles, angles, angles, coords, coords, coords)
+
+
+# ------------------------------------------------------------------ pure functions
+
+
+def test_endpoints_are_exact():
+    assert line_pose(X0, X1, 0.0).IsExactlyEqualTo(X0)
+    assert line_pose(X0, X1, 1.0).IsExactlyEqualTo(X1)
+    line = CartesianLine(X0, X1, duration=2.0, start_time=0.5)
+    assert line.pose(0.0).IsExactlyEqualTo(X0)
+    assert line.pose(0.5).IsExactlyEqualTo(X0)
+    assert line.pose(2.5).IsExactlyEqualTo(X1)
+    assert line.pose(10.0).IsExactlyEqualTo(X1)
+
+
+def test_near_endpoints_pose_is_continuous():
+    for s, X in ((1e-12, X0), (1.0 - 1e-12, X1)):
+        assert line_pose(X0, X1, s).IsNearlyEqualTo(X, 1e-10)
+
+
+def test_position_is_linear_and_rotation_is_slerp():
+    for s in (0.25, 0.5, 0.8):
+        X = line_pose(X0, X1, s)
+        p = (1 - s) * X0.translation() + s * X1.translation()
+        np.testing.assert_allclose(X.translation(), p, atol=1e-15)
+        q = X0.rotation().ToQuaternion().slerp(s, X1.rotation().ToQuaternion())
+        np.testing.assert_allclose(X.rotation().matrix(), RotationMatrix(q).matrix(),
+                                   atol=1e-12)
+
+
+def test_no_rotation_line_keeps_orientation():
+    Xa = RigidTransform(RollPitchYaw(0.2, 0.3, 0.4), [0, 0, 0])
+    Xb = RigidTransform(Xa.rotation(), [1, 2, 3])
+    for s in (0.3, 0.7):
+        np.testing.assert_allclose(line_pose(Xa, Xb, s).rotation().matrix(),
+                                   Xa.rotation().matrix(), atol=1e-15)
+    np.testing.assert_allclose(line_twist(Xa, Xb, 0.5, 2.0), [0, 0, 0, 2, 4, 6])
+
+
+@settings(max_examples=40, deadline=None)
+@given(_poses(), _poses(), st.floats(0.05, 0.95), st.floats(-3.0, 3.0))
+def test_twist_is_the_derivative_of_the_pose(Xa, Xb, s, sdot):
+    """ω from R(s+h)R(s−h)ᵀ and v from the central difference of p, with ds = ṡ dt."""
+    h = 1e-6
+    dt = h / sdot if abs(sdot) > 1e-3 else None
+    V = line_twist(Xa, Xb, s, sdot)
+    if dt is None:
+        np.testing.assert_allclose(V, line_twist(Xa, Xb, s, 1.0) * sdot, atol=1e-15)
+        return
+    Xp, Xm = line_pose(Xa, Xb, s + h), line_pose(Xa, Xb, s - h)
+    w = _rotation_rate(Xp.rotation(), Xm.rotation(), dt)
+    v = (Xp.translation() - Xm.translation()) / (2 * dt)
+    np.testing.assert_allclose(V, np.concatenate([w, v]), atol=1e-6 * max(1.0, abs(sdot)))
+
+
+def test_acceleration_is_the_derivative_of_the_twist():
+    line = CartesianLine(X0, X1, duration=1.5, start_time=0.2)
+    h = 1e-6
+    for t in (0.3, 0.6, 0.95, 1.5):
+        a = line.evaluate(t)[18:]
+        d = (line.evaluate(t + h)[12:18] - line.evaluate(t - h)[12:18]) / (2 * h)
+        np.testing.assert_allclose(a, d, atol=1e-6)
+        s, sdot, sddot = line.path_parameter(t)
+        np.testing.assert_allclose(a, line_acceleration(X0, X1, s, sdot, sddot), atol=1e-15)
+
+
+# ------------------------------------------------------------------ time laws
+
+
+def test_quintic_boundary_conditions():
+    T, t0 = 2.0, 0.5
+    assert time_law("quintic", t0, t0, T) == (0.0, 0.0, 0.0)
+    assert time_law("quintic", t0 + T, t0, T) == (1.0, 0.0, 0.0)
+    for eps in (1e-6, 1e-4):
+        s, sd, sdd = time_law("quintic", t0 + eps, t0, T)
+        assert s < 1e-10 and sd < 1e-6 and abs(sdd) < 1e-3
+        s, sd, sdd = time_law("quintic", t0 + T - eps, t0, T)
+        assert 1 - s < 1e-10 and sd < 1e-6 and abs(sdd) < 1e-3
+    s, sd, sdd = time_law("quintic", t0 + T / 2, t0, T)
+    assert s == pytest.approx(0.5) and sd == pytest.approx(15 / (8 * T)) and sdd == pytest.approx(0)
+    # velocity and acceleration are the derivatives of s and ṡ
+    h = 1e-6
+    for t in np.linspace(t0 + 0.1, t0 + T - 0.1, 7):
+        s_p, sd_p, _ = time_law("quintic", t + h, t0, T)
+        s_m, sd_m, _ = time_law("quintic", t - h, t0, T)
+        _, sd, sdd = time_law("quintic", t, t0, T)
+        assert sd == pytest.approx((s_p - s_m) / (2 * h), abs=1e-8)
+        assert sdd == pytest.approx((sd_p - sd_m) / (2 * h), abs=1e-6)
+    # held before and after, monotone in between
+    assert time_law("quintic", -5.0, t0, T) == (0.0, 0.0, 0.0)
+    assert time_law("quintic", 99.0, t0, T) == (1.0, 0.0, 0.0)
+    values = [time_law("quintic", t, t0, T)[0] for t in np.linspace(t0, t0 + T, 101)]
+    assert np.all(np.diff(values) > 0)
+
+
+def test_linear_time_law():
+    assert time_law("linear", 0.75, 0.5, 1.0) == (0.25, 1.0, 0.0)
+    assert time_law("linear", 0.4, 0.5, 1.0) == (0.0, 0.0, 0.0)
+    assert time_law("linear", 1.6, 0.5, 1.0) == (1.0, 0.0, 0.0)
+    assert set(TIME_LAWS) == {"quintic", "linear"}
+
+
+# ------------------------------------------------------------------ the block
+
+
+@pytest.mark.parametrize("law", TIME_LAWS)
+def test_block_outputs_match_the_functions(law):
+    line = CartesianLine(X0, X1, duration=2.0, start_time=0.25, time_law=law)
+    context = line.CreateDefaultContext()
+    for t in (0.0, 0.25, 0.7, 1.25, 2.0, 2.25, 3.0):
+        context.SetTime(t)
+        s, sdot, sddot = time_law(law, t, 0.25, 2.0)
+        pose = line.GetOutputPort("desired_pose").Eval(context)
+        np.testing.assert_array_equal(pose, pose_vector(line_pose(X0, X1, s)))
+        np.testing.assert_array_equal(line.GetOutputPort("desired_twist").Eval(context),
+                                      line_twist(X0, X1, s, sdot))
+        np.testing.assert_array_equal(line.GetOutputPort("desired_acceleration").Eval(context),
+                                      line_acceleration(X0, X1, s, sdot, sddot))
+    assert line.end_time == 2.25
+
+
+def test_block_twist_is_the_time_derivative_of_its_pose():
+    line = CartesianLine(X0, X1, duration=1.0)
+    context = line.CreateDefaultContext()
+    h = 1e-6
+
+    def pose_at(t):
+        context.SetTime(t)
+        return pose_from_vector(line.GetOutputPort("desired_pose").Eval(context).copy())
+
+    for t in (0.1, 0.5, 0.9):
+        (pp, Rp), (pm, Rm) = pose_at(t + h), pose_at(t - h)
+        context.SetTime(t)
+        V = line.GetOutputPort("desired_twist").Eval(context)
+        np.testing.assert_allclose(V[:3], _rotation_rate(Rp, Rm, h), atol=1e-7)
+        np.testing.assert_allclose(V[3:], (pp - pm) / (2 * h), atol=1e-7)
+    peak = max(np.linalg.norm(line.evaluate(t)[12:18]) for t in np.linspace(0, 1, 201))
+    assert peak == pytest.approx(line.max_speed(), rel=1e-9)
+
+
+def test_block_ports():
+    line = CartesianLine(X0, X1, duration=1.0)
+    assert line.num_input_ports() == 0
+    sizes = {line.get_output_port(i).get_name(): line.get_output_port(i).size()
+             for i in range(line.num_output_ports())}
+    assert sizes == {"desired_pose": 12, "desired_twist": 6, "desired_acceleration": 6}
+
+
+# ------------------------------------------------------------------ bad parameters
+
+
+@pytest.mark.parametrize("kwargs, parameter", [
+    (dict(duration=0.0), "duration"),
+    (dict(duration=-1.0), "duration"),
+    (dict(duration=float("nan")), "duration"),
+    (dict(duration="long"), "duration"),
+    (dict(start_time=float("inf")), "start_time"),
+    (dict(start_time="now"), "start_time"),
+    (dict(time_law="cubic"), "time_law"),
+    (dict(X_0=np.eye(4)), "X_0"),
+    (dict(X_1="there"), "X_1"),
+])
+def test_bad_parameters_raise(kwargs, parameter):
+    args = dict(X_0=X0, X_1=X1, duration=1.0)
+    args.update(kwargs)
+    with pytest.raises(ParameterError) as info:
+        CartesianLine(**args)
+    assert info.value.parameter == parameter
+
+
+def test_bad_function_arguments_raise():
+    for s in (-0.1, 1.1, "half"):
+        with pytest.raises(ParameterError) as info:
+            line_pose(X0, X1, s)
+        assert info.value.parameter == "s"
+    with pytest.raises(ParameterError) as info:
+        line_twist(None, X1, 0.5, 1.0)
+    assert info.value.parameter == "X0"
+    with pytest.raises(ParameterError) as info:
+        time_law("cubic", 0.0)
+    assert info.value.parameter == "time_law"
+    with pytest.raises(ParameterError) as info:
+        time_law("linear", 0.0, duration=0.0)
+    assert info.value.parameter == "duration"
