@@ -16,18 +16,22 @@ import dataclasses as dc
 from typing import Dict, Optional, Sequence
 
 import numpy as np
-from pydrake.geometry import MeshcatVisualizer
+from pydrake.geometry import MeshcatVisualizer, SceneGraph
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from diagrams.robots import (
     ControllerModel,
     LoadedRobot,
     ModelPerturbation,
     RobotSource,
+    add_robot,
     add_robot_plant,
     make_controller_model,
 )
+from systems.constraints import add_obstacle
 from systems.validation import as_finite_vector
 
 
@@ -66,6 +70,37 @@ class Built:
             else:  # a delay line: its samples start at the initial value, not at zero
                 sub.SetDiscreteState(np.asarray(state, float))
         return context
+
+
+@dc.dataclass(kw_only=True)
+class KinematicBuilt(Built):
+    """A loop whose arm is a kinematic integrator (a block holding the joint state ``q``,
+    started at ``x0``'s positions when it is built) instead of a simulated plant: ``plant``
+    is the model used for kinematics and is not part of the diagram."""
+
+    def context(self, x0: Optional[Sequence[float]] = None):
+        if x0 is not None:
+            raise ValueError("x0: the integrator starts at the scenario's initial joints")
+        return self.diagram.CreateDefaultContext()
+
+
+def add_kinematic_view(builder, source: RobotSource, q_port, meshcat, obstacles=()):
+    """Draw ``source`` at the joints of ``q_port`` in ``meshcat``, with ``obstacles``
+    (``(name, shape, X_WO)`` triples): a plant used only for its geometry (not simulated),
+    posed by ``MultibodyPositionToGeometryPose``. Returns the ``SceneGraph``."""
+    scene_graph = builder.AddSystem(SceneGraph())
+    shown = MultibodyPlant(0.0)
+    shown.RegisterAsSourceForSceneGraph(scene_graph)
+    add_robot(shown, source)
+    for name, shape, X_WO in obstacles:
+        add_obstacle(shown, scene_graph, name, shape, X_WO)
+    shown.Finalize()
+    to_pose = builder.AddSystem(MultibodyPositionToGeometryPose(shown))
+    builder.Connect(q_port, to_pose.get_input_port())
+    builder.Connect(to_pose.get_output_port(),
+                    scene_graph.get_source_pose_port(shown.get_source_id()))
+    add_meshcat_visualizer(builder, scene_graph, meshcat)
+    return scene_graph
 
 
 def add_logger(builder, port, name: str, period: float = 0.0):

@@ -103,6 +103,26 @@ class ReachBoundary:
 
 
 @dc.dataclass(frozen=True)
+class JointConvention:
+    """Another way of measuring a robot's joint angles (e.g. a paper's), mapped to the
+    model's: ``q_model = offset + sign · q_other`` joint by joint (``offset_deg`` in
+    degrees for revolute joints, ``sign`` ±1)."""
+
+    description: str
+    offset_deg: Sequence[float]
+    sign: Sequence[float]
+
+    def to_model(self, q_other) -> np.ndarray:
+        """Joint angles (rad) of the model from angles (rad) in this convention."""
+        return np.deg2rad(np.asarray(self.offset_deg, float)) + np.asarray(self.sign, float) * q_other
+
+    def from_model(self, q_model) -> np.ndarray:
+        """Angles (rad) in this convention from the model's joint angles (rad)."""
+        return (np.asarray(q_model, float) - np.deg2rad(np.asarray(self.offset_deg, float))) \
+            / np.asarray(self.sign, float)
+
+
+@dc.dataclass(frozen=True)
 class NamedRobot:
     """A robot the toolkit knows by name.
 
@@ -125,6 +145,8 @@ class NamedRobot:
     planar: bool = False
     #: known workspace boundaries (:class:`ReachBoundary`), for metrics and figures
     boundaries: Sequence[ReachBoundary] = ()
+    #: other joint-angle conventions by name (:class:`JointConvention`), e.g. a paper's
+    conventions: Dict[str, JointConvention] = dc.field(default_factory=dict)
 
     def boundary_for(self, frame: str, position_task: bool) -> Optional[ReachBoundary]:
         """The boundary of ``frame`` that applies to this task, if the catalogue has one."""
@@ -179,6 +201,11 @@ ROBOTS: Dict[str, NamedRobot] = {
             "tip",
             strict=True,
             planar=True,
+            # Sciavicco & Siciliano measure relative angles from the y axis:
+            # q1 = 90 deg - q1_paper, qi = -qi_paper (see the URDF's header)
+            conventions={"sciavicco_siciliano": JointConvention(
+                "relative joint angles measured from the y axis (Sciavicco & Siciliano 1987)",
+                (90.0, 0.0, 0.0, 0.0), (-1.0, -1.0, -1.0, -1.0))},
         ),
         NamedRobot(
             "t3_776",

@@ -62,7 +62,8 @@ def execute(scenario: Scenario, meshcat=None):
     result = simulate(built.diagram, scenario.duration, built.context(),
                       state_bound=sim.state_bound, integrator=sim.integrator,
                       accuracy=sim.accuracy, max_step=sim.max_step)
-    metrics = fam.metrics(scenario, built, result) if result.signals else {}
+    recorded = result.signals and all(len(s.t) for s in result.signals.values())
+    metrics = fam.metrics(scenario, built, result) if recorded else {}
     return built, result, metrics
 
 

@@ -53,12 +53,16 @@ class RobotConfig:
 @dc.dataclass
 class InitialState:
     """Initial joint positions ``q`` and velocities ``v`` (``unit`` applies to revolute
-    joints: ``deg`` or ``rad``); empty ``q`` means a named ``configuration`` or zeros."""
+    joints: ``deg`` or ``rad``); empty ``q`` means a named ``configuration`` or zeros.
+    ``convention``: the name of one of the robot's other joint conventions (e.g. a
+    paper's, :class:`diagrams.robots.JointConvention`) in which ``q`` and ``v`` are given;
+    empty = the model's own angles."""
 
     q: List[float] = dc.field(default_factory=list)
     v: List[float] = dc.field(default_factory=list)
     configuration: str = ""
     unit: str = "deg"
+    convention: str = ""
 
 
 @dc.dataclass

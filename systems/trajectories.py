@@ -28,7 +28,23 @@ The time law ``s(t)`` (:data:`TIME_LAWS`) goes from 0 at ``start_time`` to 1 at
 
 * ``"quintic"`` (default): ``s = 10τ³ − 15τ⁴ + 6τ⁵``, ``τ = (t − t_0)/duration``: zero
   velocity and acceleration at both ends; peak ``ṡ = 15/(8 duration)`` at mid-time;
-* ``"linear"``: ``s = τ``: constant speed ``1/duration`` (velocity jumps at the ends).
+* ``"linear"``: ``s = τ``: constant speed ``1/duration`` (velocity jumps at the ends);
+* ``"trapezoidal"``: constant acceleration for the first fraction ``f`` of the duration
+  (``accel_fraction``, ``0 < f ≤ 0.5``, default 1/3), constant speed, then constant
+  deceleration for the last fraction ``f``:
+
+  .. math::
+
+      s = \\frac{1}{1 - f}\\begin{cases}
+          \\tau^2 / (2f) & \\tau < f \\\\
+          \\tau - f/2 & f \\le \\tau \\le 1 - f \\\\
+          1 - f - (1 - \\tau)^2 / (2f) & \\tau > 1 - f
+      \\end{cases}
+
+  peak ``ṡ = 1/((1 − f) duration)``, ``|s̈| = 1/(f (1 − f) duration²)`` (``ṡ`` continuous,
+  ``s̈`` piecewise constant; ``f = 0.5`` is the triangular profile).
+  :func:`trapezoid_accel_fraction` gives ``f`` for a path of a given length, duration and
+  peak speed (``f = 1 − length/(peak_speed · duration)``).
 
 Pure functions :func:`line_pose`, :func:`line_twist`, :func:`line_acceleration` and
 :func:`time_law` give the same values as the block, for tests and for open-loop use.
@@ -52,10 +68,14 @@ __all__ = [
     "line_pose",
     "line_twist",
     "time_law",
+    "trapezoid_accel_fraction",
 ]
 
 #: Names accepted by ``time_law`` / ``CartesianLine(time_law=...)``.
-TIME_LAWS: tuple[str, ...] = ("quintic", "linear")
+TIME_LAWS: tuple[str, ...] = ("quintic", "linear", "trapezoidal")
+
+#: ``accel_fraction`` of the ``"trapezoidal"`` law when none is given (equal thirds).
+DEFAULT_ACCEL_FRACTION = 1.0 / 3.0
 
 # Below this angle (rad) R_0ᵀR_1 counts as the identity (no rotation along the line).
 _NO_ROTATION = 1e-14
@@ -134,7 +154,8 @@ def line_acceleration(X0, X1, s, sdot, sddot) -> np.ndarray:
     return line.rate * float(sddot)
 
 
-def _time_law(kind: str, t: float, start_time: float, duration: float):
+def _time_law(kind: str, t: float, start_time: float, duration: float,
+              accel_fraction: float = DEFAULT_ACCEL_FRACTION):
     tau = (t - start_time) / duration
     if tau <= 0.0:
         return 0.0, 0.0, 0.0
@@ -142,6 +163,18 @@ def _time_law(kind: str, t: float, start_time: float, duration: float):
         return 1.0, 0.0, 0.0
     if kind == "linear":
         return tau, 1.0 / duration, 0.0
+    if kind == "trapezoidal":
+        f = accel_fraction
+        peak = 1.0 / (1.0 - f)        # ds/dτ while cruising
+        acc = peak / f                # |d²s/dτ²| while accelerating / decelerating
+        if tau < f:
+            s, ds, dds = 0.5 * acc * tau * tau, acc * tau, acc
+        elif tau <= 1.0 - f:
+            s, ds, dds = peak * (tau - 0.5 * f), peak, 0.0
+        else:
+            r = 1.0 - tau
+            s, ds, dds = 1.0 - 0.5 * acc * r * r, acc * r, -acc
+        return s, ds / duration, dds / (duration * duration)
     t2 = tau * tau
     s = t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2)
     ds = 30.0 * t2 * (1.0 - 2.0 * tau + t2)           # 30τ²(1 − τ)²
@@ -149,12 +182,61 @@ def _time_law(kind: str, t: float, start_time: float, duration: float):
     return s, ds / duration, dds / (duration * duration)
 
 
-def time_law(kind: str, t, start_time: float = 0.0, duration: float = 1.0):
-    """``(s, ṡ, s̈)`` of time law ``kind`` (:data:`TIME_LAWS`) at time ``t``."""
+def _check_accel_fraction(kind: str, accel_fraction) -> float:
+    """The ``accel_fraction`` to use with time law ``kind`` (``None``: the default)."""
+    if accel_fraction is None:
+        return DEFAULT_ACCEL_FRACTION
+    if kind != "trapezoidal":
+        raise ParameterError(
+            "accel_fraction", f"only the 'trapezoidal' time law takes it (time law {kind!r})")
+    try:
+        f = float(accel_fraction)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError("accel_fraction",
+                             f"expected a number in (0, 0.5], got {accel_fraction!r}") from exc
+    if not (np.isfinite(f) and 0.0 < f <= 0.5):
+        raise ParameterError("accel_fraction",
+                             f"expected a number in (0, 0.5], got {accel_fraction!r}")
+    return f
+
+
+def time_law(kind: str, t, start_time: float = 0.0, duration: float = 1.0,
+             accel_fraction=None):
+    """``(s, ṡ, s̈)`` of time law ``kind`` (:data:`TIME_LAWS`) at time ``t``.
+
+    ``accel_fraction`` (``"trapezoidal"`` only; default 1/3): the fraction of ``duration``
+    spent accelerating (and decelerating), ``0 < f ≤ 0.5``.
+    """
     one_of("time_law", kind, TIME_LAWS)
     duration = positive("duration", duration)
     start_time = _finite("start_time", start_time)
-    return _time_law(kind, float(t), start_time, duration)
+    f = _check_accel_fraction(kind, accel_fraction)
+    return _time_law(kind, float(t), start_time, duration, f)
+
+
+def trapezoid_accel_fraction(length, duration, peak_speed) -> float:
+    """``accel_fraction`` of the trapezoidal law covering ``length`` (m, or rad) in
+    ``duration`` (s) with cruising speed ``peak_speed``: ``f = 1 − length/(peak_speed ·
+    duration)``.
+
+    Needs ``length < peak_speed · duration ≤ 2 length`` (at ``peak_speed · duration =
+    length`` the speed would be constant — the ``"linear"`` law —, above ``2 length`` the
+    peak is never reached).  Sciavicco & Siciliano's path, 0.24535 m in 3 s at 0.12 m/s:
+    ``f = 0.31847``, an acceleration time of 0.9554 s.
+    """
+    length = positive("length", length)
+    duration = positive("duration", duration)
+    peak_speed = positive("peak_speed", peak_speed)
+    travel = peak_speed * duration
+    if travel <= length:
+        raise ParameterError(
+            "peak_speed", f"peak_speed · duration = {travel:g} must exceed the length "
+            f"{length:g} (a slower peak cannot cover it; equal is the 'linear' law)")
+    if travel > 2.0 * length:
+        raise ParameterError(
+            "peak_speed", f"peak_speed · duration = {travel:g} exceeds twice the length "
+            f"{length:g}: the peak speed is never reached (at most {2 * length / duration:g})")
+    return min(0.5, 1.0 - length / travel)
 
 
 def _finite(name: str, value) -> float:
@@ -188,7 +270,12 @@ class CartesianLine(LeafSystem):
         Time (s) at which the motion starts; the pose is ``X_0`` before and ``X_1`` after
         ``start_time + duration``.
     time_law : str
-        ``"quintic"`` (default) or ``"linear"``, see the module docstring.
+        ``"quintic"`` (default), ``"linear"`` or ``"trapezoidal"``, see the module
+        docstring.
+    accel_fraction : float, optional
+        ``"trapezoidal"`` only: the fraction of ``duration`` spent accelerating (and
+        decelerating), ``0 < f ≤ 0.5``, default 1/3 (:func:`trapezoid_accel_fraction`
+        computes it from a peak speed).
 
     Ports
     -----
@@ -199,12 +286,14 @@ class CartesianLine(LeafSystem):
     (one cache entry).
     """
 
-    def __init__(self, X_0, X_1, duration, start_time=0.0, time_law="quintic"):
+    def __init__(self, X_0, X_1, duration, start_time=0.0, time_law="quintic",
+                 accel_fraction=None):
         super().__init__()
         self._line = _Line(_check_pose("X_0", X_0), _check_pose("X_1", X_1))
         self._duration = positive("duration", duration)
         self._start_time = _finite("start_time", start_time)
         self._time_law = one_of("time_law", time_law, TIME_LAWS)
+        self._accel_fraction = _check_accel_fraction(time_law, accel_fraction)
 
         def calc(context, value):
             value.set_value(self.evaluate(context.get_time()))
@@ -239,7 +328,14 @@ class CartesianLine(LeafSystem):
 
     def path_parameter(self, t: float):
         """``(s, ṡ, s̈)`` at time ``t``."""
-        return _time_law(self._time_law, float(t), self._start_time, self._duration)
+        return _time_law(self._time_law, float(t), self._start_time, self._duration,
+                         self._accel_fraction)
+
+    @property
+    def accel_fraction(self) -> float:
+        """The ``"trapezoidal"`` law's fraction ``f`` (the default 1/3 for the others,
+        where it is unused)."""
+        return self._accel_fraction
 
     def pose(self, t: float) -> RigidTransform:
         """The desired pose at time ``t``."""
@@ -247,7 +343,8 @@ class CartesianLine(LeafSystem):
 
     def max_speed(self) -> float:
         """``max_t |V(t)|`` (2-norm of ``[ω; v]``, mixed rad/s and m/s)."""
-        peak = 15.0 / 8.0 if self._time_law == "quintic" else 1.0
+        peak = {"quintic": 15.0 / 8.0, "linear": 1.0,
+                "trapezoidal": 1.0 / (1.0 - self._accel_fraction)}[self._time_law]
         return float(np.linalg.norm(self._line.rate)) * peak / self._duration
 
     def evaluate(self, t: float) -> np.ndarray:

@@ -17,6 +17,7 @@ from systems.trajectories import (
     line_pose,
     line_twist,
     time_law,
+    trapezoid_accel_fraction,
 )
 from systems.validation import ParameterError
 
@@ -134,7 +135,79 @@ def test_linear_time_law():
     assert time_law("linear", 0.75, 0.5, 1.0) == (0.25, 1.0, 0.0)
     assert time_law("linear", 0.4, 0.5, 1.0) == (0.0, 0.0, 0.0)
     assert time_law("linear", 1.6, 0.5, 1.0) == (1.0, 0.0, 0.0)
-    assert set(TIME_LAWS) == {"quintic", "linear"}
+    assert set(TIME_LAWS) == {"quintic", "linear", "trapezoidal"}
+
+
+# Sciavicco & Siciliano's path: (0.5598, −0.15) → (0.8, −0.2) m, in 3 s at 0.12 m/s.
+PAPER_LENGTH = float(np.hypot(0.8 - 0.5598, -0.2 + 0.15))
+
+
+def test_trapezoid_accel_fraction_of_the_paper_path():
+    assert PAPER_LENGTH == pytest.approx(0.24535, abs=1e-5)
+    f = trapezoid_accel_fraction(PAPER_LENGTH, 3.0, 0.12)
+    assert f * 3.0 == pytest.approx(0.9554, abs=1e-4)  # acceleration time (s)
+    # the profile covers the length: v_max (T − t_a) = L
+    assert 0.12 * (3.0 - f * 3.0) == pytest.approx(PAPER_LENGTH, rel=1e-12)
+    assert trapezoid_accel_fraction(1.0, 2.0, 1.0) == 0.5  # triangular at v T = 2 L
+
+
+@pytest.mark.parametrize("f", [0.1, 0.31847, 0.5])
+def test_trapezoidal_time_law(f):
+    T, t0 = 3.0, 0.25
+    assert time_law("trapezoidal", t0, t0, T, f) == (0.0, 0.0, 0.0)
+    assert time_law("trapezoidal", t0 + T, t0, T, f) == (1.0, 0.0, 0.0)
+    assert time_law("trapezoidal", t0 - 1.0, t0, T, f) == (0.0, 0.0, 0.0)
+    assert time_law("trapezoidal", t0 + T + 1.0, t0, T, f) == (1.0, 0.0, 0.0)
+    t = np.linspace(t0, t0 + T, 30001)
+    s, sd, sdd = np.array([time_law("trapezoidal", ti, t0, T, f) for ti in t]).T
+    assert s[0] == 0.0 and s[-1] == 1.0 and np.all(np.diff(s) >= 0.0)
+    peak = 1.0 / ((1.0 - f) * T)
+    assert sd.max() == pytest.approx(peak, rel=1e-12)
+    # ṡ continuous (no jump bigger than one step of the acceleration), s continuous
+    dt = t[1] - t[0]
+    acc = peak / (f * T)
+    assert np.abs(np.diff(sd)).max() <= acc * dt * (1 + 1e-9)
+    assert np.abs(np.diff(s)).max() <= peak * dt * (1 + 1e-9)
+    # phases: +acc on [0, fT), 0 on [fT, (1−f)T], −acc after, of the right lengths
+    tau = (t - t0) / T
+    inside = (tau > 0) & (tau < 1)
+    assert np.all(np.isclose(sdd[inside & (tau < f - 1e-9)], acc, rtol=1e-12))
+    assert np.all(sdd[inside & (tau > f + 1e-9) & (tau < 1 - f - 1e-9)] == 0.0)
+    assert np.all(np.isclose(sdd[inside & (tau > 1 - f + 1e-9)], -acc, rtol=1e-12))
+    accelerating = t[inside & (sdd > 0)]
+    decelerating = t[inside & (sdd < 0)]
+    assert accelerating.max() - t0 == pytest.approx(f * T, abs=2 * dt)
+    assert t0 + T - decelerating.min() == pytest.approx(f * T, abs=2 * dt)
+    assert np.all(sd[inside & (sdd == 0.0)] == pytest.approx(peak, rel=1e-12))
+    # ṡ and s̈ are the derivatives of s and ṡ away from the phase switches
+    h = 1e-6
+    interior = [0.5 * f, 1 - 0.5 * f] + ([0.5, f + 0.01, 1 - f - 0.01] if f < 0.45 else [])
+    for tt in t0 + T * np.array(interior):
+        s_p, sd_p, _ = time_law("trapezoidal", tt + h, t0, T, f)
+        s_m, sd_m, _ = time_law("trapezoidal", tt - h, t0, T, f)
+        _, sdv, sddv = time_law("trapezoidal", tt, t0, T, f)
+        assert sdv == pytest.approx((s_p - s_m) / (2 * h), abs=1e-8)
+        assert sddv == pytest.approx((sd_p - sd_m) / (2 * h), abs=1e-5)
+    # symmetric: s(T − t) = 1 − s(t)
+    np.testing.assert_allclose(s[::-1], 1.0 - s, atol=1e-14)
+
+
+def test_trapezoidal_line_of_the_paper():
+    X_a = RigidTransform([0.5598, -0.15, 0.0])
+    X_b = RigidTransform([0.8, -0.2, 0.0])
+    f = trapezoid_accel_fraction(PAPER_LENGTH, 3.0, 0.12)
+    line = CartesianLine(X_a, X_b, 3.0, time_law="trapezoidal", accel_fraction=f)
+    assert line.accel_fraction == f
+    assert line.max_speed() == pytest.approx(0.12, rel=1e-12)
+    peak_sdot = max(line.path_parameter(t)[1] for t in np.linspace(0, 3, 3001))
+    assert peak_sdot == pytest.approx(0.12 / PAPER_LENGTH, rel=1e-12)  # ṡ_max = v_max / L
+    speeds = [np.linalg.norm(line.evaluate(t)[15:18]) for t in np.linspace(0, 3, 3001)]
+    assert max(speeds) == pytest.approx(0.12, rel=1e-12)
+    np.testing.assert_allclose(line.evaluate(1.5)[15:18] / 0.12,
+                               (X_b.translation() - X_a.translation()) / PAPER_LENGTH)
+    assert line.pose(3.0).IsExactlyEqualTo(X_b)
+    # the default fraction is 1/3
+    assert CartesianLine(X_a, X_b, 3.0, time_law="trapezoidal").accel_fraction == 1 / 3
 
 
 # ------------------------------------------------------------------ the block
@@ -142,11 +215,13 @@ def test_linear_time_law():
 
 @pytest.mark.parametrize("law", TIME_LAWS)
 def test_block_outputs_match_the_functions(law):
-    line = CartesianLine(X0, X1, duration=2.0, start_time=0.25, time_law=law)
+    f = {"trapezoidal": 0.3}.get(law)
+    line = CartesianLine(X0, X1, duration=2.0, start_time=0.25, time_law=law,
+                         accel_fraction=f)
     context = line.CreateDefaultContext()
     for t in (0.0, 0.25, 0.7, 1.25, 2.0, 2.25, 3.0):
         context.SetTime(t)
-        s, sdot, sddot = time_law(law, t, 0.25, 2.0)
+        s, sdot, sddot = time_law(law, t, 0.25, 2.0, f)
         pose = line.GetOutputPort("desired_pose").Eval(context)
         np.testing.assert_array_equal(pose, pose_vector(line_pose(X0, X1, s)))
         np.testing.assert_array_equal(line.GetOutputPort("desired_twist").Eval(context),
@@ -194,6 +269,10 @@ def test_block_ports():
     (dict(start_time=float("inf")), "start_time"),
     (dict(start_time="now"), "start_time"),
     (dict(time_law="cubic"), "time_law"),
+    (dict(time_law="trapezoidal", accel_fraction=0.0), "accel_fraction"),
+    (dict(time_law="trapezoidal", accel_fraction=0.6), "accel_fraction"),
+    (dict(time_law="trapezoidal", accel_fraction="some"), "accel_fraction"),
+    (dict(time_law="quintic", accel_fraction=0.3), "accel_fraction"),
     (dict(X_0=np.eye(4)), "X_0"),
     (dict(X_1="there"), "X_1"),
 ])
@@ -219,3 +298,15 @@ def test_bad_function_arguments_raise():
     with pytest.raises(ParameterError) as info:
         time_law("linear", 0.0, duration=0.0)
     assert info.value.parameter == "duration"
+    with pytest.raises(ParameterError) as info:
+        time_law("trapezoidal", 0.0, accel_fraction=float("nan"))
+    assert info.value.parameter == "accel_fraction"
+    for length, duration, speed, parameter in (
+            (PAPER_LENGTH, 3.0, 0.08, "peak_speed"),   # v T < L: cannot cover it
+            (PAPER_LENGTH, 3.0, PAPER_LENGTH / 3.0, "peak_speed"),  # v T = L: linear
+            (PAPER_LENGTH, 3.0, 0.2, "peak_speed"),    # v T > 2 L: never reached
+            (0.0, 3.0, 0.12, "length"), (PAPER_LENGTH, -1.0, 0.12, "duration"),
+            (PAPER_LENGTH, 3.0, 0.0, "peak_speed")):
+        with pytest.raises(ParameterError) as info:
+            trapezoid_accel_fraction(length, duration, speed)
+        assert info.value.parameter == parameter

@@ -28,7 +28,10 @@
 
   Massless frames link1_end, link2_end, link3_end and tip (= end of link 4)
   are welded at the distal end of each link.
-  Visual geometry: primitives only, no collision geometry.
+  Visual geometry: primitives only (drawn at stacked heights z = 0 ... 0.06 m).
+  Collision geometry: one capsule per link, radius 0.005 m, along the link
+  axis from its joint to its end, in the plane z = 0 (for obstacle-distance
+  queries, systems/constraints.py).
 -->
 <robot name="planar_4link">
 
@@ -61,6 +64,12 @@
       <geometry><cylinder radius="0.02" length="0.025"/></geometry>
       <material name="p4_dark"/>
     </visual>
+    <collision>
+      <!-- the link axis, joint to link end: Drake capsules lie along their
+           local z, turned onto the link's +x by +90 deg about y -->
+      <origin xyz="0.15 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><capsule radius="0.005" length="0.3"/></geometry>
+    </collision>
   </link>
   <joint name="joint1" type="revolute">
     <parent link="base"/>
@@ -93,6 +102,10 @@
       <geometry><cylinder radius="0.02" length="0.045"/></geometry>
       <material name="p4_dark"/>
     </visual>
+    <collision>
+      <origin xyz="0.15 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><capsule radius="0.005" length="0.3"/></geometry>
+    </collision>
   </link>
   <joint name="joint2" type="revolute">
     <parent link="link1"/>
@@ -125,6 +138,10 @@
       <geometry><cylinder radius="0.02" length="0.045"/></geometry>
       <material name="p4_dark"/>
     </visual>
+    <collision>
+      <origin xyz="0.15 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><capsule radius="0.005" length="0.3"/></geometry>
+    </collision>
   </link>
   <joint name="joint3" type="revolute">
     <parent link="link2"/>
@@ -157,6 +174,10 @@
       <geometry><cylinder radius="0.02" length="0.045"/></geometry>
       <material name="p4_dark"/>
     </visual>
+    <collision>
+      <origin xyz="0.15 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><capsule radius="0.005" length="0.3"/></geometry>
+    </collision>
   </link>
   <joint name="joint4" type="revolute">
     <parent link="link3"/>

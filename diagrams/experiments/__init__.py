@@ -32,6 +32,7 @@ from typing import Dict, Tuple
 from diagrams.experiments import (
     adaptive_control,
     joint_pd,
+    redundant_clik,
     resolved_acceleration,
     singularity_robust,
 )
@@ -87,7 +88,8 @@ def register_module(name: str) -> ModuleType:
     return register(module)
 
 
-for _module in (joint_pd, resolved_acceleration, singularity_robust, adaptive_control):
+for _module in (joint_pd, resolved_acceleration, singularity_robust, redundant_clik,
+                adaptive_control):
     register(_module)
 
 

@@ -92,7 +92,23 @@ def initial_state(scenario, plant, robot) -> np.ndarray:
         v0 = np.asarray(init.v, float)
         if init.unit == "deg":
             v0 = np.deg2rad(v0)
+    if init.convention:
+        convention = joint_convention(robot, init.convention, "initial.convention")
+        if init.configuration:
+            raise ScenarioError("initial.convention", "applies to 'q', not to a named "
+                                                      "configuration")
+        q0 = convention.to_model(q0)
+        v0 = np.asarray(convention.sign, float) * v0
     return np.concatenate([q0, v0])
+
+
+def joint_convention(robot, name: str, field: str):
+    """The robot catalogue's joint convention ``name`` (:class:`JointConvention`)."""
+    table = robot.info.conventions if robot.info else {}
+    if name not in table:
+        raise ScenarioError(field, f"unknown joint convention {name!r} for this robot; "
+                                   f"known: {sorted(table)}")
+    return table[name]
 
 
 def joint_target(scenario, plant, robot) -> np.ndarray:

@@ -27,14 +27,11 @@ import time
 from typing import List, Optional
 
 import numpy as np
-from pydrake.geometry import SceneGraph
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
-from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from diagrams import plots
-from diagrams.builders import Built, add_logger, add_meshcat_visualizer
+from diagrams.builders import KinematicBuilt, add_kinematic_view, add_logger
 from diagrams.errors import ScenarioError, fields_of
 from diagrams.experiments.common import (
     SourceDocument,
@@ -45,7 +42,7 @@ from diagrams.experiments.common import (
     fail,
     initial_state,
 )
-from diagrams.robots import RobotSource, add_robot, make_controller_model
+from diagrams.robots import RobotSource, make_controller_model
 from systems.differential_ik import ClosedLoopInverseKinematics
 from systems.inverses import STRATEGIES, make_strategy
 from systems.kinematics import ORIENTATION_ERRORS, TASK_ROWS, jacobian, task_rows
@@ -181,7 +178,7 @@ CONFIG = DifferentialIk
 
 
 @dc.dataclass(kw_only=True)
-class DifferentialIkBuilt(Built):
+class DifferentialIkBuilt(KinematicBuilt):
     """The comparison diagram: the reference poses, the integrators by label, and the
     strategies (the plant is the model used for kinematics; it is not simulated)."""
 
@@ -194,11 +191,6 @@ class DifferentialIkBuilt(Built):
     integrators: dict
     period: float
     singular_joint: int
-
-    def context(self, x0=None):
-        if x0 is not None:
-            raise ValueError("x0: the integrators start at the scenario's initial joints")
-        return self.diagram.CreateDefaultContext()
 
 
 def end_pose(scenario) -> RigidTransform:
@@ -264,16 +256,8 @@ def build_differential_ik_comparison(
     add_logger(builder, line.GetOutputPort("desired_pose"), "desired_pose", period)
     scene_graph = None
     if meshcat is not None:
-        scene_graph = builder.AddSystem(SceneGraph())
-        shown = MultibodyPlant(0.0)
-        shown.RegisterAsSourceForSceneGraph(scene_graph)
-        add_robot(shown, robot)
-        shown.Finalize()
-        to_pose = builder.AddSystem(MultibodyPositionToGeometryPose(shown))
-        builder.Connect(integrators[labels[show]].GetOutputPort("q"), to_pose.get_input_port())
-        builder.Connect(to_pose.get_output_port(),
-                        scene_graph.get_source_pose_port(shown.get_source_id()))
-        add_meshcat_visualizer(builder, scene_graph, meshcat)
+        scene_graph = add_kinematic_view(
+            builder, robot, integrators[labels[show]].GetOutputPort("q"), meshcat)
     diagram = builder.Build()
     diagram.set_name("differential_ik_comparison")
     return DifferentialIkBuilt(

@@ -1,0 +1,566 @@
+"""Task-augmentation constraints for closed-loop inverse kinematics of redundant arms.
+
+Sciavicco & Siciliano (1987) run the CLIK law ``q̇ = α J_eᵀ e_e`` (their eq. 23) on an
+*extended* task ``J_e = [J; J_o; U]``, ``e_e = [e; e_o; e_q]``: every *active* constraint
+adds one row. This module holds the pieces the CLIK block (``systems/redundant_clik.py``)
+stacks; it is pure Python over a built Drake diagram, float only, and knows nothing of
+``diagrams/``.
+
+Contents
+--------
+- :func:`add_obstacle` registers an anchored obstacle (``Sphere``, ``Box``, ``Capsule``,
+  ``Cylinder``) with a proximity role, before or after the plant is finalized.
+- :class:`ProximityModel` wraps a built diagram holding a ``MultibodyPlant`` registered
+  with a ``SceneGraph``: ``set_positions(q)``, ``closest(body, obstacle) -> Closest`` (the
+  minimum signed distance over the body's collision geometries), ``point_jacobian``.
+- :class:`ObstacleAvoidance` and :class:`JointLimit`: ``evaluate(q) -> ConstraintRow``
+  and ``gradient(q)``; attributes ``name``, ``gain``, ``threshold``.
+- :class:`ConstraintManager`: the activation logic (at most ``n − m`` active rows).
+- :func:`extended_system`: stacks the task and the active rows with their weights.
+
+Sign conventions (one for every constraint)
+-------------------------------------------
+Each constraint has a *task quantity* ``s`` (a distance in m or a joint margin in rad,
+``ConstraintRow.quantity``) that must stay above a threshold ``s_o > 0``
+(``threshold``). Its error ``e`` grows as ``s`` shrinks and is positive exactly when the
+threshold is violated (``s < s_o``); its row ``j`` is ``j = −∂e/∂q``, so that for a fixed
+obstacle / fixed limit ``ė = −j q̇`` (the paper's convention for the task error
+``ė = ẋ_d − J q̇``). Hence in ``q̇ = α J_eᵀ W e_e`` an active row contributes
+``α k j e`` to ``q̇`` and ``ṡ ∝ (∂s/∂q)·jᵀ e``, which is ``> 0`` when ``e > 0``: the
+constraint pushes ``s`` back up.
+
+- Obstacle, linear form (the one that reproduces the paper's figures):
+  ``e = s_o − s``, ``j = ∂s/∂q = d̂ᵀ J_po``.
+- Obstacle, quadratic form (eq. 13–15 as written): ``e = ½ (s_o² − s²)``,
+  ``j = s ∂s/∂q = dᵀ J_po``.
+- Joint limit (eq. 17–19): ``s = q_i − q_i,min`` (``side="lower"``, ``j = +e_iᵀ``) or
+  ``s = q_i,max − q_i`` (``side="upper"``, ``j = −e_iᵀ``); ``e = s_o − s``.
+
+``gradient(q)`` is ``∂s/∂q`` (an ``(n,)`` array), for the null-space alternative
+``q̇ = J†ẋ + (I − J†J) z``, ``z = Σ_c k_c ∇s_c``.
+
+Obstacle distances
+------------------
+``s = signed_distance(link geometries, obstacle) + margin``, with ``d = p_o − c`` of norm
+``s`` along Drake's normal ``n̂`` (from the obstacle to the link), ``p_o`` the link's
+nearest point held fixed in the link (``J_po`` its translational Jacobian) and ``c`` the
+obstacle's nearest point. ``margin`` lets a link modelled as a thin capsule of radius
+``r_l`` and a sphere obstacle of radius ``r_o`` report the distance between the link's
+axis and the obstacle's centre (the paper's point-obstacle distance): ``margin = r_l +
+r_o``. (With a margin, ``p_o`` is still the point on the capsule surface; a rigid
+shift along ``n̂`` changes neither ``n̂`` nor the gradient.) Drake measures a ``Mesh`` in
+the proximity role by its convex hull, so for published arms the distance is to the hull,
+found by an iterative (GJK) solver: measured on the xArm7's ``link7`` against a 0.05 m
+sphere 0.15 m down to 0.02 m away, the distance is within 1e-7 to 1e-5 m of the exact hull
+distance but the witness point is 1e-4 to 5e-4 m off along the face, so the row
+``n̂ᵀ J_po`` is good to only ~2e-4 to 3e-3 (absolute, for a row of norm ~0.45), and the
+distance jumps by ~5e-8 m between neighbouring postures (finite differences need steps
+≳ 1e-4 rad). Primitive pairs are closed-form: the planar arm's capsules against a sphere
+agree with the point-to-segment distance to ~1e-15 m.
+
+A constraint whose quantity is already ``≤ 0`` (the obstacle inside the link, a joint
+beyond its limit) still evaluates: ``quantity`` is then ``≤ 0`` (Drake's penetration depth
+for overlapping geometry) and :meth:`ConstraintManager.update` with ``quantities`` lists
+it in ``violated``; :meth:`ConstraintManager.status` turns it into a status string. The
+quadratic form's row ``s ∂s/∂q`` changes sign with ``s`` and is meaningless there.
+
+Activation (:class:`ConstraintManager`)
+---------------------------------------
+An inactive constraint becomes active when its error becomes ``> 0``; an active one is
+released when its error becomes ``< 0`` (``e == 0`` keeps the current state). Releases are
+applied first, then activations in priority order while fewer than ``max_active`` (the
+redundancy ``n − m``) are active; an active constraint is never pre-empted by a
+higher-priority one. A constraint that wants activation but finds no free slot is listed
+in ``saturated``. The manager has no clock: a block logs the flags and the
+activation/release times are read from the log.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from pydrake.geometry import (
+    Box,
+    Capsule,
+    Cylinder,
+    GeometryInstance,
+    MakePhongIllustrationProperties,
+    ProximityProperties,
+    Role,
+    Sphere,
+)
+from pydrake.math import RigidTransform
+from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
+
+from systems.validation import ParameterError, as_finite_vector, one_of, positive
+
+__all__ = [
+    "LIMIT_SIDES",
+    "OBSTACLE_FORMS",
+    "OBSTACLE_SHAPES",
+    "Closest",
+    "ConstraintManager",
+    "ConstraintRow",
+    "JointLimit",
+    "ObstacleAvoidance",
+    "ProximityModel",
+    "add_obstacle",
+    "extended_system",
+]
+
+#: the pydrake shapes :func:`add_obstacle` accepts
+OBSTACLE_SHAPES = (Sphere, Box, Capsule, Cylinder)
+#: the obstacle-avoidance error forms
+OBSTACLE_FORMS = ("linear", "quadratic")
+#: the joint-limit sides
+LIMIT_SIDES = ("lower", "upper")
+
+
+# -- results ------------------------------------------------------------------------------
+
+@dc.dataclass(frozen=True)
+class Closest:
+    """The nearest points between a body and an obstacle, in metres.
+
+    ``distance``: the signed distance (negative when they overlap); ``p_WCa``: the body's
+    nearest point in world; ``p_WCb``: the obstacle's nearest point in world; ``body``: the
+    body's name; ``p_BCa``: the body's nearest point in the body frame; ``nhat_W``: the unit
+    normal from the obstacle towards the body (the direction in which moving the body
+    point increases the distance; ``(p_WCa − p_WCb)/distance`` when ``distance > 0``).
+    """
+
+    distance: float
+    p_WCa: np.ndarray
+    p_WCb: np.ndarray
+    body: str
+    p_BCa: np.ndarray
+    nhat_W: np.ndarray = dc.field(default_factory=lambda: np.full(3, np.nan))
+
+
+@dc.dataclass(frozen=True)
+class ConstraintRow:
+    """One constraint's contribution at a configuration.
+
+    ``error``: ``e`` (``> 0`` when the threshold is violated); ``row``: ``j = −∂e/∂q``, an
+    ``(n,)`` array; ``quantity``: the task quantity ``s`` (distance in m or joint margin in
+    rad; ``≤ 0`` means the constraint is already violated).
+    """
+
+    error: float
+    row: np.ndarray
+    quantity: float
+
+
+# -- obstacles and proximity ---------------------------------------------------------------
+
+def _as_pose(name: str, X) -> RigidTransform:
+    if isinstance(X, RigidTransform):
+        return X
+    return RigidTransform(as_finite_vector(name, X, 3))
+
+
+def add_obstacle(plant, scene_graph, name: str, shape, X_WO, rgba=(0.8, 0.2, 0.2, 0.6)):
+    """Register an obstacle ``shape`` anchored at ``X_WO`` (a ``RigidTransform`` or a
+    3-vector position) with proximity and illustration roles; return its ``GeometryId``.
+
+    ``shape`` is a pydrake ``Sphere``, ``Box``, ``Capsule`` or ``Cylinder``. Before
+    ``plant.Finalize()`` the obstacle is registered on the plant's world body
+    (``plant.RegisterCollisionGeometry``); after it, directly with ``scene_graph`` under the
+    plant's source (it must then be added before the diagram's context is created). The
+    name is the geometry's name, which :class:`ProximityModel` looks obstacles up by.
+    """
+    if not isinstance(name, str) or not name:
+        raise ParameterError("name", f"expected a non-empty string, got {name!r}")
+    if not isinstance(shape, OBSTACLE_SHAPES):
+        raise ParameterError(
+            "shape", f"expected one of {[s.__name__ for s in OBSTACLE_SHAPES]}, got {shape!r}")
+    X_WO = _as_pose("X_WO", X_WO)
+    if not plant.geometry_source_is_registered():
+        raise ParameterError("plant", "the plant is not registered with a SceneGraph")
+    inspector = scene_graph.model_inspector()
+    taken = {inspector.GetName(g)
+             for g in inspector.GetGeometries(inspector.world_frame_id(), Role.kProximity)}
+    if name in taken:
+        raise ParameterError("name", f"an anchored proximity geometry {name!r} already exists")
+    if not plant.is_finalized():
+        world = plant.world_body()
+        geometry = plant.RegisterCollisionGeometry(world, X_WO, shape, name,
+                                                   ProximityProperties())
+        plant.RegisterVisualGeometry(world, X_WO, shape, name + "_visual", np.asarray(rgba))
+        return geometry
+    instance = GeometryInstance(X_WO, shape, name)
+    instance.set_proximity_properties(ProximityProperties())
+    instance.set_illustration_properties(MakePhongIllustrationProperties(np.asarray(rgba)))
+    return scene_graph.RegisterAnchoredGeometry(plant.get_source_id(), instance)
+
+
+class ProximityModel:
+    """Distances and point Jacobians of a built diagram's plant against its obstacles.
+
+    ``ProximityModel(diagram, plant, scene_graph, obstacles=None)``: ``diagram`` is built
+    and holds ``plant`` (finalized, registered with ``scene_graph``); the model creates
+    and owns its own context. Obstacles are the proximity geometries anchored to the world
+    frame, by geometry name (``obstacles`` maps extra names to ``GeometryId`` s, e.g. the
+    values :func:`add_obstacle` returned). Jacobians are with respect to ``q̇``
+    (``JacobianWrtVariable.kQDot``), ``3 × plant.num_positions()``.
+    """
+
+    def __init__(self, diagram, plant, scene_graph, obstacles: Mapping | None = None):
+        if not plant.is_finalized():
+            raise ParameterError("plant", "expected a finalized MultibodyPlant")
+        if not plant.geometry_source_is_registered():
+            raise ParameterError("plant", "the plant is not registered with a SceneGraph")
+        self.diagram, self.plant, self.scene_graph = diagram, plant, scene_graph
+        self.context = diagram.CreateDefaultContext()
+        self._plant_context = plant.GetMyContextFromRoot(self.context)
+        self._sg_context = scene_graph.GetMyContextFromRoot(self.context)
+        self._query_port = scene_graph.get_query_output_port()
+        self.num_positions = plant.num_positions()
+        self._q = np.full(self.num_positions, np.nan)
+        inspector = scene_graph.model_inspector()
+        self._world = plant.world_frame()
+        world_geometries = inspector.GetGeometries(inspector.world_frame_id(), Role.kProximity)
+        self._obstacles = {inspector.GetName(g): g for g in world_geometries}
+        for key, geometry in (obstacles or {}).items():
+            self._obstacles[str(key)] = geometry
+        # per body: [(GeometryId, X_BG)] of its proximity geometries, and its frame
+        self._bodies = {}
+        for index in range(1, plant.num_bodies()):  # body 0 is the world
+            body = plant.get_body(BodyIndex(index))
+            geometries = plant.GetCollisionGeometriesForBody(body)
+            if geometries:
+                self._bodies.setdefault(body.name(), (
+                    body, [(g, inspector.GetPoseInFrame(g)) for g in geometries]))
+
+    # -- names ---------------------------------------------------------------------------
+    @property
+    def obstacle_names(self) -> tuple:
+        return tuple(self._obstacles)
+
+    @property
+    def body_names(self) -> tuple:
+        """Bodies with collision geometry, the ones :meth:`closest` accepts."""
+        return tuple(self._bodies)
+
+    def check_body(self, name: str, parameter: str = "body") -> str:
+        if name not in self._bodies:
+            raise ParameterError(parameter, f"unknown body {name!r} (or it has no collision "
+                                            f"geometry); known: {sorted(self._bodies)}")
+        return name
+
+    def check_obstacle(self, name: str, parameter: str = "obstacle") -> str:
+        if name not in self._obstacles:
+            raise ParameterError(parameter,
+                                 f"unknown obstacle {name!r}; known: {sorted(self._obstacles)}")
+        return name
+
+    # -- queries -------------------------------------------------------------------------
+    def set_positions(self, q) -> None:
+        """Set the plant's positions (no-op when ``q`` is unchanged, so Drake's caches
+        stay valid between ``closest`` and ``point_jacobian`` calls)."""
+        q = np.asarray(q, dtype=float).reshape(-1)
+        if q.size != self.num_positions:
+            raise ParameterError("q", f"expected {self.num_positions} values, got {q.size}")
+        if not np.array_equal(q, self._q):
+            self.plant.SetPositions(self._plant_context, q)
+            self._q = q.copy()
+
+    def _nearest(self, geometries, obstacle):
+        """``(pair, X_BG, p_GCa, p_OCb, nhat_W)`` of the body geometry nearest ``obstacle``."""
+        query = self._query_port.Eval(self._sg_context)
+        best, best_X_BG = None, None
+        for geometry, X_BG in geometries:
+            # the link first: for a mesh against a sphere, Drake's witness on the mesh is
+            # ~1e-4 m off this way and ~1e-2 m off the other way round (measured, xArm7)
+            pair = query.ComputeSignedDistancePairClosestPoints(geometry, obstacle)
+            if best is None or pair.distance < best.distance:
+                best, best_X_BG = pair, X_BG
+        if best.id_A == obstacle:  # Drake keeps the argument order; guard anyway
+            return query, best, best_X_BG, best.p_BCb, best.p_ACa, -best.nhat_BA_W
+        return query, best, best_X_BG, best.p_ACa, best.p_BCb, best.nhat_BA_W
+
+    def closest(self, body_name: str, obstacle_name: str) -> Closest:
+        """The nearest points between ``body_name``'s collision geometries (the one at
+        minimum signed distance) and the obstacle, at the current positions."""
+        body, geometries = self._bodies[self.check_body(body_name)]
+        obstacle = self._obstacles[self.check_obstacle(obstacle_name)]
+        query, best, X_BG, p_GCa, p_OCb, nhat_W = self._nearest(geometries, obstacle)
+        p_BCa = X_BG.multiply(p_GCa)
+        X_WB = self.plant.EvalBodyPoseInWorld(self._plant_context, body)
+        return Closest(distance=float(best.distance), p_WCa=X_WB.multiply(p_BCa),
+                       p_WCb=query.GetPoseInWorld(obstacle).multiply(p_OCb),
+                       body=body_name, p_BCa=p_BCa, nhat_W=np.array(nhat_W, dtype=float))
+
+    def distance_and_gradient(self, body_name: str, obstacle_name: str):
+        """``(signed distance, n̂ᵀ J_po)`` at the current positions: :meth:`closest` and
+        :meth:`point_jacobian` in one call, without building a :class:`Closest`."""
+        body, geometries = self._bodies[self.check_body(body_name)]
+        obstacle = self._obstacles[self.check_obstacle(obstacle_name)]
+        _, best, X_BG, p_GCa, _, nhat_W = self._nearest(geometries, obstacle)
+        J = self.plant.CalcJacobianTranslationalVelocity(
+            self._plant_context, JacobianWrtVariable.kQDot, body.body_frame(),
+            X_BG.multiply(p_GCa), self._world, self._world)
+        return float(best.distance), nhat_W @ J
+
+    def point_jacobian(self, body_name: str, p_BCa) -> np.ndarray:
+        """``∂p/∂q`` (3 × n) of the point ``p_BCa`` fixed in ``body_name``, in world."""
+        body, _ = self._bodies[self.check_body(body_name)]
+        return self.plant.CalcJacobianTranslationalVelocity(
+            self._plant_context, JacobianWrtVariable.kQDot, body.body_frame(),
+            np.asarray(p_BCa, dtype=float).reshape(3, 1), self._world, self._world)
+
+
+# -- constraints ---------------------------------------------------------------------------
+
+class ObstacleAvoidance:
+    """Keep ``body`` at least ``threshold`` (m) from ``obstacle`` (module docstring).
+
+    ``ObstacleAvoidance(proximity, body, obstacle, threshold, form="linear", gain=1.0,
+    margin=0.0, name=None)``; the quantity is ``signed distance + margin``. ``name``
+    defaults to ``"obstacle:<body>:<obstacle>"``.
+    """
+
+    def __init__(self, proximity: ProximityModel, body: str, obstacle: str, threshold: float,
+                 form: str = "linear", gain: float = 1.0, margin: float = 0.0,
+                 name: str | None = None):
+        self.proximity = proximity
+        self.body = proximity.check_body(body, "body")
+        self.obstacle = proximity.check_obstacle(obstacle, "obstacle")
+        self.threshold = positive("threshold", threshold)
+        self.form = one_of("form", form, OBSTACLE_FORMS)
+        self.gain = positive("gain", gain)
+        self.margin = positive("margin", margin, allow_zero=True)
+        self.name = _name("name", name, f"obstacle:{body}:{obstacle}")
+        self._key, self._last = None, None
+
+    def _distance_and_gradient(self, q):
+        """``(s, ∂s/∂q)``; the last result is kept, so ``evaluate(q)`` then ``gradient(q)``
+        queries once."""
+        key = np.asarray(q, dtype=float).tobytes()
+        if key != self._key:
+            self.proximity.set_positions(q)
+            distance, grad = self.proximity.distance_and_gradient(self.body, self.obstacle)
+            self._key, self._last = key, (distance, grad)
+        distance, grad = self._last
+        return distance + self.margin, grad.copy()
+
+    def closest(self, q) -> Closest:
+        """The nearest points at ``q`` (for plots and logs)."""
+        self.proximity.set_positions(q)
+        return self.proximity.closest(self.body, self.obstacle)
+
+    def evaluate(self, q) -> ConstraintRow:
+        s, grad = self._distance_and_gradient(q)
+        if self.form == "linear":
+            return ConstraintRow(error=self.threshold - s, row=grad, quantity=s)
+        return ConstraintRow(error=0.5 * (self.threshold ** 2 - s * s), row=s * grad,
+                             quantity=s)
+
+    def gradient(self, q) -> np.ndarray:
+        """``∂s/∂q = n̂ᵀ J_po`` (``d̂ᵀ J_po`` for a positive distance), ``(n,)``."""
+        return self._distance_and_gradient(q)[1]
+
+    def __repr__(self):
+        return (f"ObstacleAvoidance({self.name!r}, threshold={self.threshold}, "
+                f"form={self.form!r}, gain={self.gain}, margin={self.margin})")
+
+
+class JointLimit:
+    """Keep joint ``joint_index`` (an index into ``q``) at least ``threshold`` (rad) inside
+    ``limit`` (rad) on ``side`` (``"upper"`` or ``"lower"``; module docstring).
+
+    ``JointLimit(joint_index, limit, side="upper", threshold=..., gain=1.0, name=None,
+    num_positions=None)``: ``evaluate``/``gradient`` rows have ``len(q)`` entries
+    (checked against ``num_positions`` when given). ``name`` defaults to
+    ``"limit:q<i>:<side>"``.
+    """
+
+    def __init__(self, joint_index: int, limit: float, side: str = "upper",
+                 threshold: float | None = None, gain: float = 1.0, name: str | None = None,
+                 num_positions: int | None = None):
+        if isinstance(joint_index, bool) or not isinstance(joint_index, (int, np.integer)) \
+                or joint_index < 0:
+            raise ParameterError("joint_index", f"expected an integer >= 0, got {joint_index!r}")
+        if num_positions is not None and joint_index >= num_positions:
+            raise ParameterError("joint_index",
+                                 f"expected < {num_positions} (the positions), got {joint_index}")
+        self.joint_index = int(joint_index)
+        self.num_positions = num_positions
+        try:
+            self.limit = float(limit)
+        except (TypeError, ValueError):
+            raise ParameterError("limit", f"expected a number, got {limit!r}") from None
+        if not np.isfinite(self.limit):
+            raise ParameterError("limit", f"expected a finite number, got {limit!r}")
+        self.side = one_of("side", side, LIMIT_SIDES)
+        if threshold is None:
+            raise ParameterError("threshold", "required (rad, > 0)")
+        self.threshold = positive("threshold", threshold)
+        self.gain = positive("gain", gain)
+        self.name = _name("name", name, f"limit:q{self.joint_index}:{side}")
+        self._sign = 1.0 if self.side == "lower" else -1.0
+
+    def _q(self, q) -> np.ndarray:
+        q = np.asarray(q, dtype=float).reshape(-1)
+        if self.num_positions is not None and q.size != self.num_positions:
+            raise ParameterError("q", f"expected {self.num_positions} values, got {q.size}")
+        if q.size <= self.joint_index:
+            raise ParameterError("q", f"expected more than {self.joint_index} values, "
+                                      f"got {q.size}")
+        return q
+
+    def margin(self, q) -> float:
+        """``d = q_i − limit`` (lower) or ``limit − q_i`` (upper)."""
+        return self._sign * (float(self._q(q)[self.joint_index]) - self.limit)
+
+    def evaluate(self, q) -> ConstraintRow:
+        d = self.margin(q)
+        return ConstraintRow(error=self.threshold - d, row=self.gradient(q), quantity=d)
+
+    def gradient(self, q) -> np.ndarray:
+        """``∂d/∂q = +e_i`` (lower) or ``−e_i`` (upper)."""
+        row = np.zeros(self._q(q).size)
+        row[self.joint_index] = self._sign
+        return row
+
+    def __repr__(self):
+        return (f"JointLimit({self.name!r}, limit={self.limit}, side={self.side!r}, "
+                f"threshold={self.threshold}, gain={self.gain})")
+
+
+def _name(parameter: str, name, default: str) -> str:
+    if name is None:
+        return default
+    if not isinstance(name, str) or not name:
+        raise ParameterError(parameter, f"expected a non-empty string, got {name!r}")
+    return name
+
+
+# -- activation ----------------------------------------------------------------------------
+
+class ConstraintManager:
+    """Which constraints are active (module docstring, "Activation").
+
+    ``ConstraintManager(constraints, max_active, priority=None)``: ``constraints`` are
+    objects with a unique ``name``; ``max_active`` (the redundancy ``n − m``) an integer
+    ``>= 0``; ``priority`` a list of constraint names, highest first — names not listed
+    follow in the order given; default: the order given. ``update(errors, quantities=None)``
+    takes one error per constraint (in the order of ``constraints``) and returns the new
+    active flags, also kept in ``active``; ``saturated`` names the constraints that wanted
+    activation at the last update but found no free slot, ``violated`` those whose
+    ``quantities`` (when given) were ``≤ 0``.
+    """
+
+    SATURATED = "more active constraints than redundancy allows"
+    VIOLATED = "constraint already violated"
+
+    def __init__(self, constraints: Sequence, max_active: int, priority=None):
+        self.constraints = tuple(constraints)
+        self.names = tuple(getattr(c, "name", None) for c in self.constraints)
+        if any(not isinstance(n, str) for n in self.names):
+            raise ParameterError("constraints", "every constraint needs a string 'name'")
+        if len(set(self.names)) != len(self.names):
+            raise ParameterError("constraints", f"duplicate names in {list(self.names)}")
+        if isinstance(max_active, bool) or not isinstance(max_active, (int, np.integer)) \
+                or max_active < 0:
+            raise ParameterError("max_active", f"expected an integer >= 0 (n - m), "
+                                               f"got {max_active!r}")
+        self.max_active = int(max_active)
+        given = [] if priority is None else list(priority)
+        unknown = [p for p in given if p not in self.names]
+        if unknown:
+            raise ParameterError("priority", f"unknown constraint names {unknown}; "
+                                             f"known: {list(self.names)}")
+        if len(set(given)) != len(given):
+            raise ParameterError("priority", f"duplicate names in {given}")
+        order = given + [n for n in self.names if n not in given]
+        self.priority = tuple(order)
+        self._order = [self.names.index(n) for n in order]
+        self.reset()
+
+    def reset(self) -> None:
+        """Every constraint inactive."""
+        self._active = [False] * len(self.constraints)
+        self.saturated: tuple = ()
+        self.violated: tuple = ()
+
+    def set_active(self, flags) -> None:
+        """Restore the active set (e.g. from a block's discrete state) before
+        :meth:`update`; ``flags`` has one truth value per constraint."""
+        flags = [bool(f) for f in flags]
+        if len(flags) != len(self.constraints):
+            raise ParameterError("flags", f"expected {len(self.constraints)} flags, "
+                                          f"got {len(flags)}")
+        self._active = flags
+
+    @property
+    def active(self) -> tuple:
+        return tuple(self._active)
+
+    @property
+    def active_names(self) -> tuple:
+        return tuple(n for n, a in zip(self.names, self._active) if a)
+
+    def update(self, errors, quantities=None) -> tuple:
+        """Release active constraints with ``error < 0``, then activate inactive ones with
+        ``error > 0`` in priority order while fewer than ``max_active`` are active."""
+        e = as_finite_vector("errors", errors, len(self.constraints))
+        if quantities is not None:
+            s = as_finite_vector("quantities", quantities, len(self.constraints))
+            self.violated = tuple(n for n, v in zip(self.names, s) if v <= 0.0)
+        else:
+            self.violated = ()
+        for i, ei in enumerate(e):
+            if self._active[i] and ei < 0.0:
+                self._active[i] = False
+        count = sum(self._active)
+        saturated = []
+        for i in self._order:
+            if not self._active[i] and e[i] > 0.0:
+                if count < self.max_active:
+                    self._active[i] = True
+                    count += 1
+                else:
+                    saturated.append(self.names[i])
+        self.saturated = tuple(saturated)
+        return self.active
+
+    def status(self) -> str:
+        """``"ok"`` or a message naming the violated / saturated constraints."""
+        parts = []
+        if self.violated:
+            parts.append(f"{self.VIOLATED}: {', '.join(self.violated)}")
+        if self.saturated:
+            parts.append(f"{self.SATURATED} (max_active={self.max_active}): "
+                         f"{', '.join(self.saturated)}")
+        return "; ".join(parts) if parts else "ok"
+
+
+def extended_system(task_J, task_e, active_rows: Sequence[ConstraintRow], gains):
+    """Stack the task and the active constraint rows: ``(J_e, e_e, W)``.
+
+    ``J_e = [task_J; j_1; …]`` (``(m + k) × n``), ``e_e = [task_e; e_1; …]``,
+    ``W = diag(1, …, 1, k_1, …)``: the task rows weigh 1, each constraint row its gain,
+    so the CLIK law reads ``q̇ = α J_eᵀ W e_e``.
+    """
+    J = np.asarray(task_J, dtype=float)
+    if J.ndim != 2:
+        raise ParameterError("task_J", f"expected a 2-D matrix, got shape {J.shape}")
+    m, n = J.shape
+    e = as_finite_vector("task_e", task_e, m)
+    rows = list(active_rows)
+    k = as_finite_vector("gains", gains, len(rows))
+    if np.any(k <= 0.0):
+        raise ParameterError("gains", f"expected gains > 0, got {k.tolist()}")
+    J_e = np.empty((m + len(rows), n))
+    e_e = np.empty(m + len(rows))
+    J_e[:m], e_e[:m] = J, e
+    for i, r in enumerate(rows):
+        row = np.asarray(r.row, dtype=float).reshape(-1)
+        if row.size != n:
+            raise ParameterError(f"active_rows[{i}]", f"expected a row of {n}, got {row.size}")
+        J_e[m + i], e_e[m + i] = row, r.error
+    W = np.diag(np.concatenate([np.ones(m), k]))
+    return J_e, e_e, W

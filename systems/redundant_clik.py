@@ -1,0 +1,406 @@
+"""Closed-loop inverse kinematics of a redundant arm with constraint rows (float only).
+
+Sciavicco & Siciliano (1987).  The task error of frame E of a *model* plant is
+``e = x_d − x(q)`` (m rows of ``[ω; v]``, :data:`systems.kinematics.TASK_ROWS`, as in
+:class:`systems.differential_ik.TaskRateLaw`).  Every sample, each constraint of
+:mod:`systems.constraints` (obstacle avoidance, joint limit, or any object with the same
+interface) is evaluated at ``q``: ``ConstraintRow(error e_c, row j_c, quantity s_c)``;
+the :class:`~systems.constraints.ConstraintManager` updates the active flags (activate
+when ``e_c > 0``, release when ``e_c < 0``, at most ``max_active = n − m`` by default) and
+:func:`~systems.constraints.extended_system` stacks the task and the active rows,
+
+.. math::
+
+    J_e = \\begin{bmatrix} J \\\\ j_{c_1} \\\\ \\vdots \\end{bmatrix},\\quad
+    e_e = \\begin{bmatrix} e \\\\ e_{c_1} \\\\ \\vdots \\end{bmatrix},\\quad
+    W = \\mathrm{diag}(1, \\dots, 1, k_{c_1}, \\dots).
+
+Laws (``law``):
+
+``"transpose"`` (the paper's eq. 23)
+    ``q̇ = α J_eᵀ W e_e`` (no feedforward; α = 1000 at a 1-ms sample is the paper's "best
+    discrete gain α = 1/T").
+``"pseudoinverse"`` (eq. 10 on the extended system)
+    ``q̇ = J_e† (ẏ_d + M W e_e)``, ``ẏ_d = [v_d; 0 … 0]`` (``v_d``: the task rows of
+    ``desired_twist``), ``M = K`` (scalar, 1/s, default 1/T).  ``J_e†`` is the
+    Moore–Penrose pseudoinverse (:func:`systems.inverses.pseudoinverse`, rank cut-off
+    ``σ ≤ 1e-10 σ_max``): for a full-row-rank ``J_e`` every active row obeys
+    ``j_c q̇ = M k_c e_c`` exactly, so with ``T M k_c = 1`` an active constraint's error is
+    driven to 0 in one sample (up to the second-order term of the kinematics).
+``"null_space"``
+    ``q̇ = J†(v_d + K e) + (I − J†J) z``, ``z = g Σ_{c active} k_c ∇s_c(q)``
+    (``g = null_space_gain``, rad/s per unit gradient; ``∇s_c = constraint.gradient(q)``;
+    ``J`` the task Jacobian only): the task error obeys the unconstrained CLIK law and the
+    constraints act through the self-motion only.
+
+Failures (the block raises :class:`RuntimeError` from its discrete update with a one-line
+message, so :func:`diagrams.simulation.simulate` ends the run with status ``"failed:
+<message> (t=… s)"`` and keeps the logs up to the last sample):
+
+* ``"obstacle inside link <body>: …"`` / ``"joint beyond its limit: …"`` /
+  ``"constraint violated at the start: …"``: a constraint's quantity is ``≤ 0`` at the
+  initialization sample;
+* ``"over-constrained: …"``: a constraint wants activation but ``max_active`` constraints
+  are already active (``ConstraintManager.saturated``);
+* ``"deadlock: ‖q̇‖ = … rad/s with ‖e_e‖ = … at t = … s"`` (Remark 4): ``‖q̇‖ <
+  deadlock_speed`` while ``‖e_e‖ > deadlock_error`` at every sample for ``deadlock_time``
+  seconds.
+
+With ``raise_on_failure=False`` the last two only set ``status`` (the saturated
+constraints stay inactive, the stalled run goes on).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+from systems.constraints import ConstraintManager, extended_system
+from systems.differential_ik import TaskRateLaw
+from systems.inverses import make_strategy, pseudoinverse, pseudoinverse_matrix
+from systems.resolved_acceleration_control import POSE_VECTOR_SIZE
+from systems.sampling import check_period
+from systems.validation import ParameterError, as_finite_vector, one_of, positive
+
+__all__ = ["LAWS", "STATUS", "RedundantClik"]
+
+#: Laws accepted by ``RedundantClik(law=...)``.
+LAWS: tuple[str, ...] = ("transpose", "pseudoinverse", "null_space")
+
+#: Values of the ``status`` output.
+STATUS = {"ok": 0, "deadlock": 1, "saturated": 2}
+
+# Relative rank cut-off of the pseudoinverses (that of systems.inverses.Pseudoinverse).
+_RCOND = 1e-10
+
+
+def _check_constraints(constraints, law):
+    try:
+        constraints = tuple(constraints)
+    except TypeError:
+        raise ParameterError("constraints", f"expected a sequence of constraints, got "
+                             f"{constraints!r}") from None
+    for i, c in enumerate(constraints):
+        missing = [a for a in ("evaluate", "name", "gain", "threshold")
+                   if not hasattr(c, a)]
+        if law == "null_space" and not callable(getattr(c, "gradient", None)):
+            missing.append("gradient")
+        if missing or not callable(c.evaluate):
+            raise ParameterError(
+                "constraints", f"constraints[{i}] = {c!r} lacks {missing or ['evaluate()']} "
+                "(expected an object with evaluate(q) -> ConstraintRow, gradient(q), name, "
+                "gain, threshold: systems.constraints)")
+        try:
+            positive("gain", c.gain)
+        except ParameterError:
+            raise ParameterError("constraints", f"constraints[{i}] ({c.name!r}): expected "
+                                 f"a gain > 0, got {c.gain!r}") from None
+    return constraints
+
+
+def _start_violation(c, quantity) -> str:
+    """The message of a constraint whose quantity is ``≤ 0`` at the start."""
+    if hasattr(c, "body") and hasattr(c, "obstacle"):
+        return (f"obstacle inside link {c.body}: {c.name!r} distance = {quantity:.4g} m "
+                f"<= 0 at the start")
+    if hasattr(c, "joint_index"):
+        return (f"joint beyond its limit: {c.name!r} margin = {quantity:.4g} rad <= 0 at "
+                f"the start")
+    return f"constraint violated at the start: {c.name!r} quantity = {quantity:.4g} <= 0"
+
+
+class RedundantClik(LeafSystem):
+    """Sampled CLIK of a redundant arm with obstacle / joint-limit rows (float only).
+
+    .. pydrake_system::
+
+        name: RedundantClik
+        input_ports:
+        - desired_pose
+        - desired_twist (optional)
+        output_ports:
+        - q
+        - qdot
+        - task_error
+        - constraint_error
+        - constraint_quantity
+        - active
+        - p_WE
+        - status
+
+    Parameters
+    ----------
+    model_plant, model_context, end_effector, task, orientation_error
+        As :class:`systems.differential_ik.ClosedLoopInverseKinematics` (validated by
+        :class:`~systems.differential_ik.TaskRateLaw`); ``task`` default ``"xy"``.
+    constraints : sequence
+        k constraint objects (:class:`systems.constraints.ObstacleAvoidance`,
+        :class:`~systems.constraints.JointLimit`, or the same interface): ``name``,
+        ``gain`` (> 0), ``threshold``, ``evaluate(q) -> ConstraintRow``, ``gradient(q)``
+        (needed by ``"null_space"``).  May be empty.
+    law : str
+        :data:`LAWS` (module docstring).
+    alpha : float
+        Gain α of ``"transpose"`` (> 0); default 1000.
+    K : float, optional
+        Scalar gain (1/s, > 0): M of ``"pseudoinverse"``, K of ``"null_space"``; default
+        ``1/period``.  Unused by ``"transpose"``.
+    period : float
+        Sample period T > 0 (s), default 1 ms: ``q⁺ = q + T q̇``.
+    q0 : (n,), optional
+        Initial joints (default: the positions in ``model_context``); also :meth:`set_q`.
+    max_active : int, optional
+        At most this many active constraint rows, ``0 ≤ max_active ≤ n − m`` (default
+        ``n − m``).
+    priority : sequence of str, optional
+        Constraint names, highest priority first (:class:`ConstraintManager`).
+    deadlock_speed, deadlock_error, deadlock_time : float
+        Deadlock when ``‖q̇‖ < deadlock_speed`` (rad/s) and ``‖e_e‖ > deadlock_error`` at
+        every sample for ``deadlock_time`` s (defaults 1e-6, 1e-3, 0.05).
+    null_space_gain : float
+        g of ``"null_space"`` (rad/s per unit gradient, > 0), default 1.
+    raise_on_failure : bool
+        True (default): deadlock and over-constraint raise (module docstring); False:
+        they only set ``status``.
+
+    Ports
+    -----
+    ``desired_pose`` (12, :func:`systems.resolved_acceleration_control.pose_vector`),
+    ``desired_twist`` (6, ``[ω; v]``, optional, zero when not connected; feedforward of
+    ``"pseudoinverse"`` and ``"null_space"``).  Outputs: ``q`` (n), ``qdot`` (n, the rate
+    applied over the sample), ``task_error`` (m), ``constraint_error`` (k, ``e_c``),
+    ``constraint_quantity`` (k, distances in m / joint margins in rad), ``active`` (k,
+    0/1), ``p_WE`` (3), ``status`` (1: :data:`STATUS`; 1 marks a stall in progress —
+    the deadlock condition holds —, 2 a saturated manager, seen with
+    ``raise_on_failure=False``).
+
+    Sampling (as ``ClosedLoopInverseKinematics`` with ``period = T``)
+        At initialization the law is evaluated once at ``q_0`` (and the constraints'
+        quantities are checked); at every later sample ``t_k`` the state steps ``q_k =
+        q_{k−1} + T q̇_{k−1}`` and the law (kinematics, every ``evaluate``, one manager
+        update, the extended system, the law) runs once at ``(q_k, inputs(t_k))``.  All
+        outputs hold the values of sample k on ``[t_k, t_{k+1})``; none is direct
+        feedthrough.  The periodic event Drake also runs at the initial time does not
+        step again.
+    """
+
+    def __init__(self, model_plant, model_context, end_effector, constraints, task="xy",
+                 law="transpose", alpha=1000.0, K=None, orientation_error="angle_axis",
+                 period=0.001, q0=None, max_active=None, priority=None,
+                 deadlock_speed=1e-6, deadlock_error=1e-3, deadlock_time=0.05,
+                 null_space_gain=1.0, raise_on_failure=True):
+        super().__init__()
+        self._law_name = one_of("law", law, LAWS)
+        # The kinematics (pose, J rows, e) and the validation of the model arguments; the
+        # strategy and K of the kernel are unused.
+        kin = TaskRateLaw(model_plant, model_context, end_effector,
+                          make_strategy("pseudoinverse"), task, 1.0, orientation_error)
+        self._period = T = check_period(period, allow_zero=False)
+        self._alpha = positive("alpha", alpha)
+        self._K = 1.0 / T if K is None else positive("K", K)
+        n, m = kin.n, kin.m
+        if max_active is None:
+            max_active = n - m
+        if isinstance(max_active, (bool, np.bool_)) or not isinstance(
+                max_active, (int, np.integer)) or not 0 <= max_active <= n - m:
+            raise ParameterError(
+                "max_active", f"expected an integer in [0, n − m = {n - m}], got {max_active!r}")
+        constraints = _check_constraints(constraints, law)
+        self._manager = ConstraintManager(constraints, int(max_active), priority)
+        self._deadlock_speed = positive("deadlock_speed", deadlock_speed)
+        self._deadlock_error = positive("deadlock_error", deadlock_error, allow_zero=True)
+        self._deadlock_time = positive("deadlock_time", deadlock_time, allow_zero=True)
+        self._null_gain = positive("null_space_gain", null_space_gain)
+        if not isinstance(raise_on_failure, (bool, np.bool_)):
+            raise ParameterError("raise_on_failure", f"expected True or False, got "
+                                 f"{raise_on_failure!r}")
+        self._raise = bool(raise_on_failure)
+        if q0 is None:
+            q0 = model_plant.GetPositions(model_context)
+        q0 = as_finite_vector("q0", q0, n)
+        k = len(constraints)
+        for i, c in enumerate(constraints):  # one evaluation each: the row size
+            try:
+                row = np.asarray(c.evaluate(q0).row, dtype=float).reshape(-1)
+            except Exception as exc:  # reported as the constraint's (parameter's) fault
+                raise ParameterError("constraints", f"constraints[{i}] ({c.name!r}).evaluate"
+                                     f"(q0) failed: {exc}") from exc
+            if row.size != n:
+                raise ParameterError("constraints", f"constraints[{i}] ({c.name!r}) has a "
+                                     f"row of {row.size} entries, the model has {n} positions")
+        self._kin = kin
+        self._constraints = constraints
+        self._gains = np.array([float(c.gain) for c in constraints])
+        self._n, self._m, self._k = n, m, k
+        self._rows_d = list(kin.rows)
+        self._eye = np.eye(n)
+
+        self.desired_pose = self.DeclareVectorInputPort("desired_pose", POSE_VECTOR_SIZE)
+        self.desired_twist = self.DeclareVectorInputPort("desired_twist", 6)
+
+        outputs = [("qdot", n), ("task_error", m), ("constraint_error", k),
+                   ("constraint_quantity", k), ("p_WE", 3), ("status", 1)]
+        offsets = np.cumsum([0] + [size for _, size in outputs])
+        self._slices = {name: slice(int(a), int(a) + size)
+                        for (name, size), a in zip(outputs, offsets[:-1])}
+        self._held_size = int(offsets[-1])
+        self._q_index = qi = self.DeclareDiscreteState(q0)
+        self._active_index = ai = self.DeclareDiscreteState(k)
+        self._held_index = hi = self.DeclareDiscreteState(self._held_size)
+        # [time of the last sample (-inf: none yet), stalled (0/1), stall start (s)]
+        self._clock_index = ci = self.DeclareDiscreteState(np.array([-np.inf, 0.0, 0.0]))
+
+        def initialize(context, discrete_state):
+            self._sample(context, discrete_state,
+                         context.get_discrete_state(qi).CopyToVector(), start=True)
+            return EventStatus.Succeeded()
+
+        def step(context, discrete_state):
+            if context.get_time() > context.get_discrete_state(ci).GetAtIndex(0):
+                q = context.get_discrete_state(qi).value()
+                qdot = context.get_discrete_state(hi).value()[:n]
+                self._sample(context, discrete_state, q + T * qdot, start=False)
+            else:  # already sampled at this time (initialization): keep the state
+                discrete_state.SetFrom(context.get_discrete_state())
+            return EventStatus.Succeeded()
+
+        self.DeclareInitializationDiscreteUpdateEvent(update=initialize)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=T, offset_sec=0.0, update=step)
+        for name, index in (("q", qi), ("active", ai)):
+            def read(context, output, index=index):
+                output.SetFromVector(context.get_discrete_state(index).value())
+
+            self.DeclareVectorOutputPort(name, n if name == "q" else k, read,
+                                         prerequisites_of_calc={
+                                             self.discrete_state_ticket(index)})
+        for name, size in outputs:
+            def calc(context, output, part=self._slices[name]):
+                output.SetFromVector(context.get_discrete_state(hi).value()[part])
+
+            self.DeclareVectorOutputPort(name, size, calc,
+                                         prerequisites_of_calc={self.discrete_state_ticket(hi)})
+
+    # ------------------------------------------------------------------ one sample
+
+    def _sample(self, context, discrete_state, q, start):
+        """Evaluate the law once at ``q`` and the inputs of ``context``; write the state."""
+        n, m, t = self._n, self._m, context.get_time()
+        twist = self.desired_twist.Eval(context) if self.desired_twist.HasValue(context) else None
+        e, J, p = self._kin.error_and_jacobian(q, self.desired_pose.Eval(context))
+        rows = [c.evaluate(q) for c in self._constraints]
+        errors = np.array([r.error for r in rows])
+        quantities = np.array([r.quantity for r in rows])
+
+        manager = self._manager
+        # The flags live in the context; the manager only applies the switching rule.
+        manager.set_active(context.get_discrete_state(self._active_index).value())
+        active = manager.update(errors, quantities if start else None)
+        if start and manager.violated:
+            i = manager.names.index(manager.violated[0])
+            raise RuntimeError(_start_violation(self._constraints[i], quantities[i]))
+        status = STATUS["ok"]
+        if manager.saturated:
+            if self._raise:
+                raise RuntimeError(
+                    f"over-constrained: {', '.join(manager.saturated)} want(s) activation "
+                    f"but max_active = {manager.max_active} constraint(s) are active "
+                    f"({', '.join(manager.active_names) or 'none'}) at t = {t:.4f} s")
+            status = STATUS["saturated"]
+        chosen = [i for i, a in enumerate(active) if a]
+        if chosen:
+            J_e, e_e, W = extended_system(J, e, [rows[i] for i in chosen], self._gains[chosen])
+            We = W @ e_e
+        else:  # no active row: the extended system is the task (W = I)
+            J_e, e_e, We = J, e, e
+
+        law = self._law_name
+        if law == "transpose":
+            qdot = self._alpha * (J_e.T @ We)
+        elif law == "pseudoinverse":
+            y = self._K * We
+            if twist is not None:
+                y[:m] += twist[self._rows_d]
+            qdot = pseudoinverse(J_e, y, _RCOND, check=False)
+        else:
+            xdot = self._K * e
+            if twist is not None:
+                xdot = xdot + twist[self._rows_d]
+            J_pinv = pseudoinverse_matrix(J, _RCOND, check=False)
+            qdot = J_pinv @ xdot
+            if chosen:
+                z = np.zeros(n)
+                for i in chosen:
+                    z += self._gains[i] * np.asarray(self._constraints[i].gradient(q), float)
+                qdot = qdot + (self._eye - J_pinv @ J) @ (self._null_gain * z)
+
+        clock = context.get_discrete_state(self._clock_index).value()
+        speed, size = math.sqrt(qdot.dot(qdot)), math.sqrt(e_e.dot(e_e))
+        stalled = speed < self._deadlock_speed and size > self._deadlock_error
+        since = (clock[2] if clock[1] and not start else t) if stalled else 0.0
+        if stalled:
+            if self._raise and t - since >= self._deadlock_time * (1.0 - 1e-9):
+                raise RuntimeError(
+                    f"deadlock: ‖q̇‖ = {speed:.3g} rad/s with ‖e_e‖ = {size:.3g} at "
+                    f"t = {t:.4f} s (stalled since t = {since:.4f} s)")
+            if status == STATUS["ok"]:
+                status = STATUS["deadlock"]
+
+        held = np.empty(self._held_size)
+        s = self._slices
+        held[s["qdot"]] = qdot
+        held[s["task_error"]] = e
+        held[s["constraint_error"]] = errors
+        held[s["constraint_quantity"]] = quantities
+        held[s["p_WE"]] = p
+        held[s["status"]] = status
+        discrete_state.get_mutable_vector(self._q_index).SetFromVector(q)
+        discrete_state.get_mutable_vector(self._active_index).SetFromVector(
+            np.asarray(active, dtype=float))
+        discrete_state.get_mutable_vector(self._held_index).SetFromVector(held)
+        discrete_state.get_mutable_vector(self._clock_index).SetFromVector(
+            [t, 1.0 if stalled else 0.0, since])
+
+    # ------------------------------------------------------------------ accessors
+
+    @property
+    def period(self) -> float:
+        return self._period
+
+    @property
+    def law(self) -> str:
+        return self._law_name
+
+    @property
+    def constraints(self) -> tuple:
+        return self._constraints
+
+    @property
+    def manager(self) -> ConstraintManager:
+        """The activation rule (its flags are overwritten from the context each sample)."""
+        return self._manager
+
+    @property
+    def max_active(self) -> int:
+        return self._manager.max_active
+
+    @property
+    def gain(self) -> float:
+        """The scalar K (M) of ``"pseudoinverse"`` / ``"null_space"``."""
+        return self._K
+
+    @property
+    def alpha(self) -> float:
+        return self._alpha
+
+    def set_q(self, context, q) -> None:
+        """Set the joints of this block's ``context`` before ``Simulator.Initialize``
+        (which evaluates the law at the new ``q``); the active flags are cleared."""
+        q = as_finite_vector("q", q, self._n)
+        context.get_mutable_discrete_state(self._q_index).SetFromVector(q)
+        context.get_mutable_discrete_state(self._active_index).SetFromVector(np.zeros(self._k))
+        context.get_mutable_discrete_state(self._clock_index).SetFromVector([-np.inf, 0.0, 0.0])
+
+    def get_q(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._q_index).CopyToVector()
