@@ -199,6 +199,12 @@ def _strategies(arm_name):
         ("standin-dls", lambda arm: StandInDls(0.05), 20.0),
         ("pseudoinverse", lambda arm: make_strategy("pseudoinverse"), 20.0),
         ("dls", lambda arm: make_strategy("dls", damping=0.05), 20.0),
+        ("pseudoinverse_rows", lambda arm: make_strategy("pseudoinverse_rows"), 20.0),
+        ("dls_manipulability",
+         lambda arm: make_strategy("dls_manipulability", w0=0.02, damping_max=0.05), 20.0),
+        ("dls_smallest_singular_value",
+         lambda arm: make_strategy("dls_smallest_singular_value", epsilon=0.1), 20.0),
+        ("dls_selective", lambda arm: make_strategy("dls_selective", epsilon=0.1), 20.0),
     ]
     if arm_name == "puma560":
         return common + [
@@ -206,6 +212,8 @@ def _strategies(arm_name):
             ("transpose", lambda arm: make_strategy("transpose", K=metric_gain(arm, 20.0)), 1.0),
             ("modified_pseudoinverse",
              lambda arm: make_strategy("modified_pseudoinverse", joint=4, border=0.1), 20.0),
+            ("dls_region", lambda arm: make_strategy("dls_region", joint=4, epsilon=0.1745,
+                                                     damping_max=0.05), 20.0),
         ]
     return common + [
         ("standin-transpose", lambda arm: StandInTranspose(1000.0), 1.0),
@@ -215,6 +223,12 @@ def _strategies(arm_name):
 
 CASES = [(arm, sid, factory, K) for arm in ("puma560", "planar_2link")
          for sid, factory, K in _strategies(arm)]
+
+
+def test_every_strategy_has_a_convergence_case():
+    from systems.inverses import STRATEGIES
+
+    assert set(STRATEGIES) <= {sid for _, sid, _, _ in CASES}
 
 
 @pytest.mark.parametrize("arm_name, sid, factory, K", CASES,
