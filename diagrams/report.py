@@ -93,7 +93,10 @@ def render(outcomes, rows) -> str:
         f"{sum(bool(r['holds']) for r in rows)} hold.</p>",
     ]
     documents = experiments.sources()
-    for source, items in by_source.items():
+    order = list(documents)  # the registry's order; unknown (failed) runs last
+    for source, items in sorted(by_source.items(),
+                                key=lambda kv: order.index(kv[0]) if kv[0] in order
+                                else len(order)):
         document = documents.get(source)
         parts.append(f"<h2>{html.escape(document.title if document else source)}</h2>")
         if document is not None and document.citation:
