@@ -104,12 +104,14 @@ def render(outcomes, rows) -> str:
         source_rows = [r for r in rows if r.get("section") == source]
         if source_rows:
             parts.append("<table><tr><th>claim</th><th>where</th><th>what we measured</th>"
-                         "<th>holds?</th></tr>")
+                         "<th>condition</th><th>margin</th><th>holds?</th></tr>")
             for r in source_rows:
                 cls = "ok" if r["holds"] else "bad"
                 parts.append(f"<tr><td>{html.escape(r['claim'])}</td>"
                              f"<td>{html.escape(r.get('source', ''))}</td>"
                              f"<td>{html.escape(r['measured'])}</td>"
+                             f"<td>{html.escape(r.get('condition', ''))}</td>"
+                             f"<td>{html.escape(r.get('margin', ''))}</td>"
                              f"<td class='{cls}'>{'holds' if r['holds'] else 'does not hold'}"
                              "</td></tr>")
             parts.append("</table>")

@@ -106,6 +106,7 @@ def test_claim_rows_hold(case):
                 for v, (_, _, _, m) in case.items()]
     rows = fam.claims(Runs(outcomes))
     assert len(rows) == 6 and all(r["holds"] for r in rows), rows
+    assert all(r["condition"] and r["margin"] for r in rows)
 
 
 def test_xarm7_constraint_keeps_the_forearm_out_of_the_sphere():

@@ -113,6 +113,7 @@ def test_claim_rows_hold_on_the_shipped_comparison(through):
                          variant=scenario.variant)
     rows = fam.claims(Runs([outcome]))
     assert len(rows) == 3 and all(r["holds"] for r in rows), rows
+    assert all(r["condition"] and r["margin"] for r in rows)
 
 
 @pytest.mark.parametrize("edit,field", [

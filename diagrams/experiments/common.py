@@ -180,7 +180,10 @@ class Runs:
         return self._by_key.get((experiment, variant))
 
 
-def claim_row(section: str, source: str, claim: str, measured: str, holds: bool) -> dict:
-    """One row of a report's claim table."""
+def claim_row(section: str, source: str, claim: str, measured: str, holds: bool, *,
+              condition: str = "", margin: str = "") -> dict:
+    """One row of a report's claim table: the claim, where the paper makes it, what was
+    measured and whether it holds; ``condition`` states the test applied (thresholds),
+    ``margin`` how far the measurement is from failing it."""
     return {"section": section, "source": source, "claim": claim, "measured": measured,
-            "holds": bool(holds)}
+            "holds": bool(holds), "condition": condition, "margin": margin}

@@ -457,9 +457,9 @@ def claims(runs) -> list:
     """Claim rows of the four-link case study (experiment ``planar_4link_clik``)."""
     rows = []
 
-    def row(reference, claim, measured, holds):
+    def row(reference, claim, measured, holds, condition, margin):
         rows.append(claim_row(SOURCE.key, f"Sciavicco & Siciliano 1987, {reference}", claim,
-                              measured, holds))
+                              measured, holds, condition=condition, margin=margin))
 
     exp = "planar_4link_clik"
     free = runs.metrics(exp, "unconstrained")
@@ -468,7 +468,10 @@ def claims(runs) -> list:
             "without constraints link 4 collides with the obstacle and q3 passes −80°",
             f"closest approach {1e3 * free['min_obstacle_distance_m']:.3g} mm, "
             f"max q3 {free['max_q3_deg']:.4g}°",
-            free["min_obstacle_distance_m"] < DISTANCE_TOL_M and free["max_q3_deg"] > -80)
+            free["min_obstacle_distance_m"] < DISTANCE_TOL_M and free["max_q3_deg"] > -80,
+            "min distance < 1 mm and max q3 > −80°",
+            f"{1e3 * (DISTANCE_TOL_M - free['min_obstacle_distance_m']):.3g} mm, "
+            f"{free['max_q3_deg'] + 80:.3g}°")
     obstacle = runs.metrics(exp, "obstacle")
     if obstacle:
         d_min, d_end = obstacle["min_obstacle_distance_m"], obstacle["final_obstacle_distance_m"]
@@ -476,7 +479,10 @@ def claims(runs) -> list:
             "the distance dips below d_o = 0.03 m, then tends to it without contact",
             f"min {1e3 * d_min:.3g} mm, final {1e3 * d_end:.4g} mm, tracking error "
             f"{1e3 * obstacle['max_tracking_error_m']:.3g} mm",
-            0 < d_min < 0.03 and abs(d_end - 0.03) < DISTANCE_TOL_M)
+            0 < d_min < 0.03 and abs(d_end - 0.03) < DISTANCE_TOL_M,
+            "0 < min < 30 mm and |final − 30 mm| < 1 mm",
+            f"{1e3 * min(d_min, 0.03 - d_min):.3g} mm, "
+            f"{1e3 * (DISTANCE_TOL_M - abs(d_end - 0.03)):.3g} mm")
     obstacle10 = runs.metrics(exp, "obstacle_law10")
     if obstacle10:
         row("law (10) on the extended system, obstacle",
@@ -484,7 +490,10 @@ def claims(runs) -> list:
             f"min {1e3 * obstacle10['min_obstacle_distance_m']:.4g} mm, tracking error "
             f"{1e3 * obstacle10['max_tracking_error_m']:.3g} mm",
             obstacle10["min_obstacle_distance_m"] >= 0.03 - DISTANCE_TOL_M
-            and obstacle10["max_tracking_error_m"] < 1e-3)
+            and obstacle10["max_tracking_error_m"] < 1e-3,
+            "min distance ≥ 29 mm and tracking error < 1 mm",
+            f"{1e3 * (obstacle10['min_obstacle_distance_m'] - 0.03 + DISTANCE_TOL_M):.3g} mm, "
+            f"{1e3 * (1e-3 - obstacle10['max_tracking_error_m']):.3g} mm")
     limit = runs.metrics(exp, "joint_limit")
     if limit:
         row("Fig. 5, joint-limit constraint",
@@ -492,7 +501,11 @@ def claims(runs) -> list:
             f"max q3 {limit['max_q3_deg']:.4g}°, final {limit['final_q3_deg']:.4g}°, "
             f"tracking error {1e3 * limit['max_tracking_error_m']:.3g} mm",
             limit["max_q3_deg"] <= -80 and abs(limit["final_q3_deg"] + 82) < JOINT_TOL_DEG
-            and limit["max_tracking_error_m"] <= 2e-3)
+            and limit["max_tracking_error_m"] <= 2e-3,
+            "max q3 ≤ −80°, |final q3 + 82°| < 0.1°, error ≤ 2 mm",
+            f"{-80 - limit['max_q3_deg']:.3g}°, "
+            f"{JOINT_TOL_DEG - abs(limit['final_q3_deg'] + 82):.3g}°, "
+            f"{1e3 * (2e-3 - limit['max_tracking_error_m']):.3g} mm")
     both = runs.metrics(exp, "both")
     if both:
         events = both.get("constraint_events", {})
@@ -506,7 +519,11 @@ def claims(runs) -> list:
             f"joint limit released: {released}, tracking error "
             f"{1e3 * both['max_tracking_error_m']:.3g} mm",
             both["max_q3_deg"] <= -80 and abs(d_end - 0.03) < DISTANCE_TOL_M
-            and both["min_obstacle_distance_m"] > 0 and released)
+            and both["min_obstacle_distance_m"] > 0 and released,
+            "max q3 ≤ −80°, |final d − 30 mm| < 1 mm, min d > 0, released",
+            f"{-80 - both['max_q3_deg']:.3g}°, "
+            f"{1e3 * (DISTANCE_TOL_M - abs(d_end - 0.03)):.3g} mm, "
+            f"{1e3 * both['min_obstacle_distance_m']:.3g} mm")
     both10 = runs.metrics(exp, "both_law10")
     if both10:
         row("law (10) on the extended system, both constraints",
@@ -514,7 +531,10 @@ def claims(runs) -> list:
             f"max q3 {both10['max_q3_deg']:.4g}°, min distance "
             f"{1e3 * both10['min_obstacle_distance_m']:.4g} mm",
             both10["max_q3_deg"] <= -80 + JOINT_TOL_DEG
-            and both10["min_obstacle_distance_m"] >= 0.03 - DISTANCE_TOL_M)
+            and both10["min_obstacle_distance_m"] >= 0.03 - DISTANCE_TOL_M,
+            "max q3 ≤ −79.9°, min distance ≥ 29 mm",
+            f"{-80 + JOINT_TOL_DEG - both10['max_q3_deg']:.3g}°, "
+            f"{1e3 * (both10['min_obstacle_distance_m'] - 0.03 + DISTANCE_TOL_M):.3g} mm")
     free3d = runs.metrics("xarm7_clik_sphere", "unconstrained")
     kept3d = runs.metrics("xarm7_clik_sphere", "constrained")
     if free3d and kept3d:
@@ -526,5 +546,8 @@ def claims(runs) -> list:
             f"tracking error {1e3 * kept3d['max_tracking_error_m']:.3g} mm",
             free3d["min_obstacle_distance_m"] < 0
             and kept3d["min_obstacle_distance_m"] >= 0.03 - DISTANCE_TOL_M
-            and kept3d["max_tracking_error_m"] < 1e-3)
+            and kept3d["max_tracking_error_m"] < 1e-3,
+            "unconstrained min < 0; constrained min ≥ 29 mm, error < 1 mm",
+            f"{-1e3 * free3d['min_obstacle_distance_m']:.3g} mm, "
+            f"{1e3 * (kept3d['min_obstacle_distance_m'] - 0.03 + DISTANCE_TOL_M):.3g} mm")
     return rows

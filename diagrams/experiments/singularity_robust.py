@@ -397,6 +397,10 @@ UNDAMPED = ("pseudoinverse", "pseudoinverse_rows")
 DAMPED_ERROR_BOUND_M = 0.01
 
 
+def _ratio(a, b) -> float:
+    return a / max(b, 1e-300)
+
+
 def _rows(m):
     return m.get("strategies", {}) if m else {}
 
@@ -419,14 +423,17 @@ def claims(runs) -> list:
                 "the pseudoinverse is exact but its joint rates blow up at the singularity; "
                 "every damped inverse keeps them bounded (≥ 10× smaller)",
                 f"peak joint speed {plain['max_joint_speed']:.3g} rad/s (pseudoinverse) vs "
-                f"at most {worst:.3g} rad/s (damped): ratio {ratio:.3g}", ratio >= 10))
+                f"at most {worst:.3g} rad/s (damped): ratio {ratio:.3g}", ratio >= 10,
+                condition="peak speed ratio ≥ 10", margin=f"×{ratio / 10:.3g}"))
             err = max(v["max_tracking_error"] for v in damped.values())
             rows.append(claim_row(
                 SOURCE.key, f"{who}, through the wrist singularity",
                 f"damping costs accuracy only near the singularity: every damped inverse "
                 f"tracks within {DAMPED_ERROR_BOUND_M * 1e3:g} mm",
                 f"largest tracking error of the damped inverses {err * 1e3:.3g} mm",
-                err < DAMPED_ERROR_BOUND_M))
+                err < DAMPED_ERROR_BOUND_M,
+                condition=f"error < {DAMPED_ERROR_BOUND_M * 1e3:g} mm",
+                margin=f"{(DAMPED_ERROR_BOUND_M - err) * 1e3:.3g} mm"))
         modified = through.get("modified_pseudoinverse")
         if plain and modified:
             rows.append(claim_row(
@@ -435,7 +442,10 @@ def claims(runs) -> list:
                 "joint velocities at the singularity",
                 f"largest jump between samples {modified['max_joint_velocity_jump']:.3g} "
                 f"rad/s vs {plain['max_joint_velocity_jump']:.3g} (pseudoinverse)",
-                modified["max_joint_velocity_jump"] < plain["max_joint_velocity_jump"]))
+                modified["max_joint_velocity_jump"] < plain["max_joint_velocity_jump"],
+                condition="modified jump < pseudoinverse jump",
+                margin="×{:.3g}".format(_ratio(plain["max_joint_velocity_jump"],
+                                                modified["max_joint_velocity_jump"]))))
         near = _rows(runs.metrics(arm, "near_wrist"))
         if near.get("pseudoinverse") and near.get("dls"):
             p, d = near["pseudoinverse"], near["dls"]
@@ -446,7 +456,10 @@ def claims(runs) -> list:
                 f"{p['max_tracking_error'] * 1e3:.3g} mm; DLS {d['max_joint_speed']:.3g} "
                 f"rad/s, {d['max_tracking_error'] * 1e3:.3g} mm",
                 d["max_joint_speed"] < p["max_joint_speed"]
-                and d["max_tracking_error"] > p["max_tracking_error"]))
+                and d["max_tracking_error"] > p["max_tracking_error"],
+                condition="DLS slower and less accurate than the pseudoinverse",
+                margin=f"speed ×{_ratio(p['max_joint_speed'], d['max_joint_speed']):.3g}, "
+                       f"error ×{_ratio(d['max_tracking_error'], p['max_tracking_error']):.3g}"))
         outside = _rows(runs.metrics(arm, "outside_workspace"))
         if outside.get("pseudoinverse") and outside.get("dls"):
             p, d = outside["pseudoinverse"], outside["dls"]
@@ -456,5 +469,7 @@ def claims(runs) -> list:
                 "at the boundary while DLS stays bounded",
                 f"peak joint speed {p['max_joint_speed']:.3g} rad/s (pseudoinverse) vs "
                 f"{d['max_joint_speed']:.3g} (DLS)",
-                p["max_joint_speed"] >= 10 * d["max_joint_speed"]))
+                p["max_joint_speed"] >= 10 * d["max_joint_speed"],
+                condition="peak speed ratio ≥ 10",
+                margin=f"×{p['max_joint_speed'] / d['max_joint_speed'] / 10:.3g}"))
     return rows
