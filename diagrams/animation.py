@@ -1,10 +1,11 @@
 """3-D animations of a scenario: a Meshcat recording exported as one self-contained HTML file.
 
-:func:`record_animation` builds the scenario *with* a :class:`MeshcatVisualizer` (the only
-place one is added: :func:`diagrams.runner.execute` without ``meshcat`` builds none, so the
-metrics and figures never depend on visualisation), records the simulated motion and writes
-``Meshcat.StaticHtml()``: the scene, the animation and Meshcat's JavaScript in one page
-that plays offline from ``file://``.
+:func:`record_animation` *replays* a run: the joints logged in its result
+(:meth:`diagrams.builders.Built.shown_positions`) drive a geometry-only copy of the arm
+(with any obstacles of the diagram) in a small diagram stepped through the logged times, so
+the scenario is never simulated a second time and the metrics never depend on
+visualisation. ``Meshcat.StaticHtml()`` then gives the scene, the animation and Meshcat's
+JavaScript in one page that plays offline from ``file://``.
 
 One Meshcat server (``pydrake.geometry.StartMeshcat``, on localhost) is started on first use
 and reused: starting one per scenario is slow. Its scene is cleared before each recording.
@@ -18,13 +19,18 @@ import threading
 from pathlib import Path
 from typing import List
 
+import numpy as np
 from pydrake.geometry import MeshcatVisualizer, StartMeshcat
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
-from diagrams.experiments import family
+from diagrams.builders import add_kinematic_view
+from diagrams.execution import execute
 from diagrams.files import write_text
 from diagrams.robots import ROBOTS
 from diagrams.scenario import Scenario
-from diagrams.simulation import simulate
 
 _meshcat = None
 _lock = threading.Lock()
@@ -62,45 +68,64 @@ def _visualizers(diagram):
     return found
 
 
-def _record(scenario: Scenario, meshcat) -> None:
-    """Clear ``meshcat``, simulate ``scenario`` into it and publish the recording."""
+def replay(built, result, meshcat) -> None:
+    """Clear ``meshcat`` and publish, as its recording, the arm of ``built`` moving through
+    the joints logged in ``result`` (:meth:`diagrams.builders.Built.shown_positions`, held
+    linearly between samples), with the built diagram's extra geometry (obstacles).
+
+    Nothing is simulated again: a small diagram of a ``TrajectorySource`` of the logged
+    joints, a geometry-only plant and a ``MeshcatVisualizer`` is stepped through the
+    logged times.
+    """
+    t, q = built.shown_positions(result)
+    keep = np.concatenate([[True], np.diff(t) > 0])  # drop repeated sample times
+    t, q = t[keep], q[keep]
+    if len(t) < 2:
+        raise ValueError("result: fewer than two logged samples to replay")
     meshcat.Delete()
     meshcat.DeleteRecording()
-    built = family(scenario).build(scenario, meshcat=meshcat)
-    visualizers = _visualizers(built.diagram)
-    if not visualizers:
-        raise RuntimeError(f"{scenario.name}: the built diagram has no MeshcatVisualizer")
+    builder = DiagramBuilder()
+    source = builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(t, q.T)))
+    add_kinematic_view(builder, built.source, source.get_output_port(), meshcat,
+                       built.scene_extras)
+    diagram = builder.Build()
+    visualizers = _visualizers(diagram)
     for vis in visualizers:
         vis.StartRecording(set_transforms_while_recording=False)
-    sim = scenario.simulation
-    simulate(built.diagram, scenario.duration, built.context(),
-             state_bound=sim.state_bound, integrator=sim.integrator,
-             accuracy=sim.accuracy, max_step=sim.max_step)
+    simulator = Simulator(diagram)
+    simulator.get_mutable_context().SetTime(float(t[0]))
+    simulator.Initialize()
+    simulator.AdvanceTo(float(t[-1]))
     for vis in visualizers:
         vis.StopRecording()
         vis.PublishRecording()
 
 
-def show(scenario: Scenario, meshcat=None) -> str:
-    """Play ``scenario`` in a live Meshcat view (notebooks): simulate it into the shared
-    Meshcat, publish the recording (replay it with the view's animation controls) and
-    return the view's URL."""
+def show(scenario: Scenario, meshcat=None, built=None, result=None) -> str:
+    """Play ``scenario`` in a live Meshcat view (notebooks): replay its run (``built`` and
+    ``result`` of :func:`diagrams.execution.execute`; run now when not given) into the
+    shared Meshcat and return the view's URL (replay it with the animation controls)."""
     meshcat = shared_meshcat() if meshcat is None else meshcat
+    if built is None or result is None:
+        built, result, _ = execute(scenario)
     with _lock:
-        _record(scenario, meshcat)
+        replay(built, result, meshcat)
     return meshcat.web_url()
 
 
-def record_animation(scenario: Scenario, path, meshcat=None) -> Path:
-    """Simulate ``scenario`` with a Meshcat visualizer and write the animation to ``path``.
+def record_animation(scenario: Scenario, path, meshcat=None, built=None, result=None) -> Path:
+    """Write the animation of ``scenario``'s run to ``path`` as one self-contained page.
 
-    ``meshcat`` defaults to the shared instance (:func:`shared_meshcat`). The file is
-    written atomically (temporary file in the same folder, then renamed). Returns ``path``.
-    A run that stops early (diverges) is still recorded up to where it stopped.
+    ``built``/``result``: the run to replay (from :func:`diagrams.execution.execute`);
+    when not given the scenario is run once here. ``meshcat`` defaults to the shared
+    instance (:func:`shared_meshcat`). The file is written atomically. A run that stopped
+    early (diverged) is replayed up to where it stopped. Returns ``path``.
     """
     meshcat = shared_meshcat() if meshcat is None else meshcat
+    if built is None or result is None:
+        built, result, _ = execute(scenario)
     with _lock:
-        _record(scenario, meshcat)
+        replay(built, result, meshcat)
         page = meshcat.StaticHtml()
     return write_text(path, page)
 

@@ -56,6 +56,16 @@ class Built:
     #: other systems of the diagram and their initial states: plants (e.g. a reference-model
     #: robot, ``[q; v]``) or discrete blocks (delay lines, their discrete state)
     other_initial_states: list = dc.field(default_factory=list)
+    #: where the arm came from (an animation redraws it from the logged joints)
+    source: Optional[RobotSource] = None
+    #: extra geometry an animation draws: ``(name, shape, X_WO)`` (e.g. obstacles)
+    scene_extras: list = dc.field(default_factory=list)
+
+    def shown_positions(self, result):
+        """``(t, q)`` of the arm as logged in ``result`` (what an animation replays): the
+        plant's ``state`` logger."""
+        state = result["state"]
+        return state.t, state.data[:, :self.plant.num_positions()]
 
     def context(self, x0: Optional[Sequence[float]] = None):
         context = self.diagram.CreateDefaultContext()
@@ -139,6 +149,7 @@ class LoopStart:
     scene_graph: object
     robot: LoadedRobot
     model: Optional[ControllerModel]
+    source: Optional[RobotSource] = None
 
 
 def begin_loop(robot: RobotSource, perturbation: Optional[ModelPerturbation] = None,
@@ -150,7 +161,7 @@ def begin_loop(robot: RobotSource, perturbation: Optional[ModelPerturbation] = N
     plant, scene_graph, loaded = add_robot_plant(builder, robot, gravity)
     model = (make_controller_model(robot, perturbation, end_effector=end_effector,
                                    gravity=gravity) if with_model else None)
-    return LoopStart(builder, plant, scene_graph, loaded, model)
+    return LoopStart(builder, plant, scene_graph, loaded, model, robot)
 
 
 def finish_loop(start: LoopStart, controller, x0, *, loggers: Dict[str, object],
@@ -171,7 +182,7 @@ def finish_loop(start: LoopStart, controller, x0, *, loggers: Dict[str, object],
     diagram.set_name(name)
     return built_type(diagram=diagram, plant=plant, scene_graph=start.scene_graph,
                       robot=start.robot, controller=controller, model=start.model,
-                      x0=check_state("initial", x0, plant),
+                      x0=check_state("initial", x0, plant), source=start.source,
                       other_initial_states=list(other_initial_states), **fields)
 
 

@@ -16,11 +16,11 @@ import numpy as np
 
 from diagrams import report
 from diagrams.animation import record_animation, spatial
+from diagrams.execution import execute
 from diagrams.errors import ScenarioError
 from diagrams.experiments import family, register_module
 from diagrams.files import publish_dir, temporary_dir, write_json
 from diagrams.scenario import Scenario, load_scenario, shipped_scenarios
-from diagrams.simulation import simulate
 
 
 @dc.dataclass
@@ -50,23 +50,6 @@ class RunOutcome:
         return out
 
 
-def execute(scenario: Scenario, meshcat=None):
-    """Build and simulate ``scenario``; return ``(built, result, metrics)``.
-
-    Scenario errors (:class:`ScenarioError`, bad robot, bad gains) propagate; a diverging
-    run returns with its status.
-    """
-    fam = family(scenario)
-    built = fam.build(scenario, meshcat=meshcat)
-    sim = scenario.simulation
-    result = simulate(built.diagram, scenario.duration, built.context(),
-                      state_bound=sim.state_bound, integrator=sim.integrator,
-                      accuracy=sim.accuracy, max_step=sim.max_step)
-    recorded = result.signals and all(len(s.t) for s in result.signals.values())
-    metrics = fam.metrics(scenario, built, result) if recorded else {}
-    return built, result, metrics
-
-
 def run_scenario(scenario: Scenario, out_dir: Optional[Path] = None,
                  figures: bool = True, animate: bool = False) -> RunOutcome:
     """Run one scenario; with ``out_dir``, write ``out_dir/<name>/`` atomically.
@@ -89,7 +72,8 @@ def run_scenario(scenario: Scenario, out_dir: Optional[Path] = None,
                     fig_names.append(f"{name}.png")
             animation = ""
             if animate and result.ok and spatial(scenario):
-                record_animation(scenario, tmp / "animation.html")
+                # replays the logged trajectory: no second simulation
+                record_animation(scenario, tmp / "animation.html", built=built, result=result)
                 animation = "animation.html"
             outcome = _outcome(scenario, result, metrics, fig_names, start)
             outcome.animation = animation

@@ -65,3 +65,38 @@ def test_show_plays_the_run_in_the_live_view():
     assert url.startswith("http://") and str(shared_meshcat().port()) in url
     commands = embedded_commands(shared_meshcat().StaticHtml())
     assert sum(b"set_animation" in c for c in commands) == 1
+
+
+def test_animation_replays_the_logged_run_without_simulating_again(tmp_path, monkeypatch):
+    """The runner hands its run to the animation: the page is made from the logged joints,
+    and the scenario is not simulated a second time."""
+    import diagrams.execution as execution
+
+    scenario = load_scenario("puma_pd_gravity")
+    scenario.duration = 0.5
+    built, result, _ = execute(scenario)
+
+    def no_second_run(*args, **kwargs):
+        raise AssertionError("the scenario was simulated again")
+
+    monkeypatch.setattr(execution, "simulate", no_second_run)
+    page = record_animation(scenario, tmp_path / "a.html", built=built, result=result)
+    commands = embedded_commands(page.read_text(encoding="utf-8"))
+    assert sum(b"set_animation" in c for c in commands) == 1
+    assert any(b"/drake/visualizer/puma560/" in c for c in commands)
+
+
+@pytest.mark.parametrize("name,marker", [("puma_ik_near_wrist", b"puma560"),
+                                         ("xarm7_clik_sphere", b"ball")])
+def test_kinematic_loops_are_animated_from_their_integrator(tmp_path, name, marker):
+    """Loops whose arm is an integrator (no simulated plant) replay the integrator's joints;
+    the constrained-CLIK page also draws the obstacle."""
+    scenario = load_scenario(name)
+    scenario.duration = 0.3
+    if name.startswith("puma_ik"):
+        scenario.controller.strategies = scenario.controller.strategies[:2]
+    built, result, _ = execute(scenario)
+    page = record_animation(scenario, tmp_path / "a.html", built=built, result=result)
+    commands = embedded_commands(page.read_text(encoding="utf-8"))
+    assert sum(b"set_animation" in c for c in commands) == 1
+    assert any(b"set_object" in c and marker in c for c in commands)

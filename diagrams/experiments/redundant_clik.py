@@ -250,6 +250,10 @@ class ConstrainedClikBuilt(KinematicBuilt):
     convention: object
     period: float
 
+    def shown_positions(self, result):
+        """The integrator's logged joints (what an animation replays)."""
+        return result["q"].t, result["q"].data
+
 
 def _proximity(source: RobotSource, obstacles) -> Optional[ProximityModel]:
     """A plant + SceneGraph of the robot with the obstacles, for distance queries."""
@@ -342,7 +346,8 @@ def build_constrained_clik(scenario, meshcat=None) -> ConstrainedClikBuilt:
         model=model, x0=np.concatenate([q0, np.zeros(plant.num_velocities())]),
         X_0=X_0, X_1=X_1, end_effector=ee, task=c.task, constraints=enabled,
         monitored=monitored, labels=[m.name for m in enabled], proximity=proximity,
-        watch_joint=c.watch_joint, convention=convention, period=c.period)
+        watch_joint=c.watch_joint, convention=convention, period=c.period, source=source,
+        scene_extras=[(o.name, o.drake_shape(), o.pose()) for o in c.obstacles])
 
 
 def build(scenario, meshcat=None) -> ConstrainedClikBuilt:

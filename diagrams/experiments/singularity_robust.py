@@ -191,6 +191,12 @@ class DifferentialIkBuilt(KinematicBuilt):
     integrators: dict
     period: float
     singular_joint: int
+    shown: str
+
+    def shown_positions(self, result):
+        """The joints of the strategy drawn in an animation (``show``)."""
+        q = result[f"{self.shown}.q"]
+        return q.t, q.data
 
 
 def end_pose(scenario) -> RigidTransform:
@@ -265,7 +271,7 @@ def build_differential_ik_comparison(
         controller=line, model=model, x0=np.concatenate([q0, np.zeros(plant.num_velocities())]),
         X_0=X_0, X_1=X_1, end_effector=end_effector, task=task, labels=labels,
         strategies=list(strategies), integrators=integrators, period=period,
-        singular_joint=singular_joint)
+        singular_joint=singular_joint, shown=labels[show], source=robot)
 
 
 def build(scenario, meshcat=None) -> DifferentialIkBuilt:
