@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Dict, List, Optional, Tuple, Union
 
 import numpy as np
+import yaml
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 
 from diagrams import experiments
@@ -154,12 +155,14 @@ def _type_name(t) -> str:
     return getattr(t, "__name__", str(t))
 
 
-def _locate(data, schema, path: str) -> Optional[Tuple[str, str]]:
+def _locate(data, schema, path: str, tagged: bool = False) -> Optional[Tuple[str, str]]:
     """Walk raw YAML ``data`` against dataclass ``schema``; the first problem as
     ``(field path, detail)``, or ``None``."""
     if dc.is_dataclass(schema):
         if not isinstance(data, dict):
             return (path or "scenario", f"expected a mapping, got {type(data).__name__}")
+        if "_tag" in data and not tagged:
+            return (path or "scenario", f"takes no tag, got {_excerpt(data['_tag'])}")
         hints = typing.get_type_hints(schema)
         names = {f.name for f in dc.fields(schema) if not f.metadata.get("internal")}
         for key, value in data.items():
@@ -187,10 +190,10 @@ def _locate(data, schema, path: str) -> Optional[Tuple[str, str]]:
             if tag:
                 return (path, f"unknown tag {tag!r}; expected one of {names}")
             chosen = [options[0]]  # untagged: the first option is the default
-        return _locate(data, chosen[0], path) if chosen else None
+        return _locate(data, chosen[0], path, tagged=True) if chosen else None
     if origin in (list, List):
         if not isinstance(data, list):
-            return (path, f"expected a list, got {data!r}")
+            return (path, f"expected a list, got {_excerpt(data)}")
         for i, item in enumerate(data):
             found = _locate(item, args[0], f"{path}[{i}]")
             if found:
@@ -198,28 +201,104 @@ def _locate(data, schema, path: str) -> Optional[Tuple[str, str]]:
         return None
     if origin in (dict, Dict):
         if not isinstance(data, dict):
-            return (path, f"expected a mapping, got {data!r}")
+            return (path, f"expected a mapping, got {_excerpt(data)}")
+        for key, value in data.items():
+            if not isinstance(key, str):
+                return (path, f"expected names as keys, got {_excerpt(key)}")
+            found = _locate(value, args[1], f"{path}[{key!r}]")
+            if found:
+                return found
         return None
     if schema is float:
         if isinstance(data, bool) or not isinstance(data, (int, float)):
             try:
                 float(data)
-            except (TypeError, ValueError):
-                return (path, f"expected a number, got {data!r}")
+            except (TypeError, ValueError, OverflowError):
+                return (path, f"expected a number, got {_excerpt(data)}")
+        elif isinstance(data, int) and abs(data) > 1e300:
+            return (path, f"expected a number of sensible size, got {_excerpt(data)}")
     elif schema is int:
         if isinstance(data, bool) or not isinstance(data, int):
-            return (path, f"expected an integer, got {data!r}")
+            return (path, f"expected an integer, got {_excerpt(data)}")
+        if abs(data) > 2 ** 62:
+            return (path, f"expected an integer of sensible size, got {_excerpt(data)}")
     elif schema is bool:
         if not isinstance(data, bool):
-            return (path, f"expected true or false, got {data!r}")
+            return (path, f"expected true or false, got {_excerpt(data)}")
     elif schema is str:
         if not isinstance(data, str):
-            return (path, f"expected a string, got {data!r}")
+            return (path, f"expected a string, got {_excerpt(data)}")
     return None
+
+
+#: Limits of one scenario file, checked before Drake parses it: size in bytes, nodes after
+#: alias expansion (an alias bomb), nesting depth, and the length of a value quoted in a
+#: message.
+MAX_BYTES = 1_000_000
+MAX_NODES = 100_000
+MAX_DEPTH = 50
+EXCERPT_CHARS = 60
+
+
+def _excerpt(value) -> str:
+    """A short quotation of ``value`` for a one-line message."""
+    text = repr(value)
+    return text if len(text) <= EXCERPT_CHARS else text[:EXCERPT_CHARS - 3] + "..."
+
+
+def _check_structure(text: str) -> None:
+    """Refuse what the typed reading would silently accept or choke on: files too large,
+    too deep or expanding to too many nodes through aliases, duplicate keys, keys that are
+    not strings, and keys starting with ``_`` (Drake's reader drops those)."""
+    if len(text.encode("utf-8", errors="replace")) > MAX_BYTES:
+        raise ScenarioError("scenario", f"the file is larger than {MAX_BYTES} bytes")
+    try:
+        depth = 0  # the event stream first: PyYAML's composer recurses once per level
+        for event in yaml.parse(text, Loader=yaml.SafeLoader):
+            if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+                depth += 1
+                if depth > MAX_DEPTH:
+                    raise ScenarioError("scenario", f"nested deeper than {MAX_DEPTH} levels")
+            elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+                depth -= 1
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ScenarioError("scenario", f"malformed YAML: {first[:200]}") from None
+    if root is None:
+        raise ScenarioError("scenario", "the file is empty; expected a mapping of fields "
+                                        "(name, robot, controller, ...)")
+    count = 0
+    stack = [(root, "", 0)]
+    while stack:
+        node, path, depth = stack.pop()
+        count += 1
+        if count > MAX_NODES:
+            raise ScenarioError(path or "scenario", f"expands to more than {MAX_NODES} values "
+                                                    "(aliases?)")
+        if depth > MAX_DEPTH:
+            raise ScenarioError(path or "scenario", f"nested deeper than {MAX_DEPTH} levels")
+        if isinstance(node, yaml.MappingNode):
+            seen = set()
+            for key, value in node.value:
+                if not isinstance(key, yaml.ScalarNode) or key.tag != "tag:yaml.org,2002:str":
+                    raise ScenarioError(path or "scenario",
+                                        f"keys must be field names, got {_excerpt(key.value)}")
+                where = f"{path}.{key.value}" if path else key.value
+                if key.value in seen:
+                    raise ScenarioError(where, "duplicate key")
+                if key.value.startswith("_"):
+                    raise ScenarioError(where, "unknown field (names starting with '_' are "
+                                               "not fields)")
+                seen.add(key.value)
+                stack.append((value, where, depth + 1))
+        elif isinstance(node, yaml.SequenceNode):
+            stack.extend((item, f"{path}[{i}]", depth + 1) for i, item in enumerate(node.value))
 
 
 def parse_scenario(text: str, name: str = "", base_dir: str = "") -> Scenario:
     """Parse YAML ``text`` into a validated :class:`Scenario`."""
+    _check_structure(text)
     try:
         raw = yaml_load(data=text)
     except Exception as exc:  # malformed YAML
@@ -233,8 +312,8 @@ def parse_scenario(text: str, name: str = "", base_dir: str = "") -> Scenario:
         raise ScenarioError(*problem)
     try:
         scenario = yaml_load_typed(schema=schema, data=text)
-    except (RuntimeError, ValueError, TypeError) as exc:
-        raise ScenarioError(_drake_message(str(exc))) from None
+    except (RuntimeError, ValueError, TypeError, OverflowError) as exc:
+        raise ScenarioError(_drake_message(str(exc))[:300]) from None
     if not scenario.name:
         scenario.name = name
     scenario.base_dir = base_dir
