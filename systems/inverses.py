@@ -89,6 +89,7 @@ import numpy as np
 # fallback on failure).  Shared with the resolved-acceleration kernels.
 from systems.linalg import solve_float, thin_svd
 from systems.validation import (
+    finite,
     as_finite_matrix,
     ParameterError,
     as_finite_vector,
@@ -154,15 +155,6 @@ def _check_index(name: str, value) -> int:
         raise ParameterError(name, f"expected a non-negative integer index, got {value!r}")
     return int(value)
 
-
-def _check_finite_number(name: str, value) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(name, f"expected a number, got {value!r}") from exc
-    if not math.isfinite(x):
-        raise ParameterError(name, f"expected a finite number, got {x!r}")
-    return x
 
 
 def _check_bool(name: str, value) -> bool:
@@ -862,7 +854,7 @@ class ModifiedPseudoinverse(InverseStrategy):
                  blend: Callable[[float], float] | None = None):
         self.joint = _check_index("joint", joint)
         self.border = positive("border", border)
-        self.singular_value = _check_finite_number("singular_value", singular_value)
+        self.singular_value = finite("singular_value", singular_value)
         if rank is not None:
             rank = _check_index("rank", rank)
             if rank < 1:
@@ -1059,7 +1051,7 @@ class RegionDamping(InverseStrategy):
         self.joint = _check_index("joint", joint)
         self.epsilon = positive("epsilon", epsilon)
         self.damping_max = positive("damping_max", damping_max, allow_zero=True)
-        self.singular_value = _check_finite_number("singular_value", singular_value)
+        self.singular_value = finite("singular_value", singular_value)
         self.use_sine = _check_bool("use_sine", use_sine)
 
     def damping_at(self, q) -> float:

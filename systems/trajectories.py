@@ -59,7 +59,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from systems.resolved_acceleration_control import POSE_VECTOR_SIZE, pose_vector
-from systems.validation import ParameterError, one_of, positive
+from systems.validation import ParameterError, finite, one_of, positive
 
 __all__ = [
     "TIME_LAWS",
@@ -209,7 +209,7 @@ def time_law(kind: str, t, start_time: float = 0.0, duration: float = 1.0,
     """
     one_of("time_law", kind, TIME_LAWS)
     duration = positive("duration", duration)
-    start_time = _finite("start_time", start_time)
+    start_time = finite("start_time", start_time)
     f = _check_accel_fraction(kind, accel_fraction)
     return _time_law(kind, float(t), start_time, duration, f)
 
@@ -238,15 +238,6 @@ def trapezoid_accel_fraction(length, duration, peak_speed) -> float:
             f"{length:g}: the peak speed is never reached (at most {2 * length / duration:g})")
     return min(0.5, 1.0 - length / travel)
 
-
-def _finite(name: str, value) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(name, f"expected a number, got {value!r}") from exc
-    if not np.isfinite(x):
-        raise ParameterError(name, f"expected a finite number, got {x!r}")
-    return x
 
 
 class CartesianLine(LeafSystem):
@@ -291,7 +282,7 @@ class CartesianLine(LeafSystem):
         super().__init__()
         self._line = _Line(_check_pose("X_0", X_0), _check_pose("X_1", X_1))
         self._duration = positive("duration", duration)
-        self._start_time = _finite("start_time", start_time)
+        self._start_time = finite("start_time", start_time)
         self._time_law = one_of("time_law", time_law, TIME_LAWS)
         self._accel_fraction = _check_accel_fraction(time_law, accel_fraction)
 

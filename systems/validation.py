@@ -124,3 +124,14 @@ def as_finite_matrix(name: str, value) -> np.ndarray:
     if not np.all(np.isfinite(a)):
         raise ParameterError(name, "expected finite entries")
     return a
+
+
+def finite(name: str, value) -> float:
+    """Return ``value`` as a finite float (any sign) or raise naming ``name``."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(name, f"expected a number, got {value!r}") from exc
+    if not np.isfinite(x):
+        raise ParameterError(name, f"expected a finite number, got {x!r}")
+    return x
