@@ -69,9 +69,14 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
-from systems.kinematics import ORIENTATION_ERRORS, check_frame, jacobian, task_rows
-from systems.kinematics import orientation_error as _orientation_error
-from systems.resolved_acceleration_control import POSE_VECTOR_SIZE, pose_from_vector
+from systems.kinematics import (
+    ORIENTATION_ERRORS,
+    POSE_VECTOR_SIZE,
+    check_frame,
+    desired_pose_error,
+    jacobian,
+    task_rows,
+)
 from systems.sampling import check_period, declare_law_outputs
 from systems.validation import (
     ParameterError,
@@ -134,8 +139,6 @@ class TaskRateLaw:
         self.strategy = strategy
         self.orientation_error = orientation_error
         self._rows = list(rows)
-        self._angular = any(r < 3 for r in rows)
-        self._position_rows = [r - 3 for r in rows]
         d = float(self.K[0, 0])
         self._k = d if np.array_equal(self.K, d * np.eye(m)) else self.K
         self._frame = model_plant.GetFrameByName(end_effector)
@@ -156,15 +159,8 @@ class TaskRateLaw:
         plant, pc, frame = self.plant, self._context, self._frame
         plant.SetPositions(pc, q)
         X_WE = frame.CalcPoseInWorld(pc)
-        p = X_WE.translation()
-        p_d, R_d = pose_from_vector(pose_d)
-        e_p = p_d - p
-        if self._angular:
-            e_o = _orientation_error(R_d, X_WE.rotation(), self.orientation_error, check=False)
-            e = np.concatenate([e_o, e_p])[self._rows]
-        else:
-            e = e_p[self._position_rows]
-        return e, jacobian(plant, pc, frame, self._rows, check=False), p
+        e = desired_pose_error(pose_d, X_WE, self._rows, self.orientation_error)
+        return e, jacobian(plant, pc, frame, self._rows, check=False), X_WE.translation()
 
     def evaluate(self, q, pose_d, twist_d=None) -> np.ndarray:
         """``[q̇; e; damping; σ_min; p_WE]`` at ``q`` (``twist_d``: the full 6-vector

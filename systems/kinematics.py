@@ -62,7 +62,11 @@ from systems.validation import ParameterError, one_of
 
 __all__ = [
     "TASK_ROWS",
+    "POSE_VECTOR_SIZE",
     "check_frame",
+    "desired_pose_error",
+    "pose_from_vector",
+    "pose_vector",
     "ORIENTATION_ERRORS",
     "task_rows",
     "pose",
@@ -506,3 +510,33 @@ def check_frame(plant, name, parameter: str = "frame") -> None:
     frames = [f for f in frames if not f.endswith(("_parent", "_child"))]
     raise ParameterError(parameter, f"unknown frame {name!r} in the controller model; "
                                     f"frames: {frames}")
+
+
+#: Size of the ``desired_pose`` input: position (3) + column-major rotation matrix (9).
+POSE_VECTOR_SIZE = 12
+
+
+def pose_vector(X_WD) -> np.ndarray:
+    """The 12-vector ``[p_WD; vec(R_WD)]`` (column-major) of a ``RigidTransform``."""
+    R = np.asarray(X_WD.rotation().matrix(), float)
+    return np.concatenate([np.asarray(X_WD.translation(), float), R.reshape(-1, order="F")])
+
+
+def pose_from_vector(x):
+    """``(p_WD, R_WD)`` as arrays from a 12-vector of :func:`pose_vector`."""
+    x = np.asarray(x)
+    return x[:3], x[3:12].reshape(3, 3, order="F")
+
+
+def desired_pose_error(pose_d, X_WE, rows, orientation: str) -> np.ndarray:
+    """The task error of pose ``X_WE`` for a desired pose given as the 12-vector of
+    :func:`pose_vector` (a block's ``desired_pose`` input): the rows ``rows`` (a list of
+    valid indices) of ``[e_o(R_d, R); p_d − p]``, the per-sample form of :func:`task_error`
+    (no checks; the orientation error is evaluated only when an angular row is selected).
+    Float or AutoDiffXd."""
+    p_d, R_d = pose_from_vector(pose_d)
+    e_p = p_d - X_WE.translation()
+    if any(r < 3 for r in rows):
+        e_o = orientation_error(R_d, X_WE.rotation(), orientation, check=False)
+        return np.concatenate([np.asarray(e_o), e_p])[rows]
+    return e_p[[r - 3 for r in rows]]

@@ -60,7 +60,7 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 from systems.constraints import ConstraintManager, extended_system
 from systems.differential_ik import TaskRateLaw
 from systems.inverses import make_strategy, pseudoinverse, pseudoinverse_matrix
-from systems.resolved_acceleration_control import POSE_VECTOR_SIZE
+from systems.kinematics import POSE_VECTOR_SIZE
 from systems.sampling import check_period
 from systems.validation import ParameterError, as_finite_vector, one_of, positive
 

@@ -60,10 +60,13 @@ from systems.damping import GaussianShoulderDamping
 from systems.dynamics import computed_torque, model_for_scalar
 from systems.kinematics import (
     ORIENTATION_ERRORS,
+    POSE_VECTOR_SIZE,
     check_frame,
+    desired_pose_error,
     jacobian,
     jdot_v,
-    orientation_error,
+    pose_from_vector,
+    pose_vector,
     task_rows,
 )
 from systems.linalg import solve_generic, values
@@ -81,21 +84,6 @@ __all__ = [
     "pose_vector",
     "pose_from_vector",
 ]
-
-#: Size of the ``desired_pose`` input: position (3) + column-major rotation matrix (9).
-POSE_VECTOR_SIZE = 12
-
-
-def pose_vector(X_WD) -> np.ndarray:
-    """The 12-vector ``[p_WD; vec(R_WD)]`` (column-major) of a ``RigidTransform``."""
-    R = np.asarray(X_WD.rotation().matrix(), float)
-    return np.concatenate([np.asarray(X_WD.translation(), float), R.reshape(-1, order="F")])
-
-
-def pose_from_vector(x):
-    """``(p_WD, R_WD)`` as arrays from a 12-vector of :func:`pose_vector`."""
-    x = np.asarray(x)
-    return x[:3], x[3:12].reshape(3, 3, order="F")
 
 
 def _rac_generic(J, a_star):
@@ -193,7 +181,6 @@ def ResolvedAccelerationController_(T):
             self._method = method
             self._rows = rows
             self._rows_list = list(rows)
-            self._angular = any(r < 3 for r in rows)
             self._orientation = orientation
             self._damping = damping
             self._n = n
@@ -246,13 +233,7 @@ def ResolvedAccelerationController_(T):
             qdot = x[n:]
             X_WE = frame.CalcPoseInWorld(pc)
             p = X_WE.translation()
-            p_d, R_d = pose_from_vector(pose_d)
-            e_p = p_d - p
-            if self._angular:
-                e_o = orientation_error(R_d, X_WE.rotation(), self._orientation, check=False)
-                e = np.concatenate([np.asarray(e_o), e_p])[self._rows_list]
-            else:
-                e = e_p[[r - 3 for r in self._rows]]
+            e = desired_pose_error(pose_d, X_WE, self._rows_list, self._orientation)
             J = jacobian(plant, pc, frame, self._rows_list, check=False)
             jdv = jdot_v(plant, pc, frame, self._rows_list, check=False)
             v = J @ qdot

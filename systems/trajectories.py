@@ -58,7 +58,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from systems.resolved_acceleration_control import POSE_VECTOR_SIZE, pose_vector
+from systems.kinematics import POSE_VECTOR_SIZE, pose_vector
 from systems.validation import ParameterError, finite, one_of, positive
 
 __all__ = [

@@ -27,7 +27,7 @@ from systems.differential_ik import ClosedLoopInverseKinematics, ResolvedRateCon
 from systems.inverses import make_strategy
 from systems.joint_control import PdGravityController
 from systems.kinematics import jacobian, task_error, task_rows
-from systems.resolved_acceleration_control import pose_vector
+from systems.kinematics import pose_vector
 from systems.trajectories import CartesianLine
 from systems.validation import ParameterError
 

@@ -480,3 +480,20 @@ def test_task_error_with_autodiff_pose_has_minus_jacobian_gradient(arm6):
         G = ExtractGradient(e)
         np.testing.assert_allclose(G[:3], -c * J[:3], atol=1e-10)
         np.testing.assert_allclose(G[3:], -J[3:], atol=1e-12)
+
+
+@pytest.mark.parametrize("rows", ["full", "position", "orientation", "xy", [5, 0, 3]])
+@pytest.mark.parametrize("kind", ["angle_axis", "quaternion", "lwp", "rodrigues"])
+def test_desired_pose_error_is_task_error_on_the_pose_vector(rows, kind):
+    """The per-sample kernel the blocks use (12-vector desired pose) equals task_error."""
+    from pydrake.math import RigidTransform, RollPitchYaw
+
+    from systems.kinematics import desired_pose_error, pose_vector, task_error, task_rows
+
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        X_WD = RigidTransform(RollPitchYaw(rng.uniform(-1, 1, 3)), rng.uniform(-1, 1, 3))
+        X_WE = RigidTransform(RollPitchYaw(rng.uniform(-1, 1, 3)), rng.uniform(-1, 1, 3))
+        expected = task_error(X_WD, X_WE, rows, kind)
+        got = desired_pose_error(pose_vector(X_WD), X_WE, list(task_rows(rows)), kind)
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-14)

@@ -29,7 +29,7 @@ from systems.constraints import (
 )
 from systems.kinematics import jacobian
 from systems.redundant_clik import LAWS, STATUS, RedundantClik
-from systems.resolved_acceleration_control import pose_vector
+from systems.kinematics import pose_vector
 from systems.trajectories import CartesianLine, trapezoid_accel_fraction
 from systems.validation import ParameterError
 

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from systems.kinematics import orientation_error
-from systems.resolved_acceleration_control import pose_from_vector, pose_vector
+from systems.kinematics import pose_from_vector, pose_vector
 from systems.trajectories import (
     TIME_LAWS,
     CartesianLine,
