@@ -2,6 +2,10 @@
 
 import sys
 
-from diagrams.cli import main
+try:  # importing Drake takes seconds: a Ctrl-C then is an interruption like any other
+    from diagrams.cli import main
+except KeyboardInterrupt:
+    print("interrupted: no result was written", file=sys.stderr)
+    sys.exit(130)
 
 sys.exit(main())

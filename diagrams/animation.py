@@ -26,7 +26,6 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from diagrams.builders import add_kinematic_view
 from diagrams.execution import execute
 from diagrams.files import write_text
 from diagrams.robots import ROBOTS
@@ -58,10 +57,13 @@ def spatial(scenario: Scenario) -> bool:
 
 
 def _visualizers(diagram):
-    """Every ``MeshcatVisualizer`` in ``diagram`` (searched recursively)."""
+    """Every ``MeshcatVisualizer`` in ``diagram`` (searched recursively), and every other
+    system with the same recording interface (``StartRecording``, ``StopRecording``,
+    ``PublishRecording``; e.g. the Trussarm's truss view)."""
     found = []
     for system in diagram.GetSystems():
-        if isinstance(system, MeshcatVisualizer):
+        if isinstance(system, MeshcatVisualizer) or callable(
+                getattr(system, "PublishRecording", None)):
             found.append(system)
         elif hasattr(system, "GetSystems"):
             found.extend(_visualizers(system))
@@ -71,7 +73,8 @@ def _visualizers(diagram):
 def replay(built, result, meshcat) -> None:
     """Clear ``meshcat`` and publish, as its recording, the arm of ``built`` moving through
     the joints logged in ``result`` (:meth:`diagrams.builders.Built.shown_positions`, held
-    linearly between samples), with the built diagram's extra geometry (obstacles).
+    linearly between samples), drawn by :meth:`diagrams.builders.Built.add_view` (the
+    arm and the built diagram's extra geometry, e.g. obstacles).
 
     Nothing is simulated again: a small diagram of a ``TrajectorySource`` of the logged
     joints, a geometry-only plant and a ``MeshcatVisualizer`` is stepped through the
@@ -86,8 +89,7 @@ def replay(built, result, meshcat) -> None:
     meshcat.DeleteRecording()
     builder = DiagramBuilder()
     source = builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(t, q.T)))
-    add_kinematic_view(builder, built.source, source.get_output_port(), meshcat,
-                       built.scene_extras)
+    built.add_view(builder, source.get_output_port(), meshcat)
     diagram = builder.Build()
     visualizers = _visualizers(diagram)
     for vis in visualizers:

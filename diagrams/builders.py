@@ -67,6 +67,13 @@ class Built:
         state = result["state"]
         return state.t, state.data[:, :self.plant.num_positions()]
 
+    def add_view(self, builder, q_port, meshcat):
+        """Add to ``builder`` what draws this arm in ``meshcat`` at the positions on
+        ``q_port`` (the layout of :meth:`shown_positions`): the arm's geometry and the
+        diagram's extra geometry (obstacles), by default. An animation replays a run
+        through it; a family whose arm is not a robot file overrides it."""
+        return add_kinematic_view(builder, self.source, q_port, meshcat, self.scene_extras)
+
     def context(self, x0: Optional[Sequence[float]] = None):
         context = self.diagram.CreateDefaultContext()
         plant_context = self.plant.GetMyMutableContextFromRoot(context)

@@ -5,21 +5,29 @@
 know it.
 
 Exit status: 0 on success, 1 if a run failed (diverged, or a scenario in ``reproduce``
-failed), 2 for bad input (unknown scenario, invalid YAML field, unknown robot or frame),
-with a one-line message naming the field.
+failed), 2 for bad input (unknown scenario, invalid YAML field, unknown robot or frame, a
+run over its budget), with a one-line message naming the field, 130 when interrupted
+(Ctrl-C: a one-line message, nothing half written). A long ``run`` prints its progress on
+stderr every :data:`PROGRESS_INTERVAL_S` seconds.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 import warnings
 from pathlib import Path
 
-from diagrams.errors import ScenarioError
+from diagrams.errors import ScenarioError, one_line
 from diagrams.experiments import register_module
+from diagrams.files import remove_stale
 from diagrams.runner import reproduce, run_scenario
 from diagrams.scenario import load_scenario, shipped_scenarios
+
+#: Wall-clock seconds between two progress lines of a long ``run`` (the first comes after
+#: as long: a short run prints none).
+PROGRESS_INTERVAL_S = 5.0
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -48,15 +56,29 @@ def _cmd_list(args) -> int:
     for name, path in shipped_scenarios(folder).items():
         try:
             description = load_scenario(str(path)).description
-        except ValueError as exc:
-            description = f"(invalid: {exc})"
+        except Exception as exc:  # noqa: BLE001 (the list goes on)
+            description = f"(invalid: {one_line(exc)})"
         print(f"{name:36s} {description}")
     return 0
 
 
 def _cmd_run(args) -> int:
     scenario = load_scenario(args.scenario)
-    outcome = run_scenario(scenario, Path(args.out))
+    start = time.perf_counter()
+
+    def progress(t):
+        print(f"{scenario.name}: t = {t:.3g} of {scenario.duration:g} s simulated "
+              f"({time.perf_counter() - start:.0f} s)", file=sys.stderr, flush=True)
+
+    remove_stale(args.out)
+    try:
+        outcome = run_scenario(scenario, Path(args.out), progress=progress,
+                               progress_interval_s=PROGRESS_INTERVAL_S)
+    except ScenarioError:
+        raise
+    except Exception as exc:  # noqa: BLE001 (a run that failed, not bad input)
+        print(f"{scenario.name}: failed: {one_line(exc)}", file=sys.stderr)
+        return 1
     print(f"{outcome.scenario}: {outcome.status} ({outcome.wall_time_s:.2f} s) -> "
           f"{Path(args.out) / outcome.scenario}")
     return 0 if outcome.status == "ok" else 1
@@ -104,6 +126,11 @@ def main(argv=None) -> int:
     except ScenarioError as exc:
         print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("interrupted: " + ("the report lists the scenarios not run as pending"
+                                 if args.command == "reproduce" else "no result was written"),
+              file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -14,6 +14,29 @@ import contextlib
 from typing import Mapping, Optional
 
 
+#: The longest quotation of a bad value in a message (:func:`excerpt`).
+EXCERPT_CHARS = 60
+
+
+def excerpt(value) -> str:
+    """A short quotation of ``value`` for a one-line message (never the whole of a long
+    value)."""
+    text = repr(value)
+    return text if len(text) <= EXCERPT_CHARS else text[:EXCERPT_CHARS - 3] + "..."
+
+
+def one_line(exc: BaseException, limit: int = 300) -> str:
+    """The first line of ``exc``'s message, at most ``limit`` characters. Bad values
+    (``ValueError``: a ``ScenarioError``, a block's ``ParameterError``) speak for
+    themselves; any other exception is prefixed with its type, so an unexpected failure
+    says what it was."""
+    text = str(exc).strip()
+    line = text.splitlines()[0] if text else ""
+    if not isinstance(exc, ValueError) or not line:
+        line = f"{type(exc).__name__}: {line}" if line else type(exc).__name__
+    return line if len(line) <= limit else line[:limit - 3] + "..."
+
+
 class ScenarioError(ValueError):
     """A scenario file or value is invalid.
 

@@ -4,17 +4,26 @@ One section per source document (the registered families' ``SOURCE``, with its
 citation): each scenario's status, metrics and figures, the variants of one experiment side
 by side, and the paper's claims as rows *claim / what we measured / holds?* (from each
 experiment family's ``claims(runs)``, when it has one).
+
+The report describes exactly the result folders of its output folder: each row names its
+``folder`` (``null`` when it wrote none); a row still ``pending`` says whether its folder
+holds an earlier run's result; the result folders that no row of this run owns are listed
+as ``earlier_runs`` (from their own ``metrics.json``).
 """
 
 from __future__ import annotations
 
 import html
+import json
 from pathlib import Path
 from typing import Dict, List
 
 from diagrams import experiments
 from diagrams.experiments.common import Runs
-from diagrams.files import write_json, write_text
+from diagrams.files import write_figure, write_json, write_text
+
+#: The status of a row of ``reproduce`` not run (yet).
+PENDING = "pending"
 
 
 def claims(outcomes) -> List[dict]:
@@ -37,13 +46,47 @@ def comparison_groups(items) -> List[list]:
     return [members for members in groups.values() if len(members) > 1]
 
 
-def summary(outcomes) -> dict:
+def earlier_runs(out_dir, outcomes) -> List[dict]:
+    """The result folders in ``out_dir`` (visible folders holding a ``metrics.json``)
+    that none of ``outcomes`` owns: ``{"folder", "scenario", "status"}`` each, by name."""
+    out_dir = Path(out_dir)
+    owned = {o.folder for o in outcomes if o.folder}
+    found = []
+    if not out_dir.is_dir():
+        return found
+    for entry in sorted(out_dir.iterdir()):
+        record = entry / "metrics.json"
+        if entry.name.startswith(".") or entry.name in owned or not record.is_file():
+            continue
+        try:
+            data = json.loads(record.read_text(encoding="utf-8"))
+            scenario, status = str(data.get("scenario", "")), str(data.get("status", ""))
+        except (OSError, ValueError, AttributeError):
+            scenario, status = "", "unreadable metrics.json"
+        found.append({"folder": entry.name, "scenario": scenario, "status": status})
+    return found
+
+
+def _folder_state(out_dir, o) -> str:
+    """What the folder of a pending row holds: an earlier run's result, or nothing."""
+    if o.folder and (Path(out_dir) / o.folder / "metrics.json").is_file():
+        return "earlier run"
+    return ""
+
+
+def summary(outcomes, out_dir=None, interrupted: bool = False) -> dict:
     rows = claims(outcomes)
     return {
         "scenarios": [dict(o.record(), source=o.source, figures=o.figures,
-                           animation=o.animation) for o in outcomes],
+                           animation=o.animation, folder=o.folder or None,
+                           **({"folder_holds": _folder_state(out_dir, o) or None}
+                              if o.status == PENDING else {}))
+                      for o in outcomes],
         "claims": rows,
-        "failed": [o.scenario for o in outcomes if o.status != "ok"],
+        "failed": [o.scenario for o in outcomes if o.status not in ("ok", PENDING)],
+        "pending": [o.scenario for o in outcomes if o.status == PENDING],
+        "interrupted": bool(interrupted),
+        "earlier_runs": earlier_runs(out_dir, outcomes) if out_dir is not None else [],
         "claims_failing": [r["claim"] for r in rows if not r["holds"]],
     }
 
@@ -73,7 +116,9 @@ def _table(name: str, rows: dict) -> str:
     return "".join(out)
 
 
-def render(outcomes, rows) -> str:
+def render(outcomes, rows, earlier=(), interrupted: bool = False, figures=()) -> str:
+    """The report page; ``figures``: ``(section, file name)`` of figures across runs,
+    shown under their section's claims."""
     by_source: Dict[str, list] = {}
     for o in outcomes:
         by_source.setdefault(o.source or "unknown", []).append(o)
@@ -89,7 +134,11 @@ def render(outcomes, rows) -> str:
         "caption{text-align:left;font-weight:bold}</style></head><body>",
         "<h1>manipulator-diagrams: reproduction report</h1>",
         f"<p>{len(outcomes)} scenarios, "
-        f"{sum(o.status == 'ok' for o in outcomes)} ok; {len(rows)} claims checked, "
+        f"{sum(o.status == 'ok' for o in outcomes)} ok"
+        + (f", {sum(o.status == PENDING for o in outcomes)} pending"
+           + (" (interrupted)" if interrupted else " (running)")
+           if any(o.status == PENDING for o in outcomes) else "")
+        + f"; {len(rows)} claims checked, "
         f"{sum(bool(r['holds']) for r in rows)} hold.</p>",
     ]
     documents = experiments.sources()
@@ -115,6 +164,9 @@ def render(outcomes, rows) -> str:
                              f"<td class='{cls}'>{'holds' if r['holds'] else 'does not hold'}"
                              "</td></tr>")
             parts.append("</table>")
+        for section, name in figures:
+            if section == source:
+                parts.append(f"<img src='{html.escape(name)}' alt='{html.escape(name)}'>")
         groups = comparison_groups(items)
         shown_in_comparison = set()
         for members in groups:
@@ -137,6 +189,10 @@ def render(outcomes, rows) -> str:
             parts.append(f"<h3 id='{html.escape(o.scenario)}'>{html.escape(o.scenario)}</h3>")
             if o.description:
                 parts.append(f"<p>{html.escape(o.description)}</p>")
+            if o.status == PENDING:
+                parts.append("<p>status: pending (not run yet; its folder, if any, holds an "
+                             "earlier run's result)</p>")
+                continue
             parts.append(f"<p>status: <span class='{cls}'>{html.escape(o.status)}</span>; "
                          f"simulated {o.duration_s:.3g} s in {o.wall_time_s:.3g} s wall time</p>")
             if o.metrics:
@@ -156,12 +212,48 @@ def render(outcomes, rows) -> str:
                     continue
                 src = html.escape(f"{o.scenario}/{fig}")
                 parts.append(f"<img src='{src}' alt='{src}'>")
+    if earlier:
+        parts.append("<h2>Results of earlier runs in this folder</h2><table><tr><th>folder"
+                     "</th><th>status</th></tr>")
+        for e in earlier:
+            parts.append(f"<tr><td>{html.escape(e['folder'])}</td>"
+                         f"<td>{html.escape(e['status'])}</td></tr>")
+        parts.append("</table>")
     parts.append("</body></html>")
     return "\n".join(parts)
 
 
-def write_report(out_dir: Path, outcomes) -> None:
+def summary_figures(outcomes) -> List[tuple]:
+    """``(section, file name, Figure)`` of every family's figures across runs
+    (``summary_figures(runs)``, optional in a family module), e.g. a measure against a
+    parameter that varies over the runs of one experiment. File names are
+    ``<section>.<name>.png``: the dot keeps them apart from any result folder."""
+    runs = Runs(outcomes)
+    out = []
+    for module in experiments.families():
+        if hasattr(module, "summary_figures"):
+            for name, fig in module.summary_figures(runs).items():
+                out.append((module.SOURCE.key, f"{module.SOURCE.key}.{name}.png", fig))
+    return out
+
+
+def write_report(out_dir: Path, outcomes, interrupted: bool = False) -> None:
+    """Write ``summary.json`` and ``index.html`` (atomically) for ``outcomes``, the rows of
+    this run, and the result folders of earlier runs in ``out_dir``; and the families'
+    figures across runs (:func:`summary_figures`), removing those no longer produced."""
     out_dir = Path(out_dir)
     rows = claims(outcomes)
-    write_json(out_dir / "summary.json", summary(outcomes))
-    write_text(out_dir / "index.html", render(outcomes, rows))
+    data = summary(outcomes, out_dir, interrupted)
+    figures = summary_figures(outcomes)
+    for _, name, fig in figures:
+        write_figure(out_dir / name, fig)
+    keys = {m.SOURCE.key for m in experiments.families()}
+    current = {name for _, name, _ in figures}
+    for old in out_dir.glob("*.*.png"):
+        if old.name.split(".")[0] in keys and old.name not in current:
+            old.unlink()
+    data["figures"] = sorted(current)
+    write_json(out_dir / "summary.json", data)
+    write_text(out_dir / "index.html", render(outcomes, rows, data["earlier_runs"],
+                                              interrupted,
+                                              [(section, name) for section, name, _ in figures]))

@@ -18,10 +18,13 @@ Meshes Drake cannot use (STL anywhere; COLLADA for collision: see :mod:`diagrams
 are converted once to cached OBJ files when the plant has a ``SceneGraph``, so published
 arms are drawn in Meshcat and collide. The description is parsed as an XML tree
 (:mod:`xml.etree.ElementTree`), each such mesh reference is pointed at its OBJ, every other
-mesh reference is made an absolute ``file://`` URI (Drake resolves no relative path in a
-string), and Drake parses the edited text (``Parser.AddModelsFromString``). The user's file
-is never changed. A description whose meshes are all usable, and every controller model
-(no ``SceneGraph``: meshes are never read), is parsed from the file itself.
+reference to a file (meshes, textures, SDFormat includes) is made an absolute ``file://``
+URI (Drake resolves no relative or plain path in a string), and Drake parses the edited
+text (``Parser.AddModelsFromString``), so it loads as the file itself would. The user's
+file is never changed. A description whose meshes are all usable, and every controller
+model (no ``SceneGraph``: meshes are never read), is parsed from the file itself. Joint
+limits Drake would abort on (inverted position limits, a negative velocity limit) are
+refused first, naming the file and the joint.
 """
 
 
@@ -283,20 +286,20 @@ class RobotSource:
 
     def resolve(self) -> tuple[Path, Optional[NamedRobot]]:
         if bool(self.name) == bool(self.file):
-            raise RobotModelError("robot: give exactly one of 'name' or 'file'")
+            raise RobotModelError("robot", "give exactly one of 'name' or 'file'")
         if self.name:
             if self.name not in ROBOTS:
                 raise RobotModelError(
-                    f"robot.name: unknown robot {self.name!r}; known robots: {sorted(ROBOTS)}"
+                    "robot.name", f"unknown robot {self.name!r}; known robots: {sorted(ROBOTS)}"
                 )
             info = ROBOTS[self.name]
             return info.path(), info
         path = Path(self.file).expanduser()
         if not path.is_file():
-            raise RobotModelError(f"robot.file: no such file {str(path)!r}")
+            raise RobotModelError("robot.file", f"no such file {str(path)!r}")
         if path.suffix.lower() not in (".urdf", ".sdf", ".xml"):
             raise RobotModelError(
-                f"robot.file: {str(path)!r} is not a URDF or SDFormat file "
+                "robot.file", f"{str(path)!r} is not a URDF or SDFormat file "
                 "(expected .urdf, .sdf or .xml)"
             )
         return path.resolve(), None
@@ -405,6 +408,64 @@ def _mesh_references(root: ET.Element) -> List[_MeshReference]:
     return found
 
 
+def _file_references(root: ET.Element) -> List[_MeshReference]:
+    """Every reference to another file in ``root``, meshes or not: URDF ``filename``
+    attributes (meshes, textures), SDFormat ``uri`` elements (meshes, includes, material
+    scripts) and ``*_map`` texture elements."""
+    if root.tag == "robot":
+        return [_MeshReference(e, "", True) for e in root.iter() if "filename" in e.attrib]
+    return [_MeshReference(e, "", False) for e in root.iter()
+            if isinstance(e.tag, str) and (e.tag == "uri" or e.tag.endswith("_map"))]
+
+
+def _read_description(path: Path) -> Optional[tuple[ET.Element, int]]:
+    """The element tree of the description ``path`` and its root's line (:func:`_parse_xml`),
+    or ``None`` for a file that is neither URDF nor SDFormat."""
+    try:
+        root, root_line = _parse_xml(path.read_bytes())
+    except expat.ExpatError as exc:
+        raise RobotModelError(f"{path}: not well-formed XML: {exc}") from None
+    except OSError as exc:
+        raise RobotModelError(f"{path}: cannot read: {exc}") from None
+    return (root, root_line) if root.tag in ("robot", "sdf") else None
+
+
+def _number(text) -> Optional[float]:
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return None  # not a number: Drake's parser reports it, naming the line
+
+
+def _check_joint_limits(root: ET.Element, path: Path) -> None:
+    """Joint limits Drake would abort on (a lower position limit above the upper one, a
+    negative URDF velocity limit) as a :class:`RobotModelError` naming the file and the
+    joint."""
+    urdf = root.tag == "robot"
+    for joint in root.iter("joint"):
+        name = joint.get("name", "?")
+        if urdf:
+            limit = joint.find("limit")
+            if joint.get("type") not in ("revolute", "prismatic") or limit is None:
+                continue
+            bounds = [(_number(limit.get("lower", "0")), _number(limit.get("upper", "0")))]
+            velocity = _number(limit.get("velocity"))
+            if velocity is not None and velocity < 0:
+                raise RobotModelError(f"{path}: joint {name!r}: velocity limit {velocity:g} "
+                                      "< 0")
+        else:
+            bounds = []
+            for axis in ("axis", "axis2"):
+                limit = joint.find(f"{axis}/limit")
+                if limit is not None:
+                    bounds.append((_number(limit.findtext("lower", "-1e16")),
+                                   _number(limit.findtext("upper", "1e16"))))
+        for lower, upper in bounds:
+            if lower is not None and upper is not None and not lower <= upper:
+                raise RobotModelError(f"{path}: joint {name!r}: lower limit {lower:g} is "
+                                      f"above the upper limit {upper:g}")
+
+
 def _mesh_file(uri: str, folder: Path, parser: Parser) -> Optional[Path]:
     """The file a mesh URI names: ``package://``/``model://`` through the parser's package
     map (raises ``RuntimeError`` for an unknown package), ``file://``, absolute, or relative
@@ -418,27 +479,26 @@ def _mesh_file(uri: str, folder: Path, parser: Parser) -> Optional[Path]:
     return (folder / uri).absolute()
 
 
-def _with_usable_meshes(path: Path, parser: Parser) -> Optional[tuple[str, str]]:
-    """The description ``path`` with every mesh Drake cannot use replaced by its OBJ.
+def _with_usable_meshes(path: Path, document, parser: Parser) -> Optional[tuple[str, str]]:
+    """The description ``path`` (its tree ``document``: :func:`_read_description`) with
+    every mesh Drake cannot use replaced by its OBJ.
 
-    Returns ``(text, file_type)`` for ``Parser.AddModelsFromString``, with every mesh
-    reference that resolves written as an absolute ``file://`` URI (Drake rejects relative
-    and plain absolute paths in a string), or ``None`` when the file needs no change (every
-    mesh usable as it is, or not a URDF/SDFormat document).
+    Returns ``(text, file_type)`` for ``Parser.AddModelsFromString``, with every reference
+    to another file that resolves (meshes, textures, includes: :func:`_file_references`)
+    written as an absolute ``file://`` URI, since Drake resolves no relative or plain path
+    in a string; or ``None`` when the file needs no change (every mesh usable as it is, or
+    not a URDF/SDFormat document).
 
     Raises
     ------
     RobotModelError
-        The file is not well-formed XML, or a mesh that needs converting cannot be found
-        or converted (the message names the file and the mesh).
+        A mesh that needs converting cannot be found or converted (the message names the
+        file and the mesh).
     """
-    try:
-        root, root_line = _parse_xml(path.read_bytes())
-    except expat.ExpatError as exc:
-        raise RobotModelError(f"{path}: not well-formed XML: {exc}") from None
-    file_type = {"robot": "urdf", "sdf": "sdf"}.get(root.tag)
-    if file_type is None:
+    if document is None:
         return None
+    root, root_line = document
+    file_type = {"robot": "urdf", "sdf": "sdf"}[root.tag]
     references = _mesh_references(root)
     unusable = [r for r in references
                 if not meshes.usable(r.uri, r.role) and meshes.convertible(r.uri)]
@@ -458,7 +518,7 @@ def _with_usable_meshes(path: Path, parser: Parser) -> Optional[tuple[str, str]]
             except meshes.MeshConversionError as exc:
                 raise RobotModelError(f"{path}: {reference.role} {exc}") from None
         reference.uri = _file_uri(converted[source])
-    for reference in references:
+    for reference in _file_references(root):
         if not reference.uri or reference.uri.startswith("file://"):
             continue
         try:
@@ -467,12 +527,6 @@ def _with_usable_meshes(path: Path, parser: Parser) -> Optional[tuple[str, str]]
             continue  # an unknown package: Drake reports it, naming the URI
         if target is not None:
             reference.uri = _file_uri(target)
-    if file_type == "sdf":
-        # SDFormat's <include> URIs are resolved against the file too: keep them working.
-        for include in root.iter("include"):
-            uri = include.find("uri")
-            if uri is not None and uri.text and "://" not in uri.text:
-                uri.text = _file_uri((path.parent / uri.text.strip()).absolute())
     # Blank lines before the root keep Drake's line numbers those of the user's file.
     return "\n" * (root_line - 1) + ET.tostring(root, encoding="unicode"), file_type
 
@@ -487,7 +541,7 @@ def _make_parser(plant: MultibodyPlant, source: RobotSource, path: Path) -> Pars
         package_map.Add("example-robot-data", str(erd))
     for pkg_name, folder in source.packages.items():
         if not Path(folder).is_dir():
-            raise RobotModelError(f"robot.packages[{pkg_name!r}]: no such folder {folder!r}")
+            raise RobotModelError(f"robot.packages[{pkg_name!r}]", f"no such folder {folder!r}")
         package_map.Add(pkg_name, str(Path(folder).resolve()))
     if (path.parent / "package.xml").is_file():
         try:
@@ -504,16 +558,32 @@ def add_robot(plant: MultibodyPlant, source: RobotSource) -> "LoadedRobot":
     conversions (module docstring); the file itself is never changed.
 
     Raises :class:`RobotModelError` naming the file for a missing or malformed file, an
-    invalid inertia, an unknown weld frame, or a mesh that cannot be converted.
+    invalid inertia, inverted joint limits, an unknown weld frame, or a mesh that cannot
+    be converted; its ``field`` is the scenario's ``robot.file`` (or ``robot.name``) when
+    no other field is to blame.
     """
+    try:
+        return _add_robot(plant, source)
+    except RobotModelError as exc:
+        if exc.field:
+            raise
+        raise RobotModelError("robot.file" if source.file else "robot.name", exc.detail) \
+            from None
+
+
+def _add_robot(plant: MultibodyPlant, source: RobotSource) -> "LoadedRobot":
+
     path, info = source.resolve()
     strict = info.strict if info else False
     parser = _make_parser(plant, source, path)
     if strict:
         parser.SetStrictParsing()
+    document = _read_description(path)
+    if document is not None:
+        _check_joint_limits(document[0], path)
     # Only a plant with a SceneGraph registers geometry: only then are meshes converted.
-    edited = _with_usable_meshes(path, parser) if plant.geometry_source_is_registered() \
-        else None
+    edited = _with_usable_meshes(path, document, parser) \
+        if plant.geometry_source_is_registered() else None
     capture = _DrakeLogCapture()
     drake_logger = logging.getLogger("drake")
     drake_logger.addFilter(capture)
@@ -568,13 +638,14 @@ def _weld_floating_base(plant: MultibodyPlant, model, weld_frame: str, path: Pat
     if weld_frame:
         if not plant.HasFrameNamed(weld_frame, model):
             raise RobotModelError(
-                f"{path}: robot.weld_frame: unknown frame {weld_frame!r}; "
+                "robot.weld_frame", f"unknown frame {weld_frame!r} in {path.name}; "
                 f"frames: {frame_names(plant, model)}"
             )
         frame = plant.GetFrameByName(weld_frame, model)
         if frame.body().index() not in roots:
             raise RobotModelError(
-                f"{path}: robot.weld_frame: frame {weld_frame!r} is not on a floating base body"
+                "robot.weld_frame", f"frame {weld_frame!r} of {path.name} is not on a floating "
+                "base body"
             )
         plant.WeldFrames(plant.world_frame(), frame, RigidTransform())
         roots.remove(frame.body().index())

@@ -15,6 +15,7 @@ one-line message naming the field.
 
 import dataclasses as dc
 import functools
+import math
 import typing
 from importlib import resources
 from pathlib import Path
@@ -25,17 +26,25 @@ import yaml
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 
 from diagrams import experiments
-from diagrams.errors import ScenarioError
+from diagrams.errors import ScenarioError, excerpt, fields_of
+from diagrams.files import check_name
 from diagrams.robots import ROBOTS, RobotSource
 from diagrams.simulation import INTEGRATORS
+
+
+#: What ``robot.joint_limits`` may say about joint positions (initial or commanded) outside
+#: the model's limits: refuse the scenario, or run it with a warning.
+JOINT_LIMIT_POLICIES = ("error", "warn")
 
 
 @dc.dataclass
 class RobotConfig:
     """Robot: ``name`` (a known robot) or ``file`` (URDF/SDFormat path, relative to the
     YAML file), the ``end_effector`` frame (default: the named robot's), the frame welded
-    to the world for a floating base, extra ``package://`` folders, reflected rotor inertia
-    (``null`` = the robot's default) and the gravity vector (m/s²)."""
+    to the world for a floating base, extra ``package://`` folders (relative to the YAML
+    file), reflected rotor inertia (``null`` = the robot's default), the gravity vector
+    (m/s²) and ``joint_limits``: ``error`` (default) refuses initial or commanded joint
+    positions outside the model's limits, ``warn`` runs them with a warning."""
 
     name: str = ""
     file: str = ""
@@ -44,6 +53,7 @@ class RobotConfig:
     packages: Dict[str, str] = dc.field(default_factory=dict)
     reflected_inertia: Optional[bool] = None
     gravity: List[float] = dc.field(default_factory=lambda: [0.0, 0.0, -9.81])
+    joint_limits: str = "error"
 
     def source(self) -> RobotSource:
         return RobotSource(name=self.name, file=self.file, weld_frame=self.weld_frame,
@@ -80,15 +90,31 @@ class Command:
 
 
 @dc.dataclass
+class Budget:
+    """The size a run may have, checked before it starts (raise these for a longer run).
+
+    ``max_duration_s``: simulated seconds. ``max_steps``: simulator steps; a run needs at
+    least ``duration / period`` of them for the smallest period in it (``max_step``,
+    ``log_period``, every periodic block: controller samples, refresh rates, delays), and
+    a run that takes more anyway (a stiff integration) stops there with a ``budget:``
+    status."""
+
+    max_duration_s: float = 120.0
+    max_steps: float = 1e6
+
+
+@dc.dataclass
 class SimulationConfig:
     """Integrator (Drake scheme name), its accuracy and maximum step (s), the logging
-    period (s, 0 = every step) and the state bound that stops a diverging run."""
+    period (s, 0 = every step), the state bound that stops a diverging run and the run's
+    :class:`Budget`."""
 
     integrator: str = "runge_kutta3"
     accuracy: float = 1e-6
     max_step: float = 0.01
     log_period: float = 0.003
     state_bound: float = 1e6
+    budget: Budget = dc.field(default_factory=Budget)
 
 
 @dc.dataclass
@@ -162,7 +188,7 @@ def _locate(data, schema, path: str, tagged: bool = False) -> Optional[Tuple[str
         if not isinstance(data, dict):
             return (path or "scenario", f"expected a mapping, got {type(data).__name__}")
         if "_tag" in data and not tagged:
-            return (path or "scenario", f"takes no tag, got {_excerpt(data['_tag'])}")
+            return (path or "scenario", f"takes no tag, got {excerpt(data['_tag'])}")
         hints = typing.get_type_hints(schema)
         names = {f.name for f in dc.fields(schema) if not f.metadata.get("internal")}
         for key, value in data.items():
@@ -193,7 +219,9 @@ def _locate(data, schema, path: str, tagged: bool = False) -> Optional[Tuple[str
         return _locate(data, chosen[0], path, tagged=True) if chosen else None
     if origin in (list, List):
         if not isinstance(data, list):
-            return (path, f"expected a list, got {_excerpt(data)}")
+            return (path, f"expected a list, got {excerpt(data)}")
+        if len(data) > MAX_ITEMS:
+            return (path, f"expected at most {MAX_ITEMS} values, got {len(data)}")
         for i, item in enumerate(data):
             found = _locate(item, args[0], f"{path}[{i}]")
             if found:
@@ -201,68 +229,80 @@ def _locate(data, schema, path: str, tagged: bool = False) -> Optional[Tuple[str
         return None
     if origin in (dict, Dict):
         if not isinstance(data, dict):
-            return (path, f"expected a mapping, got {_excerpt(data)}")
+            return (path, f"expected a mapping, got {excerpt(data)}")
+        if len(data) > MAX_ITEMS:
+            return (path, f"expected at most {MAX_ITEMS} entries, got {len(data)}")
         for key, value in data.items():
             if not isinstance(key, str):
-                return (path, f"expected names as keys, got {_excerpt(key)}")
+                return (path, f"expected names as keys, got {excerpt(key)}")
             found = _locate(value, args[1], f"{path}[{key!r}]")
             if found:
                 return found
         return None
     if schema is float:
-        if isinstance(data, bool) or not isinstance(data, (int, float)):
-            try:
-                float(data)
-            except (TypeError, ValueError, OverflowError):
-                return (path, f"expected a number, got {_excerpt(data)}")
-        elif isinstance(data, int) and abs(data) > 1e300:
-            return (path, f"expected a number of sensible size, got {_excerpt(data)}")
+        if isinstance(data, int) and not isinstance(data, bool) and abs(data) > MAX_MAGNITUDE:
+            return (path, f"expected a number of sensible size (|x| <= {MAX_MAGNITUDE:g}), "
+                          f"got {excerpt(data)}")
+        try:
+            if isinstance(data, bool):
+                raise TypeError
+            value = float(data)
+        except (TypeError, ValueError, OverflowError):
+            return (path, f"expected a number, got {excerpt(data)}")
+        if not math.isfinite(value):
+            return (path, f"expected a finite number, got {excerpt(data)}")
+        if abs(value) > MAX_MAGNITUDE:
+            return (path, f"expected a number of sensible size (|x| <= {MAX_MAGNITUDE:g}), "
+                          f"got {excerpt(data)}")
     elif schema is int:
         if isinstance(data, bool) or not isinstance(data, int):
-            return (path, f"expected an integer, got {_excerpt(data)}")
+            return (path, f"expected an integer, got {excerpt(data)}")
         if abs(data) > 2 ** 62:
-            return (path, f"expected an integer of sensible size, got {_excerpt(data)}")
+            return (path, f"expected an integer of sensible size, got {excerpt(data)}")
     elif schema is bool:
         if not isinstance(data, bool):
-            return (path, f"expected true or false, got {_excerpt(data)}")
+            return (path, f"expected true or false, got {excerpt(data)}")
     elif schema is str:
         if not isinstance(data, str):
-            return (path, f"expected a string, got {_excerpt(data)}")
+            return (path, f"expected a string, got {excerpt(data)}")
     return None
 
 
 #: Limits of one scenario file, checked before Drake parses it: size in bytes, nodes after
-#: alias expansion (an alias bomb), nesting depth, and the length of a value quoted in a
-#: message.
+#: alias expansion (an alias bomb), nesting depth (a value quoted in a message is cut to
+#: :data:`diagrams.errors.EXCERPT_CHARS`).
 MAX_BYTES = 1_000_000
 MAX_NODES = 100_000
 MAX_DEPTH = 50
-EXCERPT_CHARS = 60
+#: Limits of every value, checked against the schema: the magnitude of a number (a larger
+#: one is no physical quantity and overflows the arithmetic), the length of a list or map.
+MAX_MAGNITUDE = 1e15
+MAX_ITEMS = 1000
+#: PyYAML's reader for the structural checks: libyaml's when PyYAML has it (25 times faster).
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
-def _excerpt(value) -> str:
-    """A short quotation of ``value`` for a one-line message."""
-    text = repr(value)
-    return text if len(text) <= EXCERPT_CHARS else text[:EXCERPT_CHARS - 3] + "..."
-
-
-def _check_structure(text: str) -> None:
+def _check_structure(text: str, loader=_LOADER) -> None:
     """Refuse what the typed reading would silently accept or choke on: files too large,
     too deep or expanding to too many nodes through aliases, duplicate keys, keys that are
-    not strings, and keys starting with ``_`` (Drake's reader drops those)."""
+    not strings, and keys starting with ``_`` (Drake's reader drops those). A file libyaml
+    rejects is read again by PyYAML's own reader, whose messages (and depth limit) are
+    the ones given."""
     if len(text.encode("utf-8", errors="replace")) > MAX_BYTES:
         raise ScenarioError("scenario", f"the file is larger than {MAX_BYTES} bytes")
     try:
         depth = 0  # the event stream first: PyYAML's composer recurses once per level
-        for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        for event in yaml.parse(text, Loader=loader):
             if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
                 depth += 1
                 if depth > MAX_DEPTH:
                     raise ScenarioError("scenario", f"nested deeper than {MAX_DEPTH} levels")
             elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
                 depth -= 1
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        root = yaml.compose(text, Loader=loader)
     except yaml.YAMLError as exc:
+        if loader is not yaml.SafeLoader:
+            return _check_structure(text, yaml.SafeLoader)
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ScenarioError("scenario", f"malformed YAML: {first[:200]}") from None
     if root is None:
@@ -273,17 +313,18 @@ def _check_structure(text: str) -> None:
     while stack:
         node, path, depth = stack.pop()
         count += 1
-        if count > MAX_NODES:
-            raise ScenarioError(path or "scenario", f"expands to more than {MAX_NODES} values "
-                                                    "(aliases?)")
+        if count > MAX_NODES:  # limits of the whole file: where they are hit is a detail
+            raise ScenarioError("scenario", f"expands to more than {MAX_NODES} values "
+                                            f"(aliases?) at {excerpt(path)}")
         if depth > MAX_DEPTH:
-            raise ScenarioError(path or "scenario", f"nested deeper than {MAX_DEPTH} levels")
+            raise ScenarioError("scenario", f"nested deeper than {MAX_DEPTH} levels at "
+                                            f"{excerpt(path)}")
         if isinstance(node, yaml.MappingNode):
             seen = set()
             for key, value in node.value:
                 if not isinstance(key, yaml.ScalarNode) or key.tag != "tag:yaml.org,2002:str":
                     raise ScenarioError(path or "scenario",
-                                        f"keys must be field names, got {_excerpt(key.value)}")
+                                        f"keys must be field names, got {excerpt(key.value)}")
                 where = f"{path}.{key.value}" if path else key.value
                 if key.value in seen:
                     raise ScenarioError(where, "duplicate key")
@@ -303,7 +344,7 @@ def parse_scenario(text: str, name: str = "", base_dir: str = "") -> Scenario:
         raw = yaml_load(data=text)
     except Exception as exc:  # malformed YAML
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ScenarioError(f"{name or 'scenario'}: malformed YAML: {first}") from None
+        raise ScenarioError("scenario", f"malformed YAML: {first[:200]}") from None
     if raw is None:
         raw = {}
     schema = scenario_schema()
@@ -313,7 +354,8 @@ def parse_scenario(text: str, name: str = "", base_dir: str = "") -> Scenario:
     try:
         scenario = yaml_load_typed(schema=schema, data=text)
     except (RuntimeError, ValueError, TypeError, OverflowError) as exc:
-        raise ScenarioError(_drake_message(str(exc))[:300]) from None
+        raise ScenarioError("controller" if "controller" in str(exc) else "scenario",
+                            _drake_message(str(exc))[:300]) from None
     if not scenario.name:
         scenario.name = name
     scenario.base_dir = base_dir
@@ -324,7 +366,7 @@ def parse_scenario(text: str, name: str = "", base_dir: str = "") -> Scenario:
 def _drake_message(message: str) -> str:
     line = message.strip().splitlines()[0] if message.strip() else "invalid scenario"
     if "type tag" in line and "controller" in line:
-        return ("controller: unknown controller tag; expected one of "
+        return ("unknown controller tag; expected one of "
                 + ", ".join("!" + c.__name__ for c in experiments.controller_configs()))
     return line
 
@@ -337,60 +379,162 @@ def load_scenario(name_or_path: str) -> Scenario:
         path = shipped[name_or_path]
     elif not path.is_file():
         raise ScenarioError(
-            f"scenario: {name_or_path!r} is neither a shipped scenario nor a file; "
-            f"shipped: {sorted(shipped)}"
+            "scenario", f"{excerpt(name_or_path)} is neither a shipped scenario nor a file "
+            "(python -m diagrams list shows the shipped ones)"
         )
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError("scenario", f"cannot read {path}: {exc}") from None
+        raise ScenarioError("scenario", f"cannot read {excerpt(str(path))}: "
+                                        f"{str(exc).splitlines()[0][:200]}") from None
     return parse_scenario(text, name=path.stem, base_dir=str(path.parent.resolve()))
 
 
+def _resolve(path: str, base_dir: str) -> Path:
+    """``path`` (``~`` expanded), relative to the scenario's folder when it is relative."""
+    resolved = Path(path).expanduser()
+    if not resolved.is_absolute() and base_dir:
+        resolved = Path(base_dir) / resolved
+    return resolved
+
+
+def _steps(duration: float, period: float) -> float:
+    return duration / period if period > 0 else 0.0
+
+
 def validate(s: Scenario) -> None:
-    """Checks that need no robot model: names, signs, units, shapes of 3-vectors."""
-    if not s.name or not s.name.replace("_", "").replace("-", "").isalnum():
-        raise ScenarioError("name", f"expected letters, digits, '_' or '-', got {s.name!r}")
+    """Checks that need no robot model: names, signs, ranges, units, shapes of 3-vectors,
+    the run's :class:`Budget` (the field types and the finiteness of every number are
+    checked against the schema when the file is read)."""
+    check_name(s.name, "name")
     for field in ("experiment", "variant"):
-        value = getattr(s, field)
-        if value and not value.replace("_", "").replace("-", "").isalnum():
-            raise ScenarioError(field, f"expected letters, digits, '_' or '-', got {value!r}")
+        if getattr(s, field):
+            check_name(getattr(s, field), field)
+    sim, budget = s.simulation, s.simulation.budget
+    if not budget.max_duration_s > 0:
+        raise ScenarioError("simulation.budget.max_duration_s", "expected a time > 0 s")
+    if not budget.max_steps >= 1:
+        raise ScenarioError("simulation.budget.max_steps", "expected a number of steps >= 1")
     if not (np.isfinite(s.duration) and s.duration > 0):
         raise ScenarioError("duration", f"expected a time > 0 s, got {s.duration!r}")
-    if bool(s.robot.name) == bool(s.robot.file):
+    if s.duration > budget.max_duration_s:
+        raise ScenarioError("duration", f"{s.duration:g} s is over the budget of "
+                                        f"{budget.max_duration_s:g} s (raise "
+                                        "simulation.budget.max_duration_s to run it)")
+    if not experiments.uses_robot(s):
+        if s.robot.name or s.robot.file:
+            raise ScenarioError("robot", "this experiment family builds its own arm "
+                                         f"({type(s.controller).__name__}); leave 'robot' out")
+    elif bool(s.robot.name) == bool(s.robot.file):
         raise ScenarioError("robot", "give exactly one of 'name' or 'file'")
     if s.robot.name and s.robot.name not in ROBOTS:
         raise ScenarioError("robot.name",
-                            f"unknown robot {s.robot.name!r}; known: {sorted(ROBOTS)}")
+                            f"unknown robot {excerpt(s.robot.name)}; known: {sorted(ROBOTS)}")
     if s.robot.file:
-        path = Path(s.robot.file)
-        if not path.is_absolute() and s.base_dir:
-            path = Path(s.base_dir) / path
+        path = _resolve(s.robot.file, s.base_dir)
         if not path.is_file():
-            raise ScenarioError("robot.file", f"no such file {str(path)!r}")
+            raise ScenarioError("robot.file", f"no such file {excerpt(str(path))}")
         s.robot.file = str(path.resolve())
+    for package, folder in s.robot.packages.items():
+        where = f"robot.packages[{package!r}]"
+        if not package or "/" in package:
+            raise ScenarioError(where, "expected a package name (no '/')")
+        path = _resolve(folder, s.base_dir)
+        if not path.is_dir():
+            raise ScenarioError(where, f"no such folder {excerpt(str(path))}")
+        s.robot.packages[package] = str(path.resolve())
     if len(s.robot.gravity) != 3:
         raise ScenarioError("robot.gravity", "expected 3 values (m/s^2)")
+    if max(abs(g) for g in s.robot.gravity) > 1000:
+        raise ScenarioError("robot.gravity", f"expected |g| <= 1000 m/s^2, got {s.robot.gravity}")
+    if s.robot.joint_limits not in JOINT_LIMIT_POLICIES:
+        raise ScenarioError("robot.joint_limits", f"expected one of {list(JOINT_LIMIT_POLICIES)}"
+                                                  f", got {excerpt(s.robot.joint_limits)}")
     for field, unit in (("initial.unit", s.initial.unit), ("command.unit", s.command.unit)):
         if unit not in ("deg", "rad"):
-            raise ScenarioError(field, f"expected 'deg' or 'rad', got {unit!r}")
+            raise ScenarioError(field, f"expected 'deg' or 'rad', got {excerpt(unit)}")
     if s.command.position and len(s.command.position) != 3:
         raise ScenarioError("command.position",
                             f"expected 3 values (m), got {len(s.command.position)}")
     if s.command.rpy and len(s.command.rpy) != 3:
         raise ScenarioError("command.rpy", "expected 3 angles (deg)")
-    sim = s.simulation
-    for field in ("accuracy", "max_step", "state_bound"):
+    for field in ("max_step", "state_bound"):
         if not getattr(sim, field) > 0:
             raise ScenarioError(f"simulation.{field}", "expected a value > 0")
+    if not 1e-14 <= sim.accuracy <= 1:
+        raise ScenarioError("simulation.accuracy", f"expected a value in [1e-14, 1], got "
+                                                   f"{sim.accuracy:g}")
     if sim.log_period < 0:
         raise ScenarioError("simulation.log_period", "expected a period >= 0 s")
+    for field in ("max_step", "log_period"):
+        steps = _steps(s.duration, getattr(sim, field))
+        if steps > budget.max_steps:
+            raise ScenarioError(f"simulation.{field}", over_budget(getattr(sim, field), steps,
+                                                                   s.duration, budget))
     if sim.integrator not in INTEGRATORS:
         raise ScenarioError("simulation.integrator",
-                            f"expected one of {list(INTEGRATORS)}, got {sim.integrator!r}")
-    s.controller.validate()
+                            f"expected one of {list(INTEGRATORS)}, got {excerpt(sim.integrator)}")
+    with fields_of("controller"):  # a kernel's ParameterError names its controller field
+        s.controller.validate()
 
 
-__all__ = ["Scenario", "RobotConfig", "InitialState", "Command", "SimulationConfig",
-           "ScenarioError", "load_scenario", "parse_scenario", "shipped_scenarios",
-           "scenario_schema"]
+def over_budget(period: float, steps: float, duration: float, budget: Budget) -> str:
+    """The detail of a period that makes a run longer than its budget of steps."""
+    return (f"a period of {period:.3g} s makes {steps:.3g} steps in {duration:g} s, over the "
+            f"budget of {budget.max_steps:.3g} (raise simulation.budget.max_steps to run it)")
+
+
+def check_run_size(scenario: Scenario, diagram) -> None:
+    """Refuse, before it starts, a run of ``diagram`` whose periodic blocks (controller
+    samples, refresh rates, delays: Drake's periodic discrete updates of every block,
+    whatever its family) need more steps than ``simulation.budget.max_steps``.
+
+    The :class:`ScenarioError` names the scenario field whose value is the smallest
+    period (or its rate in Hz), else ``controller``.
+    """
+    periods = [a.period_sec() for a in (system.GetUniquePeriodicDiscreteUpdateAttribute()
+                                         for system in _leaf_systems(diagram))
+               if a is not None and a.period_sec() > 0]
+    if not periods:
+        return
+    period = min(periods)
+    steps = _steps(scenario.duration, period)
+    budget = scenario.simulation.budget
+    if steps > budget.max_steps:
+        raise ScenarioError(_field_of_period(scenario.controller, period, "controller"),
+                            over_budget(period, steps, scenario.duration, budget))
+
+
+def _leaf_systems(diagram):
+    for system in diagram.GetSystems():
+        if hasattr(system, "GetSystems"):
+            yield from _leaf_systems(system)
+        else:
+            yield system
+
+
+def _numbers(value, path: str):
+    """``(path, number)`` of every number in a config (dataclasses and lists)."""
+    if dc.is_dataclass(value):
+        for field in dc.fields(value):
+            yield from _numbers(getattr(value, field.name), f"{path}.{field.name}")
+    elif isinstance(value, (list, tuple)):
+        for i, item in enumerate(value):
+            yield from _numbers(item, f"{path}[{i}]")
+    elif isinstance(value, (int, float)) and not isinstance(value, bool):
+        yield path, float(value)
+
+
+def _field_of_period(config, period: float, path: str) -> str:
+    """The path of the number in ``config`` that is ``period`` (s) or its rate (Hz), else
+    ``path``."""
+    for where, x in _numbers(config, path):
+        if x > 0 and (math.isclose(x, period, rel_tol=1e-9)
+                      or math.isclose(1.0 / x, period, rel_tol=1e-9)):
+            return where
+    return path
+
+
+__all__ = ["Scenario", "RobotConfig", "InitialState", "Command", "SimulationConfig", "Budget",
+           "ScenarioError", "check_run_size", "load_scenario", "parse_scenario",
+           "shipped_scenarios", "scenario_schema"]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 import time
-from typing import Dict, Optional
+from typing import Callable, Dict, Optional
 
 import numpy as np
 from pydrake.systems.analysis import (
@@ -107,6 +107,9 @@ def simulate(
     accuracy: float = 1e-6,
     max_step: float = 0.01,
     record_state_period: float = 0.0,
+    max_steps: Optional[float] = None,
+    progress: Optional[Callable[[float], None]] = None,
+    progress_interval_s: float = 5.0,
 ) -> Result:
     """Simulate ``diagram`` for ``duration`` seconds from ``context`` (default: its default).
 
@@ -121,6 +124,11 @@ def simulate(
     record_state_period
         If > 0, the diagram's whole continuous state is recorded at about this period into
         ``Result.state`` (for Lyapunov functions along the trajectory).
+    max_steps
+        The run stops with a ``"budget: ..."`` status after this many simulator steps.
+    progress
+        Called with the simulated time every ``progress_interval_s`` of wall time (the
+        first time after that long: a short run never calls it).
     """
     if not (np.isfinite(duration) and duration > 0):
         raise ValueError(f"duration: expected a finite time > 0 s, got {duration!r}")
@@ -140,8 +148,18 @@ def simulate(
     failure = {"status": "ok"}
     recorded_t, recorded_x = [], []
     next_record = [t0]
+    steps = [0]
+    next_progress = [time.perf_counter() + progress_interval_s]
 
     def monitor(ctx):
+        steps[0] += 1
+        if max_steps is not None and steps[0] > max_steps:
+            failure["status"] = (f"budget: more than {max_steps:.3g} steps at "
+                                 f"t={ctx.get_time():.4f} s (simulation.budget.max_steps)")
+            return EventStatus.ReachedTermination(diagram, failure["status"])
+        if progress is not None and time.perf_counter() >= next_progress[0]:
+            progress(ctx.get_time() - t0)
+            next_progress[0] = time.perf_counter() + progress_interval_s
         xc = ctx.get_continuous_state_vector().CopyToVector()
         parts = [xc]
         if ctx.num_discrete_state_groups():

@@ -71,7 +71,10 @@ class GaussianShoulderDamping:
         self.rho_max = positive("rho_max", rho_max)
         self.sigma_0 = positive("sigma_0", sigma_0)
         if width is None:
-            width = 1.0 / (2.0 * self.sigma_0**2)
+            square = 2.0 * self.sigma_0 * self.sigma_0
+            if square < 1e-300:  # 1/square would not be a number
+                raise ParameterError("sigma_0", f"expected a value >= 1e-150, got {sigma_0!r}")
+            width = 1.0 / square
         self.width = positive("width", width)
         if not isinstance(piecewise, bool):
             raise ParameterError("piecewise", f"expected True or False, got {piecewise!r}")

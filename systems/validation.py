@@ -18,6 +18,10 @@ __all__ = [
     "symmetric_positive_definite",
     "positive",
     "one_of",
+    "as_finite_matrix",
+    "as_finite_points",
+    "finite",
+    "whole_number",
 ]
 
 
@@ -135,3 +139,28 @@ def finite(name: str, value) -> float:
     if not np.isfinite(x):
         raise ParameterError(name, f"expected a finite number, got {x!r}")
     return x
+
+
+def as_finite_points(name: str, value, width: int = 3) -> np.ndarray:
+    """Return ``value`` as a float array of shape ``(..., width)`` with finite entries
+    (a batch of points, or of per-module triples)."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(name, f"expected an array of numbers, got {value!r}") from exc
+    if a.ndim == 0 or a.shape[-1] != width:
+        raise ParameterError(name, f"expected an array of shape (..., {width}), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ParameterError(name, "expected finite values")
+    return a
+
+
+def whole_number(name: str, value, minimum: int = 1) -> int:
+    """Return ``value`` as an ``int`` ``>= minimum`` (booleans and fractions refused)."""
+    try:
+        ok = not isinstance(value, bool) and int(value) == value and value >= minimum
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise ParameterError(name, f"expected a whole number >= {minimum}, got {value!r}")
+    return int(value)

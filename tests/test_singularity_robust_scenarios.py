@@ -131,9 +131,8 @@ def test_invalid_damping_parameters_name_the_field(edit, field):
 
     text = (scenarios_dir() / "puma_ik_through_wrist.yaml").read_text()
     assert edit in text
-    scenario = parse_scenario(text.replace(edit, bad), "bad")
-    with pytest.raises(ScenarioError) as info:
-        execute(scenario)
+    with pytest.raises(ScenarioError) as info:  # refused when the file is read
+        parse_scenario(text.replace(edit, bad), "bad")
     assert info.value.field == field
 
 

@@ -14,7 +14,10 @@ A family module holds everything about one kind of experiment:
     the run;
 ``claims(runs) -> [row]`` (optional)
     the document's claims checked on the runs of a report
-    (:class:`~diagrams.experiments.common.Runs`, found by ``experiment``/``variant``).
+    (:class:`~diagrams.experiments.common.Runs`, found by ``experiment``/``variant``);
+``USES_ROBOT`` (optional, default ``True``)
+    ``False`` for a family that builds its own arm (the Trussarm's truss modules): its
+    scenarios give no ``robot``.
 
 The scenario schema's controller choice (:func:`diagrams.scenario.scenario_schema`), the
 report's sections and ``python -m diagrams list`` are derived from :func:`families`. A
@@ -122,3 +125,10 @@ def family_of(config) -> ModuleType:
 def family(scenario) -> ModuleType:
     """The experiment family of ``scenario`` (by its controller config type)."""
     return family_of(scenario.controller)
+
+
+def uses_robot(scenario) -> bool:
+    """Whether ``scenario``'s family loads its arm from the scenario's ``robot`` (a URDF
+    or a catalogue name). A family that builds its own arm (e.g. the Trussarm's truss
+    modules) sets ``USES_ROBOT = False`` in its module."""
+    return bool(getattr(family(scenario), "USES_ROBOT", True))

@@ -26,6 +26,7 @@ from diagrams.errors import fields_of
 from diagrams.experiments.common import (
     SourceDocument,
     check_choice,
+    check_joint_limits,
     claim_row,
     end_effector_name,
     fail,
@@ -145,6 +146,11 @@ class ModelReferenceAdaptive:
         for field in ("payload_kg", "payload_step_kg", "payload_step_time_s"):
             if not getattr(ref, field) >= 0:
                 fail(f"reference.{field}", "a value >= 0", getattr(ref, field))
+        for field in ("K_P", "K_D"):
+            gains = getattr(ref, field)
+            if len(gains) == 0 or min(gains) < 0:
+                fail(f"reference.{field}", "one gain >= 0 or one per joint", gains)
+        self.design()  # the error system's own checks of K1, K2, K3 and Q
 
     def design(self):
         """The :class:`~systems.adaptive_control.ErrorSystemDesign` of the gains."""
@@ -399,6 +405,7 @@ def build(scenario, meshcat=None) -> AdaptiveBuilt:
         if len(ref.q0) != n:
             fail("reference.q0", f"{n} joint values", list(ref.q0))
         reference_q0 = np.deg2rad(ref.q0)
+        check_joint_limits(reference_q0, plant, "controller.reference.q0", scenario)
     hand = None
     if c.coordinates == "hand":
         hand = HandCoordinates(frame=end_effector_name(scenario, robot), rows=c.task,

@@ -4,6 +4,7 @@ state, targets, generic metrics, and the look-up of runs by experiment and varia
 from __future__ import annotations
 
 import dataclasses as dc
+import warnings
 from typing import Dict, Mapping, Optional
 
 import numpy as np
@@ -73,6 +74,36 @@ def joint_vector(values, unit: str, plant, field: str) -> np.ndarray:
     return q
 
 
+def check_joint_limits(q, plant, field: str, scenario) -> None:
+    """Joint positions ``q`` (SI) inside ``plant``'s position limits, else the
+    :class:`ScenarioError` of ``field``; with ``robot.joint_limits: warn`` a warning
+    instead."""
+    q = np.asarray(q, float)
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    tolerance = 1e-9 * np.maximum(1.0, np.abs(q))
+    outside = np.nonzero((q < lower - tolerance) | (q > upper + tolerance))[0]
+    if outside.size == 0:
+        return
+    i = int(outside[0])
+    name, scale, unit = f"q[{i}]", 1.0, ""
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        if joint.num_positions() and joint.position_start() <= i < joint.position_start() \
+                + joint.num_positions():
+            name = joint.name()
+            if joint.type_name() == "revolute":
+                scale, unit = 180.0 / np.pi, " deg"
+            elif joint.type_name() == "prismatic":
+                unit = " m"
+            break
+    detail = (f"joint {name!r} at {q[i] * scale:.4g}{unit} is outside its limits "
+              f"[{lower[i] * scale:.4g}, {upper[i] * scale:.4g}]{unit}")
+    if scenario.robot.joint_limits == "warn":
+        warnings.warn(f"{field}: {detail}", RuntimeWarning, stacklevel=2)
+        return
+    raise ScenarioError(field, f"{detail} (robot.joint_limits: warn runs it anyway)")
+
+
 def initial_state(scenario, plant, robot) -> np.ndarray:
     """``[q0; v0]`` from ``scenario.initial`` (a named configuration, or values)."""
     init = scenario.initial
@@ -99,6 +130,8 @@ def initial_state(scenario, plant, robot) -> np.ndarray:
                                                       "configuration")
         q0 = convention.to_model(q0)
         v0 = np.asarray(convention.sign, float) * v0
+    check_joint_limits(q0, plant, "initial.configuration" if init.configuration else "initial.q",
+                       scenario)
     return np.concatenate([q0, v0])
 
 
@@ -117,9 +150,13 @@ def joint_target(scenario, plant, robot) -> np.ndarray:
     if cmd.q and cmd.configuration:
         raise ScenarioError("command", "give either 'q' or 'configuration', not both")
     if cmd.configuration:
-        return _configuration(robot, cmd.configuration, "command.configuration")
+        q = _configuration(robot, cmd.configuration, "command.configuration")
+        check_joint_limits(q, plant, "command.configuration", scenario)
+        return q
     if cmd.q:
-        return joint_vector(cmd.q, cmd.unit, plant, "command.q")
+        q = joint_vector(cmd.q, cmd.unit, plant, "command.q")
+        check_joint_limits(q, plant, "command.q", scenario)
+        return q
     raise ScenarioError("command.q", "this controller needs a joint target (q or configuration)")
 
 

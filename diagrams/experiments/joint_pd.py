@@ -53,8 +53,9 @@ class JointPd:
 
     def validate(self) -> None:
         for field in ("K_P", "K_D"):
-            if len(getattr(self, field)) == 0:
-                fail(field, "one gain or one per joint", getattr(self, field))
+            gains = getattr(self, field)
+            if len(gains) == 0 or min(gains) < 0:
+                fail(field, "one gain >= 0 or one per joint", gains)
         check_period("period", self.period, allow_zero=True)
         check_model(self.model)
 

@@ -67,6 +67,8 @@ SOURCE = SourceDocument(
 SHAPES = ("sphere", "box", "capsule", "cylinder")
 CONSTRAINT_KINDS = ("obstacle", "joint_limit")
 SIDES = ("upper", "lower")
+#: The most obstacles (and constraint tasks) one scenario has.
+MAX_TASKS = 32
 
 
 @dc.dataclass
@@ -178,6 +180,11 @@ class ConstrainedClik:
         if self.K is not None and not (np.isfinite(self.K) and self.K > 0):
             fail("K", "a gain > 0 (1/s) or null", self.K)
         check_period("period", self.period, allow_zero=False)
+        for field in ("obstacles", "constraints", "priority"):
+            if len(getattr(self, field)) > MAX_TASKS:
+                fail(field, f"at most {MAX_TASKS} entries", len(getattr(self, field)))
+        if self.watch_joint < -1:
+            fail("watch_joint", "a joint index >= 0 (or -1 for none)", self.watch_joint)
         names = [o.name for o in self.obstacles]
         for i, o in enumerate(self.obstacles):
             where = f"obstacles[{i}]"

@@ -98,6 +98,8 @@ class ResolvedAcceleration:
                 fail(field, "a value > 0", getattr(self, field))
         if not self.rho >= 0:
             fail("rho", "a value >= 0", self.rho)
+        with fields_of("controller"):
+            self.damping_schedule()  # the schedule's own checks (e.g. a tiny sigma_0)
         check_model(self.model)
 
     def damping_schedule(self):

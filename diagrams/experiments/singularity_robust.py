@@ -60,6 +60,8 @@ SOURCE = SourceDocument(
 SPEED_LIMIT = 1e4
 #: Logged configurations on which the cost of one strategy evaluation is timed.
 COST_SAMPLES = 200
+#: The most strategies one comparison runs (each is an integrator of its own).
+MAX_STRATEGIES = 32
 
 #: Config fields → strategy parameters (with the unit conversion of angles in degrees).
 _PARAMETER_OF = {"K": "K", "rcond": "rcond", "damping": "damping", "w0": "w0",
@@ -136,8 +138,8 @@ class DifferentialIk:
     show: str = ""
 
     def validate(self) -> None:
-        if not self.strategies:
-            fail("strategies", "at least one strategy", self.strategies)
+        if not 1 <= len(self.strategies) <= MAX_STRATEGIES:
+            fail("strategies", f"1 to {MAX_STRATEGIES} strategies", len(self.strategies))
         labels = [s.name() for s in self.strategies]
         for i, s in enumerate(self.strategies):
             check_choice(f"strategies[{i}].kind", s.kind, STRATEGIES)
@@ -163,6 +165,9 @@ class DifferentialIk:
         check_choice("trajectory.time_law", t.time_law, TIME_LAWS)
         if self.show and self.show not in labels:
             fail("show", f"one of the strategy labels {labels}", self.show)
+        if self.singular_joint < -1:
+            fail("singular_joint", "a joint index >= 0 (or -1 for none)", self.singular_joint)
+        self.make_strategies()  # the strategies' own checks of their parameters
 
     def make_strategies(self) -> list:
         """The strategy objects, in order (parameter errors name their field)."""

@@ -8,7 +8,9 @@ name: puma_ik_near_wrist
 description: "PUMA 560, inverse kinematics strategies on a line passing 2 deg from the wrist singularity"
 experiment: puma_ik
 variant: near_wrist
-robot: {name: puma560, end_effector: wrist_center}
+# q4 starts at -142.7 deg, past the model's joint-4 limit (-110 deg); the kinematic study
+# ignores joint limits, so they are allowed here, with a warning.
+robot: {name: puma560, end_effector: wrist_center, joint_limits: warn}
 controller: !DifferentialIk
   task: full
   orientation_error: angle_axis
