@@ -38,6 +38,7 @@ from diagrams.experiments import (
     redundant_clik,
     resolved_acceleration,
     singularity_robust,
+    trussarm,
 )
 
 _REQUIRED = ("CONFIG", "SOURCE", "build", "metrics", "figures")
@@ -91,7 +92,7 @@ def register_module(name: str) -> ModuleType:
     return register(module)
 
 
-for _module in (joint_pd, resolved_acceleration, singularity_robust, redundant_clik,
+for _module in (joint_pd, resolved_acceleration, singularity_robust, redundant_clik, trussarm,
                 adaptive_control):
     register(_module)
 

@@ -1,0 +1,789 @@
+"""Trussarm: kinematic control of a variable-geometry-truss arm (Lee 2000).
+
+Config ``!Trussarm``. The arm is built from its truss modules
+(:mod:`systems.trussarm`), not from a robot file: scenarios of this family leave
+``robot`` out (``USES_ROBOT = False``). Three studies, chosen by ``study``:
+
+``tracking`` (thesis chapter 6) — :func:`build_tracking_loop`
+    The two-layer loop of Figure 6.1: coarse positioning (configuration optimisation with
+    actuator limits at control points, actuators ramped at ``Δk/ΔT``) drives rate-limited
+    actuator servos of a kinematic arm whose tip differs from its model by a linear error
+    model; with ``fine: true`` a Cartesian position sensor feeds fine positioning
+    (``δq = W_e⁻¹[v − v̂; 0]`` every ``fine_period``, 0.1 s by default). The path is the thesis's square or
+    circle in the xz-plane (10 cm, 1.25 cm/s), after a dwell at its first point.
+``velocity`` (thesis section 5.6) — :func:`build_velocity_loop`
+    Resolved-motion-rate control ``q̇ = W_e⁻¹[v̇; 0]`` of the equivalent discrete model
+    driven by the circle's velocity held between ``points`` trajectory points (the
+    thesis's ``n_t``), from the optimal configuration at the circle's first point.
+``performance`` (thesis chapter 5) — :func:`build_performance`
+    The arm held at its home posture (a diagram of the arm and its servos), with the
+    performance measures of the same model computed by :mod:`systems.trussarm.measures`:
+    the module geometry checks, the reachable workspace (extension method, the full 3¹²
+    set and the xz-section), the controllable and reach-hierarchy fractions, dexterity and
+    actuator-limited tip speed.
+
+Metrics
+    tracking: ``max_tracking_error_mm`` (and ``max_tracking_error_coarse_mm`` or
+    ``max_tracking_error_fine_mm``), ``rms_tracking_error_mm``, ``max_actuator_speed_mm_s``,
+    ``max_actuator_extension_mm``, ``within_limits``, ``unreachable_point`` (0: none);
+    velocity: ``velocity_tracking_error_norm`` (m, RMS of the tip error over the lap),
+    ``final_position_error_m``, ``max_position_error_m``, ``max_actuator_extension_m``,
+    ``trajectory_points``; performance: see :func:`performance_metrics`.
+"""
+
+import dataclasses as dc
+import time
+from typing import List, Optional
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from diagrams import plots
+from diagrams.builders import Built, add_logger
+from diagrams.errors import ScenarioError, fields_of
+from diagrams.experiments.common import SourceDocument, check_choice, claim_row, fail
+from systems.trussarm import chain, geometry, measures, redundancy
+from systems.trussarm.measures import actuator_speed_limits
+from systems.trussarm.blocks import (
+    ActuatorServos,
+    CoarsePositioning,
+    FinePositioning,
+    LinearErrorModel,
+    PositionSensor,
+    RateResolution,
+    TrussarmArm,
+)
+from systems.trussarm.paths import (
+    CircularReference,
+    circle_control_points,
+    square_control_points,
+)
+from systems.trussarm.view import TrussarmVisualizer
+from systems.validation import ParameterError
+
+SOURCE = SourceDocument(
+    "trussarm",
+    "Lee 2000: kinematic control of Trussarm, a variable-geometry-truss manipulator",
+    "M. F. Lee, \u201cKinematic control experiments with Trussarm, a variable-geometry-"
+    "truss manipulator\u201d, PhD thesis, University of Toronto, 2000.")
+
+#: This family builds its arm from truss modules; scenarios give no ``robot``.
+USES_ROBOT = False
+
+STUDIES = ("tracking", "velocity", "performance")
+SHAPES = ("square", "circle")
+
+
+@dc.dataclass
+class ErrorModelConfig:
+    """The real arm's difference from its model, ``x_real = x + G (x − x_ref) + b``
+    (:class:`systems.trussarm.blocks.LinearErrorModel`): ``gain`` G (3×3, its 9 entries
+    row by row), ``offset`` b
+    (m) and ``reference`` x_ref (m; empty = the path's centre). The thesis's fitted model
+    is not in its text: the shipped values are guesses of the same size (about 1 mm over
+    the 10 cm paths)."""
+
+    gain: List[float] = dc.field(default_factory=lambda: [0.0] * 9)
+    offset: List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    reference: List[float] = dc.field(default_factory=list)
+
+
+@dc.dataclass
+class PathConfig:
+    """The tracking path in the xz-plane: ``shape`` (``square``: side ``size``;
+    ``circle``: radius ``size``, m) about ``centre`` (m), at ``speed`` (m/s), with
+    ``points`` control points per lap (the thesis: 8, 4 s apart), after a ``dwell`` (s) at
+    the first point."""
+
+    shape: str = "square"
+    centre: List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.9])
+    size: float = 0.10
+    speed: float = 0.0125
+    points: int = 8
+    dwell: float = 4.0
+
+
+@dc.dataclass
+class VelocityStudyConfig:
+    """The velocity-tracking circle ``c + r (cos Ωt, 0, sin Ωt)``: ``centre`` (m),
+    ``radius`` (m), ``rate`` Ω̇ (rad/s) and the number of trajectory ``points`` (n_t)."""
+
+    centre: List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 1.75])
+    radius: float = 0.4
+    rate: float = 1.0
+    points: int = 20
+
+
+@dc.dataclass
+class PerformanceConfig:
+    """Sizes of the performance measures: the number of xz-section points on which the
+    controllable and reach-hierarchy fractions are measured (an even, deterministic
+    subsample of the 9ⁿ section), the number of samples along the dexterity curve
+    and line, and the number of random reachable goals (fixed seed) on which Broyden's
+    method is compared with ``scipy.optimize``."""
+
+    section_samples: int = 120
+    dexterity_samples: int = 41
+    optimisation_goals: int = 20
+
+
+@dc.dataclass
+class Trussarm:
+    """A Trussarm experiment (module docstring). ``modules``: number of truss modules;
+    ``tool``: tool offset in the last module's top frame (m; the thesis's pen is
+    (−0.15, 0.28, 0), the shipped studies use the tip, 0); ``cost_weights``: the diagonal
+    of the configuration-optimisation cost per module joint (θ, φ, l), repeated on every
+    module (empty: the kernel's default; the thesis's cost (3.7) is lost, so this is a
+    guess); ``servo_gain`` (1/s) of the actuator servos; ``sensor_noise`` (m, drawn
+    afresh every ``sensor_period`` s) of the position sensor; ``fine`` switches fine positioning on,
+    every ``fine_period`` s with step ``fine_gain`` (1 = the thesis's full step)."""
+
+    study: str = "tracking"
+    modules: int = 2
+    tool: List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    cost_weights: List[float] = dc.field(default_factory=list)
+    path: PathConfig = dc.field(default_factory=PathConfig)
+    error_model: ErrorModelConfig = dc.field(default_factory=ErrorModelConfig)
+    servo_gain: float = 50.0
+    sensor_period: float = 0.1
+    sensor_noise: float = 0.0
+    fine: bool = False
+    fine_period: float = 0.1
+    fine_gain: float = 1.0
+    velocity: VelocityStudyConfig = dc.field(default_factory=VelocityStudyConfig)
+    performance: PerformanceConfig = dc.field(default_factory=PerformanceConfig)
+
+    def validate(self) -> None:
+        check_choice("study", self.study, STUDIES)
+        check_choice("path.shape", self.path.shape, SHAPES)
+        if int(self.modules) != self.modules or not 1 <= self.modules <= 8:
+            fail("modules", "a whole number of modules in 1..8", self.modules)
+        for name in ("tool", "path.centre", "velocity.centre", "error_model.offset"):
+            _vector(self, name, 3)
+        if self.error_model.reference:
+            _vector(self, "error_model.reference", 3)
+        _vector(self, "error_model.gain", 9)
+        if self.cost_weights:
+            w = np.asarray(self.cost_weights, float)
+            if w.shape != (3,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
+                fail("cost_weights", "3 positive weights (θ, φ, l)", self.cost_weights)
+        for name in ("path.size", "path.speed", "servo_gain", "sensor_period", "fine_period",
+                     "velocity.radius", "velocity.rate"):
+            value = _get(self, name)
+            if not (np.isfinite(value) and value > 0):
+                fail(name, "a finite value > 0", value)
+        if not (np.isfinite(self.path.dwell) and self.path.dwell >= 0):
+            fail("path.dwell", "a finite time >= 0 s", self.path.dwell)
+        if not (np.isfinite(self.sensor_noise) and self.sensor_noise >= 0):
+            fail("sensor_noise", "a standard deviation >= 0 m", self.sensor_noise)
+        if not (np.isfinite(self.fine_gain) and 0 < self.fine_gain <= 1):
+            fail("fine_gain", "a step fraction in (0, 1]", self.fine_gain)
+        for name, low in (("path.points", 3), ("velocity.points", 3),
+                          ("performance.section_samples", 1),
+                          ("performance.dexterity_samples", 2),
+                          ("performance.optimisation_goals", 1)):
+            value = _get(self, name)
+            if int(value) != value or value < low or value > 100_000:
+                fail(name, f"a whole number in {low}..100000", value)
+        if self.path.shape == "square" and self.path.points % 4:
+            fail("path.points", "a multiple of 4 for a square (points per side)",
+                 self.path.points)
+
+
+def _get(config, dotted: str):
+    value = config
+    for part in dotted.split("."):
+        value = getattr(value, part)
+    return value
+
+
+def _vector(config, dotted: str, size: int) -> np.ndarray:
+    value = _get(config, dotted)
+    x = np.asarray(value, float)
+    if x.shape != (size,) or not np.all(np.isfinite(x)):
+        fail(dotted, f"{size} finite numbers", value)
+    return x
+
+
+CONFIG = Trussarm
+
+
+# --------------------------------------------------------------------------- building
+
+
+@dc.dataclass(kw_only=True)
+class TrussarmBuilt(Built):
+    """A Trussarm diagram: ``plant`` is the kinematic arm block (:class:`TrussarmArm` or
+    the :class:`RateResolution` integrator), which starts at the configuration it was
+    built with; ``study`` and the handles the metrics read."""
+
+    study: str
+    modules: int
+    geometry: object
+    tool: np.ndarray
+    coarse: Optional[CoarsePositioning] = None
+    reference: Optional[CircularReference] = None
+    path_start: float = 0.0
+    fine: bool = False
+    speed_limits: Optional[np.ndarray] = None
+    trajectory_points: int = 0
+    #: the performance measures, computed once (:func:`performance_analysis`)
+    analysis: Optional[dict] = None
+
+    def context(self, x0=None):
+        if x0 is not None:
+            raise ValueError("x0: the arm starts at the configuration it was built with")
+        return self.diagram.CreateDefaultContext()
+
+    def shown_positions(self, result):
+        signal = result["configuration"]
+        return signal.t, signal.data
+
+    def add_view(self, builder, q_port, meshcat):
+        view = builder.AddSystem(TrussarmVisualizer(meshcat, self.modules, self.geometry,
+                                                    tool=self.tool))
+        builder.Connect(q_port, view.get_input_port())
+        return view
+
+
+def _cost(c: Trussarm):
+    if c.cost_weights:
+        return redundancy.QuadraticCost(
+            weights=np.tile(np.asarray(c.cost_weights, float), c.modules), modules=c.modules)
+    return redundancy.QuadraticCost.home(c.modules, geometry.TRUSSARM_II)
+
+
+def _error_model(c: Trussarm) -> LinearErrorModel:
+    e = c.error_model
+    reference = e.reference or c.path.centre
+    with fields_of("controller.error_model", {"gain": "gain", "offset": "offset",
+                                              "reference": "reference"}):
+        gain = np.asarray(e.gain, float).reshape(3, 3)
+        return LinearErrorModel(gain=tuple(map(tuple, gain)), offset=tuple(e.offset),
+                                reference=tuple(reference))
+
+
+def control_points(c: Trussarm):
+    """``(times, points, path_start)`` of the tracking path of ``c``."""
+    p = c.path
+    if p.shape == "square":
+        times, points = square_control_points(p.centre, p.size, p.speed, p.points // 4,
+                                              p.dwell)
+    else:
+        times, points = circle_control_points(p.centre, p.size, p.speed, p.points, p.dwell)
+    same = np.all(points == points[0], axis=1)
+    repeats = int(np.argmin(same)) - 1  # the leading copies of the first point: the dwell
+    return times, points, float(times[max(repeats, 0)])
+
+
+def build_tracking_loop(times, points, modules: int = 2, module_geometry=geometry.TRUSSARM_II,
+                        tool=(0.0, 0.0, 0.0), error_model: Optional[LinearErrorModel] = None,
+                        fine: bool = False, fine_period: float = 0.1, fine_gain: float = 1.0,
+                        sensor_period: float = 0.1, sensor_noise: float = 0.0,
+                        servo_gain: float = 50.0, cost=None, log_period: float = 0.05,
+                        meshcat=None, path_start: float = 0.0) -> TrussarmBuilt:
+    """The two-layer tracking loop (module docstring) for control points ``(times,
+    points)``; coarse positioning only unless ``fine``. Loggers: ``desired``, ``tip``
+    (the real arm), ``model_tip``, ``lengths``, ``command``, ``configuration``,
+    ``coarse_status`` and, with fine positioning, ``measured`` and ``correction``."""
+    builder = DiagramBuilder()
+    coarse = builder.AddSystem(CoarsePositioning(times, points, modules, module_geometry,
+                                                 tool, cost))
+    coarse.set_name("coarse_positioning")
+    limits = actuator_speed_limits(modules)
+    servos = builder.AddSystem(ActuatorServos(coarse.initial_lengths(), limits, servo_gain))
+    servos.set_name("actuator_servos")
+    arm = builder.AddSystem(TrussarmArm(modules, module_geometry, tool, error_model))
+    arm.set_name("trussarm")
+    builder.Connect(servos.GetOutputPort("lengths"), arm.GetInputPort("actuator_lengths"))
+    builder.Connect(coarse.GetOutputPort("command_rate"), servos.GetInputPort("command_rate"))
+    loggers = {"desired": coarse.GetOutputPort("desired_position"),
+               "tip": arm.GetOutputPort("tip_position"),
+               "model_tip": arm.GetOutputPort("model_tip_position"),
+               "lengths": servos.GetOutputPort("lengths"),
+               "configuration": arm.GetOutputPort("configuration"),
+               "coarse_status": coarse.GetOutputPort("status")}
+    controller = coarse
+    if fine:
+        sensor = builder.AddSystem(PositionSensor(sensor_period, sensor_noise))
+        sensor.set_name("position_sensor")
+        layer = builder.AddSystem(FinePositioning(modules, fine_period, module_geometry, tool,
+                                                  fine_gain, cost))
+        layer.set_name("fine_positioning")
+        builder.Connect(arm.GetOutputPort("tip_position"), sensor.get_input_port())
+        builder.Connect(coarse.GetOutputPort("command"), layer.GetInputPort("coarse_command"))
+        builder.Connect(coarse.GetOutputPort("desired_position"),
+                        layer.GetInputPort("desired_position"))
+        builder.Connect(sensor.GetOutputPort("measured"), layer.GetInputPort("measured_position"))
+        builder.Connect(arm.GetOutputPort("configuration"), layer.GetInputPort("configuration"))
+        builder.Connect(layer.GetOutputPort("command"), servos.GetInputPort("command"))
+        loggers["command"] = layer.GetOutputPort("command")
+        loggers["measured"] = sensor.GetOutputPort("measured")
+        loggers["correction"] = layer.GetOutputPort("correction_norm")
+        controller = layer
+    else:
+        builder.Connect(coarse.GetOutputPort("command"), servos.GetInputPort("command"))
+        loggers["command"] = coarse.GetOutputPort("command")
+    for name, port in loggers.items():
+        add_logger(builder, port, name, log_period)
+    built_fields = dict(study="tracking", modules=modules, geometry=module_geometry,
+                        tool=np.asarray(tool, float), coarse=coarse, path_start=path_start,
+                        fine=fine, speed_limits=limits)
+    return _finish(builder, arm, controller, coarse.initial_configuration(), meshcat,
+                   arm.GetOutputPort("configuration"), "trussarm_tracking", built_fields)
+
+
+def _finish(builder, plant, controller, q0, meshcat, q_port, name, fields) -> TrussarmBuilt:
+    view = None
+    if meshcat is not None:
+        view = TrussarmVisualizer(meshcat, fields["modules"], fields["geometry"],
+                                  tool=fields["tool"])
+        builder.AddSystem(view)
+        builder.Connect(q_port, view.get_input_port())
+    diagram = builder.Build()
+    diagram.set_name(name)
+    return TrussarmBuilt(diagram=diagram, plant=plant, scene_graph=None, robot=None,
+                         controller=controller, model=None, x0=np.asarray(q0, float),
+                         **fields)
+
+
+def build_velocity_loop(centre, radius: float, rate: float, points: int, modules: int = 4,
+                        module_geometry=geometry.TRUSSARM_II, tool=(0.0, 0.0, 0.0), cost=None,
+                        log_period: float = 0.01, meshcat=None) -> TrussarmBuilt:
+    """The velocity-tracking study (module docstring): a :class:`CircularReference`
+    whose held velocity drives a :class:`RateResolution` integrator started at the
+    optimal configuration at the circle's first point. Loggers ``desired``, ``tip``,
+    ``configuration``. Raises :class:`~systems.validation.ParameterError` (``centre``)
+    when the first point cannot be reached."""
+    reference = CircularReference(centre, radius, rate, points)
+    task = chain.Task(modules=modules, tool=tuple(np.asarray(tool, float)))
+    cost = cost if cost is not None else redundancy.QuadraticCost.home(modules, module_geometry)
+    start = reference.position_at(0.0)
+    solution = redundancy.solve_configuration(start, task, cost, cost.home)
+    if solution.status != "ok":
+        raise ParameterError(
+            "centre", f"the circle's first point {start.tolist()} is not reachable "
+                      f"({solution.status}: {solution.message})")
+    builder = DiagramBuilder()
+    builder.AddSystem(reference)
+    reference.set_name("circle")
+    rmrc = builder.AddSystem(RateResolution(solution.q, modules, module_geometry, tool, cost))
+    rmrc.set_name("rate_resolution")
+    builder.Connect(reference.GetOutputPort("held_velocity"),
+                    rmrc.GetInputPort("desired_velocity"))
+    for logger, port in (("desired", reference.GetOutputPort("position")),
+                         ("tip", rmrc.GetOutputPort("tip_position")),
+                         ("configuration", rmrc.GetOutputPort("configuration"))):
+        add_logger(builder, port, logger, log_period)
+    fields = dict(study="velocity", modules=modules, geometry=module_geometry,
+                  tool=np.asarray(tool, float), reference=reference,
+                  trajectory_points=int(points))
+    return _finish(builder, rmrc, rmrc, solution.q, meshcat,
+                   rmrc.GetOutputPort("configuration"), "trussarm_velocity", fields)
+
+
+def build_performance(modules: int = 4, module_geometry=geometry.TRUSSARM_II,
+                      tool=(0.0, 0.0, 0.0), log_period: float = 0.05,
+                      meshcat=None) -> TrussarmBuilt:
+    """The arm of the performance study held at its home posture: servos commanded to
+    the home actuator lengths (every extension 0) and the kinematic arm. The measures
+    are computed on the same model by :func:`performance_metrics`."""
+    home = np.tile(geometry.home_configuration(module_geometry), modules)
+    builder = DiagramBuilder()
+    lengths = geometry.actuator_lengths(home.reshape(modules, 3), module_geometry).reshape(-1)
+    command = builder.AddSystem(ConstantVectorSource(lengths))
+    command.set_name("home_command")
+    servos = builder.AddSystem(ActuatorServos(lengths, actuator_speed_limits(modules)))
+    arm = builder.AddSystem(TrussarmArm(modules, module_geometry, tool))
+    arm.set_name("trussarm")
+    builder.Connect(command.get_output_port(), servos.GetInputPort("command"))
+    builder.Connect(servos.GetOutputPort("lengths"), arm.GetInputPort("actuator_lengths"))
+    for logger, port in (("tip", arm.GetOutputPort("tip_position")),
+                         ("configuration", arm.GetOutputPort("configuration"))):
+        add_logger(builder, port, logger, log_period)
+    fields = dict(study="performance", modules=modules, geometry=module_geometry,
+                  tool=np.asarray(tool, float))
+    return _finish(builder, arm, command, home, meshcat, arm.GetOutputPort("configuration"),
+                   "trussarm_performance", fields)
+
+
+def build(scenario, meshcat=None) -> TrussarmBuilt:
+    c = scenario.controller
+    log_period = scenario.simulation.log_period
+    if c.study == "tracking":
+        times, points, start = control_points(c)
+        with fields_of("controller", {"points": "path", "times": "path",
+                                      "initial_lengths": "path", "period": "fine_period",
+                                      "gain": "fine_gain", "noise": "sensor_noise"}):
+            return build_tracking_loop(
+                times, points, c.modules, tool=c.tool, error_model=_error_model(c),
+                fine=c.fine, fine_period=c.fine_period, fine_gain=c.fine_gain,
+                sensor_period=c.sensor_period, sensor_noise=c.sensor_noise,
+                servo_gain=c.servo_gain, cost=_cost(c), log_period=log_period,
+                meshcat=meshcat, path_start=start)
+    if c.study == "velocity":
+        v = c.velocity
+        with fields_of("controller.velocity", {"centre": "centre", "radius": "radius",
+                                               "rate": "rate", "points": "points"}):
+            return build_velocity_loop(v.centre, v.radius, v.rate, v.points, c.modules,
+                                       tool=c.tool, cost=_cost(c), log_period=log_period,
+                                       meshcat=meshcat)
+    return build_performance(c.modules, tool=c.tool, log_period=log_period, meshcat=meshcat)
+
+
+# --------------------------------------------------------------------------- metrics
+
+
+def metrics(scenario, built: TrussarmBuilt, result) -> dict:
+    if built.study == "tracking":
+        return tracking_metrics(built, result)
+    if built.study == "velocity":
+        return velocity_metrics(built, result)
+    return performance_metrics(scenario.controller, built)
+
+
+def _extensions(built: TrussarmBuilt, q) -> np.ndarray:
+    return geometry.actuator_extensions(np.asarray(q).reshape(len(q), built.modules, 3),
+                                        built.geometry).reshape(len(q), -1)
+
+
+def tracking_metrics(built: TrussarmBuilt, result) -> dict:
+    desired, tip = result["desired"], result["tip"]
+    on_path = desired.t >= built.path_start - 1e-9
+    error = np.linalg.norm(tip.data - desired.data, axis=1)[on_path]
+    lengths = result["lengths"]
+    speed = np.abs(np.diff(lengths.data, axis=0)) / np.diff(lengths.t)[:, None]
+    ext = lengths.data - built.geometry.actuator_base
+    layer = "fine" if built.fine else "coarse"
+    out = {
+        "max_tracking_error_mm": 1e3 * float(np.max(error)),
+        f"max_tracking_error_{layer}_mm": 1e3 * float(np.max(error)),
+        "rms_tracking_error_mm": 1e3 * float(np.sqrt(np.mean(error ** 2))),
+        "error_at_path_start_mm": 1e3 * float(error[0]),
+        "max_actuator_speed_mm_s": 1e3 * float(np.max(speed)) if len(speed) else 0.0,
+        "max_actuator_extension_mm": 1e3 * float(np.max(np.abs(ext))),
+        "within_limits": bool(np.max(np.abs(ext)) <= built.geometry.stroke + 1e-9),
+        "unreachable_point": int(result["coarse_status"].data[-1, 0]),
+    }
+    if built.fine:
+        out["final_correction_mm"] = 1e3 * float(result["correction"].data[-1, 0])
+    return out
+
+
+def velocity_metrics(built: TrussarmBuilt, result) -> dict:
+    desired, tip = result["desired"], result["tip"]
+    error = np.linalg.norm(tip.data - desired.data, axis=1)
+    q = result["configuration"].data
+    return {
+        "trajectory_points": built.trajectory_points,
+        "velocity_tracking_error_norm": float(np.sqrt(np.mean(error ** 2))),
+        "max_position_error_m": float(np.max(error)),
+        "final_position_error_m": float(error[-1]),
+        "max_actuator_extension_m": float(np.max(np.abs(_extensions(built, q)))),
+    }
+
+
+#: Thesis figures the performance study is compared with (Lee 2000, chapter 3 and 5).
+THESIS_HOME_STACK_M = 1.9345
+THESIS_STACK_PLUS_6CM_M = 1.675
+THESIS_STACK_MINUS_6CM_M = 2.109
+THESIS_CONTROLLABLE = 0.69
+THESIS_REACH_HIERARCHY = 0.92
+STACK_TOLERANCE_M = 0.002
+
+
+def stack_height(extension: float, modules: int = 4, module_geometry=geometry.TRUSSARM_II):
+    """Height of ``modules`` straight modules with every actuator at ``extension`` (m):
+    the module forward kinematics of equal lengths (l per module, stacked)."""
+    lengths = np.full(3, module_geometry.actuator_base + extension)
+    q, ok = geometry.module_from_actuators(lengths, module_geometry)
+    return float(modules * q[2]) if ok else float("nan")
+
+
+def compare_optimisers(modules: int, module_geometry, goals: int, seed: int = 0) -> dict:
+    """Configuration optimisation by Broyden's method (the thesis's) against
+    ``scipy.optimize`` (SLSQP) on the same problem: ``goals`` tip positions of random
+    configurations (every actuator uniform within its stroke; fixed ``seed``), so each is
+    reachable. Returns the largest cost and configuration differences, both methods'
+    statuses and mean times per solve (s)."""
+    rng = np.random.default_rng(seed)
+    task = chain.Task(modules=modules, tool=(0.0, 0.0, 0.0))
+    cost = redundancy.QuadraticCost.home(modules, module_geometry)
+    stroke = module_geometry.stroke
+    out = {"goals": 0, "max_cost_difference": 0.0, "max_q_difference": 0.0,
+           "broyden_ok": 0, "scipy_ok": 0, "broyden_s": 0.0, "scipy_s": 0.0}
+    for _ in range(goals):
+        lengths = module_geometry.actuator_base + rng.uniform(-stroke, stroke, (modules, 3))
+        q, ok = geometry.module_from_actuators(lengths, module_geometry)
+        if not np.all(ok):
+            continue
+        goal, _ = chain.forward_kinematics(q.reshape(-1), tool=(0.0, 0.0, 0.0))
+        b = redundancy.solve_configuration(goal, task, cost, method="broyden")
+        c = redundancy.solve_configuration(goal, task, cost, method="scipy")
+        out["goals"] += 1
+        out["broyden_ok"] += b.status == "ok"
+        out["scipy_ok"] += c.status == "ok"
+        out["broyden_s"] += b.seconds
+        out["scipy_s"] += c.seconds
+        if b.status == c.status == "ok":
+            out["max_cost_difference"] = max(out["max_cost_difference"], abs(b.cost - c.cost))
+            out["max_q_difference"] = max(out["max_q_difference"],
+                                          float(np.max(np.abs(b.q - c.q))))
+    for key in ("broyden_s", "scipy_s"):
+        out[key] /= max(out["goals"], 1)
+    return out
+
+
+def performance_analysis(config: Trussarm, built: TrussarmBuilt) -> dict:
+    """The performance measures of the arm of ``built`` (module docstring), computed once
+    and kept on ``built`` (the metrics and the figures both read them)."""
+    if built.analysis is not None:
+        return built.analysis
+    n, g = built.modules, built.geometry
+    start = time.perf_counter()
+    full = measures.extension_workspace(n, (0.0, 0.0, 0.0), g)
+    workspace_s = time.perf_counter() - start
+    section = measures.extension_workspace(n, (0.0, 0.0, 0.0), g, 3, "xz")
+    reach = measures.section_reach(config.performance.section_samples, n, g)
+    named = measures.postures(g) if n == 4 else ()
+    posture_dex = [measures.dexterity(p.q, geometry=g) for p in named]
+    samples = config.performance.dexterity_samples
+    curve = measures.curve_trajectory(samples, n, g)
+    line = measures.line_trajectory(samples, n, g)
+    pen = chain.Task(modules=n, tool=chain.PEN_TOOL)
+    cost = redundancy.QuadraticCost.home(n, g)
+    speeds = {axis: measures.tip_speed(cost.home, np.eye(3)["xyz".index(axis)], pen, cost, g)
+              for axis in "xz"}
+    comparison = compare_optimisers(n, g, config.performance.optimisation_goals)
+    built.analysis = dict(full=full, workspace_s=workspace_s, section=section, reach=reach,
+                          optimisers=comparison,
+                          postures=named, posture_dexterity=posture_dex,
+                          curve=(curve[0], measures.dexterity(curve[1], geometry=g)),
+                          line=(line[0], measures.dexterity(line[1], geometry=g)),
+                          speeds=speeds)
+    return built.analysis
+
+
+def performance_metrics(config: Trussarm, built: TrussarmBuilt) -> dict:
+    """Geometry checks (stack heights), workspace size and time, the controllable and
+    reach-hierarchy fractions of the xz-section with their standard errors, dexterity at
+    the four postures and the actuator-limited tip speeds (pen tool, at home)."""
+    a = performance_analysis(config, built)
+    n, g = built.modules, built.geometry
+    reach = a["reach"]
+    out = {
+        "home_stack_m": stack_height(0.0, n, g),
+        "stack_plus_6cm_m": stack_height(0.06, n, g),
+        "stack_minus_6cm_m": stack_height(-0.06, n, g),
+        "workspace_configurations": int(len(a["full"].points)),
+        "workspace_seconds": float(a["workspace_s"]),
+        "max_reach_m": float(np.max(np.linalg.norm(a["full"].points, axis=1))),
+        "section_points": int(len(a["section"].points)),
+        "section_samples": int(reach.indices.size),
+        "controllable_fraction": float(reach.controllable.fraction),
+        "controllable_standard_error": float(reach.controllable.standard_error),
+        "reach_hierarchy_fraction": float(reach.hierarchy.fraction),
+        "reach_hierarchy_standard_error": float(reach.hierarchy.standard_error),
+        "reach_difference": float(reach.difference),
+        "reach_difference_error": float(reach.difference_error),
+        "optimisation": a["optimisers"],
+        "tip_speed_x_cm_s": 100 * float(a["speeds"]["x"].speed),
+        "tip_speed_z_cm_s": 100 * float(a["speeds"]["z"].speed),
+    }
+    for posture, d in zip(a["postures"], a["posture_dexterity"]):
+        out[f"dexterity_{posture.name.replace(' ', '_')}"] = {
+            "manipulability": float(d.manipulability), "condition": float(d.condition),
+            "sigma_min": float(d.sigma_min), "joint_range": float(d.joint_range)}
+    return out
+
+
+# --------------------------------------------------------------------------- figures
+
+
+def figures(scenario, built: TrussarmBuilt, result) -> dict:
+    if built.study == "tracking":
+        return {"tracking": _tracking_figure(scenario, built, result)}
+    if built.study == "velocity":
+        return {"velocity_tracking": _velocity_figure(scenario, built, result)}
+    return measures_figures(scenario, built)
+
+
+def _tracking_figure(scenario, built, result):
+    desired, tip = result["desired"], result["tip"]
+    fig, axes = plots.figure(1, 2, width=9.6, height=3.8)
+    ax = axes[0, 0]
+    ax.plot(1e2 * desired.data[:, 0], 1e2 * desired.data[:, 2], "k:", label="desired")
+    ax.plot(1e2 * tip.data[:, 0], 1e2 * tip.data[:, 2],
+            label="fine positioning" if built.fine else "coarse only")
+    ax.plot(1e2 * result["model_tip"].data[:, 0], 1e2 * result["model_tip"].data[:, 2],
+            "--", lw=0.8, label="model's tip")
+    ax.set(xlabel="x (cm)", ylabel="z (cm)", title=f"{scenario.name}: xz-plane", aspect="equal")
+    ax.legend(fontsize=7)
+    on = desired.t >= built.path_start - 1e-9
+    err = 1e3 * np.linalg.norm(tip.data - desired.data, axis=1)
+    axes[0, 1].plot(desired.t[on], err[on])
+    axes[0, 1].set(xlabel="time $t$ (s)", ylabel=r"$\|v - \hat v\|$ (mm)",
+                   title="tracking error")
+    return fig
+
+
+def _velocity_figure(scenario, built, result):
+    desired, tip = result["desired"], result["tip"]
+    fig, axes = plots.figure(1, 2, width=9.6, height=3.8)
+    ax = axes[0, 0]
+    ax.plot(desired.data[:, 0], desired.data[:, 2], "k-", lw=0.8, label="desired")
+    ax.plot(tip.data[:, 0], tip.data[:, 2], ":", label="resolved-rate control")
+    ax.set(xlabel="x (m)", ylabel="z (m)", aspect="equal",
+           title=f"{scenario.name}: $n_t$ = {built.trajectory_points}")
+    ax.legend(fontsize=7)
+    axes[0, 1].plot(desired.t, 1e3 * np.linalg.norm(tip.data - desired.data, axis=1))
+    axes[0, 1].set(xlabel="time $t$ (s)", ylabel="position error (mm)")
+    return fig
+
+
+def measures_figures(scenario, built: TrussarmBuilt) -> dict:
+    """The xz-section of the reachable workspace with the goals the plain inverse
+    kinematics (controllable) and the reach hierarchy reached, and dexterity along the
+    curve and line trajectories and at the four postures."""
+    a = performance_analysis(scenario.controller, built)
+    fig, axes = plots.figure(1, 1, width=5.2, height=5.2)
+    ax = axes[0, 0]
+    pts = a["section"].points
+    ax.plot(pts[:, 0], pts[:, 2], ".", ms=1.0, color="0.7", label="reachable (9ⁿ section)")
+    reach = a["reach"]
+    goals = reach.controllable.points
+    both = reach.controllable.success & reach.hierarchy.success
+    only_h = reach.hierarchy.success & ~reach.controllable.success
+    neither = ~reach.hierarchy.success & ~reach.controllable.success
+    ax.plot(goals[both, 0], goals[both, 2], "o", ms=3, label="controllable (and hierarchy)")
+    ax.plot(goals[only_h, 0], goals[only_h, 2], "s", ms=3, label="reach hierarchy only")
+    if np.any(neither):
+        ax.plot(goals[neither, 0], goals[neither, 2], "x", ms=4, label="neither")
+    ax.set(xlabel="x (m)", ylabel="z (m)", aspect="equal",
+           title=f"workspace xz-section: controllable {100 * reach.controllable.fraction:.0f} %,"
+                 f" hierarchy {100 * reach.hierarchy.fraction:.0f} %")
+    ax.legend(fontsize=7, loc="lower center")
+    dex, axes = plots.figure(1, 3, width=10.5, height=3.4)
+    for ax, (label, (kappa, d)) in zip(axes[0, :2], (("curve", a["curve"]),
+                                                     ("line", a["line"]))):
+        ax.plot(1e3 * kappa, d.manipulability, label=r"$\eta$")
+        ax.plot(1e3 * kappa, d.condition, label="condition")
+        ax.plot(1e3 * kappa, d.sigma_min, label=r"$\sigma_{min}$")
+        ax.set(xlabel="actuator setting κ (mm)", title=f"dexterity along the {label}")
+        ax.legend(fontsize=7)
+    if a["postures"]:
+        names = [p.name for p in a["postures"]]
+        x = np.arange(len(names))
+        for i, (key, label) in enumerate((("manipulability", r"$\eta$"),
+                                          ("condition", "condition"),
+                                          ("joint_range", "joint range"))):
+            values = [float(getattr(d, key)) for d in a["posture_dexterity"]]
+            axes[0, 2].bar(x + 0.27 * (i - 1), values, width=0.27, label=label)
+        axes[0, 2].set_xticks(x, names, fontsize=7)
+        axes[0, 2].set(title="four postures, tip at (0, 0, 1.85) m")
+        axes[0, 2].legend(fontsize=7)
+    return {"workspace": fig, "dexterity": dex}
+
+
+def summary_figures(runs) -> dict:
+    """Figures across runs (the report's section shows them): the velocity-tracking error
+    against the number of trajectory points (thesis Figure 5.42), when those runs are
+    present."""
+    found = [(n, runs.metrics("trussarm_velocity", f"nt{n}")) for n in VELOCITY_POINTS]
+    found = [(n, m) for n, m in found if m]
+    if len(found) < 2:
+        return {}
+    n_t = np.array([n for n, _ in found], float)
+    error = np.array([m["velocity_tracking_error_norm"] for _, m in found])
+    fig, axes = plots.figure(1, 1, width=5.0, height=3.4)
+    ax = axes[0, 0]
+    ax.loglog(n_t, 1e3 * error, "o-", label="resolved-rate control")
+    ax.loglog(n_t, 1e3 * error[0] * n_t[0] / n_t, "k:", lw=0.8, label=r"$\propto 1/n_t$")
+    ax.set(xlabel="trajectory points $n_t$", ylabel="RMS tip error (mm)",
+           title="velocity tracking: error against $n_t$ (thesis Fig. 5.42)")
+    ax.legend(fontsize=7)
+    return {"velocity_error_vs_points": fig}
+
+
+# ---------------------------------------------------------------------------- claims
+
+#: The thesis's fine-positioning improvement (1.3 mm → 0.2 mm) is about 6.5×; the issue
+#: asks for at least 5× under the same error model.
+FINE_RATIO = 5.0
+VELOCITY_POINTS = (20, 50, 100, 150, 200, 1000)
+
+
+def claims(runs) -> list:
+    rows = []
+
+    def row(reference, claim, measured, holds, condition, margin):
+        rows.append(claim_row(SOURCE.key, f"Lee 2000, {reference}", claim, measured, holds,
+                              condition=condition, margin=margin))
+
+    for shape in SHAPES:
+        coarse = runs.metrics(f"trussarm_{shape}", "coarse")
+        fine = runs.metrics(f"trussarm_{shape}", "fine")
+        if coarse and fine:
+            e_c, e_f = coarse["max_tracking_error_mm"], fine["max_tracking_error_mm"]
+            ratio = e_c / e_f if e_f > 0 else float("inf")
+            row(f"section 6.2, {shape} path",
+                "fine positioning from a Cartesian sensor cuts the tracking error of coarse "
+                "positioning (thesis: 1.3 mm → 0.2 mm)",
+                f"max error {e_c:.3g} mm coarse, {e_f:.3g} mm fine ({ratio:.3g}×)",
+                ratio >= FINE_RATIO and coarse["within_limits"] and fine["within_limits"],
+                f"coarse/fine ≥ {FINE_RATIO:g}, actuators within ±76.2 mm",
+                f"{ratio - FINE_RATIO:.3g}×")
+    errors = []
+    for n in VELOCITY_POINTS:
+        m = runs.metrics("trussarm_velocity", f"nt{n}")
+        errors.append(None if m is None else m["velocity_tracking_error_norm"])
+    if all(e is not None for e in errors):
+        drops = [a / b for a, b in zip(errors[:-1], errors[1:])]
+        row("section 5.6, Figure 5.42",
+            "under resolved-motion-rate control the tip error falls as the number of "
+            "trajectory points n_t grows",
+            ", ".join(f"n_t={n}: {1e3 * e:.3g} mm" for n, e in zip(VELOCITY_POINTS, errors)),
+            all(d > 1 for d in drops),
+            "error strictly decreasing in n_t",
+            f"smallest ratio of consecutive errors {min(drops):.3g}")
+    perf = runs.metrics("trussarm_performance", "")
+    if perf:
+        checks = (("home", perf["home_stack_m"], THESIS_HOME_STACK_M),
+                  ("+6 cm", perf["stack_plus_6cm_m"], THESIS_STACK_PLUS_6CM_M),
+                  ("−6 cm", perf["stack_minus_6cm_m"], THESIS_STACK_MINUS_6CM_M))
+        worst = max(abs(ours - theirs) for _, ours, theirs in checks)
+        row("chapter 3, petal-angle module kinematics",
+            "four modules stack to 1.9345 m at home, 1.675 m with every actuator at +6 cm "
+            "and 2.109 m at −6 cm",
+            ", ".join(f"{name}: {ours:.4f} m (thesis {theirs} m)"
+                      for name, ours, theirs in checks),
+            worst <= STACK_TOLERANCE_M, "each within 2 mm of the thesis",
+            f"{1e3 * (STACK_TOLERANCE_M - worst):.3g} mm")
+        c, h = perf["controllable_fraction"], perf["reach_hierarchy_fraction"]
+        d, se = perf["reach_difference"], perf["reach_difference_error"]
+        row("sections 5.1.4–5.1.5, xz-section",
+            "the reach-hierarchy algorithm reaches more of the reachable section than the "
+            "plain inverse kinematics within the actuator limits (thesis ≈ 92 % vs 69 %)",
+            f"{100 * h:.0f} % vs {100 * c:.0f} % of {perf['section_samples']} goals "
+            f"(difference {100 * d:.0f} ± {100 * se:.0f} %)",
+            d > 2 * se and d > 0, "difference > 2 standard errors (paired)",
+            f"{(d - 2 * se) / se:.3g} standard errors" if se > 0 else f"{100 * d:.0f} %")
+        o = perf["optimisation"]
+        row("section 3.2, configuration optimisation",
+            "Broyden's method on the normality conditions finds the optimum configuration "
+            "(checked against scipy.optimize SLSQP on the same problem)",
+            f"{o['broyden_ok']}/{o['goals']} goals solved by Broyden, {o['scipy_ok']} by "
+            f"SLSQP; largest cost difference {o['max_cost_difference']:.2g}; "
+            f"{1e3 * o['broyden_s']:.3g} ms vs {1e3 * o['scipy_s']:.3g} ms a solve",
+            o["goals"] > 0 and o["broyden_ok"] == o["goals"] == o["scipy_ok"]
+            and o["max_cost_difference"] < 1e-6,
+            "every goal solved by both, costs within 1e-6",
+            f"{1e-6 - o['max_cost_difference']:.2g} in cost")
+        vx, vz = perf["tip_speed_x_cm_s"], perf["tip_speed_z_cm_s"]
+        row("section 5.4, actuator-limited tip speed",
+            "the tip moves several times faster sideways than along the arm "
+            "(thesis: about 20 cm/s horizontally, 5 cm/s vertically)",
+            f"{vx:.3g} cm/s along x, {vz:.3g} cm/s along z at home (pen tool)",
+            vx > 2 * vz, "horizontal > 2 × vertical", f"{vx / vz - 2:.3g}×")
+    return rows

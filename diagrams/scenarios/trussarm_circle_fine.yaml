@@ -1,0 +1,19 @@
+# Lee 2000, section 6.2: the circle of trussarm_circle_coarse (radius 5 cm, 16 control
+# points, 1.25 cm/s, two modules, the same error model) with fine positioning: an exact
+# position sensor read at 10 Hz and dq = W_e^-1 [v - v_hat; 0] every 0.1 s.
+name: trussarm_circle_fine
+description: "Trussarm (2 modules), 5 cm circle, coarse + fine positioning"
+experiment: trussarm_circle
+variant: fine
+controller: !Trussarm
+  study: tracking
+  modules: 2
+  path: {shape: circle, centre: [0.0, 0.0, 0.93], size: 0.05, speed: 0.0125, points: 16,
+         dwell: 4.0}
+  error_model:
+    gain: [0.008, 0.0, 0.004,  0.0, 0.0, 0.0,  0.003, 0.0, -0.010]  # G, row by row
+    offset: [0.0006, 0.0, -0.0008]
+  fine: true
+  fine_period: 0.1
+duration: 30.0
+simulation: {log_period: 0.05, max_step: 0.05}

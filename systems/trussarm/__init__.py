@@ -1,0 +1,1 @@
+"""Trussarm (Lee 2000): kernels of the variable-geometry-truss arm: module geometry (geometry), the equivalent discrete chain (chain), redundancy resolution (redundancy) and performance measures (measures)."""

@@ -1,0 +1,143 @@
+"""Tip paths of the Trussarm experiments (Lee 2000, chapters 5 and 6), as data and as a block.
+
+All paths lie in the arm's xz-plane (y = 0 relative to their centre), the plane of the
+thesis's tracking and velocity-tracking runs. Units: metres, seconds.
+
+:func:`square_control_points`
+    The square of the tracking runs: side ``side`` (10 cm in the thesis) traversed
+    clockwise as seen from −y (x to the right, z up) starting from the corner
+    ``centre + (−side/2, 0, −side/2)`` (the thesis's "(−5, 0, −5) cm"), at ``speed``
+    (1.25 cm/s), with ``points_per_side`` control points per side (2 in the thesis: 8
+    control points 4 s apart).
+:func:`circle_control_points`
+    The circle of the tracking runs, ``xᵢ = c + r (cos Ωᵢ, 0, sin Ωᵢ)``, ``Ωᵢ = 2πi/n``,
+    traversed at ``speed`` along the arc.
+:class:`CircularReference`
+    The velocity-tracking study's reference (thesis section 5.6): the circle traversed at
+    the angular rate ``Ω̇``; outputs the exact position and velocity, and the velocity
+    *held* at the ``n_t`` trajectory points (``Ωᵢ = 2πi/n_t``, the value at ``Ωᵢ`` used
+    until ``Ωᵢ₊₁``), which is what a resolved-motion-rate controller driven by ``n_t``
+    points receives.
+
+Control points come with a leading dwell (the first point repeated): the arm settles at the
+start, where the fine layer converges before the path begins (thesis chapter 6: fine
+positioning acts once coarse positioning has brought the tip close to the target).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+
+from systems.validation import ParameterError, as_finite_vector, positive, whole_number
+
+__all__ = ["square_control_points", "circle_control_points", "CircularReference"]
+
+
+def _with_dwell(points: np.ndarray, step: float, dwell: float):
+    """``(times, points)`` with the first point held ``dwell`` s (rounded up to whole
+    steps) before the path starts; consecutive points are ``step`` s apart."""
+    if dwell < 0 or not np.isfinite(dwell):
+        raise ParameterError("dwell", f"expected a finite time >= 0 s, got {dwell!r}")
+    repeats = int(np.ceil(dwell / step - 1e-12))
+    points = np.vstack([np.repeat(points[:1], repeats, axis=0), points])
+    return step * np.arange(len(points)), points
+
+
+def square_control_points(centre, side: float = 0.10, speed: float = 0.0125,
+                          points_per_side: int = 2, dwell: float = 0.0):
+    """Control points ``(times (K,), points (K, 3))`` of the tracking square (see the
+    module docstring); the last point closes the square on the first corner."""
+    c = as_finite_vector("centre", centre, 3)
+    side = positive("side", side)
+    speed = positive("speed", speed)
+    points_per_side = whole_number("points_per_side", points_per_side)
+    h = side / 2
+    corners = np.array([[-h, -h], [-h, h], [h, h], [h, -h], [-h, -h]])  # (x, z), clockwise
+    xz = []
+    for a, b in zip(corners[:-1], corners[1:]):
+        for s in np.arange(points_per_side) / points_per_side:
+            xz.append(a + s * (b - a))
+    xz.append(corners[-1])
+    xz = np.asarray(xz)
+    points = c + np.column_stack([xz[:, 0], np.zeros(len(xz)), xz[:, 1]])
+    step = side / points_per_side / speed
+    return _with_dwell(points, step, dwell)
+
+
+def circle_control_points(centre, radius: float = 0.10, speed: float = 0.0125,
+                          points: int = 8, dwell: float = 0.0):
+    """Control points ``(times, points)`` of the tracking circle, ``points`` per turn
+    (Ωᵢ = 2πi/points, the last point closing the circle), ``speed`` along the arc (m/s);
+    the points are joined by chords."""
+    c = as_finite_vector("centre", centre, 3)
+    radius = positive("radius", radius)
+    speed = positive("speed", speed)
+    points = whole_number("points", points, 3)
+    omega = 2 * np.pi * np.arange(points + 1) / points
+    xyz = c + radius * np.column_stack([np.cos(omega), np.zeros_like(omega), np.sin(omega)])
+    step = 2 * np.pi * radius / points / speed
+    return _with_dwell(xyz, step, dwell)
+
+
+class CircularReference(LeafSystem):
+    """The velocity-tracking reference: ``x_d(t) = c + r (cos Ωt, 0, sin Ωt)``.
+
+    .. pydrake_system::
+
+        name: CircularReference
+        output_ports:
+        - position
+        - velocity
+        - held_velocity
+
+    ``position`` and ``velocity`` are exact at ``t``; ``held_velocity`` is the velocity at
+    the last of the ``points`` trajectory points passed, ``Ωᵢ = 2πi/points ≤ Ωt``
+    (a zero-order hold in Ω; the thesis's ``n_t``). ``rate`` is ``Ω̇`` (rad/s).
+    """
+
+    def __init__(self, centre, radius: float, rate: float = 1.0, points: int = 20):
+        super().__init__()
+        self._c = as_finite_vector("centre", centre, 3)
+        self._r = positive("radius", radius)
+        self._w = positive("rate", rate)
+        self._n = whole_number("points", points, 3)
+        self.DeclareVectorOutputPort("position", 3, self._position,
+                                     prerequisites_of_calc={self.time_ticket()})
+        self.DeclareVectorOutputPort("velocity", 3, self._velocity,
+                                     prerequisites_of_calc={self.time_ticket()})
+        # the held velocity is a discrete state sampled at the trajectory points, so the
+        # simulator steps exactly to each switch instead of bracketing a jump
+        self._held_index = self.DeclareDiscreteState(3)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self.period, offset_sec=0.0,
+                                                update=self._sample)
+        self.DeclareInitializationDiscreteUpdateEvent(update=self._sample)
+        self.DeclareStateOutputPort("held_velocity", self._held_index)
+
+    @property
+    def period(self) -> float:
+        """Time between trajectory points (s): ``2π / (points Ω̇)``."""
+        return 2 * np.pi / (self._n * self._w)
+
+    def position_at(self, t):
+        a = self._w * np.asarray(t, float)
+        return self._c + self._r * np.stack([np.cos(a), np.zeros_like(a), np.sin(a)], -1)
+
+    def velocity_at(self, t):
+        a = self._w * np.asarray(t, float)
+        return self._r * self._w * np.stack([-np.sin(a), np.zeros_like(a), np.cos(a)], -1)
+
+    def held_velocity_at(self, t):
+        i = np.floor(np.asarray(t, float) / self.period + 1e-9)
+        return self.velocity_at(i * self.period)
+
+    def _position(self, context, output: BasicVector):
+        output.SetFromVector(self.position_at(context.get_time()))
+
+    def _velocity(self, context, output: BasicVector):
+        output.SetFromVector(self.velocity_at(context.get_time()))
+
+    def _sample(self, context, discrete_state):
+        discrete_state.get_mutable_vector(self._held_index).SetFromVector(
+            self.held_velocity_at(context.get_time()))
+        return EventStatus.Succeeded()

@@ -1,0 +1,327 @@
+"""Trussarm performance measures (Lee 2000, chapter 5): workspace by the extension and
+sweeping methods, the boundary approximation, controllable workspace versus the reach
+hierarchy, dexterity, actuator-limited tip speed.
+
+Every check is an identity or a bound of the maths (agreement with the one-at-a-time
+forward kinematics, reach bounds, symmetry, singular-value identities, the speed's binding
+actuator); the only numbers taken from elsewhere are the thesis's actuator speed limits.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from systems.trussarm import chain, measures, redundancy
+from systems.trussarm import geometry as geo
+from systems.trussarm.geometry import TRUSSARM_II
+from systems.trussarm.measures import (
+    Boundary, boundary_from_points, dexterity, extension_workspace, module_settings,
+    postures, reach_hierarchy, spread_subsample, sweep_workspace, tip_speed, workspace_loop)
+from systems.validation import ParameterError
+
+ZERO = (0.0, 0.0, 0.0)
+L_MAX = redundancy.max_module_length(TRUSSARM_II)   # every actuator at its shortest
+
+
+@pytest.fixture(scope="module")
+def full():
+    return extension_workspace(4, ZERO)
+
+
+@pytest.fixture(scope="module")
+def section():
+    return extension_workspace(4, ZERO, plane="xz")
+
+
+@pytest.fixture(scope="module")
+def swept():
+    return sweep_workspace(4, ZERO)
+
+
+# ----------------------------------------------------------------------------- extension method
+
+def test_module_settings_are_the_actuator_grid():
+    s = module_settings(3)
+    assert s.count == 27
+    k = geo.actuator_extensions(s.q, TRUSSARM_II)      # round trip through the module IK
+    np.testing.assert_allclose(k, s.extensions, atol=1e-10)
+    assert set(np.unique(s.extensions)) == {-TRUSSARM_II.stroke, 0.0, TRUSSARM_II.stroke}
+    Q = chain.module_rotation(s.q[:, 0], s.q[:, 1])
+    np.testing.assert_allclose(s.position, 0.5 * s.q[:, 2:3] * (chain.K + Q[:, :, 2]),
+                               atol=1e-15)
+
+
+@pytest.mark.parametrize("modules, tool, plane", [(2, ZERO, None),
+                                                  (2, chain.PEN_TOOL, None),
+                                                  (3, ZERO, "xz")])
+def test_vectorised_equals_loop_in_full(modules, tool, plane):
+    vec = extension_workspace(modules, tool, plane=plane)
+    loop = workspace_loop(modules, tool, plane=plane)
+    assert vec.points.shape == loop.shape == ((9 if plane else 27) ** modules, 3)
+    np.testing.assert_allclose(vec.points, loop, rtol=0, atol=1e-12)
+
+
+def test_vectorised_equals_loop_on_a_random_subset_of_four_modules(full):
+    assert full.points.shape == (3 ** 12, 3)
+    idx = np.random.default_rng(7).choice(len(full.points), 300, replace=False)
+    np.testing.assert_allclose(workspace_loop(4, ZERO, indices=idx), full.points[idx],
+                               rtol=0, atol=1e-12)
+    # the configurations the workspace reports give its points under the chain's FK
+    x, _ = chain.forward_kinematics(full.configurations(idx), ZERO)
+    np.testing.assert_allclose(x, full.points[idx], atol=1e-12)
+    k = full.extensions(idx).reshape(-1, 4, 3)
+    np.testing.assert_allclose(geo.actuator_extensions(full.configurations(idx).reshape(-1, 4, 3)),
+                               k, atol=1e-10)
+
+
+def test_home_tip_is_in_the_set(full):
+    home = np.tile(geo.home_configuration(), 4)
+    x, _ = chain.forward_kinematics(home, ZERO)
+    assert np.min(np.linalg.norm(full.points - x, axis=1)) < 1e-12
+    j = np.ravel_multi_index((13, 13, 13, 13), (27,) * 4)   # every actuator at 0
+    np.testing.assert_allclose(full.points[j], x, atol=1e-12)
+    assert np.all(full.extensions(j) == 0.0)
+
+
+def test_every_point_within_n_times_the_longest_module(full):
+    d = np.linalg.norm(full.points, axis=1)
+    assert np.all(d <= 4 * L_MAX + 1e-12)
+    # attained by the straight arm with every actuator at its shortest (k = −stroke)
+    assert abs(d.max() - 4 * L_MAX) < 1e-12
+    assert np.all(np.isfinite(full.points))
+
+
+def test_xz_section_lies_in_y0_and_is_a_subset_of_the_full_set(full, section):
+    assert section.points.shape == (9 ** 4, 3)
+    xz = module_settings(3, "xz")
+    # the symmetric triples (a, b, b) bend the module in its xz-plane: θ = 0
+    q, ok = geo.module_from_actuators(xz.extensions + TRUSSARM_II.actuator_base)
+    assert np.all(ok) and np.max(np.abs(q[:, 0])) < 1e-12
+    np.testing.assert_array_equal(xz.extensions[:, 1], xz.extensions[:, 2])
+    assert np.max(np.abs(section.points[:, 1])) < 1e-12
+    # map each section setting to its triple among the 27 and compare the points
+    full_settings = module_settings(3)
+    lookup = {tuple(e): i for i, e in enumerate(full_settings.extensions)}
+    per_module = np.array([lookup[tuple(e)] for e in xz.extensions])
+    sec_idx = np.arange(len(section.points))
+    full_idx = np.ravel_multi_index(tuple(per_module[section.settings(sec_idx)].T), (27,) * 4)
+    np.testing.assert_allclose(full.points[full_idx], section.points, atol=1e-12)
+    np.testing.assert_array_equal(full.extensions(full_idx), section.extensions(sec_idx))
+
+
+# ----------------------------------------------------------------------------- boundary
+
+def test_boundary_of_an_annular_sector():
+    a, r = np.meshgrid(np.radians(np.linspace(-30, 30, 121)), np.linspace(1.0, 2.0, 21))
+    pts = np.stack([r * np.sin(a), 0 * r, r * np.cos(a)], axis=-1).reshape(-1, 3)
+    b = boundary_from_points(pts, bins=30)
+    assert b.contains(pts).all()
+
+    def at(angle_deg, radius, y=0.0):
+        t = math.radians(angle_deg)
+        return np.array([radius * math.sin(t), y, radius * math.cos(t)])
+
+    assert b.contains(np.array([at(0, 1.5), at(29, 1.01), at(-29, 1.99)])).all()
+    assert not b.contains(np.array([at(0, 2.05), at(0, 0.95), at(30.5, 1.5), at(-30.5, 1.5),
+                                    at(180, 1.5), at(0, 1.5, y=1e-3)])).any()
+    assert b.margin(at(0, 1.5)) > b.margin(at(0, 1.9)) > 0 > b.margin(at(0, 2.05))
+
+
+def test_boundary_of_the_workspace(section, swept):
+    b = boundary_from_points(section.points)
+    assert b.contains(section.points).all()
+    rng = np.random.default_rng(3)
+    ang = rng.uniform(-np.pi, np.pi, 500)
+    rad = 4 * L_MAX * rng.uniform(1.0 + 1e-6, 1.5, 500)
+    far = np.stack([rad * np.sin(ang), 0 * rad, rad * np.cos(ang)], axis=-1)
+    assert not b.contains(far).any()
+    assert not swept.boundary(4).contains(far).any()
+    # W₁ of the sweep holds every section point (they are added to its points) and the
+    # swept boundaries grow with the chain: the reach of m modules is at most m·l_max
+    assert swept.boundary(4).contains(section.points).all()
+    for m in range(1, 5):
+        assert np.nanmax(swept.boundary(m).r_max) <= m * L_MAX + 1e-12
+
+
+def test_sweep_contains_a_finer_extension_of_two_modules():
+    """The sweep carries only boundary points; it must still enclose the region."""
+    sw = sweep_workspace(2, ZERO, with_extension=False)
+    fine = extension_workspace(2, ZERO, levels=7, plane="xz").points   # 49² points
+    inside = sw.boundary(2).contains(fine, tolerance=1e-3)
+    assert inside.mean() > 0.99
+
+
+# ------------------------------------------------------------------ controllable vs hierarchy
+
+def test_spread_subsample_is_deterministic_and_distinct(section):
+    a = spread_subsample(section.points, 40)
+    b = spread_subsample(section.points, 40)
+    np.testing.assert_array_equal(a, b)
+    pts = section.points[a]
+    d = np.linalg.norm(pts[:, None] - pts[None], axis=-1) + np.eye(len(pts))
+    assert d.min() > 1e-6
+
+
+def test_reach_hierarchy_beats_the_plain_controllable_workspace(swept):
+    """The issue's done-when: on the same goals, the reach hierarchy reaches more of the
+    xz-section than the limited inverse kinematics.  The 24 goals are the first of the
+    farthest-point subsample, mostly near the edge of the workspace, where the inverse
+    kinematics fails most; the paired difference was about three of its standard errors
+    when this was written, and the assertion asks for more than one."""
+    result = measures.section_reach(samples=24, workspace=swept)
+    ctrl, hier = result.controllable, result.hierarchy
+    assert ctrl.samples == hier.samples == 24
+    assert hier.fraction > ctrl.fraction
+    assert result.difference > result.difference_error > 0
+    assert 0.0 < ctrl.standard_error and hier.standard_error < 0.5
+    task = chain.Task(modules=4, tool=ZERO)
+    for method in (ctrl, hier):
+        q = method.q[method.success]
+        x, _ = chain.forward_kinematics(q, ZERO)
+        np.testing.assert_allclose(x, method.points[method.success], atol=1e-8)
+        k = geo.actuator_extensions(q.reshape(-1, 4, 3))
+        assert np.all(np.abs(k) <= TRUSSARM_II.stroke + 1e-9)
+        assert task.p == q.shape[1]
+
+
+def test_reach_hierarchy_with_a_tool_and_unreachable_goals():
+    tool = (0.05, 0.0, 0.03)
+    sw = sweep_workspace(2, tool)
+    pts = extension_workspace(2, tool, plane="xz").points
+    for x in pts[::7]:
+        r = reach_hierarchy(x, sw)
+        assert r.success, r
+        y, _ = chain.forward_kinematics(r.q, tool)
+        assert np.linalg.norm(y - x) < 1e-8
+    far = reach_hierarchy((0.0, 0.0, 5.0), sw)
+    off_plane = reach_hierarchy((0.0, 0.3, 0.9), sw)
+    assert (far.status, off_plane.status) == ("outside", "outside")
+    assert not far.success and np.isnan(far.q).all()
+    ctrl = measures.controllable_workspace([(0.0, 0.0, 5.0)], chain.Task(modules=2, tool=tool))
+    assert ctrl.successes == 0
+
+
+# ----------------------------------------------------------------------------- dexterity
+
+def test_dexterity_identities():
+    rng = np.random.default_rng(11)
+    q = np.tile(geo.home_configuration(), (50, 4)) + rng.uniform(-0.3, 0.3, (50, 12)) * \
+        np.tile([1.0, 1.0, 0.1], 4)
+    d = dexterity(q, chain.PEN_TOOL)
+    np.testing.assert_allclose(d.manipulability, np.prod(d.singular_values, axis=-1),
+                               rtol=1e-9)
+    assert np.all(d.condition >= 1.0)
+    np.testing.assert_allclose(d.condition, d.sigma_max / d.sigma_min, rtol=1e-12)
+    one = dexterity(q[3], chain.PEN_TOOL)
+    assert one.manipulability == pytest.approx(d.manipulability[3], rel=1e-12)
+    J = chain.position_jacobian(q[3], chain.PEN_TOOL)
+    assert one.sigma_min == pytest.approx(np.linalg.svd(J, compute_uv=False)[-1], rel=1e-12)
+    home = dexterity(np.tile(geo.home_configuration(), 4))
+    assert home.joint_range == pytest.approx(0.0, abs=1e-18)
+
+
+@pytest.mark.parametrize("make", [measures.curve_trajectory, measures.line_trajectory])
+def test_joint_trajectories(make):
+    kappa, q = make(21)
+    d = dexterity(q)
+    s = TRUSSARM_II.stroke
+    # every actuator at ±κ: Σ (k/(2s))² = 12 (κ/(2s))²
+    np.testing.assert_allclose(d.joint_range, 12 * (kappa / (2 * s)) ** 2, atol=1e-12)
+    x, _ = chain.forward_kinematics(q, ZERO)
+    assert np.max(np.abs(x[:, 1])) < 1e-12                 # both stay in the xz-plane
+    if make is measures.line_trajectory:
+        assert np.max(np.abs(x[:, 0])) < 1e-12
+        assert np.all(np.diff(x[:, 2]) < 0)                # longer actuators, shorter arm
+    np.testing.assert_allclose(d.manipulability, np.prod(d.singular_values, axis=-1),
+                               rtol=1e-9)
+
+
+def test_four_postures_at_the_same_tip():
+    ps = postures()
+    assert len(ps) == 4
+    for p in ps:
+        x, _ = chain.forward_kinematics(p.q, ZERO)
+        np.testing.assert_allclose(x, measures.POSTURE_TIP, atol=1e-6)
+        k = geo.actuator_extensions(p.q.reshape(4, 3))
+        assert np.all(np.abs(k) <= TRUSSARM_II.stroke)
+    for i in range(4):
+        for j in range(i):
+            assert np.max(np.abs(ps[i].q - ps[j].q)) > 1e-3
+    d = dexterity(np.stack([p.q for p in ps]))
+    assert np.all(d.condition >= 1.0) and np.all(d.manipulability > 0)
+
+
+# ----------------------------------------------------------------------------- speed
+
+def test_actuator_speed_limits_from_the_encoders():
+    v = measures.actuator_speed_limits()
+    # thesis 5.4.1 / notes: 1.35, 2.63, 2.12, 1.41 cm/s
+    np.testing.assert_allclose(v[::3] * 100, [1.35, 2.63, 2.12, 1.41], atol=0.005)
+    assert np.all(v[0:3] == v[0])
+
+
+@pytest.mark.parametrize("direction", [(1.0, 0.0, 0.0), (0.0, 0.0, 1.0), (1.0, -2.0, 0.5)])
+def test_tip_speed_binds_exactly_one_actuator(direction):
+    task = chain.Task()
+    cost = redundancy.QuadraticCost()
+    ts = tip_speed(cost.home, direction, task, cost)
+    ratio = np.abs(ts.actuator_rates) / ts.limits
+    assert ratio[ts.limiting] == pytest.approx(1.0, abs=1e-12)
+    assert np.all(ratio <= 1.0 + 1e-12)
+    # the rates move the tip at that speed along the direction
+    u = np.asarray(direction) / np.linalg.norm(direction)
+    J = chain.position_jacobian(cost.home, task.tool)
+    np.testing.assert_allclose(J @ ts.joint_rates, ts.speed * u, atol=1e-12)
+    Jk = geo.actuator_jacobian(cost.home.reshape(4, 3))
+    np.testing.assert_allclose(
+        np.einsum("iab,ib->ia", Jk, ts.joint_rates.reshape(4, 3)).ravel(), ts.actuator_rates,
+        atol=1e-15)
+
+
+def test_path_time_is_bounded_by_the_extreme_speeds():
+    task = chain.Task()
+    cost = redundancy.QuadraticCost()
+    a, b = measures.pick_and_place_path(task, cost, "x")
+    assert np.linalg.norm(b - a) == pytest.approx(12 * 0.0254)
+    home, _ = chain.forward_kinematics(cost.home, task.tool)
+    np.testing.assert_allclose((a + b) / 2, home, atol=1e-15)
+    pt = measures.path_time(a, b, task, cost, samples=7)
+    assert pt.status == "ok" and pt.within_limits.all()
+    L = np.linalg.norm(b - a)
+    assert L / pt.speeds.max() <= pt.time <= L / pt.speeds.min()
+    far = measures.path_time((0, 0, 5.0), (0, 0, 5.3), task, cost, samples=3)
+    assert far.status == "unreachable" and far.time == math.inf
+
+
+# ----------------------------------------------------------------------------- validation
+
+@pytest.mark.parametrize("call, parameter", [
+    (lambda: extension_workspace(0), "modules"),
+    (lambda: extension_workspace(2, levels=1), "levels"),
+    (lambda: extension_workspace(2, plane="yz"), "plane"),
+    (lambda: extension_workspace(2, tool=(0, 0)), "tool"),
+    (lambda: workspace_loop(2, indices=[10 ** 6]), "indices"),
+    (lambda: boundary_from_points(np.zeros((3, 2))), "points"),
+    (lambda: boundary_from_points([(0.0, 1.0, 1.0)]), "points"),
+    (lambda: sweep_workspace(2, tool=(0.0, 0.1, 0.0)), "tool"),
+    (lambda: spread_subsample(np.zeros((5, 3)), 0), "samples"),
+    (lambda: reach_hierarchy((0, 0, 1), "not a workspace"), "workspace"),
+    (lambda: dexterity(np.zeros(5)), "q"),
+    (lambda: tip_speed(np.zeros(12), (0, 0, 0), chain.Task()), "direction"),
+    (lambda: measures.actuator_speed_limits(3, counts_per_metre=(1e6, 2e6)), "counts_per_metre"),
+    (lambda: postures(tip=(0.1, 0.0, 1.85)), "tip"),
+    (lambda: measures.pick_and_place_path(chain.Task(), axis="w"), "axis"),
+])
+def test_bad_arguments_raise_parameter_error(call, parameter):
+    with pytest.raises(ParameterError) as info:
+        call()
+    assert info.value.parameter == parameter
+
+
+def test_boundary_is_a_plain_dataclass(swept):
+    b = swept.boundary(1)
+    assert isinstance(b, Boundary) and b.r_min.shape == (b.bins,)
+    assert np.all(np.nan_to_num(b.r_min) <= np.nan_to_num(b.r_max))

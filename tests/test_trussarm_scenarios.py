@@ -1,0 +1,190 @@
+"""The Trussarm family on its shipped scenarios: the issue's acceptance figures (fine vs
+coarse positioning, velocity tracking against n_t, reach hierarchy vs controllable
+workspace), the claims, the strict reading and the animation."""
+
+import dataclasses as dc
+
+import numpy as np
+import pytest
+
+from diagrams import animation, report
+from diagrams.errors import ScenarioError
+from diagrams.execution import execute
+from diagrams.experiments import trussarm
+from diagrams.experiments.common import Runs
+from diagrams.runner import RunOutcome
+from diagrams.scenario import load_scenario, parse_scenario
+
+TRACKING = ("trussarm_square_coarse", "trussarm_square_fine", "trussarm_circle_coarse",
+            "trussarm_circle_fine")
+VELOCITY = tuple(f"trussarm_velocity_nt{n}" for n in trussarm.VELOCITY_POINTS)
+
+
+def _outcome(scenario, result, metrics):
+    return RunOutcome(scenario=scenario.name, source=scenario.source, status=result.status,
+                      duration_s=result.end_time_s, wall_time_s=0.0, metrics=metrics,
+                      figures=[], experiment=scenario.experiment, variant=scenario.variant)
+
+
+@pytest.fixture(scope="module")
+def tracking_runs():
+    out = {}
+    for name in TRACKING:
+        scenario = load_scenario(name)
+        built, result, metrics = execute(scenario)
+        assert result.status == "ok", (name, result.status)
+        out[name] = (scenario, built, result, metrics)
+    return out
+
+
+def test_fine_positioning_cuts_the_maximum_error_at_least_fivefold(tracking_runs):
+    for shape in ("square", "circle"):
+        coarse = tracking_runs[f"trussarm_{shape}_coarse"][3]
+        fine = tracking_runs[f"trussarm_{shape}_fine"][3]
+        assert coarse["max_tracking_error_mm"] >= 5 * fine["max_tracking_error_mm"], shape
+        # the coarse error is the error model's size (the thesis: 1.3 mm), not a mistake
+        # of the coarse layer: the model's own tip passes through every control point
+        assert 0.5 < coarse["max_tracking_error_mm"] < 3.0
+        for m in (coarse, fine):
+            assert m["within_limits"] and m["unreachable_point"] == 0
+            assert m["max_actuator_speed_mm_s"] <= 26.4  # the fastest module's limit
+
+
+def test_the_coarse_error_is_the_error_model_at_the_control_points(tracking_runs):
+    scenario, built, result, _ = tracking_runs["trussarm_square_coarse"]
+    model = trussarm._error_model(scenario.controller)
+    times, points, _ = trussarm.control_points(scenario.controller)
+    tip = result["tip"]
+    for t_j, x_j in zip(times[1:], points[1:]):
+        expected = model.apply(x_j) - x_j   # G (x − x_ref) + b at the point
+        assert np.allclose(tip.at(t_j) - x_j, expected, atol=2e-5)
+
+
+def test_tracking_claims_hold_and_a_weak_fine_layer_makes_them_fail(tracking_runs):
+    outcomes = [_outcome(s, r, m) for s, _, r, m in tracking_runs.values()]
+    rows = [r for r in trussarm.claims(Runs(outcomes)) if "fine positioning" in r["claim"]]
+    assert len(rows) == 2 and all(r["holds"] for r in rows)
+    # perturb: a fine layer that only takes 1 % steps cannot follow the path
+    scenario = load_scenario("trussarm_square_fine")
+    weak = dc.replace(scenario, controller=dc.replace(scenario.controller, fine_gain=0.01))
+    _, result, metrics = execute(weak)
+    outcomes = [o for o in outcomes if o.scenario != "trussarm_square_fine"]
+    outcomes.append(_outcome(weak, result, metrics))
+    square = [r for r in trussarm.claims(Runs(outcomes)) if "square" in r["source"]]
+    assert len(square) == 1 and not square[0]["holds"]
+    rows = report.claims(outcomes)
+    summary = report.summary(outcomes)
+    assert any("fine positioning" in claim for claim in summary["claims_failing"])
+    page = report.render(outcomes, rows)
+    assert "does not hold" in page
+
+
+def _quarter(name):
+    scenario = load_scenario(name)
+    return dc.replace(scenario, duration=np.pi / 2)
+
+
+def test_velocity_tracking_error_falls_monotonically_with_the_trajectory_points():
+    errors = []
+    for name in VELOCITY:
+        scenario = _quarter(name)
+        built, result, metrics = execute(scenario)
+        assert result.status == "ok"
+        errors.append(metrics["velocity_tracking_error_norm"])
+        if name.endswith("nt20"):
+            # the tip is the integral of the held velocity (no feedback): an independent
+            # formula for the whole trajectory
+            ref = built.reference
+            t = result["tip"].t
+            period = ref.period
+            k = np.floor(t / period + 1e-9)
+            starts = k * period
+            integral = np.array([
+                sum((ref.velocity_at(i * period) * period for i in range(int(kk))),
+                    np.zeros(3)) for kk in k])
+            integral += ref.velocity_at(starts) * (t - starts)[:, None]
+            expected = ref.position_at(0.0) + integral
+            assert np.allclose(result["tip"].data, expected, atol=2e-5)
+    assert all(a > b for a, b in zip(errors[:-1], errors[1:])), errors
+
+
+def test_a_robot_for_the_trussarm_is_refused_by_field():
+    text = """
+name: x
+controller: !Trussarm {study: tracking}
+robot: {name: puma560}
+"""
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(text, name="x")
+    assert info.value.field == "robot"
+
+
+@pytest.mark.parametrize("body, field", [
+    ("{study: walking}", "controller.study"),
+    ("{modules: 0}", "controller.modules"),
+    ("{path: {shape: square, points: 6}}", "controller.path.points"),
+    ("{fine_gain: 2.0}", "controller.fine_gain"),
+    ("{error_model: {gain: [1, 0, 0, 1]}}", "controller.error_model.gain"),
+    ("{velocity: {radius: -0.4}}", "controller.velocity.radius"),
+])
+def test_bad_trussarm_values_name_their_field(body, field):
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(f"name: x\ncontroller: !Trussarm {body}\n", name="x")
+    assert info.value.field == field
+
+
+def test_the_animation_draws_every_truss_member_moving(tracking_runs, tmp_path):
+    scenario, built, result, _ = tracking_runs["trussarm_circle_fine"]
+    assert animation.spatial(scenario)
+    page = animation.record_animation(scenario, tmp_path / "a.html", built=built,
+                                      result=result).read_text()
+    commands = animation.embedded_commands(page)
+    assert any(b"set_animation" in c for c in commands)
+    blob = b"".join(commands)
+    per = len(trussarm.geometry.MEMBERS)
+    for module in range(built.modules):
+        assert f"trussarm/module{module}/member{per - 1}".encode() in blob
+
+
+def test_performance_study_measures_the_arm_of_its_diagram():
+    scenario = load_scenario("trussarm_performance")
+    small = trussarm.PerformanceConfig(section_samples=16, dexterity_samples=5,
+                                       optimisation_goals=4)
+    scenario = dc.replace(scenario, controller=dc.replace(scenario.controller,
+                                                          performance=small))
+    built, result, metrics = execute(scenario)
+    assert result.status == "ok"
+    # the thesis's stack heights (Lee 2000, chapter 3) within 2 mm
+    assert metrics["home_stack_m"] == pytest.approx(1.9345, abs=2e-3)
+    assert metrics["stack_plus_6cm_m"] == pytest.approx(1.675, abs=2e-3)
+    assert metrics["stack_minus_6cm_m"] == pytest.approx(2.109, abs=2e-3)
+    assert metrics["workspace_configurations"] == 3 ** 12
+    assert metrics["section_points"] == 9 ** 4
+    # no tip beyond four fully extended modules (the longest module: all actuators short)
+    longest = trussarm.stack_height(-trussarm.geometry.TRUSSARM_II.stroke, 1)
+    assert metrics["max_reach_m"] <= 4 * longest + 1e-9
+    assert metrics["reach_hierarchy_fraction"] > metrics["controllable_fraction"]
+    o = metrics["optimisation"]
+    assert o["goals"] == o["broyden_ok"] == o["scipy_ok"] == 4
+    assert o["max_cost_difference"] < 1e-6
+    assert metrics["tip_speed_x_cm_s"] > 2 * metrics["tip_speed_z_cm_s"]
+    rows = trussarm.claims(Runs([_outcome(scenario, result, metrics)]))
+    assert [r for r in rows if "stack" in r["claim"]][0]["holds"]
+    assert set(trussarm.figures(scenario, built, result)) == {"workspace", "dexterity"}
+
+
+def test_the_report_draws_the_error_against_the_trajectory_points(tmp_path):
+    outcomes = []
+    for n, error in zip(trussarm.VELOCITY_POINTS, (0.09, 0.035, 0.018, 0.012, 0.009, 0.002)):
+        outcomes.append(RunOutcome(
+            scenario=f"trussarm_velocity_nt{n}", source="trussarm", status="ok",
+            duration_s=6.28, wall_time_s=1.0, metrics={"velocity_tracking_error_norm": error},
+            figures=[], experiment="trussarm_velocity", variant=f"nt{n}"))
+    report.write_report(tmp_path, outcomes)
+    name = "trussarm.velocity_error_vs_points.png"
+    assert (tmp_path / name).stat().st_size > 1000
+    assert f"src='{name}'" in (tmp_path / "index.html").read_text()
+    # a later report without those runs drops the figure it no longer draws
+    report.write_report(tmp_path, outcomes[:1])
+    assert not (tmp_path / name).exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
