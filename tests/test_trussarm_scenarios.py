@@ -126,6 +126,7 @@ robot: {name: puma560}
     ("{fine_gain: 2.0}", "controller.fine_gain"),
     ("{error_model: {gain: [1, 0, 0, 1]}}", "controller.error_model.gain"),
     ("{velocity: {radius: -0.4}}", "controller.velocity.radius"),
+    ("{performance: {section_samples: 100000}}", "controller.performance.section_samples"),
 ])
 def test_bad_trussarm_values_name_their_field(body, field):
     with pytest.raises(ScenarioError) as info:

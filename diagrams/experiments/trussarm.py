@@ -179,13 +179,15 @@ class Trussarm:
             fail("sensor_noise", "a standard deviation >= 0 m", self.sensor_noise)
         if not (np.isfinite(self.fine_gain) and 0 < self.fine_gain <= 1):
             fail("fine_gain", "a step fraction in (0, 1]", self.fine_gain)
-        for name, low in (("path.points", 3), ("velocity.points", 3),
-                          ("performance.section_samples", 1),
-                          ("performance.dexterity_samples", 2),
-                          ("performance.optimisation_goals", 1)):
+        # upper bounds keep the analysis of one run to minutes (a limited IK solve takes
+        # up to a few tenths of a second; the section has 9^4 points)
+        for name, low, high in (("path.points", 3, 10_000), ("velocity.points", 3, 100_000),
+                                ("performance.section_samples", 1, 500),
+                                ("performance.dexterity_samples", 2, 10_000),
+                                ("performance.optimisation_goals", 1, 200)):
             value = _get(self, name)
-            if int(value) != value or value < low or value > 100_000:
-                fail(name, f"a whole number in {low}..100000", value)
+            if int(value) != value or value < low or value > high:
+                fail(name, f"a whole number in {low}..{high}", value)
         if self.path.shape == "square" and self.path.points % 4:
             fail("path.points", "a multiple of 4 for a square (points per side)",
                  self.path.points)
@@ -681,7 +683,8 @@ def measures_figures(scenario, built: TrussarmBuilt) -> dict:
             values = [float(getattr(d, key)) for d in a["posture_dexterity"]]
             axes[0, 2].bar(x + 0.27 * (i - 1), values, width=0.27, label=label)
         axes[0, 2].set_xticks(x, names, fontsize=7)
-        axes[0, 2].set(title="four postures, tip at (0, 0, 1.85) m")
+        top = max(float(d.manipulability) for d in a["posture_dexterity"])
+        axes[0, 2].set(title="four postures, tip at (0, 0, 1.85) m", ylim=(0, 1.4 * top))
         axes[0, 2].legend(fontsize=7)
     return {"workspace": fig, "dexterity": dex}
 
