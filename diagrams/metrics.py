@@ -6,6 +6,7 @@ Small functions of logged arrays, shared by every experiment family.
 from __future__ import annotations
 
 import numpy as np
+from scipy.signal import find_peaks
 
 from diagrams.simulation import Signal
 
@@ -57,6 +58,25 @@ def count_episodes(t, values, threshold: float, min_gap_s: float = 0.0) -> int:
             count += 1
         last_end = t[e]
     return count
+
+
+def boundary_touches(values, threshold: float, prominence: float = 0.1) -> int:
+    """Number of local minima of ``values`` (e.g. ``σ_min(t)``) below ``threshold``: the
+    count of boundary touches the Wu & Lin spec defines.
+
+    A minimum counts when the signal rises on both sides of it by at least
+    ``prominence × threshold`` before going lower again (``scipy.signal.find_peaks``
+    prominence on ``−values``), so numerical ripple on a dip counts once; a flat bottom
+    counts once. The ends count as rising to ``threshold``: a touch that lasts to the end
+    of the run (sliding along the boundary and stopping there) or begins at its start is a
+    touch.
+    """
+    x = np.asarray(values, float).reshape(-1)
+    if x.size == 0 or not np.any(x < threshold):
+        return 0
+    padded = np.concatenate([[threshold], x, [threshold]])
+    peaks, _ = find_peaks(-padded, height=-threshold, prominence=prominence * threshold)
+    return int(len(peaks))
 
 
 def mean_over_last(t, values, window_s: float) -> np.ndarray:

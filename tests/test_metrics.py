@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from diagrams.metrics import (
+    boundary_touches,
     count_episodes,
     max_norm,
     mean_over_last,
@@ -207,3 +208,53 @@ def test_mean_over_last_window():
     np.testing.assert_array_equal(mean_over_last(t, values, window_s=3.0), [2.5, 5.0])
     np.testing.assert_array_equal(mean_over_last(t, values, window_s=0.0), [4.0, 8.0])
     np.testing.assert_array_equal(mean_over_last(t, values, window_s=10.0), [22.0, -16.0])
+
+
+# --------------------------------------------------------------------------
+# boundary_touches: local minima of sigma_min below the threshold (Wu & Lin spec)
+
+THRESHOLD = 0.02
+
+
+def _dips(centres, depths, width=0.05, t=None):
+    """A smooth sigma_min trace: 0.1 minus Gaussian dips of the given depths."""
+    t = np.linspace(0.0, 4.0, 4001) if t is None else t
+    x = np.full_like(t, 0.1)
+    for c, d in zip(centres, depths):
+        x -= d * np.exp(-0.5 * ((t - c) / width) ** 2)
+    return t, x
+
+
+def test_each_dip_below_the_threshold_is_one_touch():
+    _, x = _dips([0.5, 1.5, 2.5], [0.095, 0.09, 0.099])
+    assert boundary_touches(x, THRESHOLD) == 3
+
+
+def test_dips_that_stay_above_the_threshold_are_not_touches():
+    _, x = _dips([0.5, 1.5, 2.5], [0.095, 0.05, 0.07])   # minima 0.005, 0.05, 0.03
+    assert boundary_touches(x, THRESHOLD) == 1
+
+
+def test_touches_closer_than_any_merging_window_still_count_separately():
+    # two dips 45 ms apart whose sigma_min climbs back to 0.04 between them: two touches
+    # (the case a 50 ms merging window hid)
+    t = np.linspace(0.0, 1.0, 10001)
+    _, x = _dips([0.4, 0.445], [0.098, 0.098], width=0.008, t=t)
+    assert np.interp(0.4225, t, x) > 0.035
+    assert boundary_touches(x, THRESHOLD) == 2
+
+
+def test_ripple_on_one_dip_counts_once():
+    t, x = _dips([2.0], [0.099], width=0.3)
+    x = x + 1e-4 * np.sin(2 * np.pi * 40 * t)  # ripple far smaller than the threshold
+    assert boundary_touches(x, THRESHOLD) == 1
+
+
+def test_sliding_along_the_boundary_to_the_end_is_one_touch():
+    t = np.linspace(0.0, 3.0, 3001)
+    x = np.maximum(0.1 - 0.1 * t, 0.001)   # falls below the threshold and stays there
+    assert boundary_touches(x, THRESHOLD) == 1
+    assert boundary_touches(np.full(10, 0.001), THRESHOLD) == 1
+    assert boundary_touches(np.full(10, 0.5), THRESHOLD) == 0
+    assert boundary_touches([], THRESHOLD) == 0
+

@@ -60,7 +60,7 @@ def runs():
 def test_example1_drrac_reaches_target_with_one_touch(runs):
     m = runs("wu_lin_ex1_drrac")
     assert m["final_position_error_m"] < 1e-3
-    assert m["boundary_touches"] <= 1
+    assert m["boundary_touches"] == 1   # one local minimum of sigma_min below the threshold
     # the same claim through the user-facing assertions: the logged wrist-centre position
     # p_WE settles within 1 mm of the target and stays there over the last second
     result = runs.result("wu_lin_ex1_drrac")

@@ -12,9 +12,10 @@ Metrics
     catalogue knows for the end-effector frame (:class:`diagrams.robots.ReachBoundary`:
     the PUMA 560 wrist centre inside the singular cylinder ``x² + y² < 0.1501²``, the
     planar two-link tip beyond its reach of 1.0 m; the nearest reachable point is the
-    target moved radially onto the cylinder at the same height), ``boundary_touches`` (separate episodes with
-    ``σ_min < damping.threshold``; episodes less than :data:`TOUCH_MERGE_S` apart count
-    once), ``min_sigma_min``, ``final_sigma_min``, the generic joint metrics
+    target moved radially onto the cylinder at the same height), ``boundary_touches`` (local minima of
+    ``σ_min`` below ``damping.threshold``, the spec's count:
+    :func:`diagrams.metrics.boundary_touches`), ``boundary_episodes`` (separate intervals
+    with ``σ_min`` below the threshold, no merging), ``min_sigma_min``, ``final_sigma_min``, the generic joint metrics
     (``max_joint_speed``, ``residual_joint_speed`` over the last 0.5 s, ``max_torque``)
     and, for six-joint arms with an angular task, ``q4_q6_counter_rotation``: the mean
     over the last second of ``(q̇4 − q̇6)/2`` (rad/s), i.e. the rate at which joints 4
@@ -54,8 +55,8 @@ SOURCE = SourceDocument(
     "C.-H. Wu and C.-H. Lin, \u201cDamped-rate resolved-acceleration control for "
     "manipulators\u201d, Proc. 13th IFAC World Congress, San Francisco, 1996.")
 
-#: Boundary-touch episodes closer than this (s) are merged (σ_min chattering on the level).
-TOUCH_MERGE_S = 0.05
+#: The paper's boundary touches in example 1 (Wu & Lin 1996, Fig. 3; read from the plots).
+PAPER_TOUCHES_EX1 = {"darac": 3, "drrac": 1}
 #: Window (s) of the q4/q6 counter-rotation mean.
 COUNTER_ROTATION_WINDOW_S = 1.0
 
@@ -246,8 +247,8 @@ def metrics(scenario, built, result) -> dict:
         out["nearest_reachable_point_m"] = [float(x) for x in nearest]
     sigma = result["sigma_min"]
     threshold = built.damping.threshold
-    out["boundary_touches"] = m.count_episodes(sigma.t, sigma.data[:, 0], threshold,
-                                               TOUCH_MERGE_S)
+    out["boundary_touches"] = m.boundary_touches(sigma.data[:, 0], threshold)
+    out["boundary_episodes"] = m.count_episodes(sigma.t, sigma.data[:, 0], threshold)
     out["min_sigma_min"] = float(np.min(sigma.data[:, 0]))
     out["final_sigma_min"] = float(sigma.data[-1, 0])
     out.update(joint_metrics(result, nq))
@@ -343,21 +344,28 @@ def claims(runs) -> list:
 
     dr1, da1 = runs.metrics("wu_lin_ex1", "drrac"), runs.metrics("wu_lin_ex1", "darac")
     if dr1:
-        ok = dr1["final_position_error_m"] < 1e-3 and dr1["boundary_touches"] <= 1
-        row("ex. 1, Fig. 3(b)",
-            "DRRAC touches the singular circle once, slides along it and "
-            "reaches the target without fluctuation",
-            f"{dr1['boundary_touches']} touch(es), final error "
-            f"{dr1['final_position_error_m'] * 1e3:.3g} mm",
-            ok)
-    if da1:
-        ok = da1["boundary_touches"] >= 2
-        row("ex. 1, Fig. 3(a)",
-            "DARAC touches the singular circle several times (three in the "
-            "paper) before reaching the target",
-            f"{da1['boundary_touches']} touch(es), final error "
+        touches, error = dr1["boundary_touches"], dr1["final_position_error_m"]
+        rows.append(claim_row(
+            SOURCE.key, "Wu & Lin 1996, ex. 1, Fig. 3(b)",
+            "DRRAC touches the singular circle once, slides along it and reaches the target "
+            "without fluctuation",
+            f"{touches} touch(es) (paper: {PAPER_TOUCHES_EX1['drrac']}), final error "
+            f"{error * 1e3:.3g} mm", error < 1e-3 and touches == 1,
+            condition="exactly 1 local minimum of σ_min below the threshold; final error "
+                      "< 1 mm",
+            margin=f"{(1e-3 - error) * 1e3:.3g} mm"))
+    if da1 and dr1:
+        a, b = da1["boundary_touches"], dr1["boundary_touches"]
+        rows.append(claim_row(
+            SOURCE.key, "Wu & Lin 1996, ex. 1, Fig. 3(a) vs 3(b)",
+            "DARAC touches the singular circle several times before reaching the target, "
+            "DRRAC once",
+            f"DARAC {a} touches (paper: {PAPER_TOUCHES_EX1['darac']}), DRRAC {b} (paper: "
+            f"{PAPER_TOUCHES_EX1['drrac']}); DARAC final error "
             f"{da1['final_position_error_m'] * 1e3:.3g} mm",
-            ok)
+            a >= 2 and b == 1,
+            condition="DARAC ≥ 2 and DRRAC = 1 local minima of σ_min below the threshold",
+            margin=f"{a - 2} touch(es) above the condition"))
     dr2, da2 = runs.metrics("wu_lin_ex2", "drrac"), runs.metrics("wu_lin_ex2", "darac")
     if dr2:
         ok = (dr2.get("final_boundary_error_m", np.inf) < 2e-3
