@@ -16,10 +16,16 @@ def split_state(state: Signal, nq: int):
     return state.t, state.data[:, :nq], state.data[:, nq:]
 
 
-def residual_speed(t, v, window_s: float = 0.5) -> float:
-    """Largest ``‖v‖`` over the last ``window_s`` seconds."""
+def residual_speed(t, v, window_s: float = 0.5, statistic: str = "max") -> float:
+    """``‖v‖`` over the last ``window_s`` seconds: its largest value (``statistic="max"``)
+    or its mean over the samples (``"mean"``)."""
     keep = t >= t[-1] - window_s
-    return float(np.max(np.linalg.norm(v[keep], axis=1)))
+    norms = np.linalg.norm(v[keep], axis=1)
+    if statistic == "mean":
+        return float(np.mean(norms))
+    if statistic != "max":
+        raise ValueError(f"statistic: expected 'max' or 'mean', got {statistic!r}")
+    return float(np.max(norms))
 
 
 def max_norm(data) -> float:

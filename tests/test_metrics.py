@@ -179,6 +179,10 @@ def test_residual_speed_largest_norm_over_the_last_window():
     assert residual_speed(t, v, window_s=0.75) == 5.0
     assert residual_speed(t, v) == 5.0                  # default window 0.5 s
     assert residual_speed(t, v, window_s=2.0) == 10.0
+    # the mean over the same window: samples at t >= 0.5 have norms 5, 1, 0
+    assert residual_speed(t, v, 0.5, "mean") == pytest.approx(2.0)
+    with pytest.raises(ValueError, match="statistic"):
+        residual_speed(t, v, 0.5, "median")
 
 
 def test_max_norm_of_rows():

@@ -178,11 +178,14 @@ def end_effector_name(scenario, robot) -> str:
 
 
 def joint_metrics(result, nq: int) -> dict:
-    """Metrics every arm run has: peak joint speed and torque, residual speed."""
+    """Metrics every arm run has: peak joint speed and torque, and the residual joint
+    speed: the mean of ‖q̇‖ over the last 0.5 s (``residual_joint_speed``) and its
+    largest value there (``residual_joint_speed_max``)."""
     t, q, v = m.split_state(result["state"], nq)
     out = {
         "max_joint_speed": m.max_abs(v),
-        "residual_joint_speed": m.residual_speed(t, v, 0.5),
+        "residual_joint_speed": m.residual_speed(t, v, 0.5, "mean"),
+        "residual_joint_speed_max": m.residual_speed(t, v, 0.5),
     }
     if "torque" in result.signals:
         out["max_torque"] = m.max_abs(result["torque"].data)

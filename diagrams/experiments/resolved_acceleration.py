@@ -16,7 +16,8 @@ Metrics
     ``σ_min`` below ``damping.threshold``, the spec's count:
     :func:`diagrams.metrics.boundary_touches`), ``boundary_episodes`` (separate intervals
     with ``σ_min`` below the threshold, no merging), ``min_sigma_min``, ``final_sigma_min``, the generic joint metrics
-    (``max_joint_speed``, ``residual_joint_speed`` over the last 0.5 s, ``max_torque``)
+    (``max_joint_speed``, ``residual_joint_speed`` and ``residual_joint_speed_max``: mean
+    and largest ‖q̇‖ over the last 0.5 s, ``max_torque``)
     and, for six-joint arms with an angular task, ``q4_q6_counter_rotation``: the mean
     over the last second of ``(q̇4 − q̇6)/2`` (rad/s), i.e. the rate at which joints 4
     and 6 spin in opposite directions.

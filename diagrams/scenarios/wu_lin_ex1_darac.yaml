@@ -24,4 +24,4 @@ initial:
   unit: deg
 command:
   position: [0.15, -0.15, 0.6]
-duration: 4.0
+duration: 6.0

@@ -26,4 +26,4 @@ initial:
 command:
   position: [-0.0203, 0.1501, 0.8649]
   rpy: [0, 0, 0]
-duration: 4.0
+duration: 6.0
