@@ -339,9 +339,9 @@ def claims(runs) -> list:
     ``wu_lin_ex1``…``wu_lin_ex3``, variants ``darac``/``drrac``; absent runs are skipped)."""
     rows = []
 
-    def row(reference, claim, measured, holds):
+    def row(reference, claim, measured, holds, condition="", margin=""):
         rows.append(claim_row(SOURCE.key, f"Wu & Lin 1996, {reference}", claim, measured,
-                              holds))
+                              holds, condition=condition, margin=margin))
 
     dr1, da1 = runs.metrics("wu_lin_ex1", "drrac"), runs.metrics("wu_lin_ex1", "darac")
     if dr1:
@@ -377,7 +377,10 @@ def claims(runs) -> list:
             f"{dr2.get('final_boundary_error_m', float('nan')) * 1e3:.3g}"
             f" mm from it, residual speed "
             f"{dr2['residual_joint_speed']:.3g} rad/s",
-            ok)
+            ok, "final distance to that point < 2 mm; mean ‖q̇‖ over the last 0.5 s "
+                "< 1e-3 rad/s",
+            f"{(2e-3 - dr2.get('final_boundary_error_m', np.inf)) * 1e3:.3g} mm, "
+            f"{1e-3 - dr2['residual_joint_speed']:.3g} rad/s")
     if da2:
         ref = dr2["residual_joint_speed"] if dr2 else None
         ok = da2["boundary_touches"] >= 2 or (
@@ -387,7 +390,11 @@ def claims(runs) -> list:
             f"{da2['boundary_touches']} touch(es), residual speed "
             f"{da2['residual_joint_speed']:.3g} rad/s"
             + (f" (DRRAC {ref:.3g})" if ref is not None else ""),
-            ok)
+            ok, "≥ 2 local minima of σ_min below the threshold, or a residual speed ≥ 10× "
+                "DRRAC's",
+            f"{da2['boundary_touches'] - 2} touch(es)"
+            + (f", {da2['residual_joint_speed'] / max(ref, 1e-300):.3g}× DRRAC's speed"
+               if ref is not None else ""))
     dr3, da3 = runs.metrics("wu_lin_ex3", "drrac"), runs.metrics("wu_lin_ex3", "darac")
     if da3 and dr3:
         a, b = abs(da3["q4_q6_counter_rotation"]), abs(dr3["q4_q6_counter_rotation"])
@@ -395,5 +402,7 @@ def claims(runs) -> list:
             "at the wrist singularity (q5 → 0) joints 4 and 6 keep rotating "
             "in opposite directions under DARAC; under DRRAC both stop",
             f"counter-rotation DARAC {a:.3g} rad/s, DRRAC {b:.3g} rad/s",
-            a >= 10 * b and a > 0)
+            a >= 10 * b and a > 0,
+            "mean (q̇4 − q̇6)/2 over the last second: DARAC ≥ 10× DRRAC",
+            f"{a / b:.3g}× (needs 10×)" if b > 0 else "DRRAC exactly 0")
     return rows
