@@ -38,6 +38,9 @@ initial: {q: [10, 20]}
 command: {q: [30, -20]}
 duration: 1.5
 """
+#: A run of TINY that lasts tens of seconds on any machine (at most 0.1 ms steps), so an
+#: interrupt or a kill always lands in the middle of it.
+LONG = "duration: 110\nsimulation: {max_step: 1.0e-4, budget: {max_steps: 1.0e9}}"
 
 
 def shipped(name, *edits):
@@ -234,7 +237,7 @@ def _wait_for_line(stream, prefix, timeout=60.0):
 def test_ctrl_c_ends_a_run_with_one_line_exit_130_and_nothing_written(tmp_path):
     path = tmp_path / "long.yaml"
     path.write_text(TINY.replace("name: tiny_pd", "name: long_pd")
-                    .replace("duration: 1.5", "duration: 110"))
+                    .replace("duration: 1.5", LONG))
     proc = _start(["run", str(path), "--out", str(tmp_path / "out")], tmp_path)
     try:
         _wait_for_line(proc.stderr, "long_pd: t = ")  # a progress line: it is simulating
@@ -253,7 +256,7 @@ def test_ctrl_c_ends_a_reproduce_with_the_rest_pending_in_the_report(tmp_path):
     folder.mkdir()
     (folder / "a_quick.yaml").write_text(TINY.replace("name: tiny_pd", "name: a_quick"))
     (folder / "b_long.yaml").write_text(TINY.replace("name: tiny_pd", "name: b_long")
-                                        .replace("duration: 1.5", "duration: 110"))
+                                        .replace("duration: 1.5", LONG))
     out = tmp_path / "out"
     proc = _start(["reproduce", "--scenarios", str(folder), "--out", str(out)], tmp_path)
     try:
@@ -393,7 +396,7 @@ def test_sigkill_in_the_middle_then_a_rerun_leaves_no_temporaries_and_a_matching
                                           .replace("K_P: [50]", "K_P: [x]"))
     (folder / "b_good.yaml").write_text(TINY.replace("name: tiny_pd", "name: b_good"))
     (folder / "c_long.yaml").write_text(TINY.replace("name: tiny_pd", "name: c_long")
-                                        .replace("duration: 1.5", "duration: 110"))
+                                        .replace("duration: 1.5", LONG))
     out = tmp_path / "out"
     proc = _start(["reproduce", "--scenarios", str(folder), "--out", str(out)], tmp_path)
     try:
