@@ -27,12 +27,16 @@ PENDING = "pending"
 
 
 def claims(outcomes) -> List[dict]:
-    """Every family's claim rows for these outcomes."""
+    """Every family's claim rows for these outcomes.  A row *not tested* (its runs are
+    missing or failed) is kept only in the sections this report has scenarios of: a report
+    of other documents does not list a family's untested claims."""
     runs = Runs(outcomes)
+    sections = {o.source for o in outcomes}
     rows = []
     for module in experiments.families():
         if hasattr(module, "claims"):
-            rows.extend(module.claims(runs))
+            rows.extend(r for r in module.claims(runs)
+                        if r["holds"] is not None or r.get("section") in sections)
     return rows
 
 
@@ -87,7 +91,8 @@ def summary(outcomes, out_dir=None, interrupted: bool = False) -> dict:
         "pending": [o.scenario for o in outcomes if o.status == PENDING],
         "interrupted": bool(interrupted),
         "earlier_runs": earlier_runs(out_dir, outcomes) if out_dir is not None else [],
-        "claims_failing": [r["claim"] for r in rows if not r["holds"]],
+        "claims_failing": [r["claim"] for r in rows if r["holds"] is False],
+        "claims_not_tested": [r["claim"] for r in rows if r["holds"] is None],
     }
 
 
@@ -128,7 +133,7 @@ def render(outcomes, rows, earlier=(), interrupted: bool = False, figures=()) ->
         "<style>body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;"
         "padding:0 1em;color:#222}table{border-collapse:collapse;margin:.5em 0}"
         "td,th{border:1px solid #ccc;padding:3px 8px;font-size:13px;text-align:left}"
-        ".ok{color:#17702b}.bad{color:#b00020;font-weight:bold}img{max-width:48%;"
+        ".ok{color:#17702b}.untested{color:#8a6d00}.bad{color:#b00020;font-weight:bold}img{max-width:48%;"
         "margin:4px}h3{margin-top:1.5em}table.cmp td{border:none;padding:0}"
         "table.cmp img{max-width:100%}.cite{color:#555;font-size:13px}"
         "caption{text-align:left;font-weight:bold}</style></head><body>",
@@ -138,8 +143,11 @@ def render(outcomes, rows, earlier=(), interrupted: bool = False, figures=()) ->
         + (f", {sum(o.status == PENDING for o in outcomes)} pending"
            + (" (interrupted)" if interrupted else " (running)")
            if any(o.status == PENDING for o in outcomes) else "")
-        + f"; {len(rows)} claims checked, "
-        f"{sum(bool(r['holds']) for r in rows)} hold.</p>",
+        + f"; {len(rows)} claims: "
+        f"{sum(r['holds'] is True for r in rows)} hold, "
+        f"{sum(r['holds'] is False for r in rows)} do not hold"
+        + (f", {sum(r['holds'] is None for r in rows)} not tested"
+           if any(r["holds"] is None for r in rows) else "") + ".</p>",
     ]
     documents = experiments.sources()
     order = list(documents)  # the registry's order; unknown (failed) runs last
@@ -155,14 +163,14 @@ def render(outcomes, rows, earlier=(), interrupted: bool = False, figures=()) ->
             parts.append("<table><tr><th>claim</th><th>where</th><th>what we measured</th>"
                          "<th>condition</th><th>margin</th><th>holds?</th></tr>")
             for r in source_rows:
-                cls = "ok" if r["holds"] else "bad"
+                cls, verdict = {True: ("ok", "holds"), False: ("bad", "does not hold"),
+                                None: ("untested", "not tested")}[r["holds"]]
                 parts.append(f"<tr><td>{html.escape(r['claim'])}</td>"
                              f"<td>{html.escape(r.get('source', ''))}</td>"
                              f"<td>{html.escape(r['measured'])}</td>"
                              f"<td>{html.escape(r.get('condition', ''))}</td>"
                              f"<td>{html.escape(r.get('margin', ''))}</td>"
-                             f"<td class='{cls}'>{'holds' if r['holds'] else 'does not hold'}"
-                             "</td></tr>")
+                             f"<td class='{cls}'>{verdict}</td></tr>")
             parts.append("</table>")
         for section, name in figures:
             if section == source:

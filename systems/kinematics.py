@@ -74,6 +74,9 @@ __all__ = [
     "jdot_v",
     "task_velocity",
     "orientation_error",
+    "orientation_error_scale",
+    "ORIENTATION_SCALES",
+    "ORIENTATION_SMALL_ANGLE_GAIN",
     "position_error",
     "task_error",
 ]
@@ -91,6 +94,28 @@ TASK_ROWS: Mapping[str, tuple[int, ...]] = MappingProxyType({
 
 #: Names accepted by :func:`orientation_error` (``kind``).
 ORIENTATION_ERRORS: tuple[str, ...] = ("angle_axis", "rodrigues", "lwp", "quaternion")
+
+#: ``de/dθ`` of each :func:`orientation_error` kind at ``θ = 0``: the half-angle forms
+#: (``rodrigues``, ``quaternion``) are ≈ θu/2, so a loop ``ω̇ = K_P e − K_D ω`` built on
+#: them has the small-angle stiffness ``K_P/2``, not ``K_P``.  Read-only.
+ORIENTATION_SMALL_ANGLE_GAIN: Mapping[str, float] = MappingProxyType({
+    "angle_axis": 1.0, "rodrigues": 0.5, "lwp": 1.0, "quaternion": 0.5})
+
+#: How a controller scales the orientation error (:func:`orientation_error_scale`):
+#: ``"unit_gain"`` divides each kind by its :data:`ORIENTATION_SMALL_ANGLE_GAIN` (so
+#: every kind is ≈ θu near θ = 0 and the gains mean what they say: K_P = 64, K_D = 16
+#: is the double pole at −8 in every direction); ``"as_defined"`` uses the vectors as
+#: the paper prints them (halving the stiffness of the half-angle forms).
+ORIENTATION_SCALES: tuple[str, ...] = ("unit_gain", "as_defined")
+
+
+def orientation_error_scale(kind: str, scale: str = "unit_gain") -> float:
+    """The factor a controller applies to :func:`orientation_error` of ``kind`` under the
+    convention ``scale`` (:data:`ORIENTATION_SCALES`): ``1/(de/dθ at 0)`` for
+    ``"unit_gain"``, 1 for ``"as_defined"``."""
+    one_of("orientation", kind, ORIENTATION_ERRORS)
+    one_of("orientation_scale", scale, ORIENTATION_SCALES)
+    return 1.0 / ORIENTATION_SMALL_ANGLE_GAIN[kind] if scale == "unit_gain" else 1.0
 
 # Below this value of ||q_v|| = sin(θ/2) the angle-axis vector is evaluated with a
 # series in ||q_v||^2 instead of atan2(||q_v||, q_w) / ||q_v||  (see _angle_axis).
@@ -528,15 +553,19 @@ def pose_from_vector(x):
     return x[:3], x[3:12].reshape(3, 3, order="F")
 
 
-def desired_pose_error(pose_d, X_WE, rows, orientation: str) -> np.ndarray:
+def desired_pose_error(pose_d, X_WE, rows, orientation: str,
+                       orientation_scale: float = 1.0) -> np.ndarray:
     """The task error of pose ``X_WE`` for a desired pose given as the 12-vector of
     :func:`pose_vector` (a block's ``desired_pose`` input): the rows ``rows`` (a list of
-    valid indices) of ``[e_o(R_d, R); p_d − p]``, the per-sample form of :func:`task_error`
+    valid indices) of ``[s e_o(R_d, R); p_d − p]`` with ``s = orientation_scale`` (see
+    :func:`orientation_error_scale`), the per-sample form of :func:`task_error`
     (no checks; the orientation error is evaluated only when an angular row is selected).
     Float or AutoDiffXd."""
     p_d, R_d = pose_from_vector(pose_d)
     e_p = p_d - X_WE.translation()
     if any(r < 3 for r in rows):
         e_o = orientation_error(R_d, X_WE.rotation(), orientation, check=False)
+        if orientation_scale != 1.0:
+            e_o = orientation_scale * np.asarray(e_o)
         return np.concatenate([np.asarray(e_o), e_p])[rows]
     return e_p[[r - 3 for r in rows]]

@@ -5,10 +5,21 @@ every sample the block evaluates, from its own *model* plant (not the simulated 
 
 1. the end-effector pose ``X_WE``, the task Jacobian ``J`` (rows of ``[ω; v]``), the bias
    ``J̇ q̇`` and the task velocity ``J q̇``  (:mod:`systems.kinematics`);
-2. the task error ``e = [e_o(R_d, R); p_d − p]`` (rows selected) and the commanded task
-   acceleration ``a* = a_d + K_D (v_d − v) + K_P e − J̇ q̇``  (eq. 6);
+2. the task error ``e = [s e_o(R_d, R); p_d − p]`` (rows selected) and the commanded task
+   acceleration ``a* = a_d + K_D (v_d − v) + K_P e − J̇ q̇``  (eq. 6).  The orientation
+   error is scaled by ``s`` so that the gains mean what they say (``orientation_scale``:
+   by default the half-angle forms, the quaternion vector part ``u sin(θ/2)`` and the
+   Rodrigues vector ``u tan(θ/2)``, are doubled, so that K_P = 64, K_D = 16 gives the
+   double pole at −8 in the rotational directions as in the translational ones;
+   ``"as_defined"`` keeps the paper's vectors, whose small-angle stiffness is K_P/2);
 3. the joint acceleration ``q̈*`` by RAC (eq. 6), DARAC (eq. 12) or DRRAC (eq. 23) with the
-   damping schedule evaluated at ``σ_min(J)`` (eq. 26)  (:mod:`systems.resolved_acceleration`);
+   damping schedule evaluated at ``σ_min(J)`` (eq. 26)  (:mod:`systems.resolved_acceleration`).
+   With ``held_joints`` (a position-only task on an arm with a wrist, say) those joints
+   are not used for the task: they follow ``q̈*_h = K_P,h (q_h0 − q_h) − K_D,h q̇_h``
+   (held at ``hold_positions``), and the task is resolved over the other joints,
+   ``J_a q̈*_a = a* − J_h q̈*_h``.  For the PUMA 560 wrist centre (whose position does not
+   depend on joints 4–6) holding joints 4–6 is the spec's "3×6 Jacobian with the wrist
+   held", and the solve is exactly the 3×3 wrist-centre Jacobian of joints 1–3;
 4. the computed torque ``τ = M(q) q̈* + C(q, q̇) q̇ − τ_g(q)``  (eq. 4, Drake's sign
    convention; the model's force elements, gravity and joint damping, are compensated), by
    recursive Newton–Euler (:func:`systems.dynamics.computed_torque`, with a reused
@@ -65,6 +76,7 @@ from systems.kinematics import (
     desired_pose_error,
     jacobian,
     jdot_v,
+    orientation_error_scale,
     pose_from_vector,
     pose_vector,
     task_rows,
@@ -84,6 +96,42 @@ __all__ = [
     "pose_vector",
     "pose_from_vector",
 ]
+
+
+def _check_hold(n, held_joints, hold_positions, hold_K_P, hold_K_D, K_P, K_D):
+    """``(held indices, hold angles, (k_p, k_d))`` checked for an n-joint arm."""
+    try:
+        held = [int(j) for j in held_joints]
+    except (TypeError, ValueError):
+        raise ParameterError("held_joints", f"expected joint indices, got {held_joints!r}")
+    if any(j < 0 or j >= n for j in held) or len(set(held)) != len(held):
+        raise ParameterError("held_joints", f"expected distinct indices in 0..{n - 1}, "
+                                            f"got {list(held_joints)}")
+    if len(held) == n:
+        raise ParameterError("held_joints", "at least one joint must serve the task")
+    if not held:
+        if hold_positions is not None:
+            raise ParameterError("hold_positions", "given without held_joints")
+        return [], None, (0.0, 0.0)
+    if hold_positions is None:
+        raise ParameterError("hold_positions", f"needs {len(held)} angles (rad), one per "
+                                               "held joint")
+    q = np.asarray(hold_positions, float).reshape(-1)
+    if q.size != len(held) or not np.all(np.isfinite(q)):
+        raise ParameterError("hold_positions", f"expected {len(held)} finite angles (rad), "
+                                               f"got {hold_positions!r}")
+    gains = []
+    for name, value, task_gain in (("hold_K_P", hold_K_P, K_P), ("hold_K_D", hold_K_D, K_D)):
+        if value is None:
+            d = task_gain[0, 0]
+            if not np.array_equal(task_gain, d * np.eye(task_gain.shape[0])):
+                raise ParameterError(name, "needed when the task gain is not a scalar")
+            value = d
+        value = float(value)
+        if not (np.isfinite(value) and value > 0):
+            raise ParameterError(name, f"expected a gain > 0, got {value!r}")
+        gains.append(value)
+    return held, q, tuple(gains)
 
 
 def _rac_generic(J, a_star):
@@ -136,11 +184,26 @@ def ResolvedAccelerationController_(T):
             (:mod:`systems.damping`); default eq. (26).  Unused by RAC.
         orientation : str
             Orientation error kind (:data:`systems.kinematics.ORIENTATION_ERRORS`).
+        orientation_scale : str
+            ``"unit_gain"`` (default) or ``"as_defined"``
+            (:func:`systems.kinematics.orientation_error_scale`): whether the half-angle
+            errors are doubled so that K_P is the small-angle rotational stiffness.
+        held_joints : sequence of int
+            0-based indices of joints held in place instead of used for the task (default
+            none: every joint serves the task, the wrist of a position-only task is free).
+        hold_positions : sequence of float
+            The angles (rad) the held joints are held at (one per held joint; required
+            with ``held_joints``, usually their initial angles).
+        hold_K_P, hold_K_D : float
+            Joint-space gains of the hold (default: the task's K_P and K_D when those are
+            scalars, i.e. the same double pole).
         """
 
         def _construct(self, model_plant, model_context, end_effector, method="drrac",
                        task="position", K_P=64.0, K_D=16.0, period=0.003, damping=None,
-                       orientation="quaternion", converter=None):
+                       orientation="quaternion", orientation_scale="unit_gain",
+                       held_joints=(), hold_positions=None, hold_K_P=None, hold_K_D=None,
+                       converter=None):
             LeafSystem_[T].__init__(self, converter)
             one_of("method", method, METHODS)
             if T is AutoDiffXd and method != "rac":
@@ -164,6 +227,9 @@ def ResolvedAccelerationController_(T):
                     "period", f"DRRAC needs a sample period > 0 s (δt of eq. 21), got {period!r}"
                 )
             one_of("orientation", orientation, ORIENTATION_ERRORS)
+            self._e_scale = orientation_error_scale(orientation, orientation_scale)
+            held, hold_q, hold_gains = _check_hold(n, held_joints, hold_positions, hold_K_P,
+                                                   hold_K_D, self._K_P, self._K_D)
             check_frame(model_plant, end_effector, "end_effector")
             if damping is None:
                 damping = GaussianShoulderDamping()
@@ -172,7 +238,9 @@ def ResolvedAccelerationController_(T):
                                      f"expected a schedule sigma_min -> rho, got {damping!r}")
             self._args = dict(end_effector=end_effector, method=method, task=task, K_P=K_P,
                               K_D=K_D, period=period, damping=damping,
-                              orientation=orientation)
+                              orientation=orientation, orientation_scale=orientation_scale,
+                              held_joints=tuple(held), hold_positions=hold_q,
+                              hold_K_P=hold_K_P, hold_K_D=hold_K_D)
             self._float_model = (model_plant, model_context)
             self._plant, self._context = model_for_scalar(model_plant, model_context, T)
             frame_index = model_plant.GetFrameByName(end_effector).index()
@@ -182,6 +250,10 @@ def ResolvedAccelerationController_(T):
             self._rows = rows
             self._rows_list = list(rows)
             self._orientation = orientation
+            self._held = held
+            self._active = [j for j in range(n) if j not in set(held)]
+            self._hold_q = None if hold_q is None else np.asarray(hold_q, float)
+            self._hold_kp, self._hold_kd = hold_gains
             self._damping = damping
             self._n = n
             self._m = m
@@ -205,6 +277,11 @@ def ResolvedAccelerationController_(T):
             if np.array_equal(K, d * np.eye(K.shape[0])):
                 return float(d)
             return K
+
+        @property
+        def held_joints(self) -> tuple:
+            """0-based indices of the joints held in place (not used for the task)."""
+            return tuple(self._held)
 
         @property
         def damping(self):
@@ -233,7 +310,8 @@ def ResolvedAccelerationController_(T):
             qdot = x[n:]
             X_WE = frame.CalcPoseInWorld(pc)
             p = X_WE.translation()
-            e = desired_pose_error(pose_d, X_WE, self._rows_list, self._orientation)
+            e = desired_pose_error(pose_d, X_WE, self._rows_list, self._orientation,
+                                   self._e_scale)
             J = jacobian(plant, pc, frame, self._rows_list, check=False)
             jdv = jdot_v(plant, pc, frame, self._rows_list, check=False)
             v = J @ qdot
@@ -243,14 +321,31 @@ def ResolvedAccelerationController_(T):
                 desired_acceleration=self._optional(self.desired_acceleration, context),
                 check=False,
             )
-            if T is float:
-                res = resolve_acceleration(self._method, J, a_star, qdot, self._period,
-                                           self._damping, check=False)
-                qdd, sigma_min, rho = res.qdd_star, res.sigma_min, res.rho
+            held = self._held
+            if held:
+                # Held joints: a joint-space PD to their hold angles; the task is resolved
+                # over the others with the held joints' contribution moved to the right.
+                q = x[:n]
+                qdd_h = (self._hold_kp * (self._hold_q - q[held])
+                         - self._hold_kd * qdot[held])
+                a_star = a_star - J[:, held] @ qdd_h
+                J_task, qdot_task = J[:, self._active], qdot[self._active]
             else:
-                qdd = _rac_generic(J, a_star)
-                sigma_min = float(np.linalg.svd(values(J), compute_uv=False)[-1])
+                J_task, qdot_task = J, qdot
+            if T is float:
+                res = resolve_acceleration(self._method, J_task, a_star, qdot_task,
+                                           self._period, self._damping, check=False)
+                qdd_task, sigma_min, rho = res.qdd_star, res.sigma_min, res.rho
+            else:
+                qdd_task = _rac_generic(J_task, a_star)
+                sigma_min = float(np.linalg.svd(values(J_task), compute_uv=False)[-1])
                 rho = 0.0
+            if held:
+                qdd = np.empty(n, dtype=qdd_task.dtype)
+                qdd[self._active] = qdd_task
+                qdd[held] = qdd_h
+            else:
+                qdd = qdd_task
             # Computed torque (eq. 4): τ = M q̈* + C q̇ − τ_g by recursive Newton–Euler, with
             # the force elements (gravity) of the model as the applied forces.
             tau = computed_torque(plant, pc, qdd, self._forces)

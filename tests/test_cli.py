@@ -166,7 +166,9 @@ def test_report_shows_the_paper_claims_in_their_section(tmp_path):
     section = page.split("damped-rate resolved-acceleration")[1]
     assert "joints 4 and 6 keep rotating" in section and "does not hold" in section
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert len(summary["claims"]) == 1 and summary["claims"][0]["holds"] is False
+    tested = [r for r in summary["claims"] if r["holds"] is not None]
+    assert len(tested) == 1 and tested[0]["holds"] is False
+    assert summary["claims_failing"] == [tested[0]["claim"]]
 
 
 def test_a_scenario_build_parses_the_robot_once_per_plant(monkeypatch):

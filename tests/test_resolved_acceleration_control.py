@@ -117,10 +117,18 @@ def test_claims_rows_hold(runs):
             outcomes.append(RunOutcome(name, "resolved_acceleration", "ok", 0.0, 0.0,
                                        runs(name), [], experiment=scenario.experiment,
                                        variant=scenario.variant))
+    name = "wu_lin_ex1_darac_free_wrist"
+    outcomes.append(RunOutcome(name, "resolved_acceleration", "ok", 0.0, 0.0, runs(name), [],
+                               experiment="wu_lin_ex1", variant="darac_free_wrist"))
     rows = fam.claims(Runs(outcomes))
-    assert len(rows) == 5
-    assert all(r["holds"] for r in rows), rows
-    assert fam.claims(Runs([])) == []
+    assert len(rows) == 6
+    assert all(r["holds"] is True for r in rows), rows
+    assert all(r["condition"] and r["margin"] for r in rows), rows
+    # without runs every claim is a row saying it was not tested, and which run is missing
+    empty = fam.claims(Runs([]))
+    assert len(empty) == 6 and all(r["holds"] is None for r in empty)
+    assert all(r["measured"].startswith("not tested: no successful run of wu_lin_ex")
+               for r in empty)
 
 
 # ------------------------------------------------------------------------- stability

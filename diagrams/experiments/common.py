@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 import warnings
-from typing import Dict, Mapping, Optional
+from typing import Dict, Mapping, Optional, Tuple
 
 import numpy as np
 
@@ -220,10 +220,47 @@ class Runs:
         return self._by_key.get((experiment, variant))
 
 
-def claim_row(section: str, source: str, claim: str, measured: str, holds: bool, *,
-              condition: str = "", margin: str = "") -> dict:
+#: Numerical noise of the metrics claims are judged on, relative: the largest relative
+#: change of a claim's metric between the default integration (RK3, accuracy 1e-6, max
+#: step 10 ms) and a tight one (accuracy 1e-9, max step 1 ms).  Measured on the shipped
+#: Wu & Lin runs at 5e-5 (``bench/bench_claim_noise.py`` remeasures every family; a test
+#: checks example 1 against this bound).  Runs are deterministic: the same scenario on
+#: the same machine gives bit-identical metrics, so run-to-run noise is zero.
+NUMERICAL_NOISE_REL = 1e-4
+#: A claim holds only when its measurement clears the threshold by more than this many
+#: times the numerical noise (:func:`clears`).
+NOISE_FACTOR = 10.0
+
+
+def clears(value: float, threshold: float, *, below: bool = False,
+           atol: float = 0.0) -> Tuple[bool, float]:
+    """``(holds, margin)`` of the test ``value > threshold`` (``below``: ``value <
+    threshold``), where ``margin`` is the signed distance past the threshold and the test
+    holds only when the margin exceeds the noise band ``NOISE_FACTOR ×
+    (NUMERICAL_NOISE_REL × max(|value|, |threshold|) + atol)``: a difference inside the
+    numerical noise never holds.  ``atol``: an absolute noise floor (for metrics near 0)."""
+    value, threshold = float(value), float(threshold)
+    margin = threshold - value if below else value - threshold
+    band = NOISE_FACTOR * (NUMERICAL_NOISE_REL * max(abs(value), abs(threshold)) + atol)
+    return bool(np.isfinite(margin) and margin > band), margin
+
+
+def claim_row(section: str, source: str, claim: str, measured: str,
+              holds: Optional[bool], *, condition: str = "", margin: str = "") -> dict:
     """One row of a report's claim table: the claim, where the paper makes it, what was
     measured and whether it holds; ``condition`` states the test applied (thresholds),
-    ``margin`` how far the measurement is from failing it."""
+    ``margin`` how far the measurement is from failing it.  ``holds=None``: not tested
+    (``measured`` says why; see :func:`not_tested`)."""
     return {"section": section, "source": source, "claim": claim, "measured": measured,
-            "holds": bool(holds), "condition": condition, "margin": margin}
+            "holds": None if holds is None else bool(holds), "condition": condition,
+            "margin": margin}
+
+
+def not_tested(section: str, source: str, claim: str, needs, runs, *,
+               condition: str = "") -> dict:
+    """The row of a claim that cannot be tested because runs it needs are missing:
+    ``needs`` = ``[(experiment, variant), ...]``; the row names those absent or failed."""
+    missing = [f"{e}/{v}" if v else e for e, v in needs if runs.metrics(e, v) is None]
+    return claim_row(section, source, claim,
+                     "not tested: no successful run of " + ", ".join(missing), None,
+                     condition=condition)

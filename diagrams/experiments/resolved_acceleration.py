@@ -7,12 +7,15 @@ without either the desired rotation is the identity).
 
 Metrics
     ``final_position_error_m`` (end-effector to target, from the plant's own forward
-    kinematics at the final state), ``final_orientation_error_rad`` (tasks with angular
+    kinematics at the final state), ``end_position_error_m`` (its largest value over the
+    final second, :data:`END_STATE_WINDOW_S`: what the end-state claims use),
+    ``final_orientation_error_rad`` (tasks with angular
     rows), ``final_boundary_error_m`` when the target is unreachable by a boundary the robot
     catalogue knows for the end-effector frame (:class:`diagrams.robots.ReachBoundary`:
     the PUMA 560 wrist centre inside the singular cylinder ``x² + y² < 0.1501²``, the
     planar two-link tip beyond its reach of 1.0 m; the nearest reachable point is the
-    target moved radially onto the cylinder at the same height), ``boundary_touches`` (local minima of
+    target moved radially onto the cylinder at the same height; ``end_boundary_error_m``,
+    the largest distance to it over the final second), ``boundary_touches`` (local minima of
     ``σ_min`` below ``damping.threshold``, the spec's count:
     :func:`diagrams.metrics.boundary_touches`), ``boundary_episodes`` (separate intervals
     with ``σ_min`` below the threshold, no merging), ``min_sigma_min``, ``final_sigma_min``, the generic joint metrics
@@ -25,7 +28,7 @@ Metrics
 
 
 import dataclasses as dc
-from typing import Optional, Sequence
+from typing import List, Optional, Sequence
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
@@ -40,14 +43,17 @@ from diagrams.experiments.common import (
     check_model,
     check_period,
     claim_row,
+    clears,
     end_effector_name,
     fail,
     initial_state,
     joint_metrics,
+    not_tested,
 )
 from diagrams.robots import ModelPerturbation, RobotSource
+from systems.validation import ParameterError
 from systems.damping import DAMPING_SCHEDULES, ConstantDamping, GaussianShoulderDamping
-from systems.kinematics import ORIENTATION_ERRORS, TASK_ROWS, task_rows
+from systems.kinematics import ORIENTATION_ERRORS, ORIENTATION_SCALES, TASK_ROWS, task_rows
 from systems.resolved_acceleration import METHODS
 from systems.resolved_acceleration_control import ResolvedAccelerationController, pose_vector
 
@@ -60,6 +66,9 @@ SOURCE = SourceDocument(
 PAPER_TOUCHES_EX1 = {"darac": 3, "drrac": 1}
 #: Window (s) of the q4/q6 counter-rotation mean.
 COUNTER_ROTATION_WINDOW_S = 1.0
+#: Window (s) at the end of a run over which end-state claims are evaluated
+#: (``end_position_error_m``, ``end_boundary_error_m``: the largest values there).
+END_STATE_WINDOW_S = 1.0
 
 
 @dc.dataclass
@@ -72,6 +81,19 @@ class ResolvedAcceleration:
     scalar task gains (times I; paper: 64 and 16). ``period``: sample period (paper: 3 ms;
     0 = continuous, RAC only). ``damping``: ``wu_lin_eq26`` (eq. 26, parameters
     ``rho_max``, ``sigma_0``) or ``constant`` (``rho``).
+
+    ``orientation_scale``: ``unit_gain`` (default; the half-angle orientation errors,
+    ``quaternion`` and ``rodrigues``, are doubled so that K_P is the small-angle rotational
+    stiffness and 64/16 is the double pole at −8 of the spec) or ``as_defined`` (the
+    vectors as printed, stiffness K_P/2: poles near −2.3 and −13.7).
+
+    ``held_joints``: 0-based indices of joints held at their initial angles by a
+    joint-space PD (gains ``hold_K_P``, ``hold_K_D``, default the task's K_P, K_D) instead
+    of serving the task. The paper's position-only examples (1 and 2) hold the PUMA's wrist,
+    ``[3, 4, 5]``: the spec allows the 3×3 wrist-centre Jacobian of joints 1–3 or the
+    3×6 one with the wrist held, which for the wrist centre are the same solve. Empty
+    (the default) leaves every joint to the task: with a position task the wrist is then
+    free and, under DARAC, drifts (the ``free_wrist`` variants).
     """
 
     method: str = "drrac"
@@ -84,12 +106,25 @@ class ResolvedAcceleration:
     rho_max: float = 0.02
     sigma_0: float = 0.02
     rho: float = 0.02
+    orientation_scale: str = "unit_gain"
+    held_joints: List[int] = dc.field(default_factory=list)
+    hold_K_P: Optional[float] = None
+    hold_K_D: Optional[float] = None
     model: ModelPerturbation = dc.field(default_factory=ModelPerturbation)
 
     def validate(self) -> None:
         check_choice("method", self.method, METHODS)
         check_choice("task", self.task, TASK_ROWS)
         check_choice("orientation_error", self.orientation_error, ORIENTATION_ERRORS)
+        check_choice("orientation_scale", self.orientation_scale, ORIENTATION_SCALES)
+        held = list(self.held_joints)
+        if (any(isinstance(j, bool) or not isinstance(j, int) or j < 0 for j in held)
+                or len(set(held)) != len(held)):
+            fail("held_joints", "distinct joint indices >= 0 (0-based)", held)
+        for field in ("hold_K_P", "hold_K_D"):
+            value = getattr(self, field)
+            if value is not None and not value > 0:
+                fail(field, "a gain > 0 (or omitted: the task's gain)", value)
         for field in ("K_P", "K_D"):
             if not getattr(self, field) > 0:
                 fail(field, "a gain > 0", getattr(self, field))
@@ -118,7 +153,7 @@ class ResolvedAcceleration:
 CONFIG = ResolvedAcceleration
 
 #: Block parameter → config field, where the names differ.
-_FIELDS = {"orientation": "orientation_error", "rows": "task"}
+_FIELDS = {"orientation": "orientation_error", "rows": "task"}  # others keep their names
 
 
 @dc.dataclass(kw_only=True)
@@ -146,6 +181,10 @@ def build_resolved_acceleration_loop(
     period: float = 0.003,
     damping=None,
     orientation: str = "quaternion",
+    orientation_scale: str = "unit_gain",
+    held_joints: Sequence[int] = (),
+    hold_K_P: Optional[float] = None,
+    hold_K_D: Optional[float] = None,
     perturbation: Optional[ModelPerturbation] = None,
     gravity=(0.0, 0.0, -9.81),
     log_period: float = 0.0,
@@ -159,14 +198,23 @@ def build_resolved_acceleration_loop(
     12-vector of :func:`systems.resolved_acceleration_control.pose_vector`).
     Loggers: ``state`` (plant ``[q; v]``), ``torque``, ``qdd_star``, ``sigma_min``, ``rho``
     and ``p_WE`` (controller outputs; sampled and held when ``period > 0``).
+    ``held_joints`` are held at their angles in ``q0`` (see the block's docstring).
     """
     start = start or begin_loop(robot, perturbation, gravity, end_effector)
     model = start.model
     damping = GaussianShoulderDamping() if damping is None else damping
+    q0 = np.asarray(q0, float)
+    held_joints = tuple(held_joints)
+    if any(not 0 <= j < q0.size for j in held_joints):
+        raise ParameterError("held_joints", f"expected joint indices in 0..{q0.size - 1}, "
+                                            f"got {list(held_joints)}")
     controller = start.builder.AddSystem(
         ResolvedAccelerationController(
             model.plant, model.context, end_effector, method=method, task=task, K_P=K_P,
             K_D=K_D, period=period, damping=damping, orientation=orientation,
+            orientation_scale=orientation_scale, held_joints=tuple(held_joints),
+            hold_positions=q0[list(held_joints)] if held_joints else None,
+            hold_K_P=hold_K_P, hold_K_D=hold_K_D,
         )
     )
     desired = add_constant(start.builder, pose_vector(X_WD), "desired_pose")
@@ -203,7 +251,8 @@ def build(scenario, meshcat=None) -> ResolvedAccelerationBuilt:
             source, ee, X_WD, x0[:nq], x0[nq:],
             method=c.method, task=c.task, K_P=c.K_P, K_D=c.K_D, period=c.period,
             damping=c.damping_schedule(), orientation=c.orientation_error,
-            perturbation=c.model, gravity=scenario.robot.gravity,
+            orientation_scale=c.orientation_scale, held_joints=tuple(c.held_joints),
+            hold_K_P=c.hold_K_P, hold_K_D=c.hold_K_D, perturbation=c.model, gravity=scenario.robot.gravity,
             log_period=scenario.simulation.log_period, meshcat=meshcat, start=start,
         )
 
@@ -230,6 +279,18 @@ def _final_pose(built, q):
     return plant.GetFrameByName(built.end_effector).CalcPoseInWorld(ctx)
 
 
+def _positions(built, qs) -> np.ndarray:
+    """End-effector positions (plant kinematics) at the joint vectors ``qs``."""
+    plant = built.plant
+    ctx = plant.CreateDefaultContext()
+    frame = plant.GetFrameByName(built.end_effector)
+    out = np.empty((len(qs), 3))
+    for k, q in enumerate(qs):
+        plant.SetPositions(ctx, q)
+        out[k] = frame.CalcPoseInWorld(ctx).translation()
+    return out
+
+
 def metrics(scenario, built, result) -> dict:
     nq = built.plant.num_positions()
     t, q, v = m.split_state(result["state"], nq)
@@ -242,9 +303,14 @@ def metrics(scenario, built, result) -> dict:
     if any(r < 3 for r in rows):
         R_e = X_WD.rotation().multiply(X.rotation().inverse())
         out["final_orientation_error_rad"] = float(R_e.ToAngleAxis().angle())
+    # End state over the final second (the claims' window): the largest distances there.
+    end = t >= t[-1] - END_STATE_WINDOW_S
+    p_end = _positions(built, q[end])
+    out["end_position_error_m"] = float(np.max(np.linalg.norm((p_end - p_d)[:, sel], axis=1)))
     nearest = nearest_reachable(built)
     if nearest is not None:
         out["final_boundary_error_m"] = float(np.linalg.norm(X.translation() - nearest))
+        out["end_boundary_error_m"] = float(np.max(np.linalg.norm(p_end - nearest, axis=1)))
         out["nearest_reachable_point_m"] = [float(x) for x in nearest]
     sigma = result["sigma_min"]
     threshold = built.damping.threshold
@@ -336,73 +402,111 @@ def comparison_figure(runs):
 
 def claims(runs) -> list:
     """Claim rows of Wu & Lin 1996 from the runs present (by ``experiment``/``variant``:
-    ``wu_lin_ex1``…``wu_lin_ex3``, variants ``darac``/``drrac``; absent runs are skipped)."""
+    ``wu_lin_ex1``…``wu_lin_ex3``, variants ``darac``/``drrac``).  A claim whose runs are
+    missing is a *not tested* row naming them.
+
+    End-state claims use the final second (``end_position_error_m``,
+    ``end_boundary_error_m``) and the last 0.5 s (``residual_joint_speed``).  Continuous
+    comparisons hold only past the numerical noise band (:func:`common.clears`); touch
+    counts are integers and were the same at accuracy 1e-6 and 1e-9 in every example.
+    """
     rows = []
 
     def row(reference, claim, measured, holds, condition="", margin=""):
         rows.append(claim_row(SOURCE.key, f"Wu & Lin 1996, {reference}", claim, measured,
                               holds, condition=condition, margin=margin))
 
+    def missing(reference, claim, *needs, condition=""):
+        rows.append(not_tested(SOURCE.key, f"Wu & Lin 1996, {reference}", claim, needs, runs,
+                               condition=condition))
+
     dr1, da1 = runs.metrics("wu_lin_ex1", "drrac"), runs.metrics("wu_lin_ex1", "darac")
+    claim = ("DRRAC touches the singular circle once, slides along it and reaches the "
+             "target without fluctuation")
+    condition = ("exactly 1 local minimum of σ_min below the threshold; largest position "
+                 "error over the final second < 1 mm")
     if dr1:
-        touches, error = dr1["boundary_touches"], dr1["final_position_error_m"]
-        rows.append(claim_row(
-            SOURCE.key, "Wu & Lin 1996, ex. 1, Fig. 3(b)",
-            "DRRAC touches the singular circle once, slides along it and reaches the target "
-            "without fluctuation",
-            f"{touches} touch(es) (paper: {PAPER_TOUCHES_EX1['drrac']}), final error "
-            f"{error * 1e3:.3g} mm", error < 1e-3 and touches == 1,
-            condition="exactly 1 local minimum of σ_min below the threshold; final error "
-                      "< 1 mm",
-            margin=f"{(1e-3 - error) * 1e3:.3g} mm"))
+        touches, error = dr1["boundary_touches"], dr1["end_position_error_m"]
+        ok, margin = clears(error, 1e-3, below=True)
+        row("ex. 1, Fig. 3(b)", claim,
+            f"{touches} touch(es) (paper: {PAPER_TOUCHES_EX1['drrac']}), end error "
+            f"{error * 1e3:.3g} mm", ok and touches == 1, condition,
+            f"{margin * 1e3:.3g} mm")
+    else:
+        missing("ex. 1, Fig. 3(b)", claim, ("wu_lin_ex1", "drrac"), condition=condition)
+    claim = ("DARAC touches the singular circle several times before reaching the target, "
+             "DRRAC once")
+    condition = "DARAC ≥ 2 and DRRAC = 1 local minima of σ_min below the threshold"
     if da1 and dr1:
         a, b = da1["boundary_touches"], dr1["boundary_touches"]
-        rows.append(claim_row(
-            SOURCE.key, "Wu & Lin 1996, ex. 1, Fig. 3(a) vs 3(b)",
-            "DARAC touches the singular circle several times before reaching the target, "
-            "DRRAC once",
+        row("ex. 1, Fig. 3(a) vs 3(b)", claim,
             f"DARAC {a} touches (paper: {PAPER_TOUCHES_EX1['darac']}), DRRAC {b} (paper: "
-            f"{PAPER_TOUCHES_EX1['drrac']}); DARAC final error "
-            f"{da1['final_position_error_m'] * 1e3:.3g} mm",
-            a >= 2 and b == 1,
-            condition="DARAC ≥ 2 and DRRAC = 1 local minima of σ_min below the threshold",
-            margin=f"{a - 2} touch(es) above the condition"))
+            f"{PAPER_TOUCHES_EX1['drrac']}); DARAC end error "
+            f"{da1['end_position_error_m'] * 1e3:.3g} mm",
+            a >= 2 and b == 1, condition, f"{a - 2} touch(es) above the condition")
+    else:
+        missing("ex. 1, Fig. 3(a) vs 3(b)", claim, ("wu_lin_ex1", "darac"),
+                ("wu_lin_ex1", "drrac"), condition=condition)
+    free = runs.metrics("wu_lin_ex1", "darac_free_wrist")
+    claim = ("position task with the wrist free (3×6 Jacobian, joints 4–6 unused): under "
+             "DARAC the wrist keeps the velocity it picks up near the singular circle; "
+             "held (the spec's option, used by examples 1–2) it comes to rest")
+    condition = "mean ‖q̇‖ over the last 0.5 s: free wrist > 1e-2 rad/s, held < 1e-3 rad/s"
+    if free and da1:
+        a, b = free["residual_joint_speed"], da1["residual_joint_speed"]
+        ok_a, m_a = clears(a, 1e-2)
+        ok_b, m_b = clears(b, 1e-3, below=True)
+        rows.append(claim_row(
+            SOURCE.key, "spec (resolved_acceleration, position tasks), ex. 1", claim,
+            f"residual speed {a:.3g} rad/s free, {b:.3g} rad/s held", ok_a and ok_b,
+            condition=condition, margin=f"{m_a:.3g} rad/s, {m_b:.3g} rad/s"))
+    else:
+        rows.append(not_tested(SOURCE.key, "spec (resolved_acceleration, position tasks), "
+                               "ex. 1", claim, [("wu_lin_ex1", "darac_free_wrist"),
+                                                ("wu_lin_ex1", "darac")], runs,
+                               condition=condition))
     dr2, da2 = runs.metrics("wu_lin_ex2", "drrac"), runs.metrics("wu_lin_ex2", "darac")
-    if dr2:
-        ok = (dr2.get("final_boundary_error_m", np.inf) < 2e-3
-              and dr2["residual_joint_speed"] < 1e-3)
-        row("ex. 2, Fig. 4(b)",
-            "DRRAC stops at the boundary point nearest the target "
-            "(≈ (−0.1061, 0.1061, 0.8)) with joint velocities decaying to 0",
-            f"{dr2.get('final_boundary_error_m', float('nan')) * 1e3:.3g}"
-            f" mm from it, residual speed "
-            f"{dr2['residual_joint_speed']:.3g} rad/s",
-            ok, "final distance to that point < 2 mm; mean ‖q̇‖ over the last 0.5 s "
-                "< 1e-3 rad/s",
-            f"{(2e-3 - dr2.get('final_boundary_error_m', np.inf)) * 1e3:.3g} mm, "
-            f"{1e-3 - dr2['residual_joint_speed']:.3g} rad/s")
+    claim = ("DRRAC stops at the boundary point nearest the target "
+             "(≈ (−0.1061, 0.1061, 0.8)) with joint velocities decaying to 0")
+    condition = ("largest distance to that point over the final second < 2 mm; mean ‖q̇‖ "
+                 "over the last 0.5 s < 1e-3 rad/s")
+    if dr2 and "end_boundary_error_m" in dr2:
+        d, speed = dr2["end_boundary_error_m"], dr2["residual_joint_speed"]
+        ok_d, m_d = clears(d, 2e-3, below=True)
+        ok_v, m_v = clears(speed, 1e-3, below=True)
+        row("ex. 2, Fig. 4(b)", claim,
+            f"{d * 1e3:.3g} mm from it, residual speed {speed:.3g} rad/s", ok_d and ok_v,
+            condition, f"{m_d * 1e3:.3g} mm, {m_v:.3g} rad/s")
+    else:
+        missing("ex. 2, Fig. 4(b)", claim, ("wu_lin_ex2", "drrac"), condition=condition)
+    claim = "DARAC fluctuates around the workspace boundary"
+    condition = ("≥ 2 local minima of σ_min below the threshold, or a residual speed ≥ 10× "
+                 "DRRAC's")
     if da2:
         ref = dr2["residual_joint_speed"] if dr2 else None
-        ok = da2["boundary_touches"] >= 2 or (
-            ref is not None and da2["residual_joint_speed"] >= 10 * ref)
-        row("ex. 2, Fig. 4(a)",
-            "DARAC fluctuates around the workspace boundary",
+        ratio = da2["residual_joint_speed"] / max(ref, 1e-300) if ref is not None else None
+        fast = ratio is not None and clears(ratio, 10.0)[0]
+        row("ex. 2, Fig. 4(a)", claim,
             f"{da2['boundary_touches']} touch(es), residual speed "
             f"{da2['residual_joint_speed']:.3g} rad/s"
             + (f" (DRRAC {ref:.3g})" if ref is not None else ""),
-            ok, "≥ 2 local minima of σ_min below the threshold, or a residual speed ≥ 10× "
-                "DRRAC's",
+            da2["boundary_touches"] >= 2 or fast, condition,
             f"{da2['boundary_touches'] - 2} touch(es)"
-            + (f", {da2['residual_joint_speed'] / max(ref, 1e-300):.3g}× DRRAC's speed"
-               if ref is not None else ""))
+            + (f", {ratio:.3g}× DRRAC's speed" if ratio is not None else ""))
+    else:
+        missing("ex. 2, Fig. 4(a)", claim, ("wu_lin_ex2", "darac"), condition=condition)
     dr3, da3 = runs.metrics("wu_lin_ex3", "drrac"), runs.metrics("wu_lin_ex3", "darac")
+    claim = ("at the wrist singularity (q5 → 0) joints 4 and 6 keep rotating in opposite "
+             "directions under DARAC; under DRRAC both stop")
+    condition = "mean (q̇4 − q̇6)/2 over the last second: DARAC ≥ 10× DRRAC"
     if da3 and dr3:
         a, b = abs(da3["q4_q6_counter_rotation"]), abs(dr3["q4_q6_counter_rotation"])
-        row("ex. 3, Fig. 5",
-            "at the wrist singularity (q5 → 0) joints 4 and 6 keep rotating "
-            "in opposite directions under DARAC; under DRRAC both stop",
-            f"counter-rotation DARAC {a:.3g} rad/s, DRRAC {b:.3g} rad/s",
-            a >= 10 * b and a > 0,
-            "mean (q̇4 − q̇6)/2 over the last second: DARAC ≥ 10× DRRAC",
-            f"{a / b:.3g}× (needs 10×)" if b > 0 else "DRRAC exactly 0")
+        ratio = a / b if b > 0 else np.inf
+        ok = a > 0 and (b == 0 or clears(ratio, 10.0)[0])
+        row("ex. 3, Fig. 5", claim,
+            f"counter-rotation DARAC {a:.3g} rad/s, DRRAC {b:.3g} rad/s", ok, condition,
+            f"{ratio:.3g}× (needs 10×)" if b > 0 else "DRRAC exactly 0")
+    else:
+        missing("ex. 3, Fig. 5", claim, ("wu_lin_ex3", "darac"), ("wu_lin_ex3", "drrac"),
+                condition=condition)
     return rows

@@ -3,6 +3,10 @@
 # Start joints q1..q3: the paper's (-21.27, -82.41, 54.18) deg refined by a numerical IK
 # solve (done once offline) so that the wrist centre is exactly at (-0.1, 0.2, 0.8);
 # the paper's rounded values give (-0.09997, 0.19999, 0.8).
+# Wrist held (spec: position task with the 3x3 wrist-centre Jacobian of joints 1-3, or
+# 3x6 with the wrist held): joints 4-6 are held at their start angles by a joint PD with
+# the task gains; the wrist centre does not depend on them, so the task is resolved over
+# joints 1-3 exactly as with the 3x3 Jacobian.
 name: wu_lin_ex1_drrac
 description: "PUMA 560, DRRAC, example 1: infeasible region between start and target"
 experiment: wu_lin_ex1
@@ -13,6 +17,7 @@ robot:
 controller: !ResolvedAcceleration
   method: drrac
   task: position
+  held_joints: [3, 4, 5]
   K_P: 64
   K_D: 16
   period: 0.003

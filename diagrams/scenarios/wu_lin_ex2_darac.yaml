@@ -3,6 +3,10 @@
 # The nearest reachable point is the target moved radially onto the cylinder,
 # (-0.10614, 0.10614, 0.8).  Start joints as in example 1 (numerical IK refinement of the
 # paper's (-21.27, -82.41, 54.18) deg for the wrist centre at (-0.1, 0.2, 0.8)).
+# Wrist held (spec: position task with the 3x3 wrist-centre Jacobian of joints 1-3, or
+# 3x6 with the wrist held): joints 4-6 are held at their start angles by a joint PD with
+# the task gains; the wrist centre does not depend on them, so the task is resolved over
+# joints 1-3 exactly as with the 3x3 Jacobian.
 name: wu_lin_ex2_darac
 description: "PUMA 560, DARAC, example 2: target outside the workspace"
 experiment: wu_lin_ex2
@@ -13,6 +17,7 @@ robot:
 controller: !ResolvedAcceleration
   method: darac
   task: position
+  held_joints: [3, 4, 5]
   K_P: 64
   K_D: 16
   period: 0.003

@@ -3,6 +3,9 @@
 # q5 = 0 (joints 4 and 6 aligned).  Start joints 1-3 as in example 1 (numerical IK
 # refinement of (-21.27, -82.41, 54.18) deg), joints 4-6 = (0, 28.2, 21.3) deg.
 # The desired rotation R = I: command.rpy = (0, 0, 0).
+# Orientation error: the quaternion vector part u sin(theta/2), doubled (orientation_scale:
+# unit_gain) so that K_P = 64, K_D = 16 is the spec's double pole at -8 in the rotational
+# directions too (as printed, the half-angle error gives poles near -2.3 and -13.7).
 name: wu_lin_ex3_darac
 description: "PUMA 560, DARAC, example 3: wrist singularity at the target (q5 = 0)"
 experiment: wu_lin_ex3
@@ -14,6 +17,7 @@ controller: !ResolvedAcceleration
   method: darac
   task: full
   orientation_error: quaternion
+  orientation_scale: unit_gain
   K_P: 64
   K_D: 16
   period: 0.003

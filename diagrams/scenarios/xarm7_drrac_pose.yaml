@@ -4,10 +4,12 @@
 # with the same model), p = (0.3605511718, 0.2010536613, 0.3632618845) m,
 # rpy = (169.6808877219, -1.1239754804, 24.9772935588) deg.  The 6x7 Jacobian is wide:
 # DRRAC also removes the self-motion (null-space) velocity every sample.
-# Period 1 ms, not the paper's 3 ms: the URDF's viscous joint damping (2-10 N m s/rad) on
-# the light wrist links acts with time constants below 3 ms, so a torque held for 3 ms
-# cannot cancel it (the "ideal computed torque" assumption fails; at 3 ms the orientation
-# error stalls around 0.05-0.1 rad).
+# Period 0.3 ms, not the paper's 3 ms: the URDF's viscous joint damping (2-10 N m s/rad) on
+# the light wrist links acts with time constants below 0.1 ms, so a torque held for a
+# sample cannot cancel it (the "ideal computed torque" assumption fails). Measured with the
+# orientation gain at its stated value (orientation_scale: unit_gain): at 3 ms the
+# orientation error stalls around 0.05-0.1 rad, at 1 ms it still wanders between 0.005 and
+# 0.07 rad over the 3 s, at 0.3 ms it is below 1e-3 rad from t = 2.5 s.
 name: xarm7_drrac_pose
 description: "xArm7, DRRAC, full 6-D pose step to a reachable pose"
 experiment: xarm7_drrac_pose
@@ -20,7 +22,7 @@ controller: !ResolvedAcceleration
   orientation_error: quaternion
   K_P: 64
   K_D: 16
-  period: 0.001
+  period: 0.0003
   damping: wu_lin_eq26
   rho_max: 0.02
   sigma_0: 0.02
