@@ -223,7 +223,7 @@ class Runs:
 #: Numerical noise of the metrics claims are judged on, relative: the largest relative
 #: change of a claim's metric between the default integration (RK3, accuracy 1e-6, max
 #: step 10 ms) and a tight one (accuracy 1e-9, max step 1 ms).  Measured on the shipped
-#: Wu & Lin runs at 5e-5 (``bench/bench_claim_noise.py`` remeasures every family; a test
+#: Wu & Lin runs at 7e-5 (``bench/bench_claim_noise.py`` remeasures every family; a test
 #: checks example 1 against this bound).  Runs are deterministic: the same scenario on
 #: the same machine gives bit-identical metrics, so run-to-run noise is zero.
 NUMERICAL_NOISE_REL = 1e-4
