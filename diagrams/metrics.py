@@ -6,7 +6,6 @@ Small functions of logged arrays, shared by every experiment family.
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import find_peaks
 
 from diagrams.simulation import Signal
 
@@ -81,6 +80,8 @@ def boundary_touches(values, threshold: float, prominence: float = 0.1) -> int:
     if x.size == 0 or not np.any(x < threshold):
         return 0
     padded = np.concatenate([[threshold], x, [threshold]])
+    from scipy.signal import find_peaks  # imported here: scipy.signal costs ~0.8 s to import
+
     peaks, _ = find_peaks(-padded, height=-threshold, prominence=prominence * threshold)
     return int(len(peaks))
 

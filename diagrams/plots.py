@@ -1,17 +1,21 @@
 """Plots with one look: labelled axes with units, the papers' quantity names.
 
 Uses matplotlib's object API on figures it creates (no global pyplot state); the style is
-set once in :data:`STYLE` and applied with :func:`figure`.
+set once in :data:`STYLE` and applied with :func:`figure`.  matplotlib is imported on the
+first figure, not with this module, so a run that draws nothing (a test, a sweep, the
+benchmark's simulations) does not pay its import (about 0.3 s).
 """
 
 from __future__ import annotations
 
-import matplotlib
+from typing import TYPE_CHECKING
 
-matplotlib.use("Agg", force=False)
+import numpy as np
 
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+_BACKEND_SET = False
 
 STYLE = {
     "axes.grid": True,
@@ -29,6 +33,13 @@ STYLE = {
 def figure(nrows: int = 1, ncols: int = 1, width: float = 6.4, height: float = 3.6,
            **kwargs):
     """A new ``Figure`` and its axes, in the project's style."""
+    import matplotlib
+    from matplotlib.figure import Figure
+
+    global _BACKEND_SET
+    if not _BACKEND_SET:  # as before the lazy import: the non-interactive Agg backend
+        matplotlib.use("Agg", force=False)
+        _BACKEND_SET = True
     with matplotlib.rc_context(STYLE):
         fig = Figure(figsize=(width, height), layout="constrained")
         axes = fig.subplots(nrows, ncols, squeeze=False, **kwargs)

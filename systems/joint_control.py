@@ -9,6 +9,8 @@ With an exact model the closed loop linearised at ``q = q_d`` is
 
 from __future__ import annotations
 
+import sys
+
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
@@ -18,7 +20,13 @@ from systems.sampling import check_period, declare_law_outputs
 from systems.validation import ParameterError, symmetric_positive_definite
 
 
-@TemplateSystem.define("PdGravityController_", T_list=(float, AutoDiffXd))
+#: This module, given to ``TemplateSystem.define`` (which otherwise inspects the call
+#: stack to find it: tens of milliseconds per template at import).
+_SCOPE = sys.modules[__name__]
+
+
+@TemplateSystem.define("PdGravityController_", T_list=(float, AutoDiffXd),
+                       scope=_SCOPE)
 def PdGravityController_(T):
     class Impl(LeafSystem_[T]):
         """PD + gravity compensation in joint space.

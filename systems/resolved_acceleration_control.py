@@ -61,6 +61,8 @@ Scalar types
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.multibody.tree import MultibodyForces_
@@ -143,7 +145,13 @@ def _rac_generic(J, a_star):
     return solve_generic(J.T @ J, J.T @ a_star)
 
 
-@TemplateSystem.define("ResolvedAccelerationController_", T_list=(float, AutoDiffXd))
+#: This module, given to ``TemplateSystem.define`` (which otherwise inspects the call
+#: stack to find it: tens of milliseconds per template at import).
+_SCOPE = sys.modules[__name__]
+
+
+@TemplateSystem.define("ResolvedAccelerationController_", T_list=(float, AutoDiffXd),
+                       scope=_SCOPE)
 def ResolvedAccelerationController_(T):
     class Impl(LeafSystem_[T]):
         """Resolved-acceleration control with computed torque (RAC, DARAC or DRRAC).

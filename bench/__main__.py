@@ -1,0 +1,382 @@
+"""The benchmark harness: ``python -m bench [--repeat 5] [--only TEXT] [--sections ...]``.
+
+Prints each figure and writes them all to ``bench/results.json`` (written to a temporary
+file, then renamed).  Every timing is the median of ``--repeat`` runs (at least 5 for the
+published numbers) after one warm-up run, in this process unless stated.
+
+Sections (``--sections``, default all):
+
+``scenarios``
+    For every shipped scenario (``--only``: those whose name contains the text): the
+    real-time factor (simulated seconds per wall second) of the simulation alone
+    (:func:`diagrams.simulation.simulate`, timed inside the run) and of the whole run
+    (:func:`diagrams.runner.run_scenario` into a temporary folder: build, simulation,
+    metrics, figures and, for spatial robots, the animation, as ``reproduce`` does).
+``blocks``
+    The per-sample cost of each controller block's law (the ``_law`` its ports and
+    updates evaluate) and of the raw Drake calls that sample needs, measured at the
+    scenario's initial state in the same process, and their ratio (the block's overhead
+    factor).
+``peer``
+    Wu & Lin's DRRAC loop (``wu_lin_ex1_drrac``) in the Robotics Toolbox for Python
+    (:mod:`bench.peer`, the ``bench`` extra) against the same loop as a Drake diagram: the
+    model match, the wall times, their ratio and the largest joint-angle difference.
+``floor``
+    The same PUMA, target joints and duration under Drake's C++
+    ``InverseDynamicsController`` (joint-space PD + inverse dynamics, gains 64/16, torque
+    held 3 ms by a ``ZeroOrderHold``): a loop with no Python in it, for scale.
+``trussarm``
+    The 3¹² Trussarm workspace sweep, vectorised, against a per-configuration loop on a
+    random subset (extrapolated), as a ratio.
+``process``
+    Import time of the CLI (a fresh interpreter, ``import diagrams.cli``) and the peak
+    resident memory of a 100 s run (``puma_pd_gravity`` lengthened, in a subprocess).
+
+Not part of the test suite: a slow or busy machine must never fail CI.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+RESULTS = HERE / "results.json"
+SECTIONS = ("scenarios", "blocks", "peer", "floor", "trussarm", "process")
+
+
+def _median(fn, repeat):
+    fn()  # warm-up
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+# ------------------------------------------------------------------------------ scenarios
+
+
+def scenarios(repeat, only=""):
+    import diagrams.execution as execution
+    from diagrams.animation import spatial
+    from diagrams.runner import run_scenario
+    from diagrams.scenario import load_scenario, shipped_scenarios
+
+    original = execution.simulate
+    sim_times = []
+
+    def timed(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            sim_times.append(time.perf_counter() - start)
+
+    execution.simulate = timed
+    rows = {}
+    try:
+        for name in shipped_scenarios():
+            if only not in name:
+                continue
+            scenario = load_scenario(name)
+            whole, sim, status = [], [], ""
+            with tempfile.TemporaryDirectory() as tmp:
+                for k in range(repeat + 1):
+                    sim_times.clear()
+                    start = time.perf_counter()
+                    outcome = run_scenario(scenario, Path(tmp),
+                                           animate=spatial(scenario))
+                    if k:  # the first is the warm-up
+                        whole.append(time.perf_counter() - start)
+                        sim.append(sum(sim_times))
+                    status = outcome.status
+            w, s = statistics.median(whole), statistics.median(sim)
+            rows[name] = {"duration_s": scenario.duration, "status": status,
+                          "simulation_wall_s": s, "run_wall_s": w,
+                          "simulation_rtf": scenario.duration / s,
+                          "run_rtf": scenario.duration / w}
+            print(f"  {name:36s} simulation {scenario.duration / s:8.2f}x  "
+                  f"run {scenario.duration / w:8.2f}x real time  ({status})", flush=True)
+    finally:
+        execution.simulate = original
+    return rows
+
+
+# --------------------------------------------------------------------------------- blocks
+
+
+def _raw_calls(block):
+    """The Drake calls one sample of ``block`` makes, as a function of nothing."""
+    from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
+
+    plant, ctx = block._plant, block._context
+    if type(block).__name__.startswith("ResolvedAcceleration"):
+        frame, world = block._frame, plant.world_frame()
+        forces = MultibodyForces(plant)
+        n = plant.num_velocities()
+        x = plant.GetPositionsAndVelocities(ctx).copy()
+        qdd = np.zeros(n)
+
+        def calls():
+            plant.SetPositionsAndVelocities(ctx, x)
+            frame.CalcPoseInWorld(ctx)
+            plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, frame,
+                                              np.zeros(3), world, world)
+            plant.CalcBiasSpatialAcceleration(ctx, JacobianWrtVariable.kV, frame,
+                                              np.zeros(3), world, world)
+            plant.CalcForceElementsContribution(ctx, forces)
+            plant.CalcInverseDynamics(ctx, qdd, forces)
+        return calls
+    x = plant.GetPositionsAndVelocities(ctx).copy()
+
+    def model_terms():
+        plant.SetPositionsAndVelocities(ctx, x)
+        plant.CalcMassMatrix(ctx)
+        plant.CalcBiasTerm(ctx)
+        plant.CalcGravityGeneralizedForces(ctx)
+    return model_terms
+
+
+BLOCK_SCENARIOS = ("wu_lin_ex1_drrac", "wu_lin_ex3_darac", "xarm7_drrac_pose",
+                   "t3_776_mrac_200hz", "three_link_mrac")
+
+
+def blocks(repeat, samples=300):
+    from diagrams.experiments import family
+    from diagrams.scenario import load_scenario, shipped_scenarios
+
+    rows = {}
+    shipped = shipped_scenarios()
+    for name in BLOCK_SCENARIOS:
+        if name not in shipped:
+            continue
+        scenario = load_scenario(name)
+        built = family(scenario).build(scenario)
+        root = built.context()
+        for system in built.diagram.GetSystems():
+            if not hasattr(system, "_law") or not hasattr(system, "_plant"):
+                continue
+            ctx = system.GetMyContextFromRoot(root)
+            system._law(ctx)
+            raw = _raw_calls(system)
+
+            def law_loop():
+                for _ in range(samples):
+                    system._law(ctx)
+
+            def raw_loop():
+                for _ in range(samples):
+                    raw()
+            law = _median(law_loop, repeat) / samples
+            drake = _median(raw_loop, repeat) / samples
+            key = f"{name}:{type(system).__name__.split("_")[0]}"
+            rows[key] = {"law_us": law * 1e6, "drake_calls_us": drake * 1e6,
+                         "overhead_factor": law / drake}
+            print(f"  {key:60s} law {law * 1e6:7.1f} us, Drake calls {drake * 1e6:6.1f} us, "
+                  f"overhead x{law / drake:.2f}", flush=True)
+    return rows
+
+
+# ----------------------------------------------------------------------------- peer, floor
+
+
+def _drake_loop(name):
+    from diagrams.experiments import family
+    from diagrams.scenario import load_scenario
+    from diagrams.simulation import simulate
+
+    scenario = load_scenario(name)
+    sim = scenario.simulation
+
+    def run():
+        built = family(scenario).build(scenario)
+        context = built.context()
+        start = time.perf_counter()
+        result = simulate(built.diagram, scenario.duration, context,
+                          integrator=sim.integrator, accuracy=sim.accuracy,
+                          max_step=sim.max_step)
+        return time.perf_counter() - start, result
+    return scenario, run
+
+
+def peer(repeat, name="wu_lin_ex1_drrac"):
+    from bench.peer import make_robot, model_match, run_peer
+    from diagrams.robots import RobotSource, make_controller_model
+
+    scenario, drake_run = _drake_loop(name)
+    robot = make_robot()
+    match = model_match(robot, make_controller_model(RobotSource(name="puma560")).plant)
+    drake_run()
+    run_peer(scenario, robot)  # warm-ups
+    drake_times, peer_times = [], []
+    for _ in range(repeat):
+        wall, result = drake_run()
+        drake_times.append(wall)
+        wall, t, q = run_peer(scenario, robot)
+        peer_times.append(wall)
+    tq, qq = result["state"].t, result["state"].data[:, :6]
+    q_drake = np.column_stack([np.interp(t, tq, qq[:, j]) for j in range(6)])
+    dq = float(np.abs(q_drake - q).max())
+    d, p = statistics.median(drake_times), statistics.median(peer_times)
+    out = {"scenario": name, "duration_s": scenario.duration, "drake_wall_s": d,
+           "peer_wall_s": p, "ratio_peer_over_drake": p / d, "max_abs_dq_rad": dq,
+           "model_match": match}
+    print(f"  {name}: Drake {d:.3f} s, RTB {p:.3f} s, ratio x{p / d:.2f}, "
+          f"max |dq| {dq:.2e} rad; model match {match}", flush=True)
+    return out
+
+
+def floor(repeat, name="wu_lin_ex1_drrac"):
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.controllers import InverseDynamicsController
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource, ZeroOrderHold
+
+    from diagrams.robots import RobotSource, make_controller_model
+    from diagrams.scenario import load_scenario
+
+    scenario, drake_run = _drake_loop(name)
+    _, result = drake_run()
+    q_target = result["state"].data[-1, :6]
+    q0 = np.deg2rad(scenario.initial.q)
+    c = scenario.controller
+    source = RobotSource(name="puma560")
+
+    def build():
+        builder = DiagramBuilder()
+        plant = builder.AddSystem(make_controller_model(source).plant)
+        model = make_controller_model(source).plant
+        n = plant.num_velocities()
+        ctrl = builder.AddSystem(InverseDynamicsController(
+            model, np.full(n, c.K_P), np.zeros(n), np.full(n, c.K_D), False))
+        zoh = builder.AddSystem(ZeroOrderHold(c.period, n))
+        target = builder.AddSystem(ConstantVectorSource(np.concatenate([q_target,
+                                                                         np.zeros(n)])))
+        builder.Connect(plant.get_state_output_port(), ctrl.get_input_port_estimated_state())
+        builder.Connect(target.get_output_port(), ctrl.get_input_port_desired_state())
+        builder.Connect(ctrl.get_output_port_control(), zoh.get_input_port())
+        builder.Connect(zoh.get_output_port(), plant.get_actuation_input_port())
+        diagram = builder.Build()
+        sim = Simulator(diagram)
+        ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
+        plant.SetPositions(ctx, q0)
+        sim.get_mutable_integrator().set_target_accuracy(scenario.simulation.accuracy)
+        sim.get_mutable_integrator().set_maximum_step_size(scenario.simulation.max_step)
+        return sim, plant
+
+    def run():
+        sim, plant = build()
+        sim.Initialize()
+        start = time.perf_counter()
+        sim.AdvanceTo(scenario.duration)
+        wall = time.perf_counter() - start
+        q = plant.GetPositions(plant.GetMyContextFromRoot(sim.get_context()))
+        return wall, float(np.abs(q - q_target).max())
+    run()
+    walls, errors = zip(*(run() for _ in range(repeat)))
+    ours = statistics.median(drake_run()[0] for _ in range(repeat))
+    w = statistics.median(walls)
+    out = {"scenario": name, "duration_s": scenario.duration, "cpp_wall_s": w,
+           "cpp_rtf": scenario.duration / w, "ours_wall_s": ours,
+           "ours_rtf": scenario.duration / ours, "ours_over_cpp": ours / w,
+           "cpp_final_joint_error_rad": errors[0]}
+    print(f"  C++ InverseDynamicsController {scenario.duration / w:.1f}x real time, ours "
+          f"{scenario.duration / ours:.1f}x: ours takes x{ours / w:.2f} as long", flush=True)
+    return out
+
+
+# ------------------------------------------------------------------------ trussarm, process
+
+
+def trussarm(repeat, subset=1000):
+    from systems.trussarm.measures import extension_workspace, workspace_loop
+
+    vectorised = _median(extension_workspace, repeat)
+    workspace = extension_workspace()
+    total = len(workspace.points)
+    idx = np.random.default_rng(0).choice(total, size=subset, replace=False)
+    start = time.perf_counter()
+    points = workspace_loop(indices=idx)
+    loop = (time.perf_counter() - start) * total / subset
+    out = {"vectorised_s": vectorised, "loop_extrapolated_s": loop,
+           "ratio": loop / vectorised, "subset": subset,
+           "max_point_difference_m": float(np.abs(points - workspace.points[idx]).max())}
+    print(f"  workspace 3^12: vectorised {vectorised:.3f} s, loop ~{loop:.0f} s "
+          f"(extrapolated from {subset}), ratio x{loop / vectorised:.0f}", flush=True)
+    return out
+
+
+_MEMORY_RUN = """
+import resource, sys
+from diagrams.runner import execute
+from diagrams.scenario import load_scenario
+s = load_scenario("puma_pd_gravity"); s.duration = 100.0
+built, result, metrics = execute(s)
+print(result.status, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+"""
+
+
+def process(repeat):
+    env = dict(os.environ, PYTHONPATH=str(HERE.parent))
+    cmd = [sys.executable, "-X", "importtime", "-c", "import diagrams.cli"]
+    subprocess.run(cmd[:1] + cmd[3:], env=env, check=True)  # warm the file cache
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        subprocess.run(cmd[:1] + cmd[3:], env=env, check=True)
+        times.append(time.perf_counter() - start)
+    out = subprocess.run([sys.executable, "-c", _MEMORY_RUN], env=env, check=True,
+                         capture_output=True, text=True).stdout.split()
+    result = {"import_cli_s": statistics.median(times), "run_100s_status": out[0],
+              "run_100s_peak_rss_mb": int(out[1]) / 1024.0}
+    print(f"  import diagrams.cli {result['import_cli_s']:.2f} s; 100 s run peak RSS "
+          f"{result['run_100s_peak_rss_mb']:.0f} MB ({out[0]})", flush=True)
+    return result
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__.split("\n")[0])
+    parser.add_argument("--repeat", type=int, default=5, help="timed runs per figure (median)")
+    parser.add_argument("--only", default="", help="scenarios whose name contains this")
+    parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS))
+    parser.add_argument("--out", default=str(RESULTS), help="JSON file to write")
+    args = parser.parse_args(argv)
+    if args.repeat < 1:
+        parser.error(f"--repeat: expected a count >= 1, got {args.repeat}")
+    import platform
+    results = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
+                           "platform": platform.platform()},
+               "repeat": args.repeat, "date": time.strftime("%Y-%m-%dT%H:%M:%SZ",
+                                                             time.gmtime())}
+    for section in args.sections:
+        print(f"{section}:", flush=True)
+        fn = globals()[section]
+        results[section] = fn(args.repeat, args.only) if section == "scenarios" \
+            else fn(args.repeat)
+    out = Path(args.out)
+    if out.exists():  # keep sections measured earlier and not rerun now
+        try:
+            earlier = json.loads(out.read_text())
+            results = {**{k: v for k, v in earlier.items() if k in SECTIONS}, **results}
+        except ValueError:
+            pass
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(results, indent=1, default=float))
+    os.replace(tmp, out)
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
