@@ -25,7 +25,8 @@ def execute(scenario: Scenario, meshcat=None, progress=None, progress_interval_s
                       state_bound=sim.state_bound, integrator=sim.integrator,
                       accuracy=sim.accuracy, max_step=sim.max_step,
                       max_steps=sim.budget.max_steps, progress=progress,
-                      progress_interval_s=progress_interval_s)
+                      progress_interval_s=progress_interval_s,
+                      check_period=sim.log_period)
     recorded = result.signals and all(len(s.t) >= 2 for s in result.signals.values())
     metrics = fam.metrics(scenario, built, result) if recorded else {}
     return built, result, metrics

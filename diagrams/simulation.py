@@ -110,6 +110,7 @@ def simulate(
     max_steps: Optional[float] = None,
     progress: Optional[Callable[[float], None]] = None,
     progress_interval_s: float = 5.0,
+    check_period: float = 0.0,
 ) -> Result:
     """Simulate ``diagram`` for ``duration`` seconds from ``context`` (default: its default).
 
@@ -129,6 +130,13 @@ def simulate(
     progress
         Called with the simulated time every ``progress_interval_s`` of wall time (the
         first time after that long: a short run never calls it).
+    check_period
+        The state is checked against ``state_bound`` (and for non-finite entries) at the
+        first step past every ``check_period`` s of simulated time; 0 checks every step.
+        Scenarios check at their logging period: a step costs a few microseconds instead
+        of the copy and scan of the whole state (tens of microseconds), and a divergence
+        is still caught within one logging period (non-finite logged samples are cut and
+        reported in any case).
     """
     if not (np.isfinite(duration) and duration > 0):
         raise ValueError(f"duration: expected a finite time > 0 s, got {duration!r}")
@@ -150,6 +158,26 @@ def simulate(
     next_record = [t0]
     steps = [0]
     next_progress = [time.perf_counter() + progress_interval_s]
+    next_check = [t0]
+    check_period = float(check_period)
+    if not (np.isfinite(check_period) and check_period >= 0):
+        raise ValueError(f"check_period: expected a time >= 0 s, got {check_period!r}")
+
+    def state_failure(ctx) -> Optional[str]:
+        vectors = [ctx.get_continuous_state_vector().CopyToVector()]
+        vectors.extend(ctx.get_discrete_state(i).value()
+                       for i in range(ctx.num_discrete_state_groups()))
+        for x in vectors:
+            if not x.size:
+                continue
+            peak = np.max(np.abs(x))
+            if peak <= state_bound:
+                continue
+            if not np.all(np.isfinite(x)):
+                return f"diverged: non-finite state at t={ctx.get_time():.4f} s"
+            return (f"bound: |state| = {peak:.3g} exceeded {state_bound:g} "
+                    f"at t={ctx.get_time():.4f} s")
+        return None
 
     def monitor(ctx):
         steps[0] += 1
@@ -160,25 +188,17 @@ def simulate(
         if progress is not None and time.perf_counter() >= next_progress[0]:
             progress(ctx.get_time() - t0)
             next_progress[0] = time.perf_counter() + progress_interval_s
-        xc = ctx.get_continuous_state_vector().CopyToVector()
-        parts = [xc]
-        if ctx.num_discrete_state_groups():
-            parts.extend(ctx.get_discrete_state(i).value()
-                         for i in range(ctx.num_discrete_state_groups()))
-        x = np.concatenate(parts) if len(parts) > 1 else xc
-        if x.size and not np.all(np.isfinite(x)):
-            failure["status"] = f"diverged: non-finite state at t={ctx.get_time():.4f} s"
-            return EventStatus.ReachedTermination(diagram, failure["status"])
-        if x.size and np.max(np.abs(x)) > state_bound:
-            failure["status"] = (
-                f"bound: |state| = {np.max(np.abs(x)):.3g} exceeded {state_bound:g} "
-                f"at t={ctx.get_time():.4f} s"
-            )
-            return EventStatus.ReachedTermination(diagram, failure["status"])
-        if record_state_period > 0 and ctx.get_time() >= next_record[0]:
-            recorded_t.append(ctx.get_time())
-            recorded_x.append(xc.copy())
-            next_record[0] = ctx.get_time() + record_state_period
+        t = ctx.get_time()
+        if t >= next_check[0]:
+            next_check[0] = t + check_period
+            message = state_failure(ctx)
+            if message is not None:
+                failure["status"] = message
+                return EventStatus.ReachedTermination(diagram, message)
+        if record_state_period > 0 and t >= next_record[0]:
+            recorded_t.append(t)
+            recorded_x.append(ctx.get_continuous_state_vector().CopyToVector())
+            next_record[0] = t + record_state_period
         return EventStatus.Succeeded()
 
     simulator.set_monitor(monitor)
@@ -186,6 +206,8 @@ def simulate(
     try:
         simulator.Initialize()
         simulator.AdvanceTo(t0 + duration)
+        if failure["status"] == "ok" and check_period > 0:  # the steps after the last check
+            failure["status"] = state_failure(root) or "ok"
     except RuntimeError as exc:
         message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         failure["status"] = f"failed: {message} (t={root.get_time():.4f} s)"
