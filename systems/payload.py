@@ -11,7 +11,7 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import EventStatus, LeafSystem
 
 from systems.validation import as_finite_vector, positive
 
@@ -26,6 +26,10 @@ def _force_list(body_index, p_BoBq_B, f_W):
     return [force]
 
 
+#: Period of the step's event: longer than any run, so the event fires once, at ``t_step``.
+_ONCE_S = 1e9
+
+
 class PayloadStep(LeafSystem):
     """Weight of a mass ``mass_kg`` at point ``p_BoBq_B`` of body ``body_index``, from
     ``t_step`` on (float only).
@@ -36,11 +40,18 @@ class PayloadStep(LeafSystem):
         output_ports:
         - applied_spatial_force
 
-    The two possible outputs (a zero force before ``t_step``, the weight ``m g`` from then
-    on) are built once at construction; the output is whichever applies at the context's
-    time (the same two list objects every time: no force is built per evaluation; the
-    port's value, a C++ ``std::vector``, receives a copy of the chosen one).  The output
-    depends on time only.
+    The step is an *event*, not a read of the time: a one-element discrete state (0 before,
+    1 after) is set by a discrete update at ``t_step`` (a periodic event with offset
+    ``t_step`` and a period, :data:`_ONCE_S`, longer than any run) and at initialization
+    (so a step at 0, or a context started after ``t_step``, is on from the start).  The
+    integrator therefore ends a step exactly at ``t_step`` and restarts from there, instead
+    of bracketing a discontinuity in its derivatives with ever smaller steps (the T3-776 runs
+    went down to 1 µs steps around the old time-read step).
+
+    The two possible outputs (a zero force, the weight ``m g``) are built once at
+    construction; the output is whichever the discrete state selects (the same two list
+    objects every time: no force is built per evaluation; the port's value, a C++
+    ``std::vector``, receives a copy of the chosen one).
     Raises :class:`~systems.validation.ParameterError` naming ``mass_kg`` (> 0),
     ``t_step`` (>= 0), ``p_BoBq_B`` or ``gravity`` (3 finite values).
     """
@@ -54,9 +65,24 @@ class PayloadStep(LeafSystem):
         self._t = positive("t_step", t_step, allow_zero=True)
         self._off = _force_list(body_index, self._p, np.zeros(3))
         self._on = _force_list(body_index, self._p, self._weight)
+        self._state = self.DeclareDiscreteState(1)
+        self.DeclareInitializationDiscreteUpdateEvent(update=self._switch)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=_ONCE_S, offset_sec=self._t,
+                                                update=self._switch)
         self.DeclareAbstractOutputPort(
             "applied_spatial_force", lambda: Value(self._off), self._calc,
-            prerequisites_of_calc={self.time_ticket()})
+            prerequisites_of_calc={self.discrete_state_ticket(self._state)})
+
+    @property
+    def t_step(self) -> float:
+        """The time (s) the weight is applied from."""
+        return self._t
+
+    def _switch(self, context, discrete_state):
+        on = 1.0 if context.get_time() >= self._t else 0.0
+        discrete_state.get_mutable_vector(self._state).SetAtIndex(0, on)
+        return EventStatus.Succeeded()
 
     def _calc(self, context, output):
-        output.set_value(self._on if context.get_time() >= self._t else self._off)
+        on = context.get_discrete_state(self._state).GetAtIndex(0) > 0.5
+        output.set_value(self._on if on else self._off)

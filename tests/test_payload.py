@@ -1,11 +1,14 @@
 """systems.payload.PayloadStep: zero before the step, the weight m·g at the body point after,
-from force lists built once; bad arguments raise ParameterError naming the parameter."""
+switched by an event at the step time (the simulator lands on it), from force lists built
+once; bad arguments raise ParameterError naming the parameter."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import EventStatus
 
 import systems.payload as payload_module
 from systems.payload import PayloadStep
@@ -27,11 +30,22 @@ class _Recorder:
 
 
 def _force(step, t):
-    context = step.CreateDefaultContext()
-    context.SetTime(t)
-    forces = step.get_output_port().Eval(context)
+    """The output after simulating the step system alone from 0 to ``t``."""
+    simulator = Simulator(step)
+    simulator.AdvanceTo(t)
+    forces = step.get_output_port().Eval(simulator.get_context())
     assert len(forces) == 1
     return forces[0]
+
+
+def test_the_simulator_stops_exactly_at_the_step():
+    """A block downstream sees the switch at t_step exactly: the event is a step boundary."""
+    step = PayloadStep(BODY, POINT, 2.5, 0.7, GRAVITY)
+    simulator = Simulator(step)
+    times = []
+    simulator.set_monitor(lambda ctx: times.append(ctx.get_time()) or EventStatus.Succeeded())
+    simulator.AdvanceTo(2.0)
+    assert 0.7 in times  # the event time itself, to the bit
 
 
 def test_force_is_zero_before_the_step_and_the_weight_after():
@@ -42,7 +56,9 @@ def test_force_is_zero_before_the_step_and_the_weight_after():
         np.testing.assert_array_equal(f.p_BoBq_B, POINT)
         np.testing.assert_array_equal(f.F_Bq_W.rotational(), np.zeros(3))
         np.testing.assert_array_equal(f.F_Bq_W.translational(), np.zeros(3))
-    for t in (0.7, 1.0, 5.0):
+    # Drake applies the update at t_step when it integrates on from t_step: a simulation
+    # stopped exactly at 0.7 has not processed it yet, any later time has
+    for t in (0.7 + 1e-9, 1.0, 5.0):
         f = _force(step, t)
         assert f.body_index == BODY
         np.testing.assert_array_equal(f.p_BoBq_B, POINT)
@@ -66,8 +82,8 @@ def test_the_same_force_lists_are_output_every_time(monkeypatch):
     monkeypatch.setattr(payload_module, "SpatialForce", no_allocation)
     context = step.CreateDefaultContext()
     recorder = _Recorder()
-    for t in (0.0, 0.1, 0.8, 0.9, 0.2):
-        context.SetTime(t)
+    for on in (0.0, 0.0, 1.0, 1.0, 0.0):
+        context.get_mutable_discrete_state(0).SetAtIndex(0, on)
         step._calc(context, recorder)
         step.get_output_port().Eval(context)  # the port itself allocates nothing either
     off, _, on, on_again, off_again = recorder.values
