@@ -180,7 +180,7 @@ def blocks(repeat, samples=300):
                     raw()
             law = _median(law_loop, repeat) / samples
             drake = _median(raw_loop, repeat) / samples
-            key = f"{name}:{type(system).__name__.split("_")[0]}"
+            key = f"{name}:{type(system).__name__.split('_')[0]}"
             rows[key] = {"law_us": law * 1e6, "drake_calls_us": drake * 1e6,
                          "overhead_factor": law / drake}
             print(f"  {key:60s} law {law * 1e6:7.1f} us, Drake calls {drake * 1e6:6.1f} us, "

@@ -65,7 +65,7 @@ import sys
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.multibody.tree import MultibodyForces_
+from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces_
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
@@ -76,8 +76,6 @@ from systems.kinematics import (
     POSE_VECTOR_SIZE,
     check_frame,
     desired_pose_error,
-    jacobian,
-    jdot_v,
     orientation_error_scale,
     pose_from_vector,
     pose_vector,
@@ -258,8 +256,17 @@ def ResolvedAccelerationController_(T):
             self._rows = rows
             self._rows_list = list(rows)
             self._orientation = orientation
-            self._held = held
-            self._active = [j for j in range(n) if j not in set(held)]
+            self._held = np.asarray(held, dtype=np.intp)
+            self._active = np.asarray([j for j in range(n) if j not in set(held)],
+                                      dtype=np.intp)
+            # Hot-path constants: the task rows as a slice when contiguous (a view, no
+            # copy), the world frame and the origin offset of the Drake calls.
+            self._row_sel = (slice(rows[0], rows[-1] + 1)
+                             if list(rows) == list(range(rows[0], rows[-1] + 1))
+                             else self._rows_list)
+            self._world = self._plant.world_frame()
+            self._origin = np.zeros(3)
+            self._position_only = all(r >= 3 for r in rows)
             self._hold_q = None if hold_q is None else np.asarray(hold_q, float)
             self._hold_kp, self._hold_kd = hold_gains
             self._damping = damping
@@ -289,7 +296,7 @@ def ResolvedAccelerationController_(T):
         @property
         def held_joints(self) -> tuple:
             """0-based indices of the joints held in place (not used for the task)."""
-            return tuple(self._held)
+            return tuple(int(j) for j in self._held)
 
         @property
         def damping(self):
@@ -318,10 +325,19 @@ def ResolvedAccelerationController_(T):
             qdot = x[n:]
             X_WE = frame.CalcPoseInWorld(pc)
             p = X_WE.translation()
-            e = desired_pose_error(pose_d, X_WE, self._rows_list, self._orientation,
-                                   self._e_scale)
-            J = jacobian(plant, pc, frame, self._rows_list, check=False)
-            jdv = jdot_v(plant, pc, frame, self._rows_list, check=False)
+            if self._position_only:  # e = p_d − p, rows selected (no rotation needed)
+                e = (pose_d[:3] - p)[[r - 3 for r in self._rows_list]] \
+                    if len(self._rows_list) != 3 else pose_d[:3] - p
+            else:
+                e = desired_pose_error(pose_d, X_WE, self._rows_list, self._orientation,
+                                       self._e_scale)
+            # the Drake calls of systems.kinematics.jacobian / jdot_v, rows as a view
+            world, sel = self._world, self._row_sel
+            J = plant.CalcJacobianSpatialVelocity(pc, JacobianWrtVariable.kV, frame,
+                                                  self._origin, world, world)[sel]
+            jdv = np.asarray(plant.CalcBiasSpatialAcceleration(
+                pc, JacobianWrtVariable.kV, frame, self._origin, world,
+                world).get_coeffs())[sel]
             v = J @ qdot
             a_star = commanded_task_acceleration(
                 e, v, jdv, self._kp, self._kd,
@@ -330,7 +346,7 @@ def ResolvedAccelerationController_(T):
                 check=False,
             )
             held = self._held
-            if held:
+            if held.size:
                 # Held joints: a joint-space PD to their hold angles; the task is resolved
                 # over the others with the held joints' contribution moved to the right.
                 q = x[:n]
@@ -348,7 +364,7 @@ def ResolvedAccelerationController_(T):
                 qdd_task = _rac_generic(J_task, a_star)
                 sigma_min = float(np.linalg.svd(values(J_task), compute_uv=False)[-1])
                 rho = 0.0
-            if held:
+            if held.size:
                 qdd = np.empty(n, dtype=qdd_task.dtype)
                 qdd[self._active] = qdd_task
                 qdd[held] = qdd_h
@@ -358,7 +374,10 @@ def ResolvedAccelerationController_(T):
             # the force elements (gravity) of the model as the applied forces.
             tau = computed_torque(plant, pc, qdd, self._forces)
             if T is float:
-                return np.concatenate([tau, qdd, [sigma_min, rho], p])
+                out = np.empty(2 * n + 5)
+                out[:n], out[n:2 * n] = tau, qdd
+                out[2 * n], out[2 * n + 1], out[2 * n + 2:] = sigma_min, rho, p
+                return out
             return np.concatenate([tau, qdd, [T(sigma_min), T(rho)], p])
 
     return Impl
