@@ -4,13 +4,13 @@
                                       [--accuracy 1e-9] [--max-step 1e-3]
 
 Runs each shipped scenario (those whose name starts with ``--only``) twice: as shipped
-(default RK3, accuracy 1e-6, max step 10 ms unless the file says otherwise) and with the
-integration tightened (``--accuracy``, ``--max-step``), and prints, per scenario, the
+(its file's integrator, accuracy and max step) and with the integration tightened
+(``--accuracy``, ``--max-step``), and prints, per scenario, the
 largest relative change of its scalar metrics, ``|a − b| / max(|b|, floor)`` with the
 floor 1e-9 so that metrics that are exactly zero to rounding (a residual speed of 1e-14)
 do not dominate, and which metric it is.  The last line is the largest over all scenarios:
-the number :data:`diagrams.experiments.common.NUMERICAL_NOISE_REL` must stay above (it was
-7e-5 on the Wu & Lin runs' claim metrics when that constant was set to 1e-4).  Each
+the number :data:`diagrams.experiments.common.NUMERICAL_NOISE_REL` must stay above (1e-4;
+on the Wu & Lin runs' claim metrics it is below 7e-5).  Each
 scenario is also run a second time as shipped to confirm runs are repeatable (run-to-run
 noise zero).  ``--metrics`` restricts the comparison to the named metrics (list entries
 count by their name without the index); without it every scalar metric counts, including

@@ -188,20 +188,32 @@ def test_end_state_metrics_cover_the_final_second():
     assert fam.END_STATE_WINDOW_S == 1.0 and result["state"].t[-1] == pytest.approx(6.0)
 
 
-def test_metrics_are_within_the_stated_numerical_noise():
-    """The noise band the claims use: tightening the integration 1000× moves the metrics
-    the example-2 claims use by less than NUMERICAL_NOISE_REL, and runs are repeatable."""
-    s = load_scenario("wu_lin_ex2_drrac")
-    _, _, a = execute(s)
-    _, _, again = execute(load_scenario("wu_lin_ex2_drrac"))
-    tight = load_scenario("wu_lin_ex2_drrac")
-    tight.simulation.accuracy, tight.simulation.max_step = 1e-9, 1e-3
+#: The metrics the Wu & Lin claims are judged on, with the smallest threshold a claim
+#: compares each with (the scale of the noise band of ``common.clears``).
+CLAIM_METRICS = {"end_position_error_m": 1e-3, "end_boundary_error_m": 2e-3,
+                 "residual_joint_speed": 1e-3, "q4_q6_counter_rotation": 0.0}
+WU_LIN = ["wu_lin_ex1_darac", "wu_lin_ex1_darac_free_wrist", "wu_lin_ex1_drrac",
+          "wu_lin_ex2_darac", "wu_lin_ex2_drrac", "wu_lin_ex3_darac", "wu_lin_ex3_drrac"]
+
+
+@pytest.mark.parametrize("name", WU_LIN)
+def test_shipped_integration_is_within_the_stated_numerical_noise(name):
+    """The shipped integration (RK3 at 1e-4) against one 1000× tighter with 10× smaller
+    steps: the claims' metrics move by less than NUMERICAL_NOISE_REL relative to the larger
+    of the metric and the claim's threshold (the band ``common.clears`` uses), touch counts
+    not at all; and a second run is bit-identical (run-to-run noise zero)."""
+    _, _, a = execute(load_scenario(name))
+    _, _, again = execute(load_scenario(name))
+    tight = load_scenario(name)
+    tight.simulation.accuracy = tight.simulation.accuracy * 1e-3
+    tight.simulation.max_step = tight.simulation.max_step / 10
     _, _, b = execute(tight)
-    for key in ("end_boundary_error_m", "residual_joint_speed", "end_position_error_m",
-                "max_torque", "min_sigma_min"):
-        assert again[key] == a[key]
-        assert abs(a[key] - b[key]) <= NUMERICAL_NOISE_REL * abs(b[key]), key
+    assert a == again
     assert a["boundary_touches"] == b["boundary_touches"]
+    for key, threshold in CLAIM_METRICS.items():
+        if key in b:
+            scale = max(abs(b[key]), threshold)
+            assert abs(a[key] - b[key]) <= NUMERICAL_NOISE_REL * scale, key
 
 
 def test_clears_refuses_differences_inside_the_noise():

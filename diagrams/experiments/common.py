@@ -221,11 +221,12 @@ class Runs:
 
 
 #: Numerical noise of the metrics claims are judged on, relative: the largest relative
-#: change of a claim's metric between the default integration (RK3, accuracy 1e-6, max
-#: step 10 ms) and a tight one (accuracy 1e-9, max step 1 ms).  Measured on the shipped
-#: Wu & Lin runs at 7e-5 (``bench/bench_claim_noise.py`` remeasures every family; a test
-#: checks example 1 against this bound).  Runs are deterministic: the same scenario on
-#: the same machine gives bit-identical metrics, so run-to-run noise is zero.
+#: change of a claim's metric between a scenario's shipped integration and one 1000×
+#: tighter with 10× smaller steps.  Measured on the Wu & Lin runs (shipped at RK3, accuracy
+#: 1e-4) at 6e-5; ``bench/bench_claim_noise.py`` remeasures any family, and
+#: ``tests/test_wu_lin_measures.py`` checks every Wu & Lin scenario against this bound.
+#: Runs are deterministic: the same scenario on the same machine gives bit-identical
+#: metrics, so run-to-run noise is zero.
 NUMERICAL_NOISE_REL = 1e-4
 #: A claim holds only when its measurement clears the threshold by more than this many
 #: times the numerical noise (:func:`clears`).

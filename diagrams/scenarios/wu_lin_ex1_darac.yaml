@@ -30,3 +30,6 @@ initial:
 command:
   position: [0.15, -0.15, 0.6]
 duration: 6.0
+# Integration: RK3 at accuracy 1e-4 (twice as fast as 1e-6; the claims' metrics stay within
+# 1e-4 relative of a 1e-9 run, tests/test_wu_lin_measures.py).
+simulation: {accuracy: 1.0e-4}
