@@ -1,4 +1,4 @@
-"""Command line: ``python -m diagrams [--family MODULE] list | run SCENARIO_OR_YAML | reproduce``.
+"""Command line: ``python -m diagrams [--family MODULE] list | run SCENARIO_OR_YAML | reproduce | sweep``.
 
 ``--family MODULE`` (repeatable) imports a family module of your own and registers it
 (:func:`diagrams.experiments.register`), so its YAML tag, ``list``, ``run`` and the report
@@ -9,6 +9,13 @@ failed), 2 for bad input (unknown scenario, invalid YAML field, unknown robot or
 run over its budget), with a one-line message naming the field, 130 when interrupted
 (Ctrl-C: a one-line message, nothing half written). A long ``run`` prints its progress on
 stderr every :data:`PROGRESS_INTERVAL_S` seconds.
+
+``sweep SCENARIO --param NAME=VALUES ... [--jobs N] [--scheduler ADDRESS] [--out FILE]
+[--map PNG]`` runs the cartesian product of parameter values (:mod:`diagrams.sweep`), one
+row per variant in a CSV (or Parquet) file, with a progress bar on stderr; exit status 0
+when every row is ``ok``, 1 when a row is not, 2 for bad input (a bad NAME or value,
+named), 130 when interrupted (the rows finished so far stay in the file; the same command
+resumes).
 """
 
 from __future__ import annotations
@@ -19,6 +26,7 @@ import time
 import warnings
 from pathlib import Path
 
+from diagrams import sweep
 from diagrams.errors import ScenarioError, one_line
 from diagrams.experiments import register_module
 from diagrams.files import remove_stale
@@ -48,6 +56,24 @@ def _parser() -> argparse.ArgumentParser:
                      help="worker processes (default 1; e.g. the number of cores)")
     rep.add_argument("--scenarios", default=None,
                      help="folder of scenario YAML files (default: the shipped ones)")
+    swp = sub.add_parser("sweep", help="run a scenario over the cartesian product of "
+                                       "parameter values, one row per variant")
+    swp.add_argument("scenario")
+    swp.add_argument("--param", action="append", required=True, metavar="NAME=VALUES",
+                     help="a dotted scenario path and its values, e.g. controller.sigma_0="
+                          "0.01,0.02 or 'initial.q[1]=linspace(-120,-60,5)' (repeatable: "
+                          "the product)")
+    swp.add_argument("--jobs", type=int, default=None,
+                     help="worker processes (default: the cores available; 0 = in this "
+                          "process)")
+    swp.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                     help="run on this Dask scheduler (e.g. tcp://host:8786) instead")
+    swp.add_argument("--out", default=None, metavar="FILE",
+                     help="rows file, .csv or .parquet (default: results/<scenario>_sweep.csv;"
+                          " resumed when it exists)")
+    swp.add_argument("--map", default=None, metavar="PNG",
+                     help="stability map: two swept initial-state values, drawn over the "
+                          "linearised region-of-attraction estimate")
     return p
 
 
@@ -109,6 +135,50 @@ def _cmd_reproduce(args) -> int:
     return 1 if failed or not outcomes else 0
 
 
+def _cmd_sweep(args) -> int:
+    if args.scheduler and args.jobs is not None:
+        raise ScenarioError("--jobs", "not used with --scheduler (the cluster has its workers)")
+    if args.jobs is not None and args.jobs < 0:
+        raise ScenarioError("--jobs", f"expected a whole number >= 0, got {args.jobs}")
+    out = Path(args.out) if args.out else Path("results") / f"{Path(args.scenario).stem}_sweep.csv"
+    terminal = sys.stderr.isatty()
+
+    def progress(done, total, index, row):
+        filled = round(30 * done / total)
+        line = (f"[{'#' * filled}{'.' * (30 - filled)}] {done}/{total} "
+                f"#{index}: {row['status'][:70]}")
+        if terminal:
+            end = "\n" if done == total or row["status"] != "ok" else ""
+            print(f"\r\033[K{line}", end=end, file=sys.stderr, flush=True)
+        else:
+            print(line, file=sys.stderr, flush=True)
+
+    options = dict(jobs=args.jobs, scheduler=args.scheduler, progress=progress,
+                   family_modules=tuple(args.family))
+    try:
+        if args.map:
+            made = sweep.stability_map(args.scenario, args.param, out, args.map, **options)
+            result, region = made.result, made.region
+        else:
+            result = sweep.sweep(args.scenario, args.param, out, **options)
+    except KeyboardInterrupt:
+        print(f"interrupted: the rows finished are in {out}; the same command resumes",
+              file=sys.stderr)
+        return 130
+    failed = result.failed
+    print(f"{out}: {len(result.rows)} rows ({len(result.ran)} run now, "
+          f"{len(result.skipped)} already there), {len(result.rows) - len(failed)} ok, "
+          f"{len(failed)} not ok ({result.wall_time_s:.1f} s)")
+    if args.map:
+        counts = made.counts()
+        print(f"{args.map}: V <= c = {region.c:.4g}"
+              + (" (no V' >= 0 found up to it)" if region.bounded else "")
+              + f"; {counts['converged']} of {counts['runs']} runs converged, V decreased on "
+              f"{counts['decreasing']}; {counts['inside']} start inside the estimate, "
+              f"{counts['inside_converged']} of them converged with V decreasing")
+    return 1 if failed else 0
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     warnings.simplefilter("default")
@@ -122,6 +192,8 @@ def main(argv=None) -> int:
             return _cmd_list(args)
         if args.command == "run":
             return _cmd_run(args)
+        if args.command == "sweep":
+            return _cmd_sweep(args)
         return _cmd_reproduce(args)
     except ScenarioError as exc:
         print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)

@@ -12,6 +12,18 @@ import diagrams.urdf
 
 URDF_DIR = Path(diagrams.urdf.__file__).resolve().parent
 
+#: A two-link joint-PD scenario that runs in a fraction of a second (the CLI, bad-input
+#: and sweep tests edit it).
+TINY_PD_YAML = """
+name: tiny_pd
+description: two-link PD, short
+robot: {name: planar_2link}
+controller: !JointPd {K_P: [50], K_D: [10], period: 0.0}
+initial: {q: [10, 20]}
+command: {q: [30, -20]}
+duration: 1.5
+"""
+
 
 def load(*, filename=None, text=None):
     """Parse one model strictly (from ``urdf/`` or from URDF text), weld ``base`` to the

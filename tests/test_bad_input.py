@@ -29,15 +29,9 @@ from pydrake.systems.framework import DiagramBuilder
 from systems.damping import GaussianShoulderDamping
 from systems.validation import ParameterError
 
-TINY = """
-name: tiny_pd
-description: two-link PD, short
-robot: {name: planar_2link}
-controller: !JointPd {K_P: [50], K_D: [10], period: 0.0}
-initial: {q: [10, 20]}
-command: {q: [30, -20]}
-duration: 1.5
-"""
+from model_helpers import TINY_PD_YAML
+
+TINY = TINY_PD_YAML
 #: A run of TINY that lasts tens of seconds on any machine (at most 0.1 ms steps), so an
 #: interrupt or a kill always lands in the middle of it.
 LONG = "duration: 110\nsimulation: {max_step: 1.0e-4, budget: {max_steps: 1.0e9}}"
@@ -70,7 +64,7 @@ def refused(text, field):
      "controller.model.mass_scale"),
     ("wu_lin_ex1_drrac", ("sigma_0: 0.02", "sigma_0: 1e-300"), "controller.sigma_0"),
     ("puma_ik_near_wrist", ("rpy: [-8.841847", "rpy: [.inf"), "command.rpy[0]"),
-    ("three_link_mrac", ("R_gains: [2.0e-4", "R_gains: [1.0e300"), "controller.R_gains[0]"),
+    ("three_link_mrac", ("R_gains: [2.0,", "R_gains: [1.0e300,"), "controller.R_gains[0]"),
     ("puma_pd_gravity", ("  reflected_inertia: true",
                          "  reflected_inertia: true\n  packages: {1: here}"), "robot.packages"),
     ("puma_pd_gravity", ("name: puma_pd_gravity", "name: " + "a" * 250), "name"),
@@ -90,9 +84,11 @@ def test_a_tiny_sigma_0_is_a_parameter_error_of_the_schedule():
 
 
 def test_a_run_that_stops_before_two_samples_has_a_status_and_no_metrics(tmp_path):
-    """Adaptation gains of 1e15: the run stops at t = 0; metrics must not crash."""
-    text = shipped("three_link_mrac", ("R_gains: [2.0e-4, 3.0e-4, 1.0e-4]",
+    """Adaptation gains of 1e15 and no practical voltage rating (the saturation would
+    otherwise keep the run bounded): the run stops at t = 0; metrics must not crash."""
+    text = shipped("three_link_mrac", ("R_gains: [2.0, 3.0, 1.0]",
                                        "R_gains: [1.0e15, 1.0e15, 1.0e15]"),
+                   ("voltage_limit: [1500.0]", "voltage_limit: [1.0e15]"),
                    ("duration: 8.0", "duration: 0.05"))
     outcome = runner.run_scenario(parse_scenario(text, "x"), tmp_path)
     assert outcome.status != "ok" and outcome.metrics == {}

@@ -10,16 +10,9 @@ import pytest
 
 from diagrams.cli import main
 from diagrams.scenario import ScenarioError, load_scenario, parse_scenario, shipped_scenarios
+from model_helpers import TINY_PD_YAML
 
-GOOD = """
-name: tiny_pd
-description: two-link PD, short
-robot: {name: planar_2link}
-controller: !JointPd {K_P: [50], K_D: [10], period: 0.0}
-initial: {q: [10, 20]}
-command: {q: [30, -20]}
-duration: 1.5
-"""
+GOOD = TINY_PD_YAML
 
 
 def write(tmp_path, text, name="s.yaml"):
