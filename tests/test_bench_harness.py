@@ -1,0 +1,32 @@
+"""The benchmark harness runs and writes its JSON (two of its sections, one timed run each:
+its timings are never asserted, only what must hold on any machine)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bench.__main__ import main  # noqa: E402
+
+
+def test_harness_writes_blocks_and_trussarm_sections(tmp_path):
+    out = tmp_path / "results.json"
+    assert main(["--sections", "blocks", "trussarm", "--repeat", "1", "--out", str(out)]) == 0
+    results = json.loads(out.read_text())
+    assert set(results) >= {"machine", "repeat", "blocks", "trussarm"}
+    # each shipped controller law was found and timed beside its raw Drake calls
+    assert results["blocks"], "no controller block measured"
+    for key, row in results["blocks"].items():
+        assert row["law_us"] > 0 and row["drake_calls_us"] > 0, key
+    # the per-configuration loop computes the same workspace points as the sweep
+    truss = results["trussarm"]
+    assert truss["max_point_difference_m"] < 1e-9
+    assert truss["ratio"] > 1.0
+    # a second run keeps the sections it does not rerun
+    assert main(["--sections", "trussarm", "--repeat", "1", "--out", str(out)]) == 0
+    assert "blocks" in json.loads(out.read_text())
+    assert not list(tmp_path.glob(".*.tmp"))  # written, then renamed
