@@ -29,6 +29,15 @@ Adaptation laws
       ``Kᵢ(t) = ∫₀ᵗ Rᵢ v xᵢᵀ Sᵢ dτ + Rᵢ′ v xᵢᵀ Sᵢ′`` (:func:`pi_gain_derivatives`,
       :func:`pi_control`); its states are the three n×n integral gain matrices.
 
+Units of the adaptation gains (:func:`per_unit_gains`) [G]
+    The thesis's ``R = (2, 3, 1)``, ``S = (2, 2, 1)`` have lost their units.  Here they are
+    dimensionless gains on *per-unit* signals: every signal is divided by its unit scale —
+    joint angles by 1 rad, joint rates by 1 rad/s, the reference input ``u_r`` by the
+    motor's voltage rating ``V̄`` (per joint), ``v`` by ``v̄ = σ_max(C)`` (the largest ``v``
+    a unit error ``‖e‖ = 1`` can give) — and the adaptive voltage comes out per unit of
+    ``V̄``.  In SI this is ``Rᵢ = rᵢ diag(V̄)/v̄`` and ``S₁ = s₁ I / (1 rad)²``,
+    ``S₂ = s₂ I / (1 rad/s)²``, ``S₃ = s₃ diag(V̄)⁻²``.
+
 All functions of the error, the signals and the gains are scalar-generic: they use only
 ``@``, ``*`` and ``np.outer`` and so work on ``AutoDiffXd`` object arrays.
 """
@@ -50,6 +59,7 @@ __all__ = [
     "structure4_control",
     "pi_gain_derivatives",
     "pi_control",
+    "per_unit_gains",
 ]
 
 
@@ -292,3 +302,35 @@ def pi_control(K_integral: Sequence, v, x1, x2, u_r, R_prime: Sequence,
     for K, x in zip(K_integral, (x1, x2, u_r)):
         u = u + np.asarray(K) @ x
     return u
+
+
+def per_unit_gains(r, s, *, v_unit: float, u_unit, x1_unit: float = 1.0,
+                   x2_unit: float = 1.0) -> Tuple[Triple, Triple]:
+    """SI adaptation matrices ``(R₁, R₂, R₃), (S₁, S₂, S₃)`` from per-unit gains [G].
+
+    ``r = (r₁, r₂, r₃)`` and ``s = (s₁, s₂, s₃)`` are dimensionless (the thesis's listed
+    values); the signals are measured in their unit scales: ``v`` in ``v_unit`` (e.g.
+    ``σ_max(C)``, the ``v`` of a unit error), ``x₁ = q`` in ``x1_unit`` (rad), ``x₂ = q̇`` in
+    ``x2_unit`` (rad/s), ``x₃ = u_r`` and the adaptive output ``u″`` in ``u_unit`` (the
+    voltage rating: one value or one per joint).  Then ``u″ = Σᵢ Rᵢ v xᵢᵀ Sᵢ xᵢ`` with
+    ``Rᵢ = rᵢ diag(u_unit) / v_unit``, ``S₁ = s₁ I / x1_unit²``, ``S₂ = s₂ I / x2_unit²``,
+    ``S₃ = s₃ diag(u_unit)⁻²``: a unit error with every signal at its unit scale gives an
+    adaptive voltage of ``rᵢ sᵢ`` times the rating per term.
+    """
+    r = np.asarray(r, dtype=float).reshape(-1)
+    s = np.asarray(s, dtype=float).reshape(-1)
+    for name, g in (("R_gains", r), ("S_gains", s)):
+        if g.size != 3 or not np.all(np.isfinite(g)) or np.any(g <= 0):
+            raise ParameterError(name, f"expected three finite gains > 0, got {g.tolist()}")
+    u = np.asarray(u_unit, dtype=float).reshape(-1)
+    if u.size == 0 or not np.all(np.isfinite(u)) or np.any(u <= 0):
+        raise ParameterError("u_unit", f"expected voltage scales > 0, got {u.tolist()}")
+    for name, value in (("v_unit", v_unit), ("x1_unit", x1_unit), ("x2_unit", x2_unit)):
+        if not (np.isfinite(value) and value > 0):
+            raise ParameterError(name, f"expected a scale > 0, got {value!r}")
+    n = u.size
+    U = np.diag(u)
+    R = tuple(ri * U / v_unit for ri in r)
+    S = (s[0] * np.eye(n) / x1_unit ** 2, s[1] * np.eye(n) / x2_unit ** 2,
+         s[2] * np.diag(1.0 / u ** 2))
+    return R, S

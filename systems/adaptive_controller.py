@@ -6,6 +6,7 @@ See :class:`ModelReferenceAdaptiveController_` and :mod:`systems.adaptive_contro
 from __future__ import annotations
 
 import dataclasses as dc
+import sys
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
@@ -101,7 +102,13 @@ def _gain_triple(name, gains, n):
     return tuple(symmetric_positive_definite(f"{name}[{i}]", g, n) for i, g in enumerate(gains))
 
 
-@TemplateSystem.define("ModelReferenceAdaptiveController_", T_list=(float, AutoDiffXd))
+#: This module, given to ``TemplateSystem.define`` (which otherwise inspects the call
+#: stack to find it: tens of milliseconds per template at import).
+_SCOPE = sys.modules[__name__]
+
+
+@TemplateSystem.define("ModelReferenceAdaptiveController_", T_list=(float, AutoDiffXd),
+                       scope=_SCOPE)
 def ModelReferenceAdaptiveController_(T):
     class Impl(LeafSystem_[T]):
         """Model-reference adaptive control with optional integral feedback (Tosunoglu 1986).
@@ -185,8 +192,10 @@ def ModelReferenceAdaptiveController_(T):
             ``"structure4"`` (default), ``"pi"`` or ``"none"``.
         R_gains, S_gains
             ``(R₁, R₂, R₃)``, ``(S₁, S₂, S₃)``: symmetric positive-definite n×n (a scalar is
-            a multiple of I).  Default: the 3-link simulation's ``R = (2, 3, 1)``,
-            ``S = (2, 2, 1)`` [RM].
+            a multiple of I), in SI (volts out for SI signals).  Default: the 3-link
+            simulation's ``R = (2, 3, 1)``, ``S = (2, 2, 1)`` [RM] taken as SI; for gains on
+            per-unit signals (the scenarios' ``R_gains``, ``S_gains``) convert them with
+            :func:`systems.adaptive_control.per_unit_gains`.
         Rp_gains, Sp_gains
             Proportional gains ``Rᵢ′``, ``Sᵢ′`` of the PI adaptation (default: ``R_gains``,
             ``S_gains``).

@@ -28,6 +28,7 @@ Units are SI throughout: J kg·m², D N·m·s/rad, K_T N·m/A, R Ω, K_b V·s/ra
 from __future__ import annotations
 
 import dataclasses as dc
+import sys
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
@@ -173,7 +174,13 @@ def _check_parameters(parameters) -> DcMotorParameters:
 
 # --- blocks --------------------------------------------------------------------------------
 
-@TemplateSystem.define("DcMotor_", T_list=(float, AutoDiffXd))
+#: This module, given to ``TemplateSystem.define`` (which otherwise inspects the call
+#: stack to find it: tens of milliseconds per template at import).
+_SCOPE = sys.modules[__name__]
+
+
+@TemplateSystem.define("DcMotor_", T_list=(float, AutoDiffXd),
+                       scope=_SCOPE)
 def DcMotor_(T):
     class Impl(LeafSystem_[T]):
         """Third-order armature-controlled DC motors (one per joint, direct drive).
@@ -256,7 +263,8 @@ def DcMotor_(T):
     return Impl
 
 
-@TemplateSystem.define("DcMotorSimplified_", T_list=(float, AutoDiffXd))
+@TemplateSystem.define("DcMotorSimplified_", T_list=(float, AutoDiffXd),
+                       scope=_SCOPE)
 def DcMotorSimplified_(T):
     class Impl(LeafSystem_[T]):
         """Simplified (second-order, L = 0) DC motors: no state, direct feedthrough.
@@ -332,7 +340,8 @@ def motor_block(parameters, actuator_model: str = "third_order"):
     return DcMotorSimplified(parameters)
 
 
-@TemplateSystem.define("MotorVoltageForTorque_", T_list=(float, AutoDiffXd))
+@TemplateSystem.define("MotorVoltageForTorque_", T_list=(float, AutoDiffXd),
+                       scope=_SCOPE)
 def MotorVoltageForTorque_(T):
     class Impl(LeafSystem_[T]):
         """Voltage command that makes the simplified motor apply a desired torque.

@@ -25,6 +25,7 @@ from systems.adaptive_control import (
     ErrorSystemDesign,
     error_system_design,
     pi_control,
+    per_unit_gains,
     pi_gain_derivatives,
     structure4_control,
     structure4_gains,
@@ -144,6 +145,37 @@ def test_adaptation_kernels_match_direct_formulas():
     KI = [rng.normal(size=(n, n)) for _ in range(3)]
     np.testing.assert_allclose(pi_control(KI, v, x1, x2, ur, R, S),
                                direct + KI[0] @ x1 + KI[1] @ x2 + KI[2] @ ur)
+
+
+def test_per_unit_gains_make_the_adaptive_voltage_homogeneous_in_the_units():
+    """Gains on per-unit signals: a unit error (v = v̄) with every signal at its unit scale
+    gives rᵢ sᵢ times the rating per term; the adaptive voltage scales with the rating when
+    u_r is given in the same proportion (volts per volt), and does not depend on the scale
+    of v: doubling v̄ and v leaves it unchanged."""
+    n = 3
+    rating = np.array([1500.0, 1000.0, 300.0])
+    r, s = (2.0, 3.0, 1.0), (2.0, 2.0, 1.0)
+    R, S = per_unit_gains(r, s, v_unit=0.4, u_unit=rating)
+    ones = np.ones(n) / np.sqrt(n)  # unit-norm signals
+    for i in range(3):
+        x = [np.zeros(n)] * 3
+        x[i] = ones * ([1.0, 1.0, 1.0][i])
+        if i == 2:
+            x[i] = ones * rating          # u_r at the rating, per joint
+        u = structure4_control(0.4 * np.eye(n)[0], x[0], x[1], x[2], R, S)
+        np.testing.assert_allclose(u, r[i] * s[i] * rating[0] * np.eye(n)[0])
+    rng = np.random.default_rng(3)
+    v, x1, x2, ur = (rng.normal(size=n) for _ in range(4))
+    base = structure4_control(v, x1, x2, ur * rating, R, S)
+    R2, S2 = per_unit_gains(r, s, v_unit=0.8, u_unit=2 * rating)
+    np.testing.assert_allclose(structure4_control(2 * v, x1, x2, 2 * ur * rating, R2, S2),
+                               2 * base)
+    with pytest.raises(ValueError, match="u_unit"):
+        per_unit_gains(r, s, v_unit=1.0, u_unit=[1500.0, -1.0])
+    with pytest.raises(ValueError, match="v_unit"):
+        per_unit_gains(r, s, v_unit=0.0, u_unit=1500.0)
+    with pytest.raises(ValueError, match="R_gains"):
+        per_unit_gains((1.0, 2.0), s, v_unit=1.0, u_unit=1500.0)
 
 
 # ----------------------------------------------------------------------------- arm

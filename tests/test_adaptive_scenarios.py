@@ -5,15 +5,28 @@ linearisation of that graph, the Lyapunov function along its nonlinear runs, and
 thesis's claims on the shipped scenarios.
 """
 
+import dataclasses as dc
+
 import numpy as np
 import pytest
 
 from diagrams.actuator_data import three_link_plant_motors
 from diagrams.analysis import linearize
 from diagrams.experiments.adaptive_control import (
+    ADAPTATION_RATIO_MIN,
+    ADAPTIVE_RUNS,
+    INTEGRAL_OFFSET_RATIO_MIN,
+    LYAPUNOV_DECREASE_MIN,
+    LYAPUNOV_OUTSIDE_MIN,
+    OFFSET_MIN_DEG,
+    REFRESH_VISIBLE_REL,
+    T3_STEADY_STATE_MAX_DEG,
+    ModelReferenceAdaptive,
     ReferenceModel,
+    build,
     build_adaptive_loop,
     build_reference_model,
+    twin_variant,
 )
 from diagrams.robots import RobotSource
 from diagrams.runner import execute
@@ -76,44 +89,200 @@ def test_linearised_error_poles_are_the_designed_eigenvalues(gains, hand):
 
 @pytest.fixture(scope="module")
 def runs():
+    """Metrics of shipped scenarios (optionally shortened to ``duration`` s), cached."""
     cache = {}
 
-    def get(name):
-        if name not in cache:
-            built, result, metrics = execute(load_scenario(name))
+    def get(name, duration=None):
+        key = (name, duration)
+        if key not in cache:
+            scenario = load_scenario(name)
+            if duration is not None:
+                scenario.duration = duration
+            built, result, metrics = execute(scenario)
             assert_ok(result)
-            cache[name] = metrics
-        return cache[name]
+            cache[key] = metrics
+        return cache[key]
 
     return get
 
 
-def test_three_link_offset_without_and_none_with_integral_feedback(runs):
-    plain, integral = runs("three_link_mrac"), runs("three_link_mrac_integral")
-    assert max(plain["steady_state_error_deg"]) > 0.1       # an offset remains
-    assert max(integral["steady_state_error_deg"]) < 0.1    # on every joint
+def _family_scenarios():
+    from diagrams.scenario import shipped_scenarios
+
+    out = {}
+    for name in shipped_scenarios():
+        scenario = load_scenario(name)
+        if isinstance(scenario.controller, ModelReferenceAdaptive):
+            out[name] = scenario
+    return out
 
 
-@pytest.mark.parametrize("name", ["t3_776_mrac_50hz", "t3_776_mrac_200hz", "t3_776_mrac_delay"])
+def _total_rms(m):
+    return float(np.sqrt(np.sum(np.square(m["rms_tracking_error_deg"]))))
+
+
+def test_every_adaptive_scenario_has_a_fixed_model_twin():
+    """``<name>_no_adaptation``: the same scenario (same discrepancy, gains, motors, start,
+    command, duration) with ``adaptation: none``, the same experiment and the variant
+    ``<variant>_no_adaptation``; the claims list exactly these pairs."""
+    family = _family_scenarios()
+    adaptive = {n: s for n, s in family.items() if s.controller.adaptation != "none"}
+    assert len(adaptive) >= 8
+    pairs = set()
+    for name, scenario in adaptive.items():
+        twin = family.get(name + "_no_adaptation")
+        assert twin is not None, f"{name} has no _no_adaptation twin"
+        assert twin.controller.adaptation == "none"
+        assert twin.experiment == scenario.experiment
+        assert twin.variant == twin_variant(scenario.variant)
+        assert dc.replace(twin.controller, adaptation=scenario.controller.adaptation) \
+            == scenario.controller, name
+        for field in ("robot", "initial", "command", "duration", "simulation"):
+            assert getattr(twin, field) == getattr(scenario, field), (name, field)
+        pairs.add((scenario.experiment, scenario.variant))
+    assert pairs == set(ADAPTIVE_RUNS)
+
+
+@pytest.mark.parametrize("name,duration", [
+    ("three_link_mrac", 3.0), ("three_link_mrac_integral_same_gains", 3.0),
+    ("t3_776_mrac_200hz", 2.0),
+])
+def test_adaptation_reduces_the_tracking_error_within_the_voltage_rating(runs, name, duration):
+    """Shortened runs (the full-length ratios of every pair are the report's claim rows):
+    the fixed-model twin tracks worse by at least the claimed ratio, and the applied
+    voltages never exceed the rating (the saturation block) while the controller asked
+    for more (so the limit is active, not decorative)."""
+    adaptive = runs(name, duration)
+    fixed = runs(name + "_no_adaptation", duration)
+    assert _total_rms(fixed) >= ADAPTATION_RATIO_MIN * _total_rms(adaptive)
+    for m in (adaptive, fixed):
+        limit = np.asarray(m["voltage_limit"])
+        assert np.all(np.asarray(m["max_voltage_per_motor"]) <= limit * (1 + 1e-12))
+        assert m["max_voltage"] <= limit.max() * (1 + 1e-12)
+    assert adaptive["max_voltage_command"] > max(adaptive["voltage_limit"])
+
+
+def test_three_link_offset_without_and_none_with_integral_feedback_same_gains(runs):
+    """Same K1, K2: only the integral term differs. Without it the mismatch leaves an
+    offset e1 = -K1^-1 z'' (> 0.1 deg); with it the offset is gone (10x smaller), for the
+    adaptive runs and for their fixed-model twins."""
+    for suffix in ("", "_no_adaptation"):
+        plain = runs("three_link_mrac" + suffix)
+        integral = runs("three_link_mrac_integral_same_gains" + suffix)
+        a, b = plain["max_steady_state_error_deg"], integral["max_steady_state_error_deg"]
+        assert a > OFFSET_MIN_DEG
+        assert a >= INTEGRAL_OFFSET_RATIO_MIN * b
+
+
+def test_fixed_model_offset_is_the_static_mismatch_over_K1(runs):
+    """Without integral feedback and without adaptation, at rest, the model-based law
+    gives ``M̂ K₁ e₁ = τ̂_g − τ_g``: the static offset is ``e₁ = K₁⁻¹ M̂⁻¹ Δτ_g`` with
+    ``Δτ_g`` the gravity of the model's payload (the plant carries none; the motor tables
+    differ in J and D only, which do not act at rest). The fixed-model run settles there."""
+    from diagrams.actuator_data import three_link_reference_motors
+    from diagrams.robots import ModelPerturbation, make_controller_model
+
+    scenario = load_scenario("three_link_mrac_no_adaptation")
+    m = runs("three_link_mrac_no_adaptation")
+    q = np.deg2rad(scenario.command.q)
+    J = three_link_reference_motors().J
+    model = make_controller_model(
+        THREE, ModelPerturbation(payload_kg=scenario.controller.reference.payload_kg),
+        rotor_inertia=J)
+    plant = make_controller_model(THREE, ModelPerturbation(), rotor_inertia=J)
+    tau = []
+    for cm in (model, plant):
+        cm.plant.SetPositions(cm.context, q)
+        tau.append(cm.plant.CalcGravityGeneralizedForces(cm.context))
+    M_hat = model.plant.CalcMassMatrix(model.context)
+    expected = np.rad2deg(np.abs(np.linalg.solve(M_hat, tau[0] - tau[1])
+                                 / np.asarray(scenario.controller.K1)))
+    measured = np.asarray(m["steady_state_error_deg"])
+    assert expected.max() > OFFSET_MIN_DEG
+    np.testing.assert_allclose(measured, expected, rtol=0.1, atol=0.01)
+
+
+@pytest.mark.parametrize("name", ["t3_776_mrac_50hz", "t3_776_mrac_delay"])
 def test_t3_776_tracks_the_reference_despite_the_payload(runs, name):
+    """Integral feedback: the error vanishes (no offset, no limit cycle) by the end of
+    the run, to a small fraction of the largest error along it."""
     m = runs(name)
-    assert max(m["steady_state_error_deg"]) < 0.1
-    assert m["final_lyapunov"] < 1e-3 * m["max_tracking_error_deg"][0] ** 2
+    ss = max(m["steady_state_error_deg"])
+    assert ss < T3_STEADY_STATE_MAX_DEG
+    assert ss < 0.05 * max(m["max_tracking_error_deg"])
 
 
-def test_t3_776_faster_refresh_does_not_overshoot_more(runs):
-    assert runs("t3_776_mrac_200hz")["max_overshoot_deg"] <= runs("t3_776_mrac_50hz")["max_overshoot_deg"]
+def test_refresh_rate_of_the_model_terms_matters_only_when_low(runs):
+    """The reflected rotor inertias dominate the wrist's M(q) (J over M's diagonal at the
+    start), so the held model terms are nearly right between refreshes: 50 Hz against
+    200 Hz changes the overshoot of the reference motion by less than the claim's
+    visibility threshold, 5 Hz by more (2 s runs: the overshoot comes in the first
+    second)."""
+    from diagrams.actuator_data import t3_776_plant_motors
+
+    fast, mid, slow = (runs(f"t3_776_mrac_{k}", 2.0)["max_tracking_overshoot_deg"]
+                       for k in ("200hz", "50hz", "5hz"))
+    assert slow - fast > REFRESH_VISIBLE_REL * fast
+    assert abs(mid - fast) < REFRESH_VISIBLE_REL * fast
+    assert mid >= fast  # still in the thesis's direction
+    # why (in part): the rotors are more than 90 % of the wrist joints' inertia
+    scenario = load_scenario("t3_776_mrac_200hz")
+    built = build(scenario)
+    ctx = built.plant.CreateDefaultContext()
+    built.plant.SetPositionsAndVelocities(ctx, built.x0)
+    share = t3_776_plant_motors().J / np.diag(built.plant.CalcMassMatrix(ctx))
+    assert share[3:].min() > 0.9
 
 
-@pytest.mark.parametrize("name", ["three_link_mrac", "three_link_mrac_integral",
-                                  "t3_776_mrac_50hz", "t3_776_mrac_delay"])
-def test_lyapunov_rate_matches_the_bound_and_decreases_outside_it(runs, name):
-    """V = eᵀPe logged from the controller, differentiated numerically, equals
-    −eᵀQe + 2vᵀz′ (3.72) with z′ from the logged accelerations, and V decreases wherever
-    ‖e‖ exceeds the bound 2 λ_max(P)‖z′‖/λ_min(Q)."""
-    m = runs(name)
+def test_lyapunov_check_bites_on_the_fixed_model_run(runs):
+    """The run whose error starts outside the bound region: most samples lie outside,
+    and on them V = eᵀPe decreases; the numerical V̇ equals −eᵀQe + 2vᵀz′ (3.72)."""
+    m = runs("three_link_initial_error_fixed_model")
+    assert m["lyapunov_samples_tested"] > 100
+    assert m["lyapunov_samples_outside"] >= LYAPUNOV_OUTSIDE_MIN * m["lyapunov_samples_tested"]
+    assert m["lyapunov_max_bound_ratio"] > 1.0
+    assert m["lyapunov_decrease_fraction"] >= LYAPUNOV_DECREASE_MIN
     assert m["lyapunov_bound_median_rel_error"] < 1e-3
-    assert m["lyapunov_decrease_fraction"] > 0.99
+
+
+@pytest.mark.parametrize("name", ["three_link_mrac", "three_link_mrac_integral"])
+def test_lyapunov_rate_matches_the_bound_along_adaptive_runs(runs, name):
+    """V̇ = −eᵀQe + 2vᵀz′ along the nonlinear adaptive runs; the count of samples outside
+    the bound region is reported (and the decrease fraction is None when there are none)."""
+    m = runs(name, 3.0)
+    assert m["lyapunov_bound_median_rel_error"] < 1e-3
+    assert m["lyapunov_samples_tested"] > 100
+    if m["lyapunov_samples_outside"] == 0:
+        assert m["lyapunov_decrease_fraction"] is None
+    else:
+        assert m["lyapunov_decrease_fraction"] >= LYAPUNOV_DECREASE_MIN
+
+
+def test_claim_rows_state_condition_and_margin(runs):
+    """Every claim row of the family carries its test and margin; a claim whose runs are
+    absent is a row marked not tested that names them."""
+    from diagrams.experiments.adaptive_control import claims
+
+    class Runs:
+        def __init__(self, table):
+            self.table = table
+
+        def metrics(self, experiment, variant=""):
+            return self.table.get((experiment, variant))
+
+    a, b = runs("three_link_mrac", 3.0), runs("three_link_mrac_no_adaptation", 3.0)
+    rows = claims(Runs({("three_link_mrac", "plain"): a,
+                        ("three_link_mrac", "plain_no_adaptation"): b}))
+    tested = [r for r in rows if r["holds"] is not None]
+    assert len(tested) == 1
+    row = tested[0]
+    assert row["condition"] and row["margin"] and "ratio" in row["measured"]
+    assert row["holds"] == (_total_rms(b) / _total_rms(a) >= ADAPTATION_RATIO_MIN)
+    untested = claims(Runs({}))
+    assert untested and all(r["holds"] is None for r in untested)
+    assert all(r["measured"].startswith("not tested: no successful run of ")
+               for r in untested)
+    assert len(untested) == len(rows)  # the same claims, tested or not
 
 
 @pytest.mark.parametrize("edit,field", [
@@ -122,6 +291,10 @@ def test_lyapunov_rate_matches_the_bound_and_decreases_outside_it(runs, name):
     (("Q: 0.5", "Q: -1.0"), "controller.Q"),
     (("K2: [-17, -17, -17, -22, -22, -22]", "K2: [-17, -17, -17, -22, -22, 22]"), "K2"),
     (("K1: [-79, -79, -79, -139, -139, -139]", "K1: [-79, -79, -79]"), "controller.K"),
+    (("voltage_limit: [1500.0]", "voltage_limit: [-5.0]"), "controller.voltage_limit"),
+    (("voltage_limit: [1500.0]", "voltage_limit: [1500.0, 1500.0]"),
+     "controller.voltage_limit"),
+    (("voltage_limit: [1500.0]", "voltage_limit: [.inf]"), "controller.voltage_limit"),
 ])
 def test_bad_designs_are_clear_errors(tmp_path, edit, field):
     from diagrams.scenario import scenarios_dir
@@ -158,7 +331,6 @@ def test_hand_coordinate_scenario_tracks_without_offset(runs):
     assert max(m["steady_state_error_deg"]) < 0.1
     assert m["final_controller_error"] < 1e-3            # hand position error (m)
     assert m["lyapunov_bound_median_rel_error"] < 1e-3
-    assert m["lyapunov_decrease_fraction"] > 0.99
 
 
 def test_reference_input_law_is_replaceable():

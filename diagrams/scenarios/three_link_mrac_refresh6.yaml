@@ -3,12 +3,16 @@
 # model-reference adaptive control (structure 4), WITHOUT integral feedback.
 # Gains (thesis): K1 = diag(-13.5, -13.5, -20), K2 = diag(-10.5, -10.5, -12) (error poles
 # -1.5, -9 for joints 1-2 and -2, -10 for joint 3), Q = 5 I; S = (2, 2, 1) [RM].
-# R = 1e-4 x (2, 3, 1) [G]: the thesis's units are lost; in SI with voltage inputs the
-# listed R = (2, 3, 1) makes the adaptive voltage dominate (tens of kV), so it is scaled.
+# R = (2, 3, 1) [RM] on per-unit signals [G: the thesis's units are lost]: angles per rad,
+# rates per rad/s, u_r and the adaptive voltage per voltage_limit, v per sigma_max(C)
+# (systems.adaptive_control.per_unit_gains).
 # Parameter mismatch: the ideal robot (reference model, and the controller's model of the
-# arm) carries a 20 kg payload at the wrist and has the table-6.9 motors; the plant has none
+# arm) carries a 60 kg payload at the wrist and has the table-6.9 motors; the plant has none
 # and the table-6.8 motors. Plant: third-order motors (inductances a guess [G]).
-# The reference robot rests at the commanded joints; the plant starts 5-35 deg away.
+# Plant and reference robot start together at the initial joints (0, 50, 10) deg (the
+# thesis treats different initial positions as a disturbance); the reference robot moves
+# to the command under its own PD + gravity law (u_r limited to the motor rating) and the
+# plant follows it. Twin: <name>_no_adaptation (adaptation: none, all else equal).
 name: three_link_mrac_refresh6
 description: "3-link arm, MRAC without integral feedback, model terms refreshed at 6 Hz (raw text)"
 experiment: three_link_mrac
@@ -20,11 +24,14 @@ controller: !ModelReferenceAdaptive
   Q: 5.0
   adaptation: structure4
   refresh_rate_hz: 6.0   # "6 Hz" in the scan (possibly 60)
-  R_gains: [2.0e-4, 3.0e-4, 1.0e-4]
+  R_gains: [2.0, 3.0, 1.0]
   S_gains: [2, 2, 1]
+  voltage_limit: [1500.0]   # motor rating (V) [G]: the thesis gives none; ~1.5x the 962 V
+                            # the T3-776 data need to hold joint 2 against gravity
   plant_actuator: third_order
   motors: three_link
-  reference: {K_P: [2000, 2000, 1000], K_D: [1000, 1000, 500], payload_kg: 20.0}
+  reference: {K_P: [2000, 2000, 1000], K_D: [1000, 1000, 500], payload_kg: 60.0,
+              q0: [0, 50, 10]}
 initial: {configuration: initial}
 command: {q: [-5, 70, -25]}
 duration: 8.0

@@ -1,0 +1,36 @@
+# Tosunoglu 1986, chapter 3 simulations: the 3-link spatial arm (a reconstruction: the first
+# three T3-776 joints with the wrist lumped into link 3, urdf/three_link.urdf) under
+# the model-based part of the MRAC law alone (adaptation: none, a fixed model), WITHOUT
+# integral feedback: the run for the Lyapunov check of (3.72). The error starts outside the
+# bound region ||e|| <= 2 lambda_max(P) ||z'|| / lambda_min(Q): the plant starts 5-35 deg
+# from the reference robot (the thesis's "different initial positions" disturbance), and the
+# discrepancy is small (the motor tables only, no payload), so z' is the model mismatch.
+# Gains (thesis): K1 = diag(-13.5, -13.5, -20), K2 = diag(-10.5, -10.5, -12) (error poles
+# -1.5, -9 for joints 1-2 and -2, -10 for joint 3), Q = 5 I; S = (2, 2, 1) [RM].
+# R = (2, 3, 1) [RM] on per-unit signals [G: the thesis's units are lost]: angles per rad,
+# rates per rad/s, u_r and the adaptive voltage per voltage_limit, v per sigma_max(C)
+# (systems.adaptive_control.per_unit_gains).
+# Parameter mismatch: the ideal robot (reference model, and the controller's model of the
+# arm) has the table-6.9 motors, the plant the table-6.8 motors; no payload. Plant:
+# third-order motors (inductances a guess [G]). The reference robot rests at the command.
+name: three_link_initial_error_fixed_model
+description: "3-link arm, fixed-model law, plant starts 5-35 deg off: the Lyapunov check"
+experiment: three_link_mrac
+variant: initial_error_fixed_model
+robot: {name: three_link}
+controller: !ModelReferenceAdaptive
+  K1: [-13.5, -13.5, -20]
+  K2: [-10.5, -10.5, -12]
+  Q: 5.0
+  adaptation: none
+  R_gains: [2.0, 3.0, 1.0]
+  S_gains: [2, 2, 1]
+  voltage_limit: [1500.0]   # motor rating (V) [G]: the thesis gives none; ~1.5x the 962 V
+                            # the T3-776 data need to hold joint 2 against gravity
+  plant_actuator: third_order
+  motors: three_link
+  reference: {K_P: [2000, 2000, 1000], K_D: [1000, 1000, 500], payload_kg: 0.0}
+initial: {configuration: initial}
+command: {q: [-5, 70, -25]}
+duration: 8.0
+simulation: {log_period: 0.005}
