@@ -317,13 +317,15 @@ def trussarm(repeat, subset=1000):
     return out
 
 
+# The peak is read from /proc/self/status (VmHWM, this process's address space only):
+# getrusage's ru_maxrss survives exec and would report the harness's own size at the fork.
 _MEMORY_RUN = """
-import resource, sys
 from diagrams.runner import execute
 from diagrams.scenario import load_scenario
 s = load_scenario("puma_pd_gravity"); s.duration = 100.0
 built, result, metrics = execute(s)
-print(result.status, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+hwm = [line.split()[1] for line in open("/proc/self/status") if line.startswith("VmHWM")]
+print(result.status, hwm[0])
 """
 
 

@@ -143,15 +143,25 @@ def test_every_adaptive_scenario_has_a_fixed_model_twin():
     assert pairs == set(ADAPTIVE_RUNS)
 
 
-@pytest.mark.parametrize("name,duration", [
-    ("three_link_mrac", 3.0), ("three_link_mrac_integral_same_gains", 3.0),
-    ("t3_776_mrac_200hz", 2.0),
-])
+#: Every adaptive scenario (its twin is ``<name>_no_adaptation``), shortened for the suite.
+ADAPTIVE_SCENARIOS = [
+    ("three_link_mrac", 3.0), ("three_link_mrac_integral", 3.0),
+    ("three_link_mrac_integral_same_gains", 3.0), ("three_link_mrac_hand", 3.0),
+    ("three_link_mrac_refresh6", 3.0), ("t3_776_mrac_50hz", 2.0),
+    ("t3_776_mrac_200hz", 2.0), ("t3_776_mrac_5hz", 2.0), ("t3_776_mrac_delay", 2.0),
+]
+
+
+def test_the_suite_covers_every_adaptive_scenario():
+    adaptive = {n for n, s in _family_scenarios().items() if s.controller.adaptation != "none"}
+    assert adaptive == {name for name, _ in ADAPTIVE_SCENARIOS}
+
+
+@pytest.mark.parametrize("name,duration", ADAPTIVE_SCENARIOS)
 def test_adaptation_reduces_the_tracking_error_within_the_voltage_rating(runs, name, duration):
-    """Shortened runs (the full-length ratios of every pair are the report's claim rows):
-    the fixed-model twin tracks worse by at least the claimed ratio, and the applied
-    voltages never exceed the rating (the saturation block) while the controller asked
-    for more (so the limit is active, not decorative)."""
+    """Every adaptive scenario against its fixed-model twin, shortened (the full-length
+    ratios are the report's claim rows): the twin tracks worse by at least the claimed
+    ratio, and the applied voltages never exceed the rating (the saturation block)."""
     adaptive = runs(name, duration)
     fixed = runs(name + "_no_adaptation", duration)
     assert _total_rms(fixed) >= ADAPTATION_RATIO_MIN * _total_rms(adaptive)
@@ -159,7 +169,13 @@ def test_adaptation_reduces_the_tracking_error_within_the_voltage_rating(runs, n
         limit = np.asarray(m["voltage_limit"])
         assert np.all(np.asarray(m["max_voltage_per_motor"]) <= limit * (1 + 1e-12))
         assert m["max_voltage"] <= limit.max() * (1 + 1e-12)
-    assert adaptive["max_voltage_command"] > max(adaptive["voltage_limit"])
+
+
+@pytest.mark.parametrize("name", ["three_link_mrac", "t3_776_mrac_200hz"])
+def test_the_voltage_limit_is_active(runs, name):
+    """The controller asks for more than the rating, so the saturation is not decorative."""
+    m = runs(name, dict(ADAPTIVE_SCENARIOS)[name])
+    assert m["max_voltage_command"] > max(m["voltage_limit"])
 
 
 def test_three_link_offset_without_and_none_with_integral_feedback_same_gains(runs):
