@@ -371,3 +371,30 @@ def test_reference_input_law_is_replaceable():
     # static balance of the PD law and gravity: K (q_c − q) + τ_g = 0
     np.testing.assert_allclose(K * (Q_REST - final) + tau_g, 0.0, atol=0.05 * np.abs(tau_g).max())
     assert np.abs(final - Q_REST).max() > 1e-4
+
+
+@pytest.mark.parametrize("name", ["t3_776_mrac_delay", "three_link_mrac_hand",
+                                  "three_link_initial_error_fixed_model"])
+def test_shipped_integration_is_within_the_claims_noise_band(name):
+    """The shipped RK3 at 1e-4 against 1e-7 with 10× smaller steps (2 s runs): the claims'
+    metrics move by less than NUMERICAL_NOISE_REL of the larger of the metric and the
+    claim's threshold (the band of ``common.clears``), the Lyapunov counts not at all."""
+    from diagrams.experiments.adaptive_control import T3_STEADY_STATE_MAX_DEG
+    from diagrams.experiments.common import NUMERICAL_NOISE_REL
+
+    shipped = load_scenario(name)
+    assert shipped.simulation.accuracy == 1e-4
+    shipped.duration = 2.0
+    tight = load_scenario(name)
+    tight.duration = 2.0
+    tight.simulation.accuracy, tight.simulation.max_step = 1e-7, 1e-3
+    a, b = (execute(s)[2] for s in (shipped, tight))
+    for key, threshold in (("rms_tracking_error_deg", 0.0),
+                           ("max_steady_state_error_deg", T3_STEADY_STATE_MAX_DEG),
+                           ("max_tracking_overshoot_deg", 0.0)):
+        x, y = np.asarray(a[key], float), np.asarray(b[key], float)
+        scale = np.maximum(np.abs(y), threshold)
+        assert np.all(np.abs(x - y) <= NUMERICAL_NOISE_REL * scale), (key, x, y)
+    assert a["lyapunov_samples_tested"] == b["lyapunov_samples_tested"]
+    assert a["lyapunov_samples_outside"] == b["lyapunov_samples_outside"]
+

@@ -739,8 +739,8 @@ def claims(runs) -> list:
       decreasing on ``≥`` :data:`LYAPUNOV_DECREASE_MIN` of them, and the numerical ``V̇``
       equal to ``−eᵀQe + 2vᵀz′`` (median relative difference ``< 1e-3``).
 
-    Numerical noise, measured by running every scenario of the family twice, as shipped
-    (RK3, accuracy 1e-6, max step 10 ms) and tightened (accuracy 1e-9, max step 1 ms; the
+    Numerical noise, measured by running every scenario of the family twice, at RK3
+    accuracy 1e-6 (max step 10 ms) and tightened (accuracy 1e-9, max step 1 ms; the
     same as ``bench/bench_claim_noise.py --only three_link`` / ``--only t3_776``), and
     comparing the claim metrics: the fixed/adaptive rms ratios moved by ≤ 6e-8
     (relative), the total rms errors by ≤ 6e-8, the steady-state errors by ≤ 1.5e-5
@@ -750,7 +750,11 @@ def claims(runs) -> list:
     below :data:`~diagrams.experiments.common.NUMERICAL_NOISE_REL` (1e-4); runs are
     deterministic (no run-to-run noise).  Each test holds only when its margin exceeds
     ``NOISE_FACTOR`` times that noise (:func:`~diagrams.experiments.common.clears`); the
-    thresholds above lie orders of magnitude beyond it.
+    thresholds above lie orders of magnitude beyond it.  The scenarios ship at accuracy
+    1e-4 (about twice as fast): against 1e-6 the claims' metrics move by at most 2e-4 of
+    themselves (the delayed run's steady-state error, 2e-7 deg against a 0.01 deg
+    threshold) and the Lyapunov counts not at all; a test checks three scenarios against
+    the noise band of ``clears``.
     """
     rows = []
 

@@ -34,4 +34,7 @@ controller: !ModelReferenceAdaptive
 initial: {configuration: initial}
 command: {q: [-5, 70, -25]}
 duration: 8.0
-simulation: {log_period: 0.005}
+# Integration: RK3 at accuracy 1e-4 (about twice as fast as 1e-6; the claims' metrics
+# move by at most 2e-4 of themselves and far less than their thresholds' noise band,
+# tests/test_adaptive_scenarios.py).
+simulation: {log_period: 0.005, accuracy: 1.0e-4}
