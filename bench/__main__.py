@@ -1,7 +1,7 @@
 """The benchmark harness: ``python -m bench [--repeat 5] [--only TEXT] [--sections ...]``.
 
 Prints each figure and writes them all to ``bench/results.json`` (written to a temporary
-file, then renamed).  Every timing is the median of ``--repeat`` runs (at least 5 for the
+file, then renamed: :func:`diagrams.files.write_json`).  Every timing is the median of ``--repeat`` runs (at least 5 for the
 published numbers) after one warm-up run, in this process unless stated.
 
 Sections (``--sections``, default all):
@@ -48,6 +48,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from diagrams.files import write_json
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results.json"
@@ -373,9 +375,7 @@ def main(argv=None):
             results = {**{k: v for k, v in earlier.items() if k in SECTIONS}, **results}
         except ValueError:
             pass
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(results, indent=1, default=float))
-    os.replace(tmp, out)
+    write_json(out, results)
     print(f"wrote {out}")
     return 0
 

@@ -120,9 +120,20 @@ def _write_atomic(path, write) -> Path:
     return path
 
 
+def write_bytes(path, data: bytes, sync: bool = False) -> Path:
+    """Write ``data`` to ``path`` atomically; ``sync``: flush it to the disk (fsync) before
+    the rename, so a crash leaves the old file or the new one, complete (a sweep's rows)."""
+    def write(f):
+        f.write(data)
+        if sync:
+            f.flush()
+            os.fsync(f.fileno())
+    return _write_atomic(path, write)
+
+
 def write_text(path, text: str) -> Path:
     """Write ``text`` to ``path`` atomically (readable by everyone); returns ``path``."""
-    return _write_atomic(path, lambda f: f.write(text.encode("utf-8")))
+    return write_bytes(path, text.encode("utf-8"))
 
 
 def write_figure(path, figure) -> Path:

@@ -91,7 +91,7 @@ from diagrams.analysis import linearize, lyapunov
 from diagrams.errors import ScenarioError, excerpt, one_line
 from diagrams.execution import execute
 from diagrams.experiments import family, register_module
-from diagrams.files import _write_atomic, remove_stale, write_figure
+from diagrams.files import remove_stale, write_bytes, write_figure
 from diagrams.scenario import load_scenario, parse_scenario, scenario_schema, shipped_scenarios
 
 #: Most variants one sweep may have (each is read and checked before anything runs).
@@ -631,13 +631,7 @@ class ResultFile:
             data = buffer.getvalue().encode("utf-8")
         else:
             data = _parquet_bytes(columns, rows)
-
-        def write(f):
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-
-        _write_atomic(self.path, write)
+        write_bytes(self.path, data, sync=True)
 
 
 def _parquet_bytes(columns: Sequence[str], rows: Sequence[dict]) -> bytes:

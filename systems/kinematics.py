@@ -561,9 +561,9 @@ def desired_pose_error(pose_d, X_WE, rows, orientation: str,
     :func:`orientation_error_scale`), the per-sample form of :func:`task_error`
     (no checks; the orientation error is evaluated only when an angular row is selected).
     Float or AutoDiffXd."""
-    p_d, R_d = pose_from_vector(pose_d)
-    e_p = p_d - X_WE.translation()
+    e_p = np.asarray(pose_d)[:3] - X_WE.translation()
     if any(r < 3 for r in rows):
+        _, R_d = pose_from_vector(pose_d)
         e_o = orientation_error(R_d, X_WE.rotation(), orientation, check=False)
         if orientation_scale != 1.0:
             e_o = orientation_scale * np.asarray(e_o)

@@ -88,7 +88,13 @@ from systems.resolved_acceleration import (
     resolve_acceleration,
 )
 from systems.sampling import check_period, declare_law_outputs
-from systems.validation import ParameterError, one_of, symmetric_positive_definite
+from systems.validation import (
+    ParameterError,
+    as_finite_vector,
+    one_of,
+    positive,
+    symmetric_positive_definite,
+)
 
 __all__ = [
     "ResolvedAccelerationController_",
@@ -116,22 +122,23 @@ def _check_hold(n, held_joints, hold_positions, hold_K_P, hold_K_D, K_P, K_D):
     if hold_positions is None:
         raise ParameterError("hold_positions", f"needs {len(held)} angles (rad), one per "
                                                "held joint")
-    q = np.asarray(hold_positions, float).reshape(-1)
-    if q.size != len(held) or not np.all(np.isfinite(q)):
-        raise ParameterError("hold_positions", f"expected {len(held)} finite angles (rad), "
-                                               f"got {hold_positions!r}")
+    q = as_finite_vector("hold_positions", hold_positions, len(held))
     gains = []
     for name, value, task_gain in (("hold_K_P", hold_K_P, K_P), ("hold_K_D", hold_K_D, K_D)):
         if value is None:
-            d = task_gain[0, 0]
-            if not np.array_equal(task_gain, d * np.eye(task_gain.shape[0])):
+            value = _scalar_or_matrix(task_gain)
+            if not isinstance(value, float):
                 raise ParameterError(name, "needed when the task gain is not a scalar")
-            value = d
-        value = float(value)
-        if not (np.isfinite(value) and value > 0):
-            raise ParameterError(name, f"expected a gain > 0, got {value!r}")
-        gains.append(value)
+        gains.append(positive(name, value))
     return held, q, tuple(gains)
+
+
+def _scalar_or_matrix(K):
+    """``k`` when the m×m gain ``K`` is ``k I`` (cheaper in the hot path), else ``K``."""
+    d = float(K[0, 0])
+    if np.array_equal(K, d * np.eye(K.shape[0])):
+        return d
+    return K
 
 
 def _rac_generic(J, a_star):
@@ -266,15 +273,14 @@ def ResolvedAccelerationController_(T):
                              else self._rows_list)
             self._world = self._plant.world_frame()
             self._origin = np.zeros(3)
-            self._position_only = all(r >= 3 for r in rows)
             self._hold_q = None if hold_q is None else np.asarray(hold_q, float)
             self._hold_kp, self._hold_kd = hold_gains
             self._damping = damping
             self._n = n
             self._m = m
             # Scalar gains stay scalars in the hot path (cheaper than m×m products).
-            self._kp = self._scalar_or_matrix(self._K_P)
-            self._kd = self._scalar_or_matrix(self._K_D)
+            self._kp = _scalar_or_matrix(self._K_P)
+            self._kd = _scalar_or_matrix(self._K_D)
             self.estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
             self.desired_pose = self.DeclareVectorInputPort("desired_pose", POSE_VECTOR_SIZE)
             self.desired_twist = self.DeclareVectorInputPort("desired_twist", 6)
@@ -285,13 +291,6 @@ def ResolvedAccelerationController_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, *other._float_model, converter=converter, **other._args)
-
-        @staticmethod
-        def _scalar_or_matrix(K):
-            d = K[0, 0]
-            if np.array_equal(K, d * np.eye(K.shape[0])):
-                return float(d)
-            return K
 
         @property
         def held_joints(self) -> tuple:
@@ -325,12 +324,8 @@ def ResolvedAccelerationController_(T):
             qdot = x[n:]
             X_WE = frame.CalcPoseInWorld(pc)
             p = X_WE.translation()
-            if self._position_only:  # e = p_d − p, rows selected (no rotation needed)
-                e = (pose_d[:3] - p)[[r - 3 for r in self._rows_list]] \
-                    if len(self._rows_list) != 3 else pose_d[:3] - p
-            else:
-                e = desired_pose_error(pose_d, X_WE, self._rows_list, self._orientation,
-                                       self._e_scale)
+            e = desired_pose_error(pose_d, X_WE, self._rows_list, self._orientation,
+                                   self._e_scale)
             # the Drake calls of systems.kinematics.jacobian / jdot_v, rows as a view
             world, sel = self._world, self._row_sel
             J = plant.CalcJacobianSpatialVelocity(pc, JacobianWrtVariable.kV, frame,

@@ -29,4 +29,4 @@ def test_harness_writes_blocks_and_trussarm_sections(tmp_path):
     # a second run keeps the sections it does not rerun
     assert main(["--sections", "trussarm", "--repeat", "1", "--out", str(out)]) == 0
     assert "blocks" in json.loads(out.read_text())
-    assert not list(tmp_path.glob(".*.tmp"))  # written, then renamed
+    assert [p.name for p in tmp_path.iterdir()] == ["results.json"]  # written, then renamed

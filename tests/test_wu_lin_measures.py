@@ -181,11 +181,23 @@ def test_held_joints_errors_name_the_field():
 # --------------------------------------------------------- end state and noise (items 4, 9)
 
 
-def test_end_state_metrics_cover_the_final_second():
-    _, result, m = execute(load_scenario("wu_lin_ex2_drrac"))
+def test_end_state_metrics_are_the_largest_over_the_final_second():
+    """Recomputed independently (common.end_effector_position at every logged state of
+    the final second, and not before)."""
+    from diagrams.experiments.common import end_effector_position
+
+    built, result, m = execute(load_scenario("wu_lin_ex2_drrac"))
+    t, x = result["state"].t, result["state"].data
+    end = t >= t[-1] - 1.0
+    p = np.array([end_effector_position(built.plant, "wrist_center", q) for q in x[end, :6]])
+    nearest = np.asarray(m["nearest_reachable_point_m"])
+    target = built.X_WD.translation()
+    assert m["end_boundary_error_m"] == pytest.approx(
+        np.max(np.linalg.norm(p - nearest, axis=1)), rel=1e-12)
+    assert m["end_position_error_m"] == pytest.approx(
+        np.max(np.linalg.norm(p - target, axis=1)), rel=1e-12)
     assert m["end_boundary_error_m"] >= m["final_boundary_error_m"]
-    assert m["end_position_error_m"] >= m["final_position_error_m"]
-    assert fam.END_STATE_WINDOW_S == 1.0 and result["state"].t[-1] == pytest.approx(6.0)
+    assert fam.END_STATE_WINDOW_S == 1.0 and t[-1] == pytest.approx(6.0)
 
 
 #: The metrics the Wu & Lin claims are judged on, with the smallest threshold a claim

@@ -51,7 +51,6 @@ from diagrams.experiments.common import (
     not_tested,
 )
 from diagrams.robots import ModelPerturbation, RobotSource
-from systems.validation import ParameterError
 from systems.damping import DAMPING_SCHEDULES, ConstantDamping, GaussianShoulderDamping
 from systems.kinematics import ORIENTATION_ERRORS, ORIENTATION_SCALES, TASK_ROWS, task_rows
 from systems.resolved_acceleration import METHODS
@@ -205,15 +204,15 @@ def build_resolved_acceleration_loop(
     damping = GaussianShoulderDamping() if damping is None else damping
     q0 = np.asarray(q0, float)
     held_joints = tuple(held_joints)
-    if any(not 0 <= j < q0.size for j in held_joints):
-        raise ParameterError("held_joints", f"expected joint indices in 0..{q0.size - 1}, "
-                                            f"got {list(held_joints)}")
+    # the held joints' start angles (an index out of range is the block's error to raise)
+    hold = (q0[list(held_joints)] if held_joints and all(0 <= j < q0.size for j in held_joints)
+            else None)
     controller = start.builder.AddSystem(
         ResolvedAccelerationController(
             model.plant, model.context, end_effector, method=method, task=task, K_P=K_P,
             K_D=K_D, period=period, damping=damping, orientation=orientation,
             orientation_scale=orientation_scale, held_joints=tuple(held_joints),
-            hold_positions=q0[list(held_joints)] if held_joints else None,
+            hold_positions=hold,
             hold_K_P=hold_K_P, hold_K_D=hold_K_D,
         )
     )
