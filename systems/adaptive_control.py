@@ -50,7 +50,7 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 from pydrake.math import RealContinuousLyapunovEquation
 
-from systems.validation import ParameterError, symmetric_positive_definite
+from systems.validation import ParameterError, positive, symmetric_positive_definite
 
 __all__ = [
     "ErrorSystemDesign",
@@ -325,9 +325,8 @@ def per_unit_gains(r, s, *, v_unit: float, u_unit, x1_unit: float = 1.0,
     u = np.asarray(u_unit, dtype=float).reshape(-1)
     if u.size == 0 or not np.all(np.isfinite(u)) or np.any(u <= 0):
         raise ParameterError("u_unit", f"expected voltage scales > 0, got {u.tolist()}")
-    for name, value in (("v_unit", v_unit), ("x1_unit", x1_unit), ("x2_unit", x2_unit)):
-        if not (np.isfinite(value) and value > 0):
-            raise ParameterError(name, f"expected a scale > 0, got {value!r}")
+    v_unit, x1_unit, x2_unit = (positive(name, value) for name, value in (
+        ("v_unit", v_unit), ("x1_unit", x1_unit), ("x2_unit", x2_unit)))
     n = u.size
     U = np.diag(u)
     R = tuple(ri * U / v_unit for ri in r)
