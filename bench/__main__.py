@@ -31,6 +31,16 @@ Sections (``--sections``, default all):
 ``process``
     Import time of the CLI (a fresh interpreter, ``import diagrams.cli``) and the peak
     resident memory of a 100 s run (``puma_pd_gravity`` lengthened, in a subprocess).
+``budget``
+    Where the simulation time of the slowest kinds of scenario goes: the controller
+    laws' share (every law evaluation of the run timed in place, and counted) and the
+    rest (the plant's integration, Drake's event and port machinery, the loggers), with
+    the real-time factor each share alone would allow.  A target is out of reach of
+    per-block speed-ups when the law alone, or the rest alone, is slower than it.
+``reproduce``
+    ``python -m diagrams reproduce --jobs 2`` of every shipped scenario into a temporary
+    folder, in a subprocess, once: its wall time, the number of scenarios and a
+    calibration (a fixed pure-Python loop) that says how fast the machine was meanwhile.
 
 Not part of the test suite: a slow or busy machine must never fail CI.
 """
@@ -53,7 +63,8 @@ from diagrams.files import write_json
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results.json"
-SECTIONS = ("scenarios", "blocks", "peer", "floor", "trussarm", "process")
+SECTIONS = ("scenarios", "blocks", "peer", "floor", "trussarm", "process", "budget",
+            "reproduce")
 
 
 def _median(fn, repeat):
@@ -349,6 +360,117 @@ def process(repeat):
     return result
 
 
+# ---------------------------------------------------------------------------- budget
+
+#: Scenarios of each target the budget section takes apart (the slowest of each kind).
+BUDGET_SCENARIOS = ("wu_lin_ex1_drrac", "wu_lin_ex3_darac", "puma_ik_through_wrist",
+                    "xarm7_drrac_pose", "t3_776_mrac_200hz", "t3_776_mrac_delay",
+                    "three_link_mrac_hand")
+
+
+def _law_methods():
+    """The (class, method name) pairs that are a controller's law: what one sample (or
+    one evaluation of a continuous block) computes."""
+    from systems.adaptive_controller import ModelReferenceAdaptiveController_
+    from systems.differential_ik import TaskRateLaw
+    from systems.resolved_acceleration_control import ResolvedAccelerationController_
+
+    from pydrake.autodiffutils import AutoDiffXd
+    return [(ResolvedAccelerationController_[float], "_law"),
+            (ResolvedAccelerationController_[AutoDiffXd], "_law"),
+            (ModelReferenceAdaptiveController_[float], "_law"),
+            (TaskRateLaw, "evaluate")]
+
+
+def budget(repeat):
+    from diagrams.experiments import family
+    from diagrams.scenario import load_scenario, shipped_scenarios
+    from diagrams.simulation import simulate
+
+    shipped = shipped_scenarios()
+    rows = {}
+    methods = _law_methods()
+    for name in BUDGET_SCENARIOS:
+        if name not in shipped:
+            continue
+        scenario = load_scenario(name)
+        sim = scenario.simulation
+        spent = {"s": 0.0, "calls": 0}
+
+        def wrap(original):
+            def timed(*args, **kwargs):
+                start = time.perf_counter()
+                try:
+                    return original(*args, **kwargs)
+                finally:
+                    spent["s"] += time.perf_counter() - start
+                    spent["calls"] += 1
+            return timed
+
+        saved = [(cls, attr, getattr(cls, attr)) for cls, attr in methods]
+        runs = []
+        try:
+            for cls, attr, original in saved:
+                setattr(cls, attr, wrap(original))
+            for k in range(repeat + 1):
+                built = family(scenario).build(scenario)
+                spent.update(s=0.0, calls=0)
+                result = simulate(built.diagram, scenario.duration, built.context(),
+                                  integrator=sim.integrator, accuracy=sim.accuracy,
+                                  max_step=sim.max_step, check_period=sim.log_period)
+                if k:
+                    runs.append((result.wall_time_s, spent["s"], spent["calls"]))
+        finally:
+            for cls, attr, original in saved:
+                setattr(cls, attr, original)
+        wall = statistics.median(r[0] for r in runs)
+        law = statistics.median(r[1] for r in runs)
+        calls = runs[0][2]
+        rest = max(wall - law, 1e-12)
+        d = scenario.duration
+        rows[name] = {"duration_s": d, "simulation_wall_s": wall, "simulation_rtf": d / wall,
+                      "law_s": law, "law_calls": calls, "law_us_per_call": law / calls * 1e6,
+                      "rest_s": rest, "rtf_if_rest_were_free": d / law,
+                      "rtf_if_law_were_free": d / rest}
+        print(f"  {name:32s} {d / wall:6.2f}x: laws {law:.3f} s ({calls} calls, "
+              f"{law / calls * 1e6:.0f} us each), rest {rest:.3f} s; each alone allows "
+              f"{d / law:.1f}x and {d / rest:.1f}x", flush=True)
+    return rows
+
+
+# ------------------------------------------------------------------------- reproduce
+
+_CALIBRATION = "s = 0\nfor i in range(3_000_000):\n    s += i * i"
+
+
+def _calibration_s() -> float:
+    start = time.perf_counter()
+    exec(_CALIBRATION, {})
+    return time.perf_counter() - start
+
+
+def reproduce(repeat, jobs=2):
+    from diagrams.scenario import shipped_scenarios
+
+    env = dict(os.environ, PYTHONPATH=str(HERE.parent))
+    before = _calibration_s()
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        done = subprocess.run([sys.executable, "-m", "diagrams", "reproduce", "--jobs",
+                               str(jobs), "--out", tmp], env=env, capture_output=True,
+                              text=True)
+        wall = time.perf_counter() - start
+    after = _calibration_s()
+    count = len(shipped_scenarios())
+    out = {"jobs": jobs, "scenarios": count, "wall_s": wall, "per_scenario_s": wall / count,
+           "exit_code": done.returncode,
+           "calibration_loop_s": [before, after]}
+    print(f"  reproduce --jobs {jobs}: {count} scenarios in {wall:.1f} s "
+          f"({wall / count:.2f} s each; exit {done.returncode}); calibration loop "
+          f"{before:.3f} / {after:.3f} s", flush=True)
+    return out
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__.split("\n")[0])
     parser.add_argument("--repeat", type=int, default=5, help="timed runs per figure (median)")
@@ -359,8 +481,11 @@ def main(argv=None):
     if args.repeat < 1:
         parser.error(f"--repeat: expected a count >= 1, got {args.repeat}")
     import platform
+    # This machine's speed drifts (shared host): the calibration loop's time before and
+    # after says how fast it was while these figures were taken.
     results = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
-                           "platform": platform.platform()},
+                           "platform": platform.platform(),
+                           "calibration_loop_s_before": _calibration_s()},
                "repeat": args.repeat, "date": time.strftime("%Y-%m-%dT%H:%M:%SZ",
                                                              time.gmtime())}
     for section in args.sections:
@@ -368,6 +493,7 @@ def main(argv=None):
         fn = globals()[section]
         results[section] = fn(args.repeat, args.only) if section == "scenarios" \
             else fn(args.repeat)
+    results["machine"]["calibration_loop_s_after"] = _calibration_s()
     out = Path(args.out)
     if out.exists():  # keep sections measured earlier and not rerun now
         try:

@@ -30,19 +30,53 @@ STYLE = {
 }
 
 
+#: Margins of the ``"fixed"`` layout, in inches, sized for the fonts of :data:`STYLE`: room
+#: for tick labels and an axis label on the left and below, a title above each axes.
+FIXED_MARGINS_IN = {"left": 0.85, "right": 0.2, "bottom": 0.5, "top": 0.35,
+                    "between_columns": 0.8, "between_rows": 0.6}
+
+#: Layouts :func:`figure` accepts.
+LAYOUTS = ("fixed", "constrained")
+
+
+def _fixed_layout(fig, nrows: int, ncols: int, width: float, height: float) -> None:
+    m = FIXED_MARGINS_IN
+    axes_w = (width - m["left"] - m["right"] - (ncols - 1) * m["between_columns"]) / ncols
+    axes_h = (height - m["bottom"] - m["top"] - (nrows - 1) * m["between_rows"]) / nrows
+    if axes_w <= 0 or axes_h <= 0:
+        raise ValueError(f"width, height: {width} x {height} in leaves no room for "
+                         f"{nrows} x {ncols} axes inside the fixed margins")
+    fig.subplots_adjust(left=m["left"] / width, right=1 - m["right"] / width,
+                        bottom=m["bottom"] / height, top=1 - m["top"] / height,
+                        wspace=m["between_columns"] / axes_w,
+                        hspace=m["between_rows"] / axes_h)
+
+
 def figure(nrows: int = 1, ncols: int = 1, width: float = 6.4, height: float = 3.6,
-           **kwargs):
-    """A new ``Figure`` and its axes, in the project's style."""
+           layout: str = "fixed", **kwargs):
+    """A new ``Figure`` and its axes, in the project's style.
+
+    ``layout="fixed"`` (default) places the axes inside the margins of
+    :data:`FIXED_MARGINS_IN`: no layout pass when the figure is saved (matplotlib's
+    constrained layout measures every text first, about 40 % of a figure's save time).
+    ``"constrained"`` is for figures with content outside their axes (a legend beside
+    them, a colour bar).
+    """
     import matplotlib
     from matplotlib.figure import Figure
 
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout: expected one of {list(LAYOUTS)}, got {layout!r}")
     global _BACKEND_SET
     if not _BACKEND_SET:  # as before the lazy import: the non-interactive Agg backend
         matplotlib.use("Agg", force=False)
         _BACKEND_SET = True
     with matplotlib.rc_context(STYLE):
-        fig = Figure(figsize=(width, height), layout="constrained")
+        fig = Figure(figsize=(width, height),
+                     layout="constrained" if layout == "constrained" else None)
         axes = fig.subplots(nrows, ncols, squeeze=False, **kwargs)
+    if layout == "fixed":
+        _fixed_layout(fig, nrows, ncols, width, height)
     return fig, axes
 
 

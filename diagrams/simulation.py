@@ -163,21 +163,23 @@ def simulate(
     if not (np.isfinite(check_period) and check_period >= 0):
         raise ValueError(f"check_period: expected a time >= 0 s, got {check_period!r}")
 
+    groups = range(root.num_discrete_state_groups())
+
     def state_failure(ctx) -> Optional[str]:
-        vectors = [ctx.get_continuous_state_vector().CopyToVector()]
-        vectors.extend(ctx.get_discrete_state(i).value()
-                       for i in range(ctx.num_discrete_state_groups()))
-        for x in vectors:
-            if not x.size:
-                continue
-            peak = np.max(np.abs(x))
-            if peak <= state_bound:
-                continue
-            if not np.all(np.isfinite(x)):
-                return f"diverged: non-finite state at t={ctx.get_time():.4f} s"
-            return (f"bound: |state| = {peak:.3g} exceeded {state_bound:g} "
-                    f"at t={ctx.get_time():.4f} s")
-        return None
+        # One scan of the whole state (a diagram of many blocks has many small discrete
+        # groups: joined first, one max instead of one per group). A NaN makes the max
+        # NaN, which fails the comparison and is then reported as non-finite.
+        x = np.concatenate([ctx.get_continuous_state_vector().CopyToVector()]
+                           + [ctx.get_discrete_state(i).value() for i in groups])
+        if not x.size:
+            return None
+        peak = np.max(np.abs(x))
+        if peak <= state_bound:
+            return None
+        if not np.all(np.isfinite(x)):
+            return f"diverged: non-finite state at t={ctx.get_time():.4f} s"
+        return (f"bound: |state| = {peak:.3g} exceeded {state_bound:g} "
+                f"at t={ctx.get_time():.4f} s")
 
     def monitor(ctx):
         steps[0] += 1

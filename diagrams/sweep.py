@@ -1173,7 +1173,7 @@ def draw_map(made: StabilityMap):
     A, B = np.meshgrid(np.linspace(a_values[0] - pad_a, a_values[-1] + pad_a, 241),
                        np.linspace(b_values[0] - pad_b, b_values[-1] + pad_b, 241))
     V = region.V_at(A, B)
-    fig, axes = plots.figure(width=8.4, height=5.2)
+    fig, axes = plots.figure(width=8.4, height=5.2, layout="constrained")
     ax = axes[0, 0]
     ax.contourf(A, B, V, levels=[0.0, region.c], colors=["#cfe8cf"])
     ax.contour(A, B, V, levels=[region.c], colors=["#2e7d32"], linewidths=1.2)

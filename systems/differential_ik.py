@@ -299,16 +299,22 @@ class ClosedLoopInverseKinematics(LeafSystem):
 
         self._entry = None
         self._q_index = self.DeclareDiscreteState(q0)
-        self._held_index = self.DeclareDiscreteState(law.size)
+        # One discrete state group per held output, each read by a state output port that
+        # Drake computes in C++ (a logger's publish calls no Python).
+        groups = [(self.DeclareDiscreteState(size), start, start + size)
+                  for _, size, start in slices]
+        self._qdot_index = groups[0][0]
         # Time of the last sample (-inf: none yet); keeps the periodic event Drake runs at
         # the initial time from stepping q again after the initialization event.
         self._clock_index = self.DeclareDiscreteState(np.array([-np.inf]))
         T = self._period
-        qi, hi, ci = self._q_index, self._held_index, self._clock_index
+        qi, qdi, ci = self._q_index, self._qdot_index, self._clock_index
 
         def write(context, discrete_state, q):
             discrete_state.get_mutable_vector(qi).SetFromVector(q)
-            discrete_state.get_mutable_vector(hi).SetFromVector(self._evaluate(context, q))
+            value = self._evaluate(context, q)
+            for index, start, stop in groups:
+                discrete_state.get_mutable_vector(index).SetFromVector(value[start:stop])
             discrete_state.get_mutable_vector(ci).SetAtIndex(0, context.get_time())
 
         def initialize(context, discrete_state):
@@ -318,7 +324,7 @@ class ClosedLoopInverseKinematics(LeafSystem):
         def step(context, discrete_state):
             if context.get_time() > context.get_discrete_state(ci).GetAtIndex(0):
                 q = context.get_discrete_state(qi).value()
-                qdot = context.get_discrete_state(hi).value()[:n]
+                qdot = context.get_discrete_state(qdi).value()
                 write(context, discrete_state, q + T * qdot)
             else:  # already sampled at this time (initialization): keep the state
                 discrete_state.SetFrom(context.get_discrete_state())
@@ -326,16 +332,9 @@ class ClosedLoopInverseKinematics(LeafSystem):
 
         self.DeclareInitializationDiscreteUpdateEvent(update=initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=T, offset_sec=0.0, update=step)
-        self.DeclareVectorOutputPort(
-            "q", n, lambda context, output: output.SetFromVector(
-                context.get_discrete_state(qi).value()),
-            prerequisites_of_calc={self.discrete_state_ticket(qi)})
-        for name, size, start in slices:
-            def calc(context, output, start=start, stop=start + size):
-                output.SetFromVector(context.get_discrete_state(hi).value()[start:stop])
-
-            self.DeclareVectorOutputPort(name, size, calc,
-                                         prerequisites_of_calc={self.discrete_state_ticket(hi)})
+        self.DeclareStateOutputPort("q", qi)
+        for (name, _, _), (index, _, _) in zip(slices, groups):
+            self.DeclareStateOutputPort(name, index)
 
     def _evaluate(self, context, q):
         twist = self.desired_twist.Eval(context) if self.desired_twist.HasValue(context) else None

@@ -53,9 +53,11 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from types import MappingProxyType
 
+import math
+
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
-from pydrake.math import RotationMatrix_, atan2, sqrt
+from pydrake.math import RigidTransform_, RotationMatrix_, atan2, sqrt
 from pydrake.multibody.tree import JacobianWrtVariable, ModelInstanceIndex
 
 from systems.validation import ParameterError, one_of
@@ -344,18 +346,39 @@ def _to_autodiff(M: np.ndarray) -> np.ndarray:
 def _error_quaternion(R_e: np.ndarray):
     """Unit quaternion ``(q_w, q_v)`` of ``R_e`` with ``q_w >= 0``.
 
-    Uses ``RotationMatrix_[T](R_e).ToQuaternion()``, which is scalar-generic in Drake
-    (its branch between the trace and diagonal-element formulas is taken on values,
-    and the derivatives of the chosen branch are exact).
+    AutoDiffXd: ``RotationMatrix_[AutoDiffXd](R_e).ToQuaternion()`` (its branch between
+    the trace and diagonal-element formulas is taken on values, and the derivatives of
+    the chosen branch are exact). Float: :func:`_float_quaternion`, the same formulas.
     """
     if _is_autodiff(R_e):
         q = RotationMatrix_[AutoDiffXd](_to_autodiff(R_e)).ToQuaternion()
+        w, v = q.w(), np.asarray(q.xyz())
     else:
-        q = RotationMatrix_[float](R_e).ToQuaternion()
-    w, v = q.w(), np.asarray(q.xyz())
+        w, v = _float_quaternion(R_e)
     if _value(w) < 0.0:  # q and -q are the same rotation; pick the θ ∈ [0, π] one
         w, v = -w, -v
     return w, v
+
+
+def _float_quaternion(R_e: np.ndarray):
+    """Unit quaternion ``(q_w, q_v)``, ``q_w >= 0``, of a float rotation matrix, in plain
+    Python floats: the trace form when 1 + trace is the largest of the four candidates,
+    else the form led by the largest diagonal entry (no cancellation in any branch),
+    normalised. The same numbers as ``RotationMatrix(R_e).ToQuaternion()`` to rounding
+    (tested), for a quarter to a fifth of the cost of the bindings: this runs every
+    controller sample."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = R_e.tolist()
+    trace = m00 + m11 + m22
+    if trace >= m00 and trace >= m11 and trace >= m22:
+        w, x, y, z = 1.0 + trace, m21 - m12, m02 - m20, m10 - m01
+    elif m00 >= m11 and m00 >= m22:
+        w, x, y, z = m21 - m12, 1.0 - (trace - 2.0 * m00), m01 + m10, m02 + m20
+    elif m11 >= m22:
+        w, x, y, z = m02 - m20, m01 + m10, 1.0 - (trace - 2.0 * m11), m12 + m21
+    else:
+        w, x, y, z = m10 - m01, m02 + m20, m12 + m21, 1.0 - (trace - 2.0 * m22)
+    scale = (-1.0 if w < 0.0 else 1.0) / math.sqrt(w * w + x * x + y * y + z * z)
+    return w * scale, np.array((x * scale, y * scale, z * scale))
 
 
 def _angle_axis(w, v) -> np.ndarray:
@@ -383,6 +406,9 @@ def _angle_axis(w, v) -> np.ndarray:
     if _value(s2) < _SMALL_SIN_HALF_ANGLE**2:
         t = s2 / (w * w)
         f = (2.0 / w) * (1.0 - t / 3.0 + t * t / 5.0 - t * t * t / 7.0)
+    elif isinstance(s2, float):
+        s = math.sqrt(s2)
+        f = 2.0 * math.atan2(s, w) / s
     else:
         s = sqrt(s2)
         f = 2.0 * atan2(s, w) / s
@@ -454,8 +480,13 @@ def orientation_error(R_d, R, kind: str = "quaternion", *, check: bool = True) -
         c = np.cross(M.T, Md.T)
         return np.asarray(0.5 * (c[0] + c[1] + c[2]))
 
-    R_e = Md @ M.T
-    w, v = _error_quaternion(R_e)
+    w, v = _error_quaternion(Md @ M.T)
+    return _error_from_quaternion(w, v, kind)
+
+
+def _error_from_quaternion(w, v, kind: str):
+    """The ``quaternion``, ``rodrigues`` or ``angle_axis`` error vector from the unit
+    quaternion ``(w >= 0, v)`` of ``R_e = R_d Rᵀ``."""
     if kind == "quaternion":
         return v
     if kind == "rodrigues":
@@ -561,7 +592,21 @@ def desired_pose_error(pose_d, X_WE, rows, orientation: str,
     :func:`orientation_error_scale`), the per-sample form of :func:`task_error`
     (no checks; the orientation error is evaluated only when an angular row is selected).
     Float or AutoDiffXd."""
-    e_p = np.asarray(pose_d)[:3] - X_WE.translation()
+    pose_d = np.asarray(pose_d)
+    if (orientation != "lwp" and isinstance(X_WE, RigidTransform_[float])
+            and pose_d.dtype != object and any(r < 3 for r in rows)):
+        # Float hot path (every controller sample): the same formulas without the
+        # bindings' round trips; tested against the general path below.
+        H = X_WE.GetAsMatrix4()
+        p = H[:3, 3]
+        w, v = _float_quaternion(pose_d[3:12].reshape(3, 3, order="F") @ H[:3, :3].T)
+        out = np.empty(6)
+        out[:3] = _error_from_quaternion(w, v, orientation)
+        if orientation_scale != 1.0:
+            out[:3] *= orientation_scale
+        out[3:] = pose_d[:3] - p
+        return out[rows]
+    e_p = pose_d[:3] - X_WE.translation()
     if any(r < 3 for r in rows):
         _, R_d = pose_from_vector(pose_d)
         e_o = orientation_error(R_d, X_WE.rotation(), orientation, check=False)

@@ -242,13 +242,12 @@ class RedundantClik(LeafSystem):
 
         outputs = [("qdot", n), ("task_error", m), ("constraint_error", k),
                    ("constraint_quantity", k), ("p_WE", 3), ("status", 1)]
-        offsets = np.cumsum([0] + [size for _, size in outputs])
-        self._slices = {name: slice(int(a), int(a) + size)
-                        for (name, size), a in zip(outputs, offsets[:-1])}
-        self._held_size = int(offsets[-1])
         self._q_index = qi = self.DeclareDiscreteState(q0)
         self._active_index = ai = self.DeclareDiscreteState(k)
-        self._held_index = hi = self.DeclareDiscreteState(self._held_size)
+        # One discrete state group per held output, each read by a state output port that
+        # Drake computes in C++ (a logger's publish calls no Python).
+        self._groups = {name: self.DeclareDiscreteState(size) for name, size in outputs}
+        qdi = self._groups["qdot"]
         # [time of the last sample (-inf: none yet), stalled (0/1), stall start (s)]
         self._clock_index = ci = self.DeclareDiscreteState(np.array([-np.inf, 0.0, 0.0]))
 
@@ -260,7 +259,7 @@ class RedundantClik(LeafSystem):
         def step(context, discrete_state):
             if context.get_time() > context.get_discrete_state(ci).GetAtIndex(0):
                 q = context.get_discrete_state(qi).value()
-                qdot = context.get_discrete_state(hi).value()[:n]
+                qdot = context.get_discrete_state(qdi).value()
                 self._sample(context, discrete_state, q + T * qdot, start=False)
             else:  # already sampled at this time (initialization): keep the state
                 discrete_state.SetFrom(context.get_discrete_state())
@@ -268,19 +267,10 @@ class RedundantClik(LeafSystem):
 
         self.DeclareInitializationDiscreteUpdateEvent(update=initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(period_sec=T, offset_sec=0.0, update=step)
-        for name, index in (("q", qi), ("active", ai)):
-            def read(context, output, index=index):
-                output.SetFromVector(context.get_discrete_state(index).value())
-
-            self.DeclareVectorOutputPort(name, n if name == "q" else k, read,
-                                         prerequisites_of_calc={
-                                             self.discrete_state_ticket(index)})
-        for name, size in outputs:
-            def calc(context, output, part=self._slices[name]):
-                output.SetFromVector(context.get_discrete_state(hi).value()[part])
-
-            self.DeclareVectorOutputPort(name, size, calc,
-                                         prerequisites_of_calc={self.discrete_state_ticket(hi)})
+        self.DeclareStateOutputPort("q", qi)
+        self.DeclareStateOutputPort("active", ai)
+        for name, _ in outputs:
+            self.DeclareStateOutputPort(name, self._groups[name])
 
     # ------------------------------------------------------------------ one sample
 
@@ -347,18 +337,14 @@ class RedundantClik(LeafSystem):
             if status == STATUS["ok"]:
                 status = STATUS["deadlock"]
 
-        held = np.empty(self._held_size)
-        s = self._slices
-        held[s["qdot"]] = qdot
-        held[s["task_error"]] = e
-        held[s["constraint_error"]] = errors
-        held[s["constraint_quantity"]] = quantities
-        held[s["p_WE"]] = p
-        held[s["status"]] = status
+        held = self._groups
+        for name, value in (("qdot", qdot), ("task_error", e), ("constraint_error", errors),
+                            ("constraint_quantity", quantities), ("p_WE", p)):
+            discrete_state.get_mutable_vector(held[name]).SetFromVector(value)
+        discrete_state.get_mutable_vector(held["status"]).SetAtIndex(0, status)
         discrete_state.get_mutable_vector(self._q_index).SetFromVector(q)
         discrete_state.get_mutable_vector(self._active_index).SetFromVector(
             np.asarray(active, dtype=float))
-        discrete_state.get_mutable_vector(self._held_index).SetFromVector(held)
         discrete_state.get_mutable_vector(self._clock_index).SetFromVector(
             [t, 1.0 if stalled else 0.0, since])
 

@@ -12,7 +12,7 @@ from typing import Callable, Sequence, Tuple
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import EventStatus, LeafSystem_, ValueProducer
+from pydrake.systems.framework import EventStatus, ValueProducer
 
 from systems.validation import ParameterError
 
@@ -44,8 +44,8 @@ def declare_law_outputs(
     only read.
 
     ``period > 0``: the law runs at initialization and every ``period`` s into one discrete
-    state that the ports slice (zero-order hold between samples; the ports depend on that
-    state only, so they are not direct feedthrough).
+    state group per port (zero-order hold between samples); each port is a state output
+    port of its group (computed by Drake, no Python call; not direct feedthrough).
 
     ``period == 0``: continuous, direct feedthrough.  The law's value is one cache entry
     of the system (it depends on every source: inputs, time, state, parameters), so it is
@@ -76,26 +76,19 @@ def declare_law_outputs(
                 name, size, calc, prerequisites_of_calc={entry.ticket()}))
         return ports
 
-    state_index = system.DeclareDiscreteState(total)
+    # One discrete state group per output, each read by a state output port that Drake
+    # computes in C++: a logger's publish or the plant's input evaluation calls no Python.
+    groups = [(system.DeclareDiscreteState(size), start, start + size)
+              for _, size, start in slices]
 
     def update(context, discrete_state):
-        discrete_state.get_mutable_vector(state_index).SetFromVector(law(context))
+        value = law(context)
+        for index, start, stop in groups:
+            discrete_state.get_mutable_vector(index).SetFromVector(value[start:stop])
         return EventStatus.Succeeded()
 
     system.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=0.0, update=update)
     system.DeclareInitializationDiscreteUpdateEvent(update=update)
-    # A float discrete state is read through a view (no copy of the whole state per port);
-    # AutoDiffXd entries cannot be referenced from Python, so they are copied.
-    by_view = isinstance(system, LeafSystem_[float])
-    for name, size, start in slices:
-        def calc(context, output, start=start, stop=start + size):
-            held = context.get_discrete_state(state_index)
-            output.SetFromVector((held.value() if by_view else held.CopyToVector())[start:stop])
-
-        ports.append(
-            system.DeclareVectorOutputPort(
-                name, size, calc,
-                prerequisites_of_calc={system.discrete_state_ticket(state_index)},
-            )
-        )
+    for (name, _, _), (index, _, _) in zip(slices, groups):
+        ports.append(system.DeclareStateOutputPort(name, index))
     return ports

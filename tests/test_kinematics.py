@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
-from pydrake.math import RigidTransform, RigidTransform_, RollPitchYaw_, RotationMatrix
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform, RigidTransform_, RollPitchYaw, RollPitchYaw_, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
@@ -497,3 +498,55 @@ def test_desired_pose_error_is_task_error_on_the_pose_vector(rows, kind):
         expected = task_error(X_WD, X_WE, rows, kind)
         got = desired_pose_error(pose_vector(X_WD), X_WE, list(task_rows(rows)), kind)
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-14)
+
+
+def _random_rotations(count, seed):
+    rng = np.random.default_rng(seed)
+    out = [RotationMatrix(RollPitchYaw(rng.uniform(-np.pi, np.pi, 3))).matrix()
+           for _ in range(count)]
+    # every branch of the conversion: near the identity (trace form), and half-turns
+    # about x, y and z (each diagonal-led form), slightly perturbed
+    for axis in np.eye(3):
+        for angle in (np.pi, np.pi - 1e-3, 1e-9):
+            out.append(RotationMatrix(AngleAxis(angle, axis)).matrix())
+    return out
+
+
+def test_float_quaternion_matches_drake():
+    """The plain-float conversion of the controller's hot path gives Drake's quaternion
+    (``RotationMatrix.ToQuaternion``, made canonical with q_w >= 0) to rounding, on
+    random rotations and on each branch of the conversion."""
+    from systems.kinematics import _float_quaternion
+    for R in _random_rotations(200, 3):
+        q = RotationMatrix(R).ToQuaternion()
+        w_ref, v_ref = q.w(), np.asarray(q.xyz())
+        if w_ref < 0:
+            w_ref, v_ref = -w_ref, -v_ref
+        w, v = _float_quaternion(np.asarray(R))
+        assert w >= 0.0
+        if w_ref < 1e-12:  # a half-turn: q and -q are both canonical
+            sign = np.sign(v_ref @ v)
+            v_ref = sign * v_ref
+        np.testing.assert_allclose(w, w_ref, atol=1e-15)
+        np.testing.assert_allclose(v, v_ref, atol=2e-15)
+        np.testing.assert_allclose(w * w + v @ v, 1.0, atol=4e-16)
+
+
+@pytest.mark.parametrize("kind", ["quaternion", "rodrigues", "angle_axis"])
+@pytest.mark.parametrize("scale", [1.0, 2.0])
+def test_desired_pose_error_float_path_matches_the_autodiff_path(kind, scale):
+    """The controllers' float path of ``desired_pose_error`` gives the values of the
+    scalar-generic path (AutoDiffXd entries, Drake's own quaternion conversion), for every
+    task row selection with an angular row."""
+    rng = np.random.default_rng(7)
+    for R_d, R in zip(_random_rotations(30, 11), _random_rotations(30, 12)):
+        if kind == "rodrigues" and np.trace(R_d @ R.T) < -0.9:
+            continue  # tan(θ/2) near θ = π: refused by design
+        p_d, p = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
+        pose_d = kin.pose_vector(RigidTransform(RotationMatrix(R_d), p_d))
+        X = RigidTransform(RotationMatrix(R), p)
+        X_ad = X.cast[AutoDiffXd]()
+        for rows in ([0, 1, 2, 3, 4, 5], [0, 1, 2], [2, 3, 5]):
+            fast = kin.desired_pose_error(pose_d, X, rows, kind, scale)
+            general = ExtractValue(kin.desired_pose_error(pose_d, X_ad, rows, kind, scale))
+            np.testing.assert_allclose(fast, general.reshape(-1), atol=1e-14)

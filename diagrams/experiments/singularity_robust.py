@@ -372,7 +372,7 @@ def metrics(scenario, built: DifferentialIkBuilt, result) -> dict:
 
 
 def figures(scenario, built: DifferentialIkBuilt, result) -> dict:
-    fig, axes = plots.figure(3, 1, width=9.0, height=8.0, sharex=True)
+    fig, axes = plots.figure(3, 1, width=9.0, height=8.0, sharex=True, layout="constrained")
     for label in built.labels:
         qdot = result[f"{label}.qdot"]
         e = result[f"{label}.task_error"]

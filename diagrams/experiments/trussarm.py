@@ -649,7 +649,7 @@ def measures_figures(scenario, built: TrussarmBuilt) -> dict:
     kinematics (controllable) and the reach hierarchy reached, and dexterity along the
     curve and line trajectories and at the four postures."""
     a = performance_analysis(scenario.controller, built)
-    fig, axes = plots.figure(1, 1, width=5.2, height=5.2)
+    fig, axes = plots.figure(1, 1, width=5.2, height=5.2, layout="constrained")
     ax = axes[0, 0]
     pts = a["section"].points
     ax.plot(pts[:, 0], pts[:, 2], ".", ms=1.0, color="0.7", label="reachable (9ⁿ section)")
@@ -666,7 +666,7 @@ def measures_figures(scenario, built: TrussarmBuilt) -> dict:
            title=f"workspace xz-section: controllable {100 * reach.controllable.fraction:.0f} %,"
                  f" hierarchy {100 * reach.hierarchy.fraction:.0f} %")
     ax.legend(fontsize=7, loc="lower center")
-    dex, axes = plots.figure(1, 3, width=10.5, height=3.4)
+    dex, axes = plots.figure(1, 3, width=10.5, height=3.4, layout="constrained")
     for ax, (label, (kappa, d)) in zip(axes[0, :2], (("curve", a["curve"]),
                                                      ("line", a["line"]))):
         ax.plot(1e3 * kappa, d.manipulability, label=r"$\eta$")
