@@ -314,8 +314,22 @@ def module_rotation_derivatives(theta, phi):
 # --------------------------------------------------------------------------- kernels
 
 def _mv(M, v):
-    """Batched matrix-vector product ``M v`` for ``M (..., 3, 3)``, ``v (..., 3)``."""
+    """Batched matrix-vector product ``M v`` for ``M (..., 3, 3)``, ``v (..., 3)``.
+
+    One configuration (a block's sample: ``M`` 3×3) takes the plain product, which costs
+    less than half of ``einsum``'s parsing; batches (the workspace sweeps) take
+    ``einsum``, twice as fast as a broadcast ``matmul`` there."""
+    if M.ndim == 2 and v.ndim == 1:
+        return M @ v
     return np.einsum("...ij,...j->...i", M, v)
+
+
+def _cross(a, b):
+    """``a × b`` over the last axis (length 3), broadcast: ``numpy.cross`` without its
+    axis bookkeeping (about half its cost on the small arrays of one configuration)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def forward_kinematics(q, tool=PEN_TOOL):
@@ -393,8 +407,8 @@ def _point_derivatives(a: np.ndarray, tool: np.ndarray, with_lengths: bool, orde
         # Later modules: omega_alpha x dy/dbeta.
         omegas = (A[i][..., :, 0], A[i + 1][..., :, 1])          # A_i e_x, A_{i+1} e_y
         for d in range(2):
-            cross = np.cross(omegas[d][..., None, :],
-                             np.swapaxes(J[..., :, 3 * (i + 1):], -1, -2))  # (..., cols, 3)
+            cross = _cross(omegas[d][..., None, :],
+                           np.swapaxes(J[..., :, 3 * (i + 1):], -1, -2))  # (..., cols, 3)
             block = np.swapaxes(cross, -1, -2)                              # (..., 3, cols)
             H[..., :, 3 * i + d, 3 * (i + 1):] = block
             H[..., :, 3 * (i + 1):, 3 * i + d] = block
