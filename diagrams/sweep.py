@@ -708,14 +708,24 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _run_pool(tasks: List[Task], jobs: int):
-    """``tasks`` on ``jobs`` spawned worker processes, results as they land. A worker that
-    dies (a native crash) breaks the pool: the tasks it took down are run again one by
-    one, each in a pool of its own, so only the one that crashes is a failed row."""
+#: Runs a pool worker makes before it is replaced by a fresh process. In this Drake
+#: (1.51) a Python ``LeafSystem`` that went into a built diagram is never freed, so every
+#: run leaves its diagram behind (about 1 MB for a PUMA loop, more for large diagrams);
+#: replacing the worker bounds that growth at the cost of one start-up (imports, about
+#: 1 s) per this many runs. In-process sweeps (``jobs=0``) keep all of it.
+RUNS_PER_WORKER = 100
+
+
+def _run_pool(tasks: List[Task], jobs: int, runs_per_worker: Optional[int] = None):
+    """``tasks`` on ``jobs`` spawned worker processes, results as they land, each worker
+    replaced after ``runs_per_worker`` runs (default :data:`RUNS_PER_WORKER`). A worker
+    that dies (a native crash) breaks the pool: the tasks it took down are run again one
+    by one, each in a pool of its own, so only the one that crashes is a failed row."""
     context = multiprocessing.get_context("spawn")  # Drake objects are not fork-safe
     others = set(multiprocessing.active_children())
     pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=context,
-                                  initializer=_ignore_sigint)
+                                  initializer=_ignore_sigint,
+                                  max_tasks_per_child=runs_per_worker or RUNS_PER_WORKER)
     futures = {pool.submit(run_variant, *args): (index, args) for index, args in tasks}
     broken = []
     try:

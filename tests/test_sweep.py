@@ -175,6 +175,42 @@ def test_process_pool_and_dask_cluster_give_identical_rows(drrac_reference, tmp_
           f"dask {dask_s:.1f} s")
 
 
+def test_python_blocks_outlive_their_diagram_in_this_drake():
+    """The reason pool workers are replaced (``sweep.RUNS_PER_WORKER``): a Python
+    LeafSystem that went into a built diagram is never freed, even with no callback.
+    When a Drake release fixes this, this test fails and the recycling can go."""
+    import gc
+    import weakref
+
+    from pydrake.systems.framework import DiagramBuilder, LeafSystem
+
+    class Block(LeafSystem):
+        pass
+
+    refs = []
+    for _ in range(3):
+        block = Block()
+        refs.append(weakref.ref(block))
+        builder = DiagramBuilder()
+        builder.AddSystem(block)
+        diagram = builder.Build()
+        del block, builder, diagram
+    gc.collect()
+    assert sum(r() is not None for r in refs) == 3
+
+
+def test_replaced_workers_give_the_same_rows(tiny, tmp_path, monkeypatch):
+    """Every run on a fresh worker (one run per worker) writes the same file as the
+    in-process sweep."""
+    params = ["duration=0.3,0.4,0.5"]
+    inline = tmp_path / "inline.csv"
+    sw.sweep(tiny, params, inline, jobs=0)
+    monkeypatch.setattr(sw, "RUNS_PER_WORKER", 1)
+    fresh = tmp_path / "fresh.csv"
+    assert sw.sweep(tiny, params, fresh, jobs=1).ran == [0, 1, 2]
+    assert fresh.read_bytes() == inline.read_bytes()
+
+
 def test_dask_is_not_imported_without_a_scheduler(tiny, tmp_path):
     code = ("import sys; from diagrams import cli, sweep; "
             f"sweep.sweep({tiny!r}, ['duration=0.5'], {str(tmp_path / 'r.csv')!r}, jobs=0); "
