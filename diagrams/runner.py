@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses as dc
+import json
 import multiprocessing
 import os
 import shutil
@@ -231,6 +232,23 @@ def _plan(names: Dict[str, Path]):
     return rows, failures, todo
 
 
+def longest_first(todo, out_dir: Path):
+    """``todo`` (``(file name, path, folder)``) ordered by the wall time each folder's
+    ``metrics.json`` recorded in an earlier run into ``out_dir``, longest first (the
+    workers of a pool then finish together instead of one long run starting last);
+    scenarios never run before go first, in file-name order. Results do not depend on
+    the order."""
+    def recorded(item) -> float:
+        try:
+            record = json.loads((Path(out_dir) / item[2] / "metrics.json").read_text())
+            wall = float(record.get("wall_time_s", 0.0))
+        except (OSError, ValueError, TypeError, AttributeError):
+            return float("inf")
+        return wall if np.isfinite(wall) else float("inf")
+
+    return sorted(todo, key=lambda item: -recorded(item))
+
+
 def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] = None,
               progress=None, animate: bool = True, jobs: int = 1,
               family_modules: tuple = ()) -> List[RunOutcome]:
@@ -285,7 +303,8 @@ def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] 
                 finished(stem, run_one(stem, path, str(out_dir), animate, family_modules,
                                        name))
         else:
-            _run_pool(todo, out_dir, animate, family_modules, int(jobs), finished)
+            _run_pool(longest_first(todo, out_dir), out_dir, animate, family_modules,
+                      int(jobs), finished)
     except KeyboardInterrupt:
         report.write_report(out_dir, list(rows.values()), interrupted=True)
         raise

@@ -198,6 +198,21 @@ def test_reproduce_in_parallel_matches_serial(tmp_path):
         reproduce(tmp_path / "x", folder=folder, jobs=0)
 
 
+def test_a_second_reproduce_schedules_the_longest_runs_first(tmp_path):
+    """The pool takes the scenarios in the order of the wall times an earlier run
+    recorded (longest first); scenarios with no record (or an unreadable one) go first,
+    in file-name order."""
+    from diagrams.runner import longest_first
+
+    todo = [(n, f"{n}.yaml", n) for n in ("a", "b", "c", "d", "e")]
+    for name, wall in (("a", 1.0), ("b", 9.0), ("d", 4.0)):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "metrics.json").write_text(json.dumps({"wall_time_s": wall}))
+    (tmp_path / "e").mkdir()
+    (tmp_path / "e" / "metrics.json").write_text("not json")
+    assert [t[0] for t in longest_first(todo, tmp_path)] == ["c", "e", "b", "d", "a"]
+
+
 def test_report_puts_variants_of_one_experiment_side_by_side(tmp_path):
     from diagrams.report import comparison_groups, render
     from diagrams.runner import RunOutcome
