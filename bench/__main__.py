@@ -77,6 +77,17 @@ def _median(fn, repeat):
     return statistics.median(times)
 
 
+def _timed(original, record):
+    """``original`` wrapped so that each call's wall time (s) is passed to ``record``."""
+    def timed(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            record(time.perf_counter() - start)
+    return timed
+
+
 # ------------------------------------------------------------------------------ scenarios
 
 
@@ -88,15 +99,7 @@ def scenarios(repeat, only=""):
 
     original = execution.simulate
     sim_times = []
-
-    def timed(*args, **kwargs):
-        start = time.perf_counter()
-        try:
-            return original(*args, **kwargs)
-        finally:
-            sim_times.append(time.perf_counter() - start)
-
-    execution.simulate = timed
+    execution.simulate = _timed(original, sim_times.append)
     rows = {}
     try:
         for name in shipped_scenarios():
@@ -218,7 +221,7 @@ def _drake_loop(name):
         start = time.perf_counter()
         result = simulate(built.diagram, scenario.duration, context,
                           integrator=sim.integrator, accuracy=sim.accuracy,
-                          max_step=sim.max_step)
+                          max_step=sim.max_step, check_period=sim.log_period)
         return time.perf_counter() - start, result
     return scenario, run
 
@@ -375,66 +378,47 @@ def _law_methods():
     from systems.differential_ik import TaskRateLaw
     from systems.resolved_acceleration_control import ResolvedAccelerationController_
 
-    from pydrake.autodiffutils import AutoDiffXd
     return [(ResolvedAccelerationController_[float], "_law"),
-            (ResolvedAccelerationController_[AutoDiffXd], "_law"),
             (ModelReferenceAdaptiveController_[float], "_law"),
             (TaskRateLaw, "evaluate")]
 
 
 def budget(repeat):
-    from diagrams.experiments import family
-    from diagrams.scenario import load_scenario, shipped_scenarios
-    from diagrams.simulation import simulate
+    from diagrams.scenario import shipped_scenarios
 
     shipped = shipped_scenarios()
     rows = {}
-    methods = _law_methods()
-    for name in BUDGET_SCENARIOS:
-        if name not in shipped:
-            continue
-        scenario = load_scenario(name)
-        sim = scenario.simulation
-        spent = {"s": 0.0, "calls": 0}
+    laws = []  # wall time of each law evaluation of the current run
 
-        def wrap(original):
-            def timed(*args, **kwargs):
-                start = time.perf_counter()
-                try:
-                    return original(*args, **kwargs)
-                finally:
-                    spent["s"] += time.perf_counter() - start
-                    spent["calls"] += 1
-            return timed
-
-        saved = [(cls, attr, getattr(cls, attr)) for cls, attr in methods]
-        runs = []
-        try:
-            for cls, attr, original in saved:
-                setattr(cls, attr, wrap(original))
+    saved = [(cls, attr, getattr(cls, attr)) for cls, attr in _law_methods()]
+    try:
+        for cls, attr, original in saved:
+            setattr(cls, attr, _timed(original, laws.append))
+        for name in BUDGET_SCENARIOS:
+            if name not in shipped:
+                continue
+            scenario, run = _drake_loop(name)
+            runs = []
             for k in range(repeat + 1):
-                built = family(scenario).build(scenario)
-                spent.update(s=0.0, calls=0)
-                result = simulate(built.diagram, scenario.duration, built.context(),
-                                  integrator=sim.integrator, accuracy=sim.accuracy,
-                                  max_step=sim.max_step, check_period=sim.log_period)
-                if k:
-                    runs.append((result.wall_time_s, spent["s"], spent["calls"]))
-        finally:
-            for cls, attr, original in saved:
-                setattr(cls, attr, original)
-        wall = statistics.median(r[0] for r in runs)
-        law = statistics.median(r[1] for r in runs)
-        calls = runs[0][2]
-        rest = max(wall - law, 1e-12)
-        d = scenario.duration
-        rows[name] = {"duration_s": d, "simulation_wall_s": wall, "simulation_rtf": d / wall,
-                      "law_s": law, "law_calls": calls, "law_us_per_call": law / calls * 1e6,
-                      "rest_s": rest, "rtf_if_rest_were_free": d / law,
-                      "rtf_if_law_were_free": d / rest}
-        print(f"  {name:32s} {d / wall:6.2f}x: laws {law:.3f} s ({calls} calls, "
-              f"{law / calls * 1e6:.0f} us each), rest {rest:.3f} s; each alone allows "
-              f"{d / law:.1f}x and {d / rest:.1f}x", flush=True)
+                laws.clear()
+                wall, _ = run()
+                if k:  # the first is the warm-up
+                    runs.append((wall, sum(laws), len(laws)))
+            wall = statistics.median(r[0] for r in runs)
+            law = statistics.median(r[1] for r in runs)
+            calls = runs[0][2]
+            rest = max(wall - law, 1e-12)
+            d = scenario.duration
+            rows[name] = {"duration_s": d, "simulation_wall_s": wall,
+                          "simulation_rtf": d / wall, "law_s": law, "law_calls": calls,
+                          "law_us_per_call": law / calls * 1e6, "rest_s": rest,
+                          "rtf_if_rest_were_free": d / law, "rtf_if_law_were_free": d / rest}
+            print(f"  {name:32s} {d / wall:6.2f}x: laws {law:.3f} s ({calls} calls, "
+                  f"{law / calls * 1e6:.0f} us each), rest {rest:.3f} s; each alone allows "
+                  f"{d / law:.1f}x and {d / rest:.1f}x", flush=True)
+    finally:
+        for cls, attr, original in saved:
+            setattr(cls, attr, original)
     return rows
 
 

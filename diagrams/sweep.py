@@ -716,16 +716,16 @@ def _ignore_sigint() -> None:
 RUNS_PER_WORKER = 100
 
 
-def _run_pool(tasks: List[Task], jobs: int, runs_per_worker: Optional[int] = None):
+def _run_pool(tasks: List[Task], jobs: int):
     """``tasks`` on ``jobs`` spawned worker processes, results as they land, each worker
-    replaced after ``runs_per_worker`` runs (default :data:`RUNS_PER_WORKER`). A worker
+    replaced after :data:`RUNS_PER_WORKER` runs. A worker
     that dies (a native crash) breaks the pool: the tasks it took down are run again one
     by one, each in a pool of its own, so only the one that crashes is a failed row."""
     context = multiprocessing.get_context("spawn")  # Drake objects are not fork-safe
     others = set(multiprocessing.active_children())
     pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=context,
                                   initializer=_ignore_sigint,
-                                  max_tasks_per_child=runs_per_worker or RUNS_PER_WORKER)
+                                  max_tasks_per_child=RUNS_PER_WORKER)
     futures = {pool.submit(run_variant, *args): (index, args) for index, args in tasks}
     broken = []
     try:

@@ -206,8 +206,17 @@ def test_replaced_workers_give_the_same_rows(tiny, tmp_path, monkeypatch):
     inline = tmp_path / "inline.csv"
     sw.sweep(tiny, params, inline, jobs=0)
     monkeypatch.setattr(sw, "RUNS_PER_WORKER", 1)
+    made = []
+    pool_type = sw.cf.ProcessPoolExecutor
+
+    def spy(*args, **kwargs):  # the pool the sweep asks for (the executor replaces)
+        made.append(kwargs.get("max_tasks_per_child"))
+        return pool_type(*args, **kwargs)
+
+    monkeypatch.setattr(sw.cf, "ProcessPoolExecutor", spy)
     fresh = tmp_path / "fresh.csv"
     assert sw.sweep(tiny, params, fresh, jobs=1).ran == [0, 1, 2]
+    assert made == [1]
     assert fresh.read_bytes() == inline.read_bytes()
 
 
