@@ -1,14 +1,21 @@
-"""Command line: ``python -m diagrams [--family MODULE] list | run SCENARIO_OR_YAML | reproduce | sweep``.
+"""Command line: ``python -m diagrams [--family MODULE] list | run SCENARIO_OR_YAML | reproduce | sweep | falsify``.
 
 ``--family MODULE`` (repeatable) imports a family module of your own and registers it
 (:func:`diagrams.experiments.register`), so its YAML tag, ``list``, ``run`` and the report
 know it.
 
-Exit status: 0 on success, 1 if a run failed (diverged, or a scenario in ``reproduce``
-failed), 2 for bad input (unknown scenario, invalid YAML field, unknown robot or frame, a
-run over its budget), with a one-line message naming the field, 130 when interrupted
-(Ctrl-C: a one-line message, nothing half written). A long ``run`` prints its progress on
-stderr every :data:`PROGRESS_INTERVAL_S` seconds.
+Exit status: 0 on success (every run ``ok`` and its task achieved), 1 if a run failed
+(diverged, stopped by a budget, outside its envelope, or a scenario in ``reproduce``
+failed; or writing a result failed late, e.g. a full disk: one line), 3 when every run
+ended ``ok`` but a controller did not achieve its task (``task: not achieved: …``), 2 for
+bad input
+(unknown scenario, invalid YAML field, unknown robot or frame, a run over its budget; an
+``--out`` that is a file, not writable or on a read-only file system; a name in ``--out``
+holding something the project did not write, unless ``--force``), with a one-line message
+naming the field or the path, before anything runs; 130 when interrupted (Ctrl-C: a
+one-line message, nothing half written). A long ``run`` prints its progress on stderr every
+:data:`PROGRESS_INTERVAL_S` seconds. ``run`` into a folder holding a report of
+``reproduce`` rewrites that scenario's row of the report and its claims.
 
 ``sweep SCENARIO --param NAME=VALUES ... [--jobs N] [--scheduler ADDRESS] [--out FILE]
 [--map PNG]`` runs the cartesian product of parameter values (:mod:`diagrams.sweep`), one
@@ -16,6 +23,11 @@ row per variant in a CSV (or Parquet) file, with a progress bar on stderr; exit 
 when every row is ``ok``, 1 when a row is not, 2 for bad input (a bad NAME or value,
 named), 130 when interrupted (the rows finished so far stay in the file; the same command
 resumes).
+
+``falsify [--only TEXT] [--jobs N] [--out DIR] [--scenarios DIR]`` runs every claim's
+falsifiers (:mod:`diagrams.falsify`) and writes ``falsify.json`` and ``falsify.csv`` (claim,
+perturbation, verdict as shipped and perturbed); exit status 0 when every falsifier of a
+claim that holds as shipped flipped it, 1 otherwise.
 """
 
 from __future__ import annotations
@@ -26,16 +38,24 @@ import time
 import warnings
 from pathlib import Path
 
-from diagrams import sweep
+from diagrams import falsify, sweep
 from diagrams.errors import ScenarioError, one_line
+from diagrams.execution import NOT_ACHIEVED
 from diagrams.experiments import register_module
-from diagrams.files import remove_stale
+from diagrams.files import check_output_dir, check_output_file, refuse_foreign, remove_stale
 from diagrams.runner import reproduce, run_scenario
 from diagrams.scenario import load_scenario, shipped_scenarios
 
 #: Wall-clock seconds between two progress lines of a long ``run`` (the first comes after
 #: as long: a short run prints none).
 PROGRESS_INTERVAL_S = 5.0
+#: Exit status of ``run`` and ``reproduce`` when every run ended ``ok`` but the task of one
+#: was not achieved (1 when a run is not ``ok``, which wins).
+EXIT_NOT_ACHIEVED = 3
+#: What ``falsify`` writes in its output folder.
+_FALSIFY_FILES = ("falsify.json", "falsify.csv")
+_FORCE = ("replace what is in --out under the names this command writes even if this "
+          "project did not write it (a symbolic link is replaced, never followed)")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -49,13 +69,26 @@ def _parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run one scenario (a shipped name or a YAML file)")
     run.add_argument("scenario")
     run.add_argument("--out", default="results", help="output folder (default: results)")
+    run.add_argument("--force", action="store_true", help=_FORCE)
     rep = sub.add_parser("reproduce", help="run every shipped scenario and write the report")
     rep.add_argument("--out", default="results", help="output folder (default: results)")
+    rep.add_argument("--force", action="store_true", help=_FORCE)
     rep.add_argument("--only", default=None, help="only scenarios whose name contains this")
     rep.add_argument("--jobs", type=int, default=1,
                      help="worker processes (default 1; e.g. the number of cores)")
     rep.add_argument("--scenarios", default=None,
                      help="folder of scenario YAML files (default: the shipped ones)")
+    rep.add_argument("--no-falsify", action="store_true",
+                     help="skip the claims' falsifiers and tuning ranges (the report then "
+                          "shows them as not run)")
+    fal = sub.add_parser("falsify", help="run every claim's falsifiers and write the table")
+    fal.add_argument("--only", default=None,
+                     help="only claims whose key, section or statement contains this")
+    fal.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    fal.add_argument("--out", default="results", help="output folder (default: results)")
+    fal.add_argument("--scenarios", default=None,
+                     help="folder of scenario YAML files (default: the shipped ones)")
+    fal.add_argument("--force", action="store_true", help=_FORCE)
     swp = sub.add_parser("sweep", help="run a scenario over the cartesian product of "
                                        "parameter values, one row per variant")
     swp.add_argument("scenario")
@@ -90,31 +123,48 @@ def _cmd_list(args) -> int:
 
 def _cmd_run(args) -> int:
     scenario = load_scenario(args.scenario)
+    out = check_output_dir(Path(args.out))
+    shipped = shipped_scenarios()
+    path = shipped[args.scenario] if args.scenario in shipped else Path(args.scenario)
     start = time.perf_counter()
 
     def progress(t):
         print(f"{scenario.name}: t = {t:.3g} of {scenario.duration:g} s simulated "
               f"({time.perf_counter() - start:.0f} s)", file=sys.stderr, flush=True)
 
-    remove_stale(args.out)
+    remove_stale(out)
     try:
-        outcome = run_scenario(scenario, Path(args.out), progress=progress,
-                               progress_interval_s=PROGRESS_INTERVAL_S)
+        outcome = run_scenario(scenario, out, progress=progress,
+                               progress_interval_s=PROGRESS_INTERVAL_S, force=args.force,
+                               scenario_path=str(path.resolve()))
     except ScenarioError:
         raise
     except Exception as exc:  # noqa: BLE001 (a run that failed, not bad input)
         print(f"{scenario.name}: failed: {one_line(exc)}", file=sys.stderr)
         return 1
-    print(f"{outcome.scenario}: {outcome.status} ({outcome.wall_time_s:.2f} s) -> "
-          f"{Path(args.out) / outcome.scenario}")
-    return 0 if outcome.status == "ok" else 1
+    print(f"{outcome.scenario}: {outcome.status}; task: {outcome.task} "
+          f"({outcome.wall_time_s:.2f} s) -> {Path(args.out) / outcome.scenario}")
+    return _exit_status([outcome])
+
+
+def _exit_status(outcomes) -> int:
+    """1 when a run is not ``ok`` (or there is none), else :data:`EXIT_NOT_ACHIEVED` when
+    a task was not achieved, else 0."""
+    if not outcomes or any(o.status != "ok" for o in outcomes):
+        return 1
+    if any(o.task.startswith(NOT_ACHIEVED) for o in outcomes):
+        return EXIT_NOT_ACHIEVED
+    return 0
 
 
 def _cmd_reproduce(args) -> int:
     terminal = sys.stdout.isatty()
 
     def progress(i, n, outcome):
-        line = f"[{i}/{n}] {outcome.scenario}: {outcome.status} ({outcome.wall_time_s:.1f} s)"
+        task = (f"; task {outcome.task}" if outcome.status == "ok" and outcome.task
+                else "")
+        line = (f"[{i}/{n}] {outcome.scenario}: {outcome.status}{task} "
+                f"({outcome.wall_time_s:.1f} s)")
         if terminal:  # a bar redrawn in place; failures stay on their own line
             bar = "#" * round(30 * i / n) + "." * (30 - round(30 * i / n))
             end = "\n" if i == n or outcome.status != "ok" else ""
@@ -127,12 +177,25 @@ def _cmd_reproduce(args) -> int:
         raise ScenarioError(f"--scenarios: no such folder {str(folder)!r}")
     if args.jobs < 1:
         raise ScenarioError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
+    def probe_progress(i, n, probe, result):
+        line = (f"[probe {i}/{n}] {Path(probe.path).stem} {' '.join(probe.edits)}: "
+                f"{result.status[:60]}")
+        if terminal:
+            print(f"\r\033[K{line}", end="\n" if i == n else "", flush=True)
+        else:
+            print(line, flush=True)
+
     outcomes = reproduce(Path(args.out), only=args.only, folder=folder, progress=progress,
-                         jobs=args.jobs, family_modules=tuple(args.family))
+                         jobs=args.jobs, family_modules=tuple(args.family),
+                         falsify=not args.no_falsify, probe_progress=probe_progress,
+                         force=args.force)
     failed = [o.scenario for o in outcomes if o.status != "ok"]
+    missed = [o.scenario for o in outcomes
+              if o.status == "ok" and o.task.startswith(NOT_ACHIEVED)]
     print(f"report: {Path(args.out) / 'index.html'}; {len(outcomes) - len(failed)} ok, "
-          f"{len(failed)} failed" + (f": {', '.join(failed)}" if failed else ""))
-    return 1 if failed or not outcomes else 0
+          f"{len(failed)} failed" + (f": {', '.join(failed)}" if failed else "")
+          + (f"; task not achieved by {len(missed)}: {', '.join(missed)}" if missed else ""))
+    return _exit_status(outcomes)
 
 
 def _cmd_sweep(args) -> int:
@@ -141,6 +204,9 @@ def _cmd_sweep(args) -> int:
     if args.jobs is not None and args.jobs < 0:
         raise ScenarioError("--jobs", f"expected a whole number >= 0, got {args.jobs}")
     out = Path(args.out) if args.out else Path("results") / f"{Path(args.scenario).stem}_sweep.csv"
+    check_output_file(out, "--out")
+    if args.map:
+        check_output_file(Path(args.map), "--map")
     terminal = sys.stderr.isatty()
 
     def progress(done, total, index, row):
@@ -179,6 +245,39 @@ def _cmd_sweep(args) -> int:
     return 1 if failed else 0
 
 
+def _cmd_falsify(args) -> int:
+    folder = Path(args.scenarios) if args.scenarios else None
+    if folder is not None and not folder.is_dir():
+        raise ScenarioError(f"--scenarios: no such folder {str(folder)!r}")
+    if args.jobs < 1:
+        raise ScenarioError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
+
+    out = check_output_dir(Path(args.out))
+    refuse_foreign(out, _FALSIFY_FILES, args.force)
+
+    def progress(probe, result):
+        print(f"{Path(probe.path).stem} {' '.join(probe.edits) or '(as shipped)'}: "
+              f"{result.status[:70]}", file=sys.stderr, flush=True)
+
+    rows, table = falsify.falsify(out, only=args.only, jobs=args.jobs,
+                                  folder=folder, family_modules=tuple(args.family),
+                                  progress=progress, force=args.force)
+    for line in table:
+        print(f"{line['key']}: {line['verdict_shipped']} -> {line['verdict_perturbed']} "
+              f"({line['perturbation']})")
+    judged = [t for t in table if t["verdict_shipped"] in ("holds", "fragile")]
+    missed = [t for t in judged if not t["flipped"]]
+    print(f"{Path(args.out) / 'falsify.csv'}: {len(table)} falsifiers of {len(rows)} claims; "
+          f"{len(judged) - len(missed)} of {len(judged)} flipped a claim that holds as shipped"
+          + (f"; not flipped: {', '.join(t['key'] for t in missed)}" if missed else ""))
+    return 1 if missed else 0
+
+
+def _os_error(exc: OSError) -> str:
+    where = f"{exc.filename}: " if exc.filename else ""
+    return f"{where}{exc.strerror or one_line(exc)}"
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     warnings.simplefilter("default")
@@ -194,10 +293,15 @@ def main(argv=None) -> int:
             return _cmd_run(args)
         if args.command == "sweep":
             return _cmd_sweep(args)
+        if args.command == "falsify":
+            return _cmd_falsify(args)
         return _cmd_reproduce(args)
     except ScenarioError as exc:
         print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2
+    except OSError as exc:  # writing failed after the checks (a full disk, a folder removed)
+        print(f"error: cannot write the results: {_os_error(exc)}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("interrupted: " + ("the report lists the scenarios not run as pending"
                                  if args.command == "reproduce" else "no result was written"),

@@ -1,14 +1,20 @@
 """The report of a ``reproduce`` run: ``summary.json`` and a self-contained ``index.html``.
 
 One section per source document (the registered families' ``SOURCE``, with its
-citation): each scenario's status, metrics and figures, the variants of one experiment side
-by side, and the paper's claims as rows *claim / what we measured / holds?* (from each
-experiment family's ``claims(runs)``, when it has one).
+citation): each scenario's status, task, metrics and figures, the variants of one
+experiment side by side, and the paper's claims as rows *claim / what we measured /
+condition and its basis / margin / verdict / falsifier* (every family's declared
+``CLAIMS``, judged by the one evaluator :func:`diagrams.claims.evaluate`; the falsifiers'
+and tuning ranges' verdicts come from the probes ``reproduce`` runs after the scenarios).
 
 The report describes exactly the result folders of its output folder: each row names its
 ``folder`` (``null`` when it wrote none); a row still ``pending`` says whether its folder
-holds an earlier run's result; the result folders that no row of this run owns are listed
-as ``earlier_runs`` (from their own ``metrics.json``).
+holds an earlier run's result; a row read back from the folder of an earlier run (one a
+``reproduce --only`` did not repeat) is ``kept``, with the time it ran (``ran_at``); the
+project's result folders that no row describes (their ``metrics.json`` unreadable) are
+listed as ``earlier_runs``. Only what the project wrote is replaced or deleted
+(:mod:`diagrams.files`): a figure name holding someone else's file is not written (listed
+under ``figures_not_written``).
 """
 
 from __future__ import annotations
@@ -19,25 +25,27 @@ from pathlib import Path
 from typing import Dict, List
 
 from diagrams import experiments
-from diagrams.experiments.common import Runs
-from diagrams.files import write_figure, write_json, write_text
+from diagrams.claims import VERDICTS, Runs, declared, evaluate
+from diagrams.errors import ScenarioError
+from diagrams.files import (owned, remove_owned, write_figure, write_json, write_owned,
+                            write_text)
 
 #: The status of a row of ``reproduce`` not run (yet).
 PENDING = "pending"
+#: The report's own files in its output folder.
+REPORT_FILES = ("index.html", "summary.json")
 
 
-def claims(outcomes) -> List[dict]:
-    """Every family's claim rows for these outcomes.  A row *not tested* (its runs are
-    missing or failed) is kept only in the sections this report has scenarios of: a report
-    of other documents does not list a family's untested claims."""
+def claims(outcomes, probes=None) -> List[dict]:
+    """Every family's claim rows for these outcomes (:func:`diagrams.claims.evaluate`;
+    ``probes``: the probe results of the falsifiers and tuning ranges, or ``None``: not
+    run). A row *not tested* (its runs are missing or failed) is kept only in the sections
+    this report has scenarios of: a report of other documents does not list a family's
+    untested claims."""
     runs = Runs(outcomes)
     sections = {o.source for o in outcomes}
-    rows = []
-    for module in experiments.families():
-        if hasattr(module, "claims"):
-            rows.extend(r for r in module.claims(runs)
-                        if r["holds"] is not None or r.get("section") in sections)
-    return rows
+    rows = evaluate(declared(experiments.families()), runs, probes)
+    return [r for r in rows if r["verdict"] != "not tested" or r["section"] in sections]
 
 
 def comparison_groups(items) -> List[list]:
@@ -50,17 +58,40 @@ def comparison_groups(items) -> List[list]:
     return [members for members in groups.values() if len(members) > 1]
 
 
-def earlier_runs(out_dir, outcomes) -> List[dict]:
-    """The result folders in ``out_dir`` (visible folders holding a ``metrics.json``)
-    that none of ``outcomes`` owns: ``{"folder", "scenario", "status"}`` each, by name."""
+def _ours(out_dir) -> Dict[str, dict]:
+    try:
+        return owned(out_dir)
+    except ScenarioError:  # a foreign manifest: the commands refuse it before they run
+        return {}
+
+
+def read_summary(out_dir):
+    """The ``summary.json`` the project wrote in ``out_dir``, or ``None``."""
     out_dir = Path(out_dir)
-    owned = {o.folder for o in outcomes if o.folder}
+    path = out_dir / "summary.json"
+    if not out_dir.is_dir() or "summary.json" not in _ours(out_dir) or path.is_symlink():
+        return None
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def earlier_runs(out_dir, outcomes) -> List[dict]:
+    """The project's result folders in ``out_dir`` (by its manifest, :mod:`diagrams.files`)
+    holding a ``metrics.json`` that none of ``outcomes`` describes: ``{"folder",
+    "scenario", "status"}`` each, by name."""
+    out_dir = Path(out_dir)
+    described = {o.folder for o in outcomes if o.folder}
     found = []
     if not out_dir.is_dir():
         return found
+    ours = {n for n, e in _ours(out_dir).items() if e.get("kind") == "result"}
     for entry in sorted(out_dir.iterdir()):
         record = entry / "metrics.json"
-        if entry.name.startswith(".") or entry.name in owned or not record.is_file():
+        if entry.name.startswith(".") or entry.name in described or entry.name not in ours \
+                or entry.is_symlink() or not record.is_file():
             continue
         try:
             data = json.loads(record.read_text(encoding="utf-8"))
@@ -78,21 +109,31 @@ def _folder_state(out_dir, o) -> str:
     return ""
 
 
-def summary(outcomes, out_dir=None, interrupted: bool = False) -> dict:
-    rows = claims(outcomes)
+def summary(outcomes, out_dir=None, interrupted: bool = False, probes=None,
+            rows=None) -> dict:
+    rows = claims(outcomes, probes) if rows is None else rows
     return {
         "scenarios": [dict(o.record(), source=o.source, figures=o.figures,
                            animation=o.animation, folder=o.folder or None,
+                           scenario_file=o.scenario_file or None,
+                           scenario_path=o.scenario_path or None,
+                           ran_at=o.ran_at or None, kept=bool(o.kept),
                            **({"folder_holds": _folder_state(out_dir, o) or None}
                               if o.status == PENDING else {}))
                       for o in outcomes],
         "claims": rows,
         "failed": [o.scenario for o in outcomes if o.status not in ("ok", PENDING)],
+        "task_not_achieved": [o.scenario for o in outcomes
+                              if o.status == "ok" and o.task.startswith("not achieved")],
         "pending": [o.scenario for o in outcomes if o.status == PENDING],
         "interrupted": bool(interrupted),
         "earlier_runs": earlier_runs(out_dir, outcomes) if out_dir is not None else [],
-        "claims_failing": [r["claim"] for r in rows if r["holds"] is False],
-        "claims_not_tested": [r["claim"] for r in rows if r["holds"] is None],
+        "claim_counts": {v: sum(r["verdict"] == v for r in rows) for v in VERDICTS},
+        "claims_failing": [r["claim"] for r in rows if r["verdict"] == "does not hold"],
+        "claims_fragile": [r["claim"] for r in rows if r["verdict"] == "fragile"],
+        "claims_not_tested": [r["claim"] for r in rows if r["verdict"] == "not tested"],
+        "falsifiers_not_flipped": [f"{r['key']}: {f['why']}" for r in rows
+                                   for f in r["falsifiers"] if f["flipped"] is False],
     }
 
 
@@ -121,6 +162,48 @@ def _table(name: str, rows: dict) -> str:
     return "".join(out)
 
 
+_PLURAL = {"holds": "hold", "fragile": "fragile", "does not hold": "do not hold",
+           "not tested": "not tested"}
+_VERDICT_CLASS = {"holds": "ok", "fragile": "untested", "does not hold": "bad",
+                  "not tested": "untested"}
+
+
+def _falsifier_text(f: dict) -> str:
+    edits = "; ".join(f"{a}: {', '.join(e)}" for a, e in f["edits"].items())
+    result = {True: "flipped", False: "did not flip", None: f["verdict"]}[f["flipped"]]
+    if f["flipped"] is not None:
+        result += f" ({f['verdict']})"
+    if f.get("status"):
+        result += f"; {f['status']}"
+    return f"{f['why']} [{edits}]: {result}"
+
+
+def _claims_table(rows) -> str:
+    out = ["<table class='claims'><tr><th>claim</th><th>where</th><th>what we measured</th>"
+           "<th>condition (basis)</th><th>margin</th><th>verdict</th><th>falsifier</th></tr>"]
+    for r in rows:
+        verdict = r["verdict"]
+        if r.get("fragile_because"):
+            verdict += ": " + "; ".join(r["fragile_because"])
+        conditions = "<br>".join(
+            html.escape(f"{c['quantity']} {c['op']} {c['threshold']:g}"
+                        + (f" {c['unit']}" if c["unit"] else "")
+                        + f" ({c['basis_kind']}: {c['basis']})") for c in r["conditions"])
+        tuning = "".join(f"<br>{html.escape(t['param'])}: holds over "
+                         f"{html.escape(t['holds_over'] or 'not run')}" for t in r["tuning"])
+        out.append(f"<tr><td>{html.escape(r['claim'])}</td>"
+                   f"<td>{html.escape(r.get('source', ''))}</td>"
+                   f"<td>{html.escape(r['measured'])}</td>"
+                   f"<td>{conditions}</td>"
+                   f"<td>{html.escape(r.get('margin', ''))}</td>"
+                   f"<td class='{_VERDICT_CLASS[r['verdict']]}'>{html.escape(verdict)}"
+                   f"{tuning}</td>"
+                   f"<td>{'<br>'.join(html.escape(_falsifier_text(f)) for f in r['falsifiers'])}"
+                   "</td></tr>")
+    out.append("</table>")
+    return "".join(out)
+
+
 def render(outcomes, rows, earlier=(), interrupted: bool = False, figures=()) -> str:
     """The report page; ``figures``: ``(section, file name)`` of figures across runs,
     shown under their section's claims."""
@@ -144,10 +227,14 @@ def render(outcomes, rows, earlier=(), interrupted: bool = False, figures=()) ->
            + (" (interrupted)" if interrupted else " (running)")
            if any(o.status == PENDING for o in outcomes) else "")
         + f"; {len(rows)} claims: "
-        f"{sum(r['holds'] is True for r in rows)} hold, "
-        f"{sum(r['holds'] is False for r in rows)} do not hold"
-        + (f", {sum(r['holds'] is None for r in rows)} not tested"
-           if any(r["holds"] is None for r in rows) else "") + ".</p>",
+        + ", ".join(f"{sum(r['verdict'] == v for r in rows)} {_PLURAL[v]}" for v in VERDICTS
+                    if v in ("holds", "does not hold") or any(r["verdict"] == v for r in rows))
+        + ".</p>",
+        "<p class='cite'>A claim is judged by its conditions (quantity, comparison, threshold "
+        "and the threshold's basis); <i>fragile</i>: it holds, but by less than a tenth of a "
+        "threshold, inside the numerical noise band, or not over the whole range of a value "
+        "of ours it depends on. Each falsifier is a perturbation of the claim's runs that "
+        "removes the physics the claim is about: the claim must then not hold.</p>",
     ]
     documents = experiments.sources()
     order = list(documents)  # the registry's order; unknown (failed) runs last
@@ -160,18 +247,7 @@ def render(outcomes, rows, earlier=(), interrupted: bool = False, figures=()) ->
             parts.append(f"<p class='cite'>{html.escape(document.citation)}</p>")
         source_rows = [r for r in rows if r.get("section") == source]
         if source_rows:
-            parts.append("<table><tr><th>claim</th><th>where</th><th>what we measured</th>"
-                         "<th>condition</th><th>margin</th><th>holds?</th></tr>")
-            for r in source_rows:
-                cls, verdict = {True: ("ok", "holds"), False: ("bad", "does not hold"),
-                                None: ("untested", "not tested")}[r["holds"]]
-                parts.append(f"<tr><td>{html.escape(r['claim'])}</td>"
-                             f"<td>{html.escape(r.get('source', ''))}</td>"
-                             f"<td>{html.escape(r['measured'])}</td>"
-                             f"<td>{html.escape(r.get('condition', ''))}</td>"
-                             f"<td>{html.escape(r.get('margin', ''))}</td>"
-                             f"<td class='{cls}'>{verdict}</td></tr>")
-            parts.append("</table>")
+            parts.append(_claims_table(source_rows))
         for section, name in figures:
             if section == source:
                 parts.append(f"<img src='{html.escape(name)}' alt='{html.escape(name)}'>")
@@ -201,8 +277,15 @@ def render(outcomes, rows, earlier=(), interrupted: bool = False, figures=()) ->
                 parts.append("<p>status: pending (not run yet; its folder, if any, holds an "
                              "earlier run's result)</p>")
                 continue
+            kept = (f" (kept: the result of an earlier run, written {html.escape(o.ran_at)})"
+                    if o.kept else "")
+            task = o.task or "not judged"
+            task_cls = ("ok" if task == "achieved" else
+                        "bad" if task.startswith("not achieved") else "untested")
             parts.append(f"<p>status: <span class='{cls}'>{html.escape(o.status)}</span>; "
-                         f"simulated {o.duration_s:.3g} s in {o.wall_time_s:.3g} s wall time</p>")
+                         f"task: <span class='{task_cls}'>{html.escape(task)}</span>; "
+                         f"simulated {o.duration_s:.3g} s in {o.wall_time_s:.3g} s wall time"
+                         f"{kept}</p>")
             if o.metrics:
                 parts.append("<table><tr><th>metric</th><th>value</th></tr>")
                 for k, v in o.metrics.items():
@@ -245,23 +328,32 @@ def summary_figures(outcomes) -> List[tuple]:
     return out
 
 
-def write_report(out_dir: Path, outcomes, interrupted: bool = False) -> None:
+def write_report(out_dir: Path, outcomes, interrupted: bool = False, probes=None,
+                 force: bool = False) -> None:
     """Write ``summary.json`` and ``index.html`` (atomically) for ``outcomes``, the rows of
-    this run, and the result folders of earlier runs in ``out_dir``; and the families'
-    figures across runs (:func:`summary_figures`), removing those no longer produced."""
+    the report (a run's first: their runs are the ones the claims read; then the rows
+    kept from earlier runs), and the project's result folders no row describes; and the
+    families' figures across runs (:func:`summary_figures`), removing those the project
+    wrote before and no longer draws. Only the project's files are replaced
+    (:func:`diagrams.files.owning`): ``index.html`` or ``summary.json`` of someone else is
+    a :class:`ScenarioError` (unless ``force``); a figure name holding someone else's file
+    is left alone and the figure not written (``figures_not_written``)."""
     out_dir = Path(out_dir)
-    rows = claims(outcomes)
-    data = summary(outcomes, out_dir, interrupted)
-    figures = summary_figures(outcomes)
-    for _, name, fig in figures:
-        write_figure(out_dir / name, fig)
-    keys = {m.SOURCE.key for m in experiments.families()}
-    current = {name for _, name, _ in figures}
-    for old in out_dir.glob("*.*.png"):
-        if old.name.split(".")[0] in keys and old.name not in current:
-            old.unlink()
+    rows = claims(outcomes, probes)
+    data = summary(outcomes, out_dir, interrupted, rows=rows)
+    drawn, not_written = [], []
+    for section, name, fig in summary_figures(outcomes):
+        try:
+            write_owned(out_dir / name, lambda path: write_figure(path, fig), "figure", force)
+            drawn.append((section, name))
+        except ScenarioError as exc:
+            not_written.append({"file": name, "why": exc.detail})
+    current = {name for _, name in drawn}
+    for name, entry in _ours(out_dir).items():
+        if entry.get("kind") == "figure" and name not in current:
+            remove_owned(out_dir, name)
     data["figures"] = sorted(current)
-    write_json(out_dir / "summary.json", data)
-    write_text(out_dir / "index.html", render(outcomes, rows, data["earlier_runs"],
-                                              interrupted,
-                                              [(section, name) for section, name, _ in figures]))
+    data["figures_not_written"] = not_written
+    write_owned(out_dir / "summary.json", lambda path: write_json(path, data), "report", force)
+    page = render(outcomes, rows, data["earlier_runs"], interrupted, drawn)
+    write_owned(out_dir / "index.html", lambda path: write_text(path, page), "report", force)

@@ -25,18 +25,37 @@ file is never changed. A description whose meshes are all usable, and every cont
 model (no ``SceneGraph``: meshes are never read), is parsed from the file itself. Joint
 limits Drake would abort on (inverted position limits, a negative velocity limit) are
 refused first, naming the file and the joint.
+
+Every file a description names is checked before Drake parses it, on either path (the
+file itself or the edited text), for the simulated plant and for controller models alike
+(:func:`_check_named_files`): meshes, textures, ``package://``/``model://`` and ``file://``
+targets, SDFormat includes (and the files *they* name), and, when meshes are read (a
+``SceneGraph``), the files a mesh names that Drake's Meshcat embeds in a recording (an
+OBJ's material library and its textures, a glTF's buffers and images:
+:func:`diagrams.meshes.check_supporting_files`). Each is resolved as Drake resolves it
+(its ``ResolveUri``: a lexically normal path), then with symbolic links followed, and must
+lie inside a folder a model may name: the description's own folder, a registered package
+(the project's, ``example-robot-data``'s, a ``robot.packages`` entry, a ``package.xml``
+beside the file) or the mesh cache (:func:`diagrams.meshes.cache_dir`). Only regular files
+of at most :data:`diagrams.meshes.MAX_FILE_BYTES` are accepted (a FIFO or a device is
+refused from its ``stat``, never opened). Anything else is a :class:`RobotModelError`
+naming the description, the element and the path; ``robot.allow_outside_paths: true``
+lifts the folder rule (not the regular-file rule). A file that does not exist is left to
+Drake, which reports it naming the URI. A package folder that is the filesystem root is
+refused.
 """
 
 
 import dataclasses as dc
 import logging
+import os
 import re
 import warnings
 import xml.etree.ElementTree as ET
 from importlib import metadata, resources
 from xml.parsers import expat
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
@@ -271,11 +290,21 @@ class RobotSource:
         Frame of the model welded to the world when the model has a floating base
         (default: the named robot's, else the root body's frame).
     packages
-        Extra ``package://`` names mapped to folders.
+        Extra ``package://`` names mapped to folders (existing folders, not the filesystem
+        root).
     reflected_inertia
         ``True`` keeps the file's ``drake:rotor_inertia``/``drake:gear_ratio`` (reflected
         inertia ``J_m G²`` in the mass matrix), ``False`` zeroes it; ``None`` means the named
         robot's default (off for the PUMA 560, as in Wu & Lin) or, for files, as written.
+    allow_outside_paths
+        ``False`` (default): every file the description names (meshes, textures, package
+        and ``file://`` targets, includes, a mesh's material library and textures) must
+        resolve, symbolic links followed, inside the description's folder, a registered
+        package or the mesh cache, or loading fails naming the file. ``True`` lifts that
+        rule. **Risk:** a model file then reads any file the user can read, and what a
+        visual mesh names is embedded in a recorded animation (``animation.html``), so any
+        file the user can read may end up in a shared report. Only regular files of at
+        most :data:`diagrams.meshes.MAX_FILE_BYTES` are read either way.
     """
 
     name: str = ""
@@ -283,6 +312,7 @@ class RobotSource:
     weld_frame: str = ""
     packages: Dict[str, str] = dc.field(default_factory=dict)
     reflected_inertia: Optional[bool] = None
+    allow_outside_paths: bool = False
 
     def resolve(self) -> tuple[Path, Optional[NamedRobot]]:
         if bool(self.name) == bool(self.file):
@@ -422,9 +452,11 @@ def _read_description(path: Path) -> Optional[tuple[ET.Element, int]]:
     """The element tree of the description ``path`` and its root's line (:func:`_parse_xml`),
     or ``None`` for a file that is neither URDF nor SDFormat."""
     try:
-        root, root_line = _parse_xml(path.read_bytes())
+        root, root_line = _parse_xml(meshes.read_regular_file(path))
     except expat.ExpatError as exc:
         raise RobotModelError(f"{path}: not well-formed XML: {exc}") from None
+    except meshes.RefusedFileError as exc:
+        raise RobotModelError(f"{path}: {exc}") from None
     except OSError as exc:
         raise RobotModelError(f"{path}: cannot read: {exc}") from None
     return (root, root_line) if root.tag in ("robot", "sdf") else None
@@ -466,17 +498,249 @@ def _check_joint_limits(root: ET.Element, path: Path) -> None:
                                       f"above the upper limit {upper:g}")
 
 
+#: How Drake splits a URI (``ResolveUri`` in ``multibody/parsing/detail_path_utils.cc``,
+#: matched against the whole text): scheme, package (or host), path. Anything else is a
+#: plain path. (``.`` of Drake's expression matches no line break: ``[^\r\n]``.)
+_URI = re.compile(r"([a-z0-9+.-]+)://([^/]*)/+([^\r\n]*)")
+
+#: The schemes whose "host" is a package of the parser's package map.
+_PACKAGE_SCHEMES = ("package", "model")
+
+
+def _drake_path(uri: str, folder: Path, package_map) -> Optional[str]:
+    """The path Drake opens for ``uri`` written in a description in ``folder``, as Drake's
+    ``ResolveUri`` makes it: ``file://`` (any host ignored), ``package://``/``model://``
+    through ``package_map``, an absolute path, or a path relative to ``folder``; then
+    lexically normal (``..`` removed without following symbolic links, which the system
+    then follows when the file is opened). ``None`` for another scheme, which Drake
+    refuses naming the URI.
+
+    Raises ``RuntimeError`` for a package ``package_map`` does not know.
+    """
+    match = _URI.fullmatch(uri)
+    if match is None:
+        joined = os.path.join(str(folder), uri)
+    else:
+        scheme, package, rest = match.groups()
+        if scheme == "file":
+            joined = "/" + rest
+        elif scheme in _PACKAGE_SCHEMES:
+            if not package_map.Contains(package):
+                raise RuntimeError(f"URI {uri!r} refers to unknown package {package!r}")
+            joined = os.path.join(package_map.GetPath(package), rest)
+        else:
+            return None
+    return os.path.normpath(joined)
+
+
 def _mesh_file(uri: str, folder: Path, parser: Parser) -> Optional[Path]:
-    """The file a mesh URI names: ``package://``/``model://`` through the parser's package
-    map (raises ``RuntimeError`` for an unknown package), ``file://``, absolute, or relative
-    to ``folder``; ``None`` for another URL scheme (left to Drake)."""
-    if uri.startswith(("package://", "model://")):
-        return Path(parser.package_map().ResolveUrl(uri)).absolute()
-    if uri.startswith("file://"):
-        return Path(uri[len("file://"):])
-    if "://" in uri:
-        return None
-    return (folder / uri).absolute()
+    """The file a mesh URI names, as Drake resolves it (:func:`_drake_path`: raises
+    ``RuntimeError`` for an unknown package); ``None`` for another URL scheme (left to
+    Drake)."""
+    target = _drake_path(uri, folder, parser.package_map())
+    return None if target is None else Path(target)
+
+
+class _Refused(Exception):
+    """A file a description names is refused; the message says which and why (without the
+    description's path, which :func:`_check_named_files` adds)."""
+
+
+@dc.dataclass
+class _Confinement:
+    """The rules the files named by the description being loaded are checked against.
+
+    ``roots``: the folders they must resolve inside (resolved; ``None`` with
+    ``robot.allow_outside_paths``); ``packages``: the packages the toolkit registered, by
+    name (their roots are among ``roots``); ``read_meshes``: whether meshes are read (a
+    ``SceneGraph``), so the files a mesh names are checked too; ``parser``: the parser
+    whose package map Drake resolves URIs with; ``seen``: the paths checked so far, each
+    checked once per load.
+    """
+
+    roots: Optional[Tuple[Path, ...]]
+    packages: Dict[str, Path]
+    read_meshes: bool
+    parser: Parser
+    seen: set = dc.field(default_factory=set)
+
+
+def _allowed_roots(path: Path, packages: Dict[str, Path]) -> Tuple[Path, ...]:
+    """The folders a description ``path`` may name files in, resolved: its own folder, the
+    registered packages' roots and the mesh cache (never the filesystem root, which would
+    allow every file: a description there may name files of its packages only)."""
+    roots: List[Path] = []
+    for folder in (path.parent, *packages.values(), meshes.cache_dir()):
+        resolved = Path(os.path.realpath(folder))
+        if resolved != Path(resolved.anchor) and resolved not in roots:
+            roots.append(resolved)
+    return tuple(roots)
+
+
+def _element_label(element: ET.Element, parents: Dict[ET.Element, ET.Element]) -> str:
+    """How an error names the element holding a file reference: ``visual mesh``,
+    ``collision mesh``, ``include``, ``texture``, ``diffuse_map``, ..."""
+    holder = parents.get(element) if element.tag == "uri" else element
+    if holder is None:
+        return element.tag
+    if holder.tag == "include":
+        return "include"
+    if holder.tag != "mesh":
+        return f"{holder.tag} uri" if element.tag == "uri" else element.tag
+    node = holder
+    while node is not None and node.tag not in meshes.ROLES:
+        node = parents.get(node)
+    return f"{node.tag} mesh" if node is not None else "mesh"
+
+
+def _named_files(root: ET.Element) -> List[tuple[ET.Element, str]]:
+    """Every file reference of ``root``, as written: URDF ``filename`` attributes (meshes,
+    textures, anything else), SDFormat ``uri`` (meshes, includes, material scripts),
+    ``filename`` and ``*_map`` elements."""
+    if root.tag == "robot":
+        return [(e, e.get("filename")) for e in root.iter() if "filename" in e.attrib]
+    return [(e, e.text or "") for e in root.iter() if isinstance(e.tag, str)
+            and (e.tag in ("uri", "filename") or e.tag.endswith("_map"))]
+
+
+def _check_target(target, confinement: _Confinement, written: str = "",
+                  folder_ok: bool = False) -> bool:
+    """Refuse the path ``target`` (as Drake opens it; ``written``: as the description names
+    it) when, symbolic links followed, it is outside ``confinement.roots``, or is not a
+    regular file (a folder too, unless ``folder_ok``) of at most
+    :data:`diagrams.meshes.MAX_FILE_BYTES`. Returns whether it exists. Only ``stat`` is
+    called: nothing is opened."""
+    try:
+        resolved = Path(os.path.realpath(target))
+    except ValueError:  # a NUL byte (a mesh's material library may hold one)
+        raise _Refused(f"{str(target)!r} is not a valid path") from None
+    roots = confinement.roots
+    if roots is not None and not any(resolved.is_relative_to(root) for root in roots):
+        where = "" if str(resolved) == written else f"resolves to {str(resolved)!r}, "
+        raise _Refused(f"{where}outside the folders a model may name "
+                       f"({', '.join(str(r) for r in roots)}); set "
+                       "robot.allow_outside_paths: true to allow it")
+    if folder_ok and resolved.is_dir():
+        return True
+    try:
+        return meshes.check_regular_file(target) is not None
+    except meshes.RefusedFileError as exc:
+        raise _Refused(str(exc)) from None
+
+
+def _check_reference(uri: str, folder: Path, label: str, confinement: _Confinement) -> None:
+    """Check the file ``uri`` (written in a description in ``folder``) names, and the files
+    it names in turn (an included description's references; a mesh's material library,
+    textures, buffers). Raises :class:`_Refused`."""
+    confined = confinement.roots is not None
+    package_map = confinement.parser.package_map()
+    match = _URI.fullmatch(uri)
+    if confined and match is not None and match.group(1) in _PACKAGE_SCHEMES \
+            and match.group(2) not in confinement.packages:
+        known = ", ".join(sorted(confinement.packages))
+        if package_map.Contains(match.group(2)):  # Drake's own: drake, drake_models
+            raise _Refused(f"package {match.group(2)!r} is not one a model may name (known: "
+                           f"{known}); set robot.allow_outside_paths: true to allow it")
+        raise _Refused(f"unknown package {match.group(2)!r} (known: {known}; a folder of "
+                       "your own is named under robot.packages)")
+    try:
+        target = _drake_path(uri, folder, package_map)
+    except RuntimeError:
+        return  # an unknown package: Drake reports it, naming the URI
+    if target is None:
+        return  # another scheme: Drake refuses it, naming the URI
+    if target in confinement.seen:
+        return
+    include = label == "include"
+    if not _check_target(target, confinement, uri, folder_ok=include):
+        if include and confined:  # a search path of sdformat's must not find it elsewhere
+            raise _Refused(f"no such file or model folder {target!r}")
+        return  # no such file: Drake reports it, naming the URI
+    confinement.seen.add(target)
+    if include:
+        _check_included(Path(target), folder, confinement)
+    elif confinement.read_meshes:
+        def check(what: str, name: str, supporting: Path) -> bool:
+            try:
+                return _check_target(supporting, confinement, name)
+            except _Refused as exc:
+                raise _Refused(f"its {what} {name!r}: {exc}") from None
+
+        meshes.check_supporting_files(target, check)
+
+
+def _included_files(target: Path, confinement: _Confinement) -> List[Path]:
+    """The descriptions an SDFormat ``<include>`` of ``target`` reads: the file, or, for a
+    model folder, its ``model.config`` and every ``<sdf>`` file that names (else
+    ``model.sdf``)."""
+    if not target.is_dir():
+        return [target]
+    config = target / "model.config"
+    names = []
+    if _check_target(config, confinement, str(config)):
+        try:
+            names = [e.text.strip() for e in ET.fromstring(meshes.read_regular_file(config))
+                     .iter("sdf") if e.text and e.text.strip()]
+        except (ET.ParseError, OSError):
+            names = []  # sdformat cannot read it either, and reports it
+    return [target / name for name in names or ["model.sdf"]]
+
+
+def _check_included(target: Path, folder: Path, confinement: _Confinement) -> None:
+    """Check every file an included description names (relative names taken from its own
+    folder and, as well, from the including description's ``folder``)."""
+    for file in _included_files(target, confinement):
+        if str(file) != str(target):
+            if not _check_target(file, confinement, str(file)) \
+                    or str(file) in confinement.seen:
+                continue
+            confinement.seen.add(str(file))
+        try:
+            document = _read_description(file)
+        except RobotModelError as exc:
+            raise _Refused(str(exc)) from None
+        if document is None:
+            raise _Refused(f"{str(file)!r} is not a URDF or SDFormat description, so the "
+                           "files it names cannot be checked; set "
+                           "robot.allow_outside_paths: true to load it anyway")
+        try:
+            _check_references(document[0], (file.parent, folder), confinement)
+        except _Refused as exc:
+            raise _Refused(f"{file}: {exc}") from None
+
+
+def _check_references(root: ET.Element, folders: Sequence[Path],
+                      confinement: _Confinement) -> None:
+    """Check every file the description ``root`` names (:func:`_named_files`), each as
+    written and without surrounding white space, relative names taken from each of
+    ``folders``. Raises :class:`_Refused` naming the element and the path."""
+    parents = {child: parent for parent in root.iter() for child in parent}
+    for element, written in _named_files(root):
+        label = _element_label(element, parents)
+        for uri in dict.fromkeys((written, written.strip())):
+            if not uri:
+                continue
+            for folder in dict.fromkeys(folders):
+                try:
+                    _check_reference(uri, folder, label, confinement)
+                except _Refused as exc:
+                    raise _Refused(f"{label} {uri!r}: {exc}") from None
+
+
+def _check_named_files(path: Path, document, confinement: _Confinement) -> None:
+    """Check the files the description ``path`` (its tree ``document``) names before Drake
+    parses it (module docstring), raising :class:`RobotModelError` naming ``path``, the
+    element and the offending path."""
+    if document is None:
+        if confinement.roots is None:
+            return
+        raise RobotModelError(f"{path}: not a URDF (<robot>) or SDFormat (<sdf>) "
+                              "description, so the files it names cannot be checked; set "
+                              "robot.allow_outside_paths: true to load it anyway")
+    try:
+        _check_references(document[0], (path.parent,), confinement)
+    except _Refused as exc:
+        raise RobotModelError(f"{path}: {exc}") from None
 
 
 def _with_usable_meshes(path: Path, document, parser: Parser) -> Optional[tuple[str, str]]:
@@ -531,24 +795,44 @@ def _with_usable_meshes(path: Path, document, parser: Parser) -> Optional[tuple[
     return "\n" * (root_line - 1) + ET.tostring(root, encoding="unicode"), file_type
 
 
-def _make_parser(plant: MultibodyPlant, source: RobotSource, path: Path) -> Parser:
+def _make_parser(plant: MultibodyPlant, source: RobotSource,
+                 path: Path) -> tuple[Parser, Dict[str, Path]]:
+    """A parser for ``path`` into ``plant`` whose package map knows the project's package,
+    ``example-robot-data``, the user's ``robot.packages`` and a ``package.xml`` beside the
+    file; and those packages (name → root folder).
+
+    Raises :class:`RobotModelError` for a ``robot.packages`` entry that is no folder or
+    is the filesystem root (through which every file could be named).
+    """
     parser = Parser(plant)
     parser.SetAutoRenaming(True)
     package_map = parser.package_map()
     package_map.Add(PROJECT_PACKAGE, str(urdf_dir()))
+    names = [PROJECT_PACKAGE]
     erd = example_robot_data_dir()
-    if erd is not None and not package_map.Contains("example-robot-data"):
-        package_map.Add("example-robot-data", str(erd))
+    if erd is not None:
+        if not package_map.Contains("example-robot-data"):
+            package_map.Add("example-robot-data", str(erd))
+        names.append("example-robot-data")
     for pkg_name, folder in source.packages.items():
+        where = f"robot.packages[{pkg_name!r}]"
         if not Path(folder).is_dir():
-            raise RobotModelError(f"robot.packages[{pkg_name!r}]", f"no such folder {folder!r}")
-        package_map.Add(pkg_name, str(Path(folder).resolve()))
+            raise RobotModelError(where, f"no such folder {folder!r}")
+        resolved = Path(folder).resolve()
+        if resolved == Path(resolved.anchor):
+            raise RobotModelError(where, f"{folder!r} is the filesystem root: every file "
+                                         "could be named through it; give the package's own "
+                                         "folder")
+        package_map.Add(pkg_name, str(resolved))
+        names.append(pkg_name)
     if (path.parent / "package.xml").is_file():
+        before = set(package_map.GetPackageNames())
         try:
             package_map.AddPackageXml(str(path.parent / "package.xml"))
         except RuntimeError:
             pass  # already known under that name
-    return parser
+        names.extend(sorted(set(package_map.GetPackageNames()) - before))
+    return parser, {name: Path(package_map.GetPath(name)) for name in dict.fromkeys(names)}
 
 
 def add_robot(plant: MultibodyPlant, source: RobotSource) -> "LoadedRobot":
@@ -558,9 +842,10 @@ def add_robot(plant: MultibodyPlant, source: RobotSource) -> "LoadedRobot":
     conversions (module docstring); the file itself is never changed.
 
     Raises :class:`RobotModelError` naming the file for a missing or malformed file, an
-    invalid inertia, inverted joint limits, an unknown weld frame, or a mesh that cannot
-    be converted; its ``field`` is the scenario's ``robot.file`` (or ``robot.name``) when
-    no other field is to blame.
+    invalid inertia, inverted joint limits, an unknown weld frame, a mesh that cannot
+    be converted, or a file it names that is refused (outside the folders a model may
+    name, not a regular file, too large: module docstring); its ``field`` is the
+    scenario's ``robot.file`` (or ``robot.name``) when no other field is to blame.
     """
     try:
         return _add_robot(plant, source)
@@ -575,15 +860,20 @@ def _add_robot(plant: MultibodyPlant, source: RobotSource) -> "LoadedRobot":
 
     path, info = source.resolve()
     strict = info.strict if info else False
-    parser = _make_parser(plant, source, path)
+    parser, packages = _make_parser(plant, source, path)
     if strict:
         parser.SetStrictParsing()
     document = _read_description(path)
     if document is not None:
         _check_joint_limits(document[0], path)
-    # Only a plant with a SceneGraph registers geometry: only then are meshes converted.
-    edited = _with_usable_meshes(path, document, parser) \
-        if plant.geometry_source_is_registered() else None
+    # Only a plant with a SceneGraph registers geometry: only then are meshes read (and
+    # converted), and only then are the files a mesh names checked.
+    scene = plant.geometry_source_is_registered()
+    roots = None if source.allow_outside_paths else _allowed_roots(path, packages)
+    _check_named_files(path, document, _Confinement(roots, packages, scene, parser))
+    edited = _with_usable_meshes(path, document, parser) if scene else None
+    if edited is not None:  # what Drake reads now: the converted meshes, file:// URIs
+        _check_named_files(path, document, _Confinement(roots, packages, scene, parser))
     capture = _DrakeLogCapture()
     drake_logger = logging.getLogger("drake")
     drake_logger.addFilter(capture)

@@ -14,8 +14,10 @@ one-line message naming the field.
 
 
 import dataclasses as dc
+import difflib
 import functools
 import math
+import re
 import typing
 from importlib import resources
 from pathlib import Path
@@ -44,7 +46,10 @@ class RobotConfig:
     to the world for a floating base, extra ``package://`` folders (relative to the YAML
     file), reflected rotor inertia (``null`` = the robot's default), the gravity vector
     (m/s²) and ``joint_limits``: ``error`` (default) refuses initial or commanded joint
-    positions outside the model's limits, ``warn`` runs them with a warning."""
+    positions outside the model's limits, ``warn`` runs them with a warning.
+    ``allow_outside_paths: true`` lets the model name files outside its folder, its
+    packages and the mesh cache (:class:`diagrams.robots.RobotSource`: any file the user
+    can read may then end up in a shared report)."""
 
     name: str = ""
     file: str = ""
@@ -54,11 +59,13 @@ class RobotConfig:
     reflected_inertia: Optional[bool] = None
     gravity: List[float] = dc.field(default_factory=lambda: [0.0, 0.0, -9.81])
     joint_limits: str = "error"
+    allow_outside_paths: bool = False
 
     def source(self) -> RobotSource:
         return RobotSource(name=self.name, file=self.file, weld_frame=self.weld_frame,
                            packages=dict(self.packages),
-                           reflected_inertia=self.reflected_inertia)
+                           reflected_inertia=self.reflected_inertia,
+                           allow_outside_paths=self.allow_outside_paths)
 
 
 @dc.dataclass
@@ -97,10 +104,17 @@ class Budget:
     least ``duration / period`` of them for the smallest period in it (``max_step``,
     ``log_period``, every periodic block: controller samples, refresh rates, delays), and
     a run that takes more anyway (a stiff integration) stops there with a ``budget:``
-    status."""
+    status. ``max_wall_s``: wall-clock seconds of the simulation, checked at every step: the
+    run stops with a ``budget: wall clock`` status as soon as, from 10 s of wall time on,
+    its pace so far would make it take longer (:func:`diagrams.simulation.wall_clock_budget`):
+    a run stuck at t ≈ 0 stops after 10 s. The default, 300 s, is 25 times the slowest
+    shipped simulation (about 12 s: ``puma_ik_near_wrist``, ``xarm7_drrac_pose`` on a
+    shared 2-core machine). The family's measures after the simulation are not counted
+    (the Trussarm's performance study spends about 45 s there, held by its counts' caps)."""
 
     max_duration_s: float = 120.0
     max_steps: float = 1e6
+    max_wall_s: float = 300.0
 
 
 @dc.dataclass
@@ -138,6 +152,10 @@ class Scenario:
     command: Command = dc.field(default_factory=Command)
     duration: float = 1.0
     simulation: SimulationConfig = dc.field(default_factory=SimulationConfig)
+    #: ``false``: the scenario shows, on purpose, a controller that cannot do its job (a
+    #: target out of reach, a sampling that makes the loop unstable); a task not achieved
+    #: is then reported as ``missed as intended: …`` and does not set exit status 3
+    task_expected: bool = True
     #: folder the scenario was loaded from (relative robot files resolve against it); set
     #: by the loader, never from the file
     base_dir: str = dc.field(default="", metadata={"internal": True})
@@ -196,7 +214,9 @@ def _locate(data, schema, path: str, tagged: bool = False) -> Optional[Tuple[str
                 continue
             where = f"{path}.{key}" if path else str(key)
             if key not in names:
-                return (where, f"unknown field; expected one of {sorted(names)}")
+                near = difflib.get_close_matches(str(key), sorted(names), n=1)
+                return (where, "unknown field" + (f" (did you mean {near[0]!r}?)" if near else "")
+                        + f"; expected one of: {', '.join(sorted(names))}")
             found = _locate(value, hints[key], where)
             if found:
                 return found
@@ -415,6 +435,8 @@ def validate(s: Scenario) -> None:
         raise ScenarioError("simulation.budget.max_duration_s", "expected a time > 0 s")
     if not budget.max_steps >= 1:
         raise ScenarioError("simulation.budget.max_steps", "expected a number of steps >= 1")
+    if not budget.max_wall_s > 0:
+        raise ScenarioError("simulation.budget.max_wall_s", "expected a time > 0 s")
     if not (np.isfinite(s.duration) and s.duration > 0):
         raise ScenarioError("duration", f"expected a time > 0 s, got {s.duration!r}")
     if s.duration > budget.max_duration_s:
@@ -505,6 +527,39 @@ def check_run_size(scenario: Scenario, diagram) -> None:
                             over_budget(period, steps, scenario.duration, budget))
 
 
+#: Controller fields that are times or rates (``period``, ``fine_period``,
+#: ``refresh_rate_hz``, ``measurement_delay_s``, …): the candidates for a block's period.
+_TIME_FIELD = re.compile(r"period|delay|rate|_s$|_hz$")
+
+
+def slow_sampling(scenario: Scenario, diagram) -> Optional[str]:
+    """Why a block of ``diagram`` samples too seldom for the run, else ``None``: a
+    periodic update whose period is the value of a time field of the scenario's controller
+    (or a rate's inverse: the controller's sample period, a refresh rate, a delay;
+    :data:`_TIME_FIELD`) and is not shorter than the run, so that the block samples once
+    (at t = 0) and holds that output to the end. Periods that no such field gives (a
+    block's internal "never" period) are not the scenario's choice and are not judged."""
+    worst = None
+    for system in _leaf_systems(diagram):
+        attribute = system.GetUniquePeriodicDiscreteUpdateAttribute()
+        if attribute is None or not attribute.period_sec() > 0:
+            continue
+        period = attribute.period_sec()
+        if period < scenario.duration:
+            continue
+        field = next((where for where, x in _numbers(scenario.controller, "controller")
+                      if _TIME_FIELD.search(where.rsplit(".", 1)[-1]) and x > 0
+                      and (math.isclose(x, period, rel_tol=1e-9)
+                           or math.isclose(1.0 / x, period, rel_tol=1e-9))), None)
+        if field and (worst is None or period > worst[0]):
+            worst = (period, field, system.get_name())
+    if worst is None:
+        return None
+    period, field, name = worst
+    return (f"{field}: block {name} samples every {period:.3g} s, not shorter than the "
+            f"{scenario.duration:g} s run (it samples once and holds)")
+
+
 def _leaf_systems(diagram):
     for system in diagram.GetSystems():
         if hasattr(system, "GetSystems"):
@@ -536,5 +591,5 @@ def _field_of_period(config, period: float, path: str) -> str:
 
 
 __all__ = ["Scenario", "RobotConfig", "InitialState", "Command", "SimulationConfig", "Budget",
-           "ScenarioError", "check_run_size", "load_scenario", "parse_scenario",
+           "ScenarioError", "check_run_size", "slow_sampling", "load_scenario", "parse_scenario",
            "shipped_scenarios", "scenario_schema"]

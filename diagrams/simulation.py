@@ -4,7 +4,10 @@
 it (by name) and returns their time series in a :class:`Result`, with a status that says how
 the run ended. A run whose state becomes non-finite or leaves a bound stops there, with a
 status such as ``"diverged: non-finite state at t=1.234 s"``, and the logs end at that time:
-no NaN plots.
+no NaN plots. A run also stops at its budgets, checked at every step (Drake's monitor): a
+number of steps (``budget: more than … steps``) and wall-clock time (``budget: wall clock
+…``, :func:`wall_clock_budget`); a numerical failure inside a block (a singular solve, an
+overflow) ends it with ``failed: …`` naming the block.
 """
 
 from __future__ import annotations
@@ -18,8 +21,16 @@ from pydrake.systems.analysis import (
     ResetIntegratorFromFlags,
     Simulator,
 )
-from pydrake.systems.framework import EventStatus
+from pydrake.systems.framework import EventStatus, System
 from pydrake.systems.primitives import VectorLogSink
+
+#: Wall-clock seconds after which :func:`simulate` judges a run's pace (or a fifth of
+#: ``max_wall_s`` when that is shorter): a run that makes no progress (stuck at t ≈ 0 in
+#: ever smaller steps) stops after this long, not after the whole ``max_wall_s``.
+PACE_AFTER_S = 10.0
+#: Exceptions of a block's computation that end a run with a ``failed:`` status naming
+#: the block (numerical failures: a singular solve is a ``LinAlgError``, a ``ValueError``).
+NUMERICAL_ERRORS = (RuntimeError, ArithmeticError, ValueError)
 
 #: Integration schemes accepted by :func:`simulate` (Drake's names).
 INTEGRATORS = ("runge_kutta2", "runge_kutta3", "runge_kutta5", "implicit_euler",
@@ -62,6 +73,10 @@ class Result:
     end_time_s: float
     wall_time_s: float
     state: Optional[Signal] = None
+    #: whether the controller did its job, set by :func:`diagrams.execution.execute`
+    #: (``"achieved"``, ``"not achieved: …"`` or ``"not judged: …"``); ``""`` from
+    #: :func:`simulate` alone
+    task: str = ""
 
     @property
     def ok(self) -> bool:
@@ -97,6 +112,44 @@ def loggers(diagram) -> Dict[str, VectorLogSink]:
     return found
 
 
+def wall_clock_budget(elapsed_s: float, simulated_s: float, duration_s: float,
+                      max_wall_s: float) -> Optional[str]:
+    """Why a run that has simulated ``simulated_s`` of ``duration_s`` in ``elapsed_s`` of
+    wall time is over its wall-clock budget ``max_wall_s``, else ``None``.
+
+    The rule: from ``min(PACE_AFTER_S, max_wall_s / 5)`` of wall time on, a run stops as
+    soon as its pace so far (simulated seconds per wall second) would make the whole run
+    take longer than ``max_wall_s`` (``elapsed · duration / simulated > max_wall_s``); so
+    it always stops by ``max_wall_s``, and a run stuck at t ≈ 0 stops after 10 s (it has
+    then simulated less than ``10 / max_wall_s`` of its duration: 3.3 % at the default
+    300 s)."""
+    if elapsed_s < min(PACE_AFTER_S, max_wall_s / 5.0):
+        return None
+    if simulated_s >= duration_s:
+        return None
+    pace = elapsed_s * duration_s / simulated_s if simulated_s > 0 else float("inf")
+    if pace <= max_wall_s:
+        return None
+    return (f"budget: wall clock: {simulated_s:.3g} of {duration_s:g} s simulated in "
+            f"{elapsed_s:.3g} s, on pace for {pace:.3g} s, over the budget of "
+            f"{max_wall_s:g} s (simulation.budget.max_wall_s)")
+
+
+def failing_block(exc: BaseException) -> str:
+    """The name of the block (a Drake ``System``) whose computation raised ``exc``: the
+    outermost frame of its traceback that is a method of a ``System``; ``""`` if none."""
+    tb = exc.__traceback__
+    while tb is not None:
+        owner = tb.tb_frame.f_locals.get("self")
+        if isinstance(owner, System):
+            try:
+                return f"{owner.get_name()} ({type(owner).__name__})"
+            except RuntimeError:
+                return type(owner).__name__
+        tb = tb.tb_next
+    return ""
+
+
 def simulate(
     diagram,
     duration: float,
@@ -111,6 +164,7 @@ def simulate(
     progress: Optional[Callable[[float], None]] = None,
     progress_interval_s: float = 5.0,
     check_period: float = 0.0,
+    max_wall_s: Optional[float] = None,
 ) -> Result:
     """Simulate ``diagram`` for ``duration`` seconds from ``context`` (default: its default).
 
@@ -127,6 +181,9 @@ def simulate(
         ``Result.state`` (for Lyapunov functions along the trajectory).
     max_steps
         The run stops with a ``"budget: ..."`` status after this many simulator steps.
+    max_wall_s
+        The wall-clock budget (s): the run stops with a ``"budget: wall clock ..."``
+        status when its pace would take it over this (:func:`wall_clock_budget`).
     progress
         Called with the simulated time every ``progress_interval_s`` of wall time (the
         first time after that long: a short run never calls it).
@@ -162,6 +219,12 @@ def simulate(
     check_period = float(check_period)
     if not (np.isfinite(check_period) and check_period >= 0):
         raise ValueError(f"check_period: expected a time >= 0 s, got {check_period!r}")
+    if max_wall_s is not None and not (np.isfinite(max_wall_s) and max_wall_s > 0):
+        raise ValueError(f"max_wall_s: expected a time > 0 s, got {max_wall_s!r}")
+    start = [time.perf_counter()]
+    # the pace is judged from this much wall time on (before it, one comparison a step)
+    judge_after = (min(PACE_AFTER_S, max_wall_s / 5.0) if max_wall_s is not None
+                   else float("inf"))
 
     groups = range(root.num_discrete_state_groups())
 
@@ -187,10 +250,16 @@ def simulate(
             failure["status"] = (f"budget: more than {max_steps:.3g} steps at "
                                  f"t={ctx.get_time():.4f} s (simulation.budget.max_steps)")
             return EventStatus.ReachedTermination(diagram, failure["status"])
-        if progress is not None and time.perf_counter() >= next_progress[0]:
+        now = time.perf_counter()
+        if progress is not None and now >= next_progress[0]:
             progress(ctx.get_time() - t0)
-            next_progress[0] = time.perf_counter() + progress_interval_s
+            next_progress[0] = now + progress_interval_s
         t = ctx.get_time()
+        if now - start[0] >= judge_after:
+            message = wall_clock_budget(now - start[0], t - t0, duration, max_wall_s)
+            if message is not None:
+                failure["status"] = f"{message} at t={t:.4g} s"
+                return EventStatus.ReachedTermination(diagram, failure["status"])
         if t >= next_check[0]:
             next_check[0] = t + check_period
             message = state_failure(ctx)
@@ -204,16 +273,18 @@ def simulate(
         return EventStatus.Succeeded()
 
     simulator.set_monitor(monitor)
-    start = time.perf_counter()
+    start[0] = time.perf_counter()
     try:
         simulator.Initialize()
         simulator.AdvanceTo(t0 + duration)
         if failure["status"] == "ok" and check_period > 0:  # the steps after the last check
             failure["status"] = state_failure(root) or "ok"
-    except RuntimeError as exc:
+    except NUMERICAL_ERRORS as exc:
         message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        failure["status"] = f"failed: {message} (t={root.get_time():.4f} s)"
-    wall = time.perf_counter() - start
+        block = failing_block(exc)
+        where = f" in block {block}" if block else ""
+        failure["status"] = f"failed: {message}{where} (t={root.get_time():.4f} s)"
+    wall = time.perf_counter() - start[0]
     signals = {}
     for name, sink in loggers(diagram).items():
         log = sink.FindLog(root)

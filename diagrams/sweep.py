@@ -49,14 +49,21 @@ and renamed into place (:mod:`diagrams.files`), rows sorted by ``index``: a kill
 the previous complete file, never a half row. Run again with the same arguments, a sweep
 reads the file and skips every variant whose row is there with the same ``index`` and the
 same parameter values (delete a row to have it run again); a row that contradicts the
-sweep (another sweep's file) is bad input rather than silently mixed in.
+sweep (another sweep's file) is bad input rather than silently mixed in. Beside the rows,
+``<file>.meta.json`` (written once, before the first row) binds them to the scenario: its
+name, the SHA-256 of its YAML file's text and the project's version; a file to resume
+whose record is missing or names another scenario, other YAML text or another version is
+bad input too (a sweep of another scenario with the same parameter values is never taken
+for this one). The file's folder must be writable, checked before anything runs.
 
 **Executors.** A local process pool (``concurrent.futures.ProcessPoolExecutor``, spawned
 processes as Drake is not fork-safe, ``--jobs`` workers, default the cores available;
 ``jobs=0`` runs in this process, one after the other), or a Dask distributed cluster with
 ``--scheduler ADDRESS`` (``dask.distributed.Client(address)``; its workers must have this
 project installed). Both run the same plain function of strings,
-:func:`run_variant`, and only the parent writes the file. Dask is imported only when a
+:func:`run_variant`, and only the parent writes the file. Pool workers die with the
+sweep's process (:func:`diagrams.workers.worker_pool`): a sweep killed with ``SIGKILL``
+leaves no worker running. Dask is imported only when a
 scheduler is given, so plain installs never need it (``pip install
 'manipulator-diagrams[sweep]'`` adds it).
 """
@@ -67,6 +74,8 @@ import concurrent.futures as cf
 import copy
 import csv
 import dataclasses as dc
+import hashlib
+import importlib.metadata
 import importlib.util
 import io
 import itertools
@@ -77,6 +86,7 @@ import os
 import re
 import signal
 import time
+import tomllib
 import typing
 import uuid
 from concurrent.futures.process import BrokenProcessPool
@@ -91,8 +101,9 @@ from diagrams.analysis import linearize, lyapunov
 from diagrams.errors import ScenarioError, excerpt, one_line
 from diagrams.execution import execute
 from diagrams.experiments import family, register_module
-from diagrams.files import remove_stale, write_bytes, write_figure
+from diagrams.files import check_output_file, remove_stale, write_bytes, write_figure, write_json
 from diagrams.scenario import load_scenario, parse_scenario, scenario_schema, shipped_scenarios
+from diagrams.workers import worker_pool
 
 #: Most variants one sweep may have (each is read and checked before anything runs).
 MAX_VARIANTS = 10_000
@@ -399,6 +410,8 @@ class Plan:
     params: List[Param]
     variants: List[Variant]
     base: dict
+    #: the SHA-256 of the scenario file's text (what a rows file is bound to)
+    sha256: str = ""
 
     @property
     def columns(self) -> List[str]:
@@ -467,7 +480,8 @@ def plan_sweep(source: str, params: Sequence[Union[str, Param]]) -> Plan:
         variants.append(Variant(index, tuple(values), vtext, error))
     _refuse_unusable(params, variants)
     return Plan(source=source, name=name, base_dir=base_dir, params=params,
-                variants=variants, base=base)
+                variants=variants, base=base,
+                sha256=hashlib.sha256(text.encode("utf-8")).hexdigest())
 
 
 def _refuse_unusable(params: List[Param], variants: List[Variant]) -> None:
@@ -576,9 +590,37 @@ def _columns(params: Sequence[str], rows: Sequence[dict], known=()) -> List[str]
     return first + sorted(rest - set(first))
 
 
+def project_version() -> str:
+    """This project's version (its installed metadata, else ``pyproject.toml``)."""
+    try:
+        return importlib.metadata.version("manipulator-diagrams")
+    except importlib.metadata.PackageNotFoundError:
+        pass
+    try:
+        pyproject = Path(__file__).resolve().parent.parent / "pyproject.toml"
+        return str(tomllib.loads(pyproject.read_text(encoding="utf-8"))["project"]["version"])
+    except (OSError, KeyError, ValueError):
+        return "unknown"
+
+
+def meta_path(path) -> Path:
+    """The record beside a rows file that binds it to its scenario (``<file>.meta.json``)."""
+    path = Path(path)
+    return path.with_name(path.name + ".meta.json")
+
+
+def sweep_meta(plan: Plan) -> dict:
+    """What a rows file of ``plan`` is bound to: the scenario's name, the SHA-256 of its
+    file's text and the project's version."""
+    return {"what": "the scenario a manipulator-diagrams sweep's rows come from",
+            "scenario": plan.name, "scenario_sha256": plan.sha256,
+            "project_version": project_version()}
+
+
 class ResultFile:
     """The sweep's rows on disk: CSV, or Parquet with ``pyarrow`` (see the module
-    docstring). Every :meth:`write` replaces the whole file atomically."""
+    docstring). Every :meth:`write` replaces the whole file atomically; :meth:`bind`
+    checks (or writes) the record of the scenario they come from."""
 
     def __init__(self, path, params: Sequence[str]):
         self.path = Path(path)
@@ -592,6 +634,40 @@ class ResultFile:
                 raise ScenarioError("--out", "writing .parquet needs pyarrow (pip install "
                                              "'manipulator-diagrams[sweep]'); or use .csv")
         self.known: List[str] = []
+
+    def bind(self, meta: dict) -> None:
+        """Refuse (:class:`ScenarioError` naming the file) a rows file whose record
+        (:func:`meta_path`) is missing or another scenario's, other YAML text's or another
+        version's; write the record when there is none for a new file (or it differs and
+        there are no rows)."""
+        record = meta_path(self.path)
+        shown = repr(str(self.path))
+        found = None
+        try:
+            found = json.loads(record.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            pass
+        except (OSError, ValueError):
+            found = "unreadable"
+        if os.path.lexists(self.path):
+            if found is None:
+                raise ScenarioError("--out", f"{shown} has no {record.name} to say which "
+                                             "scenario's sweep wrote it; choose another "
+                                             "--out, or remove it")
+            if not isinstance(found, dict):
+                raise ScenarioError("--out", f"{str(record)!r} cannot be read; "
+                                             "choose another --out, or remove both files")
+            for key, what in (("scenario", "another scenario"),
+                              ("scenario_sha256", "another text of the scenario file"),
+                              ("project_version", "another version of this project")):
+                if found.get(key) != meta[key]:
+                    raise ScenarioError("--out", f"{shown} holds the rows of a sweep of "
+                                                 f"{what} ({key} {excerpt(found.get(key))}, "
+                                                 f"this sweep {excerpt(meta[key])}); choose "
+                                                 "another --out, or remove it")
+            return
+        if found != meta:
+            write_json(record, meta)
 
     def read(self) -> List[dict]:
         """The rows already in the file (none when there is no file)."""
@@ -721,11 +797,9 @@ def _run_pool(tasks: List[Task], jobs: int):
     replaced after :data:`RUNS_PER_WORKER` runs. A worker
     that dies (a native crash) breaks the pool: the tasks it took down are run again one
     by one, each in a pool of its own, so only the one that crashes is a failed row."""
-    context = multiprocessing.get_context("spawn")  # Drake objects are not fork-safe
     others = set(multiprocessing.active_children())
-    pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=context,
-                                  initializer=_ignore_sigint,
-                                  max_tasks_per_child=RUNS_PER_WORKER)
+    pool = worker_pool(jobs, initializer=_ignore_sigint,  # spawned: Drake is not fork-safe
+                       max_tasks_per_child=RUNS_PER_WORKER)
     futures = {pool.submit(run_variant, *args): (index, args) for index, args in tasks}
     broken = []
     try:
@@ -838,6 +912,8 @@ def sweep(source: str, params: Sequence[Union[str, Param]], out=None, *,
             raise ScenarioError("--family", str(exc)) from None
     if jobs is not None and jobs < 0:
         raise ScenarioError("--jobs", f"expected a whole number >= 0, got {jobs}")
+    if out is not None:
+        check_output_file(out, "--out")
     plan = plan or plan_sweep(source, params)
     store = ResultFile(out, plan.columns) if out is not None else None
     client = _dask_client(scheduler) if scheduler else None
@@ -853,6 +929,7 @@ def _sweep(plan: Plan, store: Optional[ResultFile], jobs, client, family_modules
            progress, analysis, start) -> SweepResult:
     if store is not None:
         remove_stale(store.path.parent)
+        store.bind(sweep_meta(plan))
     done = _finished(plan, store.read(), store.path) if store is not None else {}
     for index, row in done.items():
         if analysis is not None and row.get("status") == "ok" and "map.V0" not in row:
@@ -1162,6 +1239,10 @@ def stability_map(source: str, params: Sequence[Union[str, Param]], out=None,
 
     ``kwargs`` go to :func:`sweep` (``jobs``, ``scheduler``, ``progress``, ...).
     """
+    if out is not None:
+        check_output_file(out, "--out")
+    if picture is not None:
+        check_output_file(picture, "--map")
     plan = plan_sweep(source, params)
     region = estimate_region(plan)
     result = sweep(source, params, out, plan=plan, analysis=region.analysis(), **kwargs)
@@ -1226,3 +1307,11 @@ __all__ = ["Param", "Plan", "Variant", "Region", "ResultFile", "StabilityMap", "
            "draw_map", "estimate_region", "flatten_metrics", "lyapunov_columns",
            "parse_param", "plan_sweep", "run_variant", "stability_map", "sweep",
            "value_text"]
+
+
+def value_in(source: str, name: str):
+    """The value the scenario ``source`` (a shipped name or a YAML path) writes at
+    ``name`` (a sweep ``NAME``: ``controller.sigma_0``, ``initial.q[1]``), or ``None``
+    when the file does not write it."""
+    text = _source_path(source).read_text(encoding="utf-8")
+    return _value_at(_load_yaml(text), _segments(name))

@@ -16,6 +16,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from systems.adaptive_control import (
     ErrorSystemDesign,
+    error_system_design,
     pi_control,
     pi_gain_derivatives,
     structure4_control,
@@ -127,8 +128,12 @@ def ModelReferenceAdaptiveController_(T):
             - augmented_error
             - v
             - lyapunov
+            - model_terms
+            - controller_state
 
-        (``augmented_error`` only with integral feedback, ``design.K3`` given.)
+        (``augmented_error`` only with integral feedback, ``design.K3`` given;
+        ``model_terms``, the held ``[vec M; Cv; τ_g]``, only with ``refresh_period > 0``;
+        ``controller_state``, the continuous state, only when there is one.)
 
         Plant (voltage output, simplified DC motors [G], see :mod:`systems.dc_motor`)::
 
@@ -203,6 +208,12 @@ def ModelReferenceAdaptiveController_(T):
             Seconds between refreshes of the model terms (≥ 0; 0 = continuous).
         output
             ``"voltage"`` (default) or ``"torque"``.
+        gain_scale
+            Factor (> 0) on the gains ``K₁, K₂ (, K₃)`` the law *implements*; ``P``, ``v``
+            and ``V`` keep ``design`` (default 1: the controller is its design). A value
+            ≠ 1 is a controller that departs from the design its ``P`` came from (the
+            falsifier of the Lyapunov identity (3.72)); the scaled gains must keep the
+            error dynamics Hurwitz (checked).
         hand
             ``None`` (joint space) or a :class:`HandCoordinates` (or a dict of its fields):
             the hand-coordinate version. ``e`` is then the task-space error
@@ -214,7 +225,8 @@ def ModelReferenceAdaptiveController_(T):
         def _construct(self, model_plant, model_context, design, motor=None,
                        adaptation="structure4", R_gains=(2.0, 3.0, 1.0),
                        S_gains=(2.0, 2.0, 1.0), refresh_period=0.0, output="voltage",
-                       Rp_gains=None, Sp_gains=None, hand=None, converter=None):
+                       Rp_gains=None, Sp_gains=None, hand=None, gain_scale=1.0,
+                       converter=None):
             LeafSystem_[T].__init__(self, converter)
             n = model_plant.num_velocities()
             if hand is None or isinstance(hand, HandCoordinates):
@@ -266,8 +278,22 @@ def ModelReferenceAdaptiveController_(T):
                 self._context_r.SetTimeStateAndParametersFrom(self._context)
             self._C = design.C
             self._P = design.P
-            self._K1, self._K2 = np.diag(design.K1), np.diag(design.K2)
-            self._K3 = None if design.K3 is None else np.diag(design.K3)
+            gain_scale = float(gain_scale)
+            if not (np.isfinite(gain_scale) and gain_scale > 0):
+                raise ParameterError("gain_scale", f"expected a factor > 0, got {gain_scale!r}")
+            if gain_scale != 1.0:
+                # the implemented gains must still give Hurwitz error dynamics
+                try:
+                    error_system_design(gain_scale * design.K1, gain_scale * design.K2,
+                                        design.Q, K3=None if design.K3 is None
+                                        else gain_scale * design.K3)
+                except ParameterError as exc:
+                    raise ParameterError("gain_scale", f"{gain_scale:g} x the design's gains: "
+                                         f"{exc}") from None
+            self._gain_scale = gain_scale
+            self._K1 = np.diag(gain_scale * design.K1)
+            self._K2 = np.diag(gain_scale * design.K2)
+            self._K3 = None if design.K3 is None else np.diag(gain_scale * design.K3)
 
             self.estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
             self.reference_state = self.DeclareVectorInputPort("reference_state", 2 * n)
@@ -308,17 +334,30 @@ def ModelReferenceAdaptiveController_(T):
                     "augmented_error", 3 * n, self._calc_augmented_error)
             self.v = self.DeclareVectorOutputPort("v", n, self._calc_v)
             self.lyapunov = self.DeclareVectorOutputPort("lyapunov", 1, self._calc_lyapunov)
+            self.model_terms = None
+            if self._held is not None:
+                self.model_terms = self.DeclareStateOutputPort("model_terms", self._held)
+            self.controller_state = None
+            if n_xc:
+                self.controller_state = self.DeclareVectorOutputPort(
+                    "controller_state", n_xc, self._calc_controller_state,
+                    prerequisites_of_calc={self.xc_ticket()})
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(
                 self, *other._float_model, other._design, other._motor, other._adaptation,
                 other._R, other._S, other._refresh, other._output, other._Rp, other._Sp,
-                other._hand, converter=converter)
+                other._hand, other._gain_scale, converter=converter)
 
         # ------------------------------------------------------------ accessors
         @property
         def design(self) -> ErrorSystemDesign:
             return self._design
+
+        @property
+        def gain_scale(self) -> float:
+            """Factor on the design's gains in the implemented law (1: the design)."""
+            return self._gain_scale
 
         @property
         def refresh_period(self) -> float:
@@ -467,6 +506,9 @@ def ModelReferenceAdaptiveController_(T):
 
         def _calc_v(self, context, output):
             output.SetFromVector(self._C @ self._error_parts(context)[2])
+
+        def _calc_controller_state(self, context, output):
+            output.SetFromVector(self._xc(context))
 
         def _calc_lyapunov(self, context, output):
             e_a = self._error_parts(context)[2]

@@ -275,26 +275,27 @@ def test_lyapunov_rate_matches_the_bound_along_adaptive_runs(runs, name):
 
 
 def test_claim_rows_state_condition_and_margin(runs):
-    """Every claim row of the family carries its test and margin; a claim whose runs are
-    absent is a row marked not tested that names them."""
-    from diagrams.experiments.adaptive_control import claims
+    """Every claim row of the family carries its conditions (value, threshold, basis) and
+    margin; a claim whose runs are absent is a row marked not tested that names them."""
+    from diagrams.claims import Runs, evaluate
+    from diagrams.experiments.adaptive_control import CLAIMS
 
-    class Runs:
-        def __init__(self, table):
-            self.table = table
-
-        def metrics(self, experiment, variant=""):
-            return self.table.get((experiment, variant))
+    class Outcome:
+        def __init__(self, variant, metrics):
+            self.experiment, self.variant, self.metrics = "three_link_mrac", variant, metrics
+            self.status, self.scenario_path = "ok", ""
 
     a, b = runs("three_link_mrac", 3.0), runs("three_link_mrac_no_adaptation", 3.0)
-    rows = claims(Runs({("three_link_mrac", "plain"): a,
-                        ("three_link_mrac", "plain_no_adaptation"): b}))
+    rows = evaluate(CLAIMS, Runs([Outcome("plain", a), Outcome("plain_no_adaptation", b)]))
     tested = [r for r in rows if r["holds"] is not None]
-    assert len(tested) == 1
-    row = tested[0]
-    assert row["condition"] and row["margin"] and "ratio" in row["measured"]
+    assert {r["key"] for r in tested} == {
+        "tosunoglu.three_link.plain.adaptation_helps",
+        "tosunoglu.three_link.plain.demanded_voltage_within_rating"}
+    row = next(r for r in tested if r["key"].endswith("adaptation_helps"))
+    assert row["condition"] and row["margin"] and "fixed model / adaptive" in row["measured"]
+    assert row["conditions"][0]["basis_kind"] == "choice"
     assert row["holds"] == (_total_rms(b) / _total_rms(a) >= ADAPTATION_RATIO_MIN)
-    untested = claims(Runs({}))
+    untested = evaluate(CLAIMS, Runs([]))
     assert untested and all(r["holds"] is None for r in untested)
     assert all(r["measured"].startswith("not tested: no successful run of ")
                for r in untested)
@@ -378,9 +379,9 @@ def test_reference_input_law_is_replaceable():
 def test_shipped_integration_is_within_the_claims_noise_band(name):
     """The shipped RK3 at 1e-4 against 1e-7 with 10× smaller steps (2 s runs): the claims'
     metrics move by less than NUMERICAL_NOISE_REL of the larger of the metric and the
-    claim's threshold (the band of ``common.clears``), the Lyapunov counts not at all."""
+    claim's threshold (the evaluator's noise band, ``diagrams.claims.judge_condition``), the Lyapunov counts not at all."""
     from diagrams.experiments.adaptive_control import T3_STEADY_STATE_MAX_DEG
-    from diagrams.experiments.common import NUMERICAL_NOISE_REL
+    from diagrams.claims import NUMERICAL_NOISE_REL
 
     shipped = load_scenario(name)
     assert shipped.simulation.accuracy == 1e-4

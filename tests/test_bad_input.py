@@ -19,7 +19,7 @@ from diagrams import cli, runner
 from diagrams.cli import main
 from diagrams.errors import ScenarioError
 from diagrams.execution import execute
-from diagrams.files import remove_stale
+from diagrams.files import MANIFEST, remove_stale
 from diagrams.robots import RobotModelError, RobotSource, add_robot_plant, make_controller_model
 from diagrams.runner import reproduce
 from diagrams.scenario import load_scenario, parse_scenario, scenarios_dir
@@ -266,7 +266,8 @@ def test_ctrl_c_ends_a_reproduce_with_the_rest_pending_in_the_report(tmp_path):
     assert err.strip() == "interrupted: the report lists the scenarios not run as pending"
     summary = _report_matches_folders(out)
     assert summary["interrupted"] is True and summary["pending"] == ["b_long"]
-    assert sorted(p.name for p in out.iterdir()) == ["a_quick", "index.html", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["a_quick", "index.html", MANIFEST,
+                                                     "summary.json"]
 
 
 # --------------------------------------------- findings 7, 8, 10: reproduce and its report
@@ -342,12 +343,12 @@ def test_output_names_are_checked_and_other_folders_never_touched(tmp_path):
     assert rows["twin"]["folder"] is None
     assert (out / "mine" / "data.txt").read_text() == "mine"
     assert (out / "notes.txt").read_text() == "notes"
-    assert sorted(p.name for p in out.iterdir()) == ["good", "index.html", "mine", "notes.txt",
-                                                     "slash", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["good", "index.html", MANIFEST, "mine",
+                                                     "notes.txt", "slash", "summary.json"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "scenarios"]
 
 
-def test_a_reproduce_of_a_subset_lists_the_other_folders_as_earlier_runs(tmp_path):
+def test_a_reproduce_of_a_subset_keeps_the_rows_of_the_other_folders(tmp_path):
     folder = tmp_path / "scenarios"
     folder.mkdir()
     for name in ("first", "second"):
@@ -355,11 +356,19 @@ def test_a_reproduce_of_a_subset_lists_the_other_folders_as_earlier_runs(tmp_pat
                                              .replace("duration: 1.5", "duration: 0.1"))
     out = tmp_path / "out"
     reproduce(out, folder=folder, animate=False)
-    reproduce(out, folder=folder, only="second", animate=False)
+    before = {s["scenario"]: s for s in json.loads((out / "summary.json").read_text())
+              ["scenarios"]}
+    assert [o.scenario for o in reproduce(out, folder=folder, only="second",
+                                          animate=False)] == ["second"]
     summary = _report_matches_folders(out)
-    assert [s["scenario"] for s in summary["scenarios"]] == ["second"]
-    assert summary["earlier_runs"] == [{"folder": "first", "scenario": "first", "status": "ok"}]
-    assert "Results of earlier runs" in (out / "index.html").read_text()
+    rows = {s["scenario"]: s for s in summary["scenarios"]}
+    assert sorted(rows) == ["first", "second"] and summary["earlier_runs"] == []
+    assert rows["first"]["kept"] is True and rows["second"]["kept"] is False
+    assert rows["first"]["ran_at"] == before["first"]["ran_at"]  # when it ran, not now
+    assert rows["first"]["scenario_path"] == str((folder / "first.yaml").resolve())
+    for key in ("status", "experiment", "variant", "final_joint_error_deg", "figures"):
+        assert rows["first"][key] == before["first"][key], key
+    assert "kept: the result of an earlier run" in (out / "index.html").read_text()
 
 
 def _dead_pid() -> int:
@@ -370,18 +379,28 @@ def _dead_pid() -> int:
 
 def test_remove_stale_deletes_only_temporaries_of_processes_that_ended(tmp_path):
     dead = _dead_pid()
-    stale = [f".a.tmp-{dead}-x1", f".a.old-{dead}-123", f".summary.json.tmp-{dead}-y"]
+    token = "manipulator-diagrams"
+    stale = [f".a.{token}-tmp-{dead}-x1", f".a.{token}-old-{dead}-123",
+             f".summary.json.{token}-tmp-{dead}-y", f".b.{token}-old-{dead}-link"]
     (tmp_path / stale[0]).mkdir()
     (tmp_path / stale[0] / "metrics.json").write_text("{}")
     (tmp_path / stale[1]).mkdir()
     (tmp_path / stale[2]).write_text("half")
-    kept = [f".b.tmp-{os.getpid()}-z", ".mine", "a", "notes.tmp-1-2"]
-    (tmp_path / kept[0]).mkdir()
-    (tmp_path / kept[1]).mkdir()
-    (tmp_path / kept[2]).mkdir()
-    (tmp_path / kept[3]).write_text("user")
+    target = tmp_path.parent / f"{tmp_path.name}-target"  # a link is removed, not followed
+    target.mkdir()
+    (target / "canary").write_text("kept")
+    (tmp_path / stale[3]).symlink_to(target)
+    # a running process's temporaries, a user's files, and names like our temporaries
+    # without the project's token (those of versions before it, or a user's) stay
+    kept = [f".b.{token}-tmp-{os.getpid()}-z", ".mine", "a", "notes.tmp-1-2",
+            f".a.tmp-{dead}-x1", f".a.old-{dead}-123", f".summary.json.tmp-{dead}-y"]
+    for name in kept[:3]:
+        (tmp_path / name).mkdir()
+    for name in kept[3:]:
+        (tmp_path / name).write_text("user")
     assert sorted(remove_stale(tmp_path)) == sorted(stale)
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(kept)
+    assert (target / "canary").read_text() == "kept"
 
 
 def test_sigkill_in_the_middle_then_a_rerun_leaves_no_temporaries_and_a_matching_report(
@@ -404,9 +423,10 @@ def test_sigkill_in_the_middle_then_a_rerun_leaves_no_temporaries_and_a_matching
         proc.kill()
         proc.communicate()
     # what a kill while c_long was being written leaves: a hidden half-written folder
-    (out / f".c_long.tmp-{proc.pid}-k9").mkdir()
-    (out / f".c_long.tmp-{proc.pid}-k9" / "timeseries.npz").write_bytes(b"half")
-    (out / f".summary.json.tmp-{proc.pid}-k9").write_text("{")
+    (out / f".c_long.manipulator-diagrams-tmp-{proc.pid}-k9").mkdir()
+    (out / f".c_long.manipulator-diagrams-tmp-{proc.pid}-k9" / "timeseries.npz").write_bytes(
+        b"half")
+    (out / f".summary.json.manipulator-diagrams-tmp-{proc.pid}-k9").write_text("{")
     summary = json.loads((out / "summary.json").read_text())  # written as results landed
     assert {s["scenario"]: s["status"][:7] for s in summary["scenarios"]} == {
         "a_broken": "failed:", "b_good": "ok", "c_long": "pending"}
@@ -416,7 +436,7 @@ def test_sigkill_in_the_middle_then_a_rerun_leaves_no_temporaries_and_a_matching
     summary = _report_matches_folders(out)
     assert summary["pending"] == [] and summary["earlier_runs"] == []
     assert sorted(p.name for p in out.iterdir()) == ["a_broken", "b_good", "c_long",
-                                                     "index.html", "summary.json"]
+                                                     "index.html", MANIFEST, "summary.json"]
 
 
 # -------------------------------------------------------------- finding 9: robot files

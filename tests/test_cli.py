@@ -69,8 +69,9 @@ def test_run_writes_metrics_figures_and_timeseries(tmp_path):
     data = np.load(folder / "timeseries.npz")
     assert data["state"].shape[1] == 4 and data["state_t"][-1] == pytest.approx(1.5, abs=0.01)
     assert (folder / "joints.png").stat().st_size > 1000
-    # only finished folders are visible: no temporary names left behind
-    assert sorted(p.name for p in out.iterdir()) == ["tiny_pd"]
+    # only finished folders are visible: no temporary names left behind; the manifest
+    # says what the project wrote there
+    assert sorted(p.name for p in out.iterdir()) == ["manipulator-diagrams.json", "tiny_pd"]
 
 
 def test_rerun_replaces_the_folder_atomically(tmp_path):
@@ -80,7 +81,7 @@ def test_rerun_replaces_the_folder_atomically(tmp_path):
     (out / "tiny_pd" / "stale.txt").write_text("old")
     assert main(["run", str(path), "--out", str(out)]) == 0
     assert not (out / "tiny_pd" / "stale.txt").exists()
-    assert sorted(p.name for p in out.iterdir()) == ["tiny_pd"]
+    assert sorted(p.name for p in out.iterdir()) == ["manipulator-diagrams.json", "tiny_pd"]
 
 
 def test_relative_robot_file_resolves_against_the_yaml(tmp_path):

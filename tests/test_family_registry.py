@@ -28,7 +28,8 @@ TOY_FAMILY = textwrap.dedent('''
     from diagrams import plots
     from diagrams.builders import add_constant, begin_loop, close_loop
     from diagrams.errors import ScenarioError
-    from diagrams.experiments.common import SourceDocument, claim_row, initial_state
+    from diagrams.claims import Claim, Condition, Falsifier, Quantity, physical
+    from diagrams.experiments.common import SourceDocument, initial_state
 
     SOURCE = SourceDocument("toy_document", "A toy document", "Nobody, Toys, 2026.")
 
@@ -80,12 +81,14 @@ TOY_FAMILY = textwrap.dedent('''
         return {"q1": fig}
 
 
-    def claims(runs):
-        m = runs.metrics("toy_experiment", "settle")
-        if not m:
-            return []
-        return [claim_row(SOURCE.key, "Toy, eq. 1", "a damped arm comes to rest",
-                          f"final speed {m['final_speed']:.3g} rad/s", m["final_speed"] < 0.1)]
+    CLAIMS = (Claim(
+        key="toy.settles", section=SOURCE.key, source="Toy, eq. 1",
+        statement="a damped arm comes to rest",
+        runs={"run": ("toy_experiment", "settle")},
+        conditions=(Condition(Quantity("final speed", "rad/s",
+                                       lambda m: m["run"]["final_speed"]), "<", 0.1,
+                              physical("0.1 rad/s: at rest for a toy")),),
+        falsifiers=(Falsifier("the damping nearly removed", {"run": ("controller.b=0.001",)}),)),)
 ''')
 
 TOY_SCENARIO = """
@@ -95,7 +98,7 @@ experiment: toy_experiment
 variant: settle
 robot: {name: planar_2link}
 controller: !ToyDamper {b: 4.0}
-initial: {q: [30, 10]}
+initial: {q: [30, 10], v: [120, -60]}
 duration: 3.0
 """
 
@@ -135,7 +138,11 @@ def test_a_family_in_one_module_runs_lists_and_reports(toy):
     assert rep.returncode == 0, rep.stderr
     summary = json.loads((tmp_path / "rep" / "summary.json").read_text())
     assert [c["claim"] for c in summary["claims"]] == ["a damped arm comes to rest"]
-    assert summary["claims"][0]["holds"] is True
+    row = summary["claims"][0]
+    assert row["holds"] is True and row["verdict"] == "holds"
+    # the family's own falsifier ran on its own scenario file, and flipped the claim
+    [falsifier] = row["falsifiers"]
+    assert falsifier["verdict"] == "does not hold" and falsifier["flipped"] is True
     page = (tmp_path / "rep" / "index.html").read_text()
     assert "A toy document" in page and "Nobody, Toys, 2026." in page
     assert "a damped arm comes to rest" in page

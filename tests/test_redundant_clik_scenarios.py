@@ -6,10 +6,11 @@ are the paper's figures with the issue's tolerances, read from the logged trajec
 
 import numpy as np
 import pytest
+from conftest import shipped_run
 
 from diagrams.errors import ScenarioError
+from diagrams.claims import Runs, evaluate
 from diagrams.experiments import redundant_clik as fam
-from diagrams.experiments.common import Runs
 from diagrams.robots import ROBOTS
 from diagrams.runner import RunOutcome, execute
 from diagrams.scenario import load_scenario, parse_scenario, scenarios_dir
@@ -22,7 +23,7 @@ def case():
     out = {}
     for variant in RUNS:
         scenario = load_scenario(f"planar_4link_clik_{variant}")
-        built, result, metrics = execute(scenario)
+        built, result, metrics = shipped_run(f"planar_4link_clik_{variant}")
         assert result.status == "ok", (variant, result.status)
         out[variant] = (scenario, built, result, metrics)
     return out
@@ -79,6 +80,9 @@ def test_both_constraints_law23_release_the_joint_limit(case):
     events = m["constraint_events"]["joint_limit_q3"]
     assert events["released_s"] and not events["active_at_end"]
     assert events["activated_s"][0] < events["released_s"][-1]
+    # the release follows the obstacle constraint's activation and q3 leaves -82 deg
+    assert m["obstacle_activation_s"] < m["joint_limit_release_s"] < 5.0
+    assert m["final_q3_deg"] < -82.0 - 0.1
     assert m["max_tracking_error_m"] < 0.05                # stated in the note: 22 mm
 
 
@@ -100,18 +104,29 @@ def test_activation_follows_the_error_sign(case):
     assert np.all(error[1:][~active[1:] & active[:-1]] < 0)  # releases at e < 0
 
 
-def test_claim_rows_hold(case):
+def test_claims_of_the_case_study_are_judged(case):
+    """Every claim on the six case-study runs is judged (none ``not tested``); those the
+    paper states from its figures hold (the tracking-error reading may not: see its
+    claim)."""
     outcomes = [RunOutcome(f"planar_4link_clik_{v}", fam.SOURCE.key, "ok", 5.0, 0.0, m, [],
                            experiment="planar_4link_clik", variant=v)
                 for v, (_, _, _, m) in case.items()]
-    rows = fam.claims(Runs(outcomes))
-    assert len(rows) == 6 and all(r["holds"] for r in rows), rows
-    assert all(r["condition"] and r["margin"] for r in rows)
+    rows = {r["key"]: r for r in evaluate(fam.CLAIMS, Runs(outcomes))}
+    mine = [c for c in fam.CLAIMS if all(e == "planar_4link_clik" for e, _ in c.runs.values())]
+    assert len(mine) == 9
+    for c in mine:
+        assert rows[c.key]["verdict"] != "not tested", rows[c.key]
+        assert all(r["basis"] for r in rows[c.key]["conditions"])
+    for key in ("run1.collides_and_passes_limit", "run2.distance_tends_to_threshold",
+                "run3.joint_braked_at_threshold", "run4.constraints_met",
+                "run4.release_follows_obstacle", "tracking.steady_state_zero",
+                "law10.obstacle_held", "law10.both_held"):
+        assert rows[f"sciavicco87.{key}"]["holds"], rows[f"sciavicco87.{key}"]
 
 
 def test_xarm7_constraint_keeps_the_forearm_out_of_the_sphere():
-    free = execute(load_scenario("xarm7_clik_sphere_unconstrained"))[2]
-    kept = execute(load_scenario("xarm7_clik_sphere"))[2]
+    free = shipped_run("xarm7_clik_sphere_unconstrained")[2]
+    kept = shipped_run("xarm7_clik_sphere")[2]
     assert free["min_obstacle_distance_m"] < 0.0            # the forearm enters the sphere
     assert kept["min_obstacle_distance_m"] >= 0.03 - 1e-3
     assert kept["max_tracking_error_m"] < 1e-3

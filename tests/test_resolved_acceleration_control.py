@@ -11,6 +11,7 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import shipped_run
 
 from diagrams.analysis import linearize
 from diagrams.experiments.resolved_acceleration import build_resolved_acceleration_loop
@@ -34,7 +35,7 @@ class _Runs:
 
     def _run(self, name):
         if name not in self._cache:
-            built, result, metrics = execute(load_scenario(name))
+            built, result, metrics = shipped_run(name)
             assert_ok(result)
             self._cache[name] = (built, result, metrics)
         return self._cache[name]
@@ -104,8 +105,8 @@ def test_example3_darac_wrist_counter_rotates(runs):
 
 
 def test_claims_rows_hold(runs):
+    from diagrams.claims import Runs, evaluate
     from diagrams.experiments import resolved_acceleration as fam
-    from diagrams.experiments.common import Runs
     from diagrams.runner import RunOutcome
 
     outcomes = []
@@ -120,12 +121,12 @@ def test_claims_rows_hold(runs):
     name = "wu_lin_ex1_darac_free_wrist"
     outcomes.append(RunOutcome(name, "resolved_acceleration", "ok", 0.0, 0.0, runs(name), [],
                                experiment="wu_lin_ex1", variant="darac_free_wrist"))
-    rows = fam.claims(Runs(outcomes))
+    rows = evaluate(fam.CLAIMS, Runs(outcomes))
     assert len(rows) == 6
-    assert all(r["holds"] is True for r in rows), rows
-    assert all(r["condition"] and r["margin"] for r in rows), rows
+    assert all(r["verdict"] == "holds" for r in rows), rows
+    assert all(r["condition"] and r["margin"] and r["basis"] for r in rows), rows
     # without runs every claim is a row saying it was not tested, and which run is missing
-    empty = fam.claims(Runs([]))
+    empty = evaluate(fam.CLAIMS, Runs([]))
     assert len(empty) == 6 and all(r["holds"] is None for r in empty)
     assert all(r["measured"].startswith("not tested: no successful run of wu_lin_ex")
                for r in empty)

@@ -299,7 +299,7 @@ def _check(case, tmp_path, run: bool) -> None:
             built, result, _ = execute(scenario)
             assert isinstance(result.status, str) and result.status, result.status
             assert result.status == "ok" or result.status.split(":")[0] in (
-                "diverged", "bound", "failed", "budget"), result.status
+                "diverged", "bound", "failed", "budget", "outside envelope"), result.status
         else:
             built = experiments.family(scenario).build(scenario)
             check_run_size(scenario, built.diagram)

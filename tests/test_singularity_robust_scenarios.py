@@ -10,10 +10,11 @@ import dataclasses as dc
 
 import numpy as np
 import pytest
+from conftest import shipped_run
 
 from diagrams.errors import ScenarioError
 from diagrams.experiments import singularity_robust as fam
-from diagrams.experiments.common import Runs
+from diagrams.claims import Runs, evaluate
 from diagrams.runner import RunOutcome, execute
 from diagrams.scenario import load_scenario, parse_scenario
 
@@ -34,7 +35,7 @@ def _only(name, kinds, duration=None):
 @pytest.fixture(scope="module", params=["puma_ik_through_wrist", "ur5_ik_through_wrist"])
 def through(request):
     scenario = load_scenario(request.param)
-    built, result, metrics = execute(scenario)
+    built, result, metrics = shipped_run(request.param)
     return scenario, built, result, metrics["strategies"]
 
 
@@ -107,13 +108,19 @@ def test_outside_the_workspace_dls_stays_bounded_and_the_pseudoinverse_diverges(
 
 
 def test_claim_rows_hold_on_the_shipped_comparison(through):
+    """The four through-the-singularity claims of this arm hold on the shipped run (the
+    other variants' claims are not tested without their runs)."""
     scenario, _, _, table = through
     outcome = RunOutcome(scenario.name, "singularity_robust", "ok", 5.0, 0.0,
                          {"strategies": table}, [], experiment=scenario.experiment,
                          variant=scenario.variant)
-    rows = fam.claims(Runs([outcome]))
-    assert len(rows) == 3 and all(r["holds"] for r in rows), rows
-    assert all(r["condition"] and r["margin"] for r in rows)
+    rows = evaluate(fam.CLAIMS, Runs([outcome]))
+    arm = scenario.experiment.split("_")[0]
+    mine = [r for r in rows if r["key"].startswith(f"singularity_robust.{arm}.through_wrist.")]
+    assert len(mine) == 4 and all(r["verdict"] == "holds" for r in mine), mine
+    assert all(r["condition"] and r["margin"] and r["basis"] for r in mine)
+    others = [r for r in rows if r not in mine]
+    assert others and all(r["verdict"] == "not tested" for r in others)
 
 
 @pytest.mark.parametrize("edit,field", [

@@ -17,6 +17,7 @@ import pytest
 from diagrams import sweep as sw
 from diagrams.cli import main
 from diagrams.errors import ScenarioError
+from diagrams.files import is_temporary
 from model_helpers import TINY_PD_YAML
 
 TINY = TINY_PD_YAML
@@ -38,7 +39,7 @@ def read_rows(path):
 
 
 def no_temporaries(folder):
-    return [p.name for p in Path(folder).iterdir() if ".tmp-" in p.name]
+    return [p.name for p in Path(folder).iterdir() if is_temporary(p.name)]
 
 
 @pytest.fixture(scope="module")
@@ -240,6 +241,7 @@ def test_resume_runs_only_the_missing_rows(tiny, tmp_path, capsys):
     lines = reference.decode().splitlines(keepends=True)  # header + 6 rows
     cut = tmp_path / "cut.csv"
     cut.write_text("".join(line for i, line in enumerate(lines) if i not in (2, 5)))
+    sw.meta_path(cut).write_bytes(sw.meta_path(full).read_bytes())  # the same scenario's
     again = sw.sweep(tiny, params, cut, jobs=0)
     assert again.ran == [1, 4] and again.skipped == [0, 2, 3, 5]
     assert cut.read_bytes() == reference

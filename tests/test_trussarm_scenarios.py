@@ -6,12 +6,13 @@ import dataclasses as dc
 
 import numpy as np
 import pytest
+from conftest import shipped_run
 
 from diagrams import animation, report
 from diagrams.errors import ScenarioError
 from diagrams.execution import execute
 from diagrams.experiments import trussarm
-from diagrams.experiments.common import Runs
+from diagrams.claims import Runs, evaluate
 from diagrams.runner import RunOutcome
 from diagrams.scenario import load_scenario, parse_scenario
 
@@ -31,17 +32,19 @@ def tracking_runs():
     out = {}
     for name in TRACKING:
         scenario = load_scenario(name)
-        built, result, metrics = execute(scenario)
+        built, result, metrics = shipped_run(name)
         assert result.status == "ok", (name, result.status)
         out[name] = (scenario, built, result, metrics)
     return out
 
 
-def test_fine_positioning_cuts_the_maximum_error_at_least_fivefold(tracking_runs):
+def test_fine_positioning_cuts_the_maximum_error_as_the_thesis_does(tracking_runs):
     for shape in ("square", "circle"):
         coarse = tracking_runs[f"trussarm_{shape}_coarse"][3]
         fine = tracking_runs[f"trussarm_{shape}_fine"][3]
-        assert coarse["max_tracking_error_mm"] >= 5 * fine["max_tracking_error_mm"], shape
+        # the thesis: 1.3 mm -> 0.2 mm, 6.5x (Lee 2000, section 6.2)
+        assert (coarse["max_tracking_error_mm"]
+                >= trussarm.FINE_RATIO * fine["max_tracking_error_mm"]), shape
         # the coarse error is the error model's size (the thesis: 1.3 mm), not a mistake
         # of the coarse layer: the model's own tip passes through every control point
         assert 0.5 < coarse["max_tracking_error_mm"] < 3.0
@@ -62,16 +65,19 @@ def test_the_coarse_error_is_the_error_model_at_the_control_points(tracking_runs
 
 def test_tracking_claims_hold_and_a_weak_fine_layer_makes_them_fail(tracking_runs):
     outcomes = [_outcome(s, r, m) for s, _, r, m in tracking_runs.values()]
-    rows = [r for r in trussarm.claims(Runs(outcomes)) if "fine positioning" in r["claim"]]
-    assert len(rows) == 2 and all(r["holds"] for r in rows)
+    rows = [r for r in evaluate(trussarm.CLAIMS, Runs(outcomes))
+            if r["key"].endswith("fine_cuts_error")]
+    assert len(rows) == 2 and all(r["verdict"] == "holds" for r in rows), rows
     # perturb: a fine layer that only takes 1 % steps cannot follow the path
     scenario = load_scenario("trussarm_square_fine")
     weak = dc.replace(scenario, controller=dc.replace(scenario.controller, fine_gain=0.01))
     _, result, metrics = execute(weak)
+    assert result.status == "ok"
     outcomes = [o for o in outcomes if o.scenario != "trussarm_square_fine"]
     outcomes.append(_outcome(weak, result, metrics))
-    square = [r for r in trussarm.claims(Runs(outcomes)) if "square" in r["source"]]
-    assert len(square) == 1 and not square[0]["holds"]
+    square = [r for r in evaluate(trussarm.CLAIMS, Runs(outcomes))
+              if r["key"] == "trussarm.square.fine_cuts_error"]
+    assert len(square) == 1 and square[0]["verdict"] == "does not hold"
     rows = report.claims(outcomes)
     summary = report.summary(outcomes)
     assert any("fine positioning" in claim for claim in summary["claims_failing"])
@@ -169,8 +175,12 @@ def test_performance_study_measures_the_arm_of_its_diagram():
     assert o["goals"] == o["broyden_ok"] == o["scipy_ok"] == 4
     assert o["max_cost_difference"] < 1e-6
     assert metrics["tip_speed_x_cm_s"] > 2 * metrics["tip_speed_z_cm_s"]
-    rows = trussarm.claims(Runs([_outcome(scenario, result, metrics)]))
-    assert [r for r in rows if "stack" in r["claim"]][0]["holds"]
+    rows = evaluate(trussarm.CLAIMS, Runs([_outcome(scenario, result, metrics)]))
+    stacks = [r for r in rows if r["key"] == "trussarm.performance.stack_heights"]
+    assert stacks[0]["verdict"] == "holds"
+    # the tip-speed claim compares with the thesis's 20 and 5 cm/s (section 5.4.2)
+    speed = [r for r in rows if r["key"] == "trussarm.performance.tip_speed"][0]
+    assert speed["verdict"] in ("holds", "fragile")
     assert set(trussarm.figures(scenario, built, result)) == {"workspace", "dexterity"}
 
 

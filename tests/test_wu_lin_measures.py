@@ -16,7 +16,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from diagrams.analysis import linearize
 from diagrams.experiments import resolved_acceleration as fam
-from diagrams.experiments.common import NUMERICAL_NOISE_REL, Runs, clears
+from diagrams.claims import NUMERICAL_NOISE_REL, Condition, Quantity, Runs, judge_condition, noise
 from diagrams.experiments.resolved_acceleration import build_resolved_acceleration_loop
 from diagrams.robots import RobotSource, make_controller_model
 from diagrams.runner import execute, run_scenario
@@ -201,7 +201,7 @@ def test_end_state_metrics_are_the_largest_over_the_final_second():
 
 
 #: The metrics the Wu & Lin claims are judged on, with the smallest threshold a claim
-#: compares each with (the scale of the noise band of ``common.clears``).
+#: compares each with (the scale of the evaluator's noise band, :func:`diagrams.claims.judge_condition`).
 CLAIM_METRICS = {"end_position_error_m": 1e-3, "end_boundary_error_m": 2e-3,
                  "residual_joint_speed": 1e-3, "q4_q6_counter_rotation": 0.0}
 WU_LIN = ["wu_lin_ex1_darac", "wu_lin_ex1_darac_free_wrist", "wu_lin_ex1_drrac",
@@ -212,7 +212,7 @@ WU_LIN = ["wu_lin_ex1_darac", "wu_lin_ex1_darac_free_wrist", "wu_lin_ex1_drrac",
 def test_shipped_integration_is_within_the_stated_numerical_noise(name):
     """The shipped integration (RK3 at 1e-4) against one 1000× tighter with 10× smaller
     steps: the claims' metrics move by less than NUMERICAL_NOISE_REL relative to the larger
-    of the metric and the claim's threshold (the band ``common.clears`` uses), touch counts
+    of the metric and the claim's threshold (the band the evaluator uses), touch counts
     not at all; and a second run is bit-identical (run-to-run noise zero)."""
     _, _, a = execute(load_scenario(name))
     _, _, again = execute(load_scenario(name))
@@ -228,12 +228,17 @@ def test_shipped_integration_is_within_the_stated_numerical_noise(name):
             assert abs(a[key] - b[key]) <= NUMERICAL_NOISE_REL * scale, key
 
 
-def test_clears_refuses_differences_inside_the_noise():
-    assert clears(8.7673, 8.7690, below=True)[0] is False  # 0.02 %: inside 10× noise
-    assert clears(8.0, 8.7690, below=True)[0] is True
-    ok, margin = clears(2.0, 1.0)
-    assert ok and margin == 1.0
-    assert clears(float("nan"), 1.0)[0] is False
+def test_a_difference_inside_the_noise_is_never_a_clear_verdict():
+    below = Condition(Quantity("x", "", lambda m: 0.0), "<", 8.7690, noise("test"))
+    inside = judge_condition(below, 8.7673)  # 0.02 %: inside 10x the noise
+    assert inside.holds and inside.fragile
+    assert judge_condition(below, 8.7700).holds is False
+    clear = judge_condition(below, 7.0)
+    assert clear.holds and not clear.fragile
+    above = Condition(Quantity("x", "", lambda m: 0.0), ">", 1.0, noise("test"))
+    r = judge_condition(above, 2.0)
+    assert r.holds and r.margin == 1.0
+    assert judge_condition(above, float("nan")).holds is False
 
 
 def test_a_perturbed_scenario_fails_its_claim_in_the_report(tmp_path):

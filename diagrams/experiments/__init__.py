@@ -12,12 +12,24 @@ A family module holds everything about one kind of experiment:
 ``build(scenario, meshcat=None) -> Built``, ``metrics(scenario, built, result) -> dict``,
 ``figures(scenario, built, result) -> {name: Figure}``
     the run;
-``claims(runs) -> [row]`` (optional)
-    the document's claims checked on the runs of a report
-    (:class:`~diagrams.experiments.common.Runs`, found by ``experiment``/``variant``);
+``CLAIMS`` (optional)
+    the document's claims as :class:`diagrams.claims.Claim` records, judged on the runs of
+    a report (found by ``experiment``/``variant``) by :func:`diagrams.claims.evaluate`,
+    each with its falsifiers (``docs/claims.md``);
+``summary_figures(runs) -> {name: Figure}`` (optional)
+    figures across the runs of a report (:class:`diagrams.claims.Runs`);
 ``USES_ROBOT`` (optional, default ``True``)
     ``False`` for a family that builds its own arm (the Trussarm's truss modules): its
-    scenarios give no ``robot``.
+    scenarios give no ``robot``;
+``task(scenario, built, result, metrics) -> str`` (optional)
+    the family's success criterion, judged on a run whose status is ``ok``: ``"achieved"``
+    or ``"not achieved: <reason with its numbers>"`` (the final task error, the
+    convergence, the constraints kept); without it a run's task is ``not judged``;
+``envelope(scenario, built, result, metrics) -> Optional[str]`` (optional)
+    why a finished run lies outside the family's sane envelope (errors beyond the scale of
+    its document), or ``None``: the run's status becomes ``outside envelope: <reason>``.
+    Both are called by :func:`diagrams.execution.judge`, after the generic envelope (two
+    samples logged, no controller period as long as the run).
 
 The scenario schema's controller choice (:func:`diagrams.scenario.scenario_schema`), the
 report's sections and ``python -m diagrams list`` are derived from :func:`families`. A
@@ -54,7 +66,7 @@ def register(module: ModuleType) -> ModuleType:
     missing = [name for name in _REQUIRED if not hasattr(module, name)]
     if missing:
         raise ValueError(f"family {module.__name__}: missing {missing}; "
-                         f"a family module defines {list(_REQUIRED)} (and optionally claims)")
+                         f"a family module defines {list(_REQUIRED)} (and optionally CLAIMS)")
     if module in _FAMILIES:
         return module
     _check_config(module)

@@ -2,23 +2,50 @@
 
 Config ``!ModelReferenceAdaptive``; loop :func:`build_adaptive_loop` with the
 reference-model robot of :func:`build_reference_model`; measures tracking errors, overshoot, voltages and the Lyapunov function; plots
-joint responses, tracking errors and input voltages; checks the thesis's claims.
+joint responses, tracking errors and input voltages; declares the thesis's claims
+(:data:`CLAIMS`).
 
-Lyapunov check along the nonlinear run: with ``z′`` defined by the error equation itself,
-``ė₂ = K₁e₁ + K₂e₂ (+ K₃e₃) + z′``, i.e. ``z′ = θ̈_r − θ̈_p − (K₁e₁ + K₂e₂ + K₃e₃)`` from
-the logged accelerations, ``V̇ = −eᵀQe + 2vᵀz′`` (3.72) holds at every instant; the logged
-``V = eᵀPe`` differentiated numerically is compared with it, and outside the region
+Lyapunov check along the nonlinear run (:func:`lyapunov_check`): the disturbance ``z′`` of
+``ė₂ = K₁e₁ + K₂e₂ (+ K₃e₃) + z′`` is computed from the models, not from the logged
+accelerations (:func:`designed_mismatch`): the reference robot's acceleration from its own
+dynamics at the sampled reference state, the plant's from its ``M``, ``C``, ``g`` and its
+motor torque under the voltage the *designed* law (the scenario's K₁, K₂, K₃, from which
+``P`` came) asks at the sampled inputs.  The logged ``V = eᵀPe`` differentiated
+numerically is compared with ``−eᵀQe + 2vᵀz′`` (3.72): they agree (to the accuracy of the
+numerical derivative) only when the controller implements its design; the falsifier is a
+controller whose gains differ from it (``implemented_gain_scale``).  Outside the region
 ``‖e‖ ≤ 2 λ_max(P) ‖z′‖ / λ_min(Q)`` V must decrease.  The metrics count the samples
 tested and those outside the region (``lyapunov_samples_tested``, ``_outside``,
 ``lyapunov_max_bound_ratio``); the decrease fraction is ``None`` when none lies outside.
-In an adaptive run ``z′`` defined this way also holds the adaptive part's acceleration,
-which enlarges the region so that no sample lies outside it; the check bites on the
-fixed-model run ``three_link_initial_error_fixed_model`` (``z′`` the model mismatch
-alone, the error starting outside the region).
+In an adaptive run ``z′`` also holds the adaptive part's acceleration, which enlarges the
+region so that no sample lies outside it; the check bites on the fixed-model run
+``three_link_initial_error_fixed_model`` (``z′`` the model mismatch alone, the error
+starting outside the region).  With held model terms (``refresh_rate_hz``) or a
+measurement delay the logged ``V`` has kinks or steps at the refreshes/samples, and the
+numerical derivative agrees less well (reported, not claimed).
+
+Voltages: ``voltage_command`` is the controller's demand before the ``Saturation`` block,
+``voltage`` what the motors get; the metrics report both (``max_demanded_voltage_per_motor``,
+``max_voltage_per_motor``), the time and fraction of the run each motor is clipped
+(``saturated_time_s``, ``saturated_fraction_per_motor``) and the largest clipped amount.
+
+Task (:func:`task`): the plant settles onto the reference robot, its steady-state error
+within a tenth of the run's largest joint travel; envelope (:func:`envelope`): the plant
+never more than a turn from the reference robot.
 
 Adaptive against fixed model: every adaptive scenario has a twin ``<name>_no_adaptation``
-(variant ``<variant>_no_adaptation``, ``adaptation: none``, all else equal); the claim is
-the ratio of their rms tracking errors (:func:`claims`).
+(variant ``<variant>_no_adaptation``, ``adaptation: none``, all else equal); the claims
+(:data:`CLAIMS`) compare the ratio of their rms tracking errors.
+
+Numerical noise of the claims' metrics, measured by running every scenario of the family
+at RK3 accuracy 1e-6 (max step 10 ms) and tightened (accuracy 1e-9, max step 1 ms; the
+same as ``bench/bench_claim_noise.py --only three_link`` / ``--only t3_776``): the
+fixed/adaptive rms ratios moved by ≤ 6e-8 (relative), the steady-state errors by ≤ 1.5e-5
+(the delayed T3-776 run; ≤ 2e-7 elsewhere), the tracking overshoots by ≤ 5e-8; the
+Lyapunov run's count of samples outside the region (1546 of 1599) and its decrease
+fraction did not change; all below :data:`diagrams.claims.NUMERICAL_NOISE_REL` (1e-4).
+The scenarios ship at accuracy 1e-4 (about twice as fast): against 1e-6 the claims'
+metrics move by at most 2e-4 of themselves and the Lyapunov counts not at all.
 """
 
 
@@ -26,6 +53,7 @@ import dataclasses as dc
 from typing import Callable, List, Optional, Sequence
 
 import numpy as np
+from pydrake.multibody.tree import JointIndex
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import DiscreteTimeDelay, Saturation
 
@@ -33,17 +61,27 @@ from diagrams import plots
 from diagrams.actuator_data import MOTOR_TABLES
 from diagrams.builders import Built, LoopStart, add_constant, begin_loop, check_state, finish_loop
 from diagrams.errors import fields_of
+from diagrams.claims import (
+    Claim,
+    Condition,
+    Falsifier,
+    Quantity,
+    Tuning,
+    choice,
+    document,
+    noise,
+    physical,
+)
 from diagrams.experiments.common import (
     SourceDocument,
+    beyond_a_turn,
     check_choice,
     check_joint_limits,
-    claim_row,
-    clears,
     end_effector_name,
     fail,
     initial_state,
     joint_target,
-    not_tested,
+    verdict,
 )
 from diagrams.robots import ModelPerturbation, RobotSource, make_controller_model
 from systems.adaptive_control import error_system_design, per_unit_gains
@@ -112,7 +150,11 @@ class ModelReferenceAdaptive:
     Drake ``Saturation`` block between the controller and the motors; the thesis gives no
     rating, so it is a guess [G] (default 1500 V: about 1.5 times the largest voltage the
     T3-776 motor data need to hold the arm against gravity, 962 V on joint 2 at the
-    initial pose). ``refresh_rate_hz``: rate of the model-based terms (null = continuous; > 0).
+    initial pose). ``implemented_gain_scale``: factor on K1, K2, K3 in the law the
+    controller implements, while ``P`` (so ``v`` and ``V``) keeps the design of K1, K2, K3
+    (default 1: the controller is its design; another value is a controller that departs
+    from the design, the falsifier of the Lyapunov identity (3.72)).
+    ``refresh_rate_hz``: rate of the model-based terms (null = continuous; > 0).
     ``measurement_delay_s``, ``implementation_delay_s``: one-sample delays (0 = none).
     ``plant_actuator``: ``third_order`` or ``second_order`` motors on the plant.
     ``motors``: the motor tables (``t3_776`` or ``three_link``, tables 6.8/6.9).
@@ -141,6 +183,7 @@ class ModelReferenceAdaptive:
     stop_after_s: float = 0.0
     stop_tolerance: float = 1e-2
     voltage_limit: List[float] = dc.field(default_factory=lambda: [DEFAULT_VOLTAGE_LIMIT_V])
+    implemented_gain_scale: float = 1.0
 
     def validate(self) -> None:
         check_choice("coordinates", self.coordinates, COORDINATES)
@@ -164,6 +207,9 @@ class ModelReferenceAdaptive:
                 or not all(np.isfinite(v) and v > 0 for v in limits)):
             fail("voltage_limit", f"one rating > 0 V or one per motor ({len(self.K1)})",
                  limits)
+        if not (np.isfinite(self.implemented_gain_scale) and self.implemented_gain_scale > 0):
+            fail("implemented_gain_scale", "a factor > 0 (1 = the controller is its design)",
+                 self.implemented_gain_scale)
         if self.refresh_rate_hz is not None and not (
                 np.isfinite(self.refresh_rate_hz) and self.refresh_rate_hz > 0):
             fail("refresh_rate_hz", "a rate > 0 Hz (or null for continuous)",
@@ -300,7 +346,9 @@ def build_reference_model(robot: RobotSource, reference: ReferenceModel,
 class AdaptiveBuilt(Built):
     """The adaptive loop: the error-system design, the reference-model sub-diagram and its
     plant, the plant's motors, the hand-coordinate settings (``None``: joint space) and
-    the motors' voltage ratings (V per motor, ``None``: no limit)."""
+    the motors' voltage ratings (V per motor, ``None``: no limit); for the Lyapunov check
+    (:func:`designed_mismatch`): the plant's motor parameters, the controller's model of
+    the arm with its motors, and the controller's options (``controller_options``)."""
 
     design: object
     reference: object
@@ -308,6 +356,10 @@ class AdaptiveBuilt(Built):
     motor: object
     hand: Optional[HandCoordinates]
     voltage_limit: Optional[np.ndarray] = None
+    plant_motors: object = None
+    controller_model: object = None
+    reference_motors: object = None
+    controller_options: dict = dc.field(default_factory=dict)
 
 
 def build_adaptive_loop(
@@ -424,7 +476,13 @@ def build_adaptive_loop(
         "error": controller.GetOutputPort(error_port),
         "v": controller.GetOutputPort("v"),
         "lyapunov": controller.GetOutputPort("lyapunov"),
+        # the controller's inputs and state, for the designed law of the Lyapunov check
+        "measured_state": measured,
     }
+    if controller.HasOutputPort("model_terms"):
+        loggers["model_terms"] = controller.GetOutputPort("model_terms")
+    if controller.HasOutputPort("controller_state"):
+        loggers["controller_state"] = controller.GetOutputPort("controller_state")
     x0 = np.concatenate([np.asarray(q0, float), np.zeros(n)])
     r0 = np.asarray(reference.q_command if reference.q0 is None else reference.q0, float)
     xr0 = check_state("reference initial", np.concatenate([r0, np.zeros(n)]), plant)
@@ -435,7 +493,9 @@ def build_adaptive_loop(
         other_initial_states=[(reference_plant, xr0)]
         + [(d, np.concatenate([x0, x0])) for d in delays],
         design=design, reference=reference_diagram, reference_plant=reference_plant,
-        motor=motor, hand=controller_options.get("hand"), voltage_limit=limit)
+        motor=motor, hand=controller_options.get("hand"), voltage_limit=limit,
+        plant_motors=plant_motors, controller_model=model, reference_motors=reference_motors,
+        controller_options=dict(controller_options))
 
 
 def _per_joint(values, n, field):
@@ -449,7 +509,7 @@ def _per_joint(values, n, field):
 
 #: Block parameter → config field, where the names differ.
 _FIELDS = {"refresh_period": "refresh_rate_hz", "rows": "task", "hand.rows": "task",
-           "actuator_model": "plant_actuator"}
+           "actuator_model": "plant_actuator", "gain_scale": "implemented_gain_scale"}
 
 
 def adaptation_gains(c, design, voltage_limit):
@@ -505,7 +565,7 @@ def build(scenario, meshcat=None) -> AdaptiveBuilt:
             meshcat=meshcat, start=start,
             adaptation=c.adaptation, R_gains=R_si, S_gains=S_si,
             refresh_period=0.0 if c.refresh_rate_hz is None else 1.0 / c.refresh_rate_hz,
-            hand=hand,
+            hand=hand, gain_scale=c.implemented_gain_scale,
         )
 
 
@@ -521,7 +581,7 @@ def lyapunov_check(built, result, with_ratio=False):
     V = result["lyapunov"].data[:, 0]
     e = result["error"].data
     v = result["v"].data
-    z = _mismatch(built, result)
+    z = designed_mismatch(built, result)
     Q = design.Q
     bound = -np.einsum("ki,ij,kj->k", e, Q, e) + 2.0 * np.einsum("ki,ki->k", v, z)
     Vdot = np.gradient(V, t)
@@ -535,24 +595,100 @@ def lyapunov_check(built, result, with_ratio=False):
     return t, Vdot, bound, outside
 
 
-def _mismatch(built, result):
-    """``z′ = θ̈_r − θ̈_p − (K₁e₁ + K₂e₂ (+ K₃e₃))`` from the logged accelerations (in
-    hand coordinates, of the hand frame)."""
-    design = built.design
-    n = design.n_joints
+def designed_mismatch(built, result):
+    """The disturbance ``z′`` of the error system ``ė₂ = K₁e₁ + K₂e₂ (+ K₃e₃) + z′`` (the
+    model mismatch of (3.72)–(3.74)) at every logged sample, computed from the models and
+    the design, not from the logged accelerations::
+
+        z′ = θ̈*_d − θ̈_p,      θ̈*_d = θ̈_r − (K₁e₁ + K₂e₂ (+ K₃e₃))   (the design's gains)
+
+    * ``θ̈_r``: the reference robot's own dynamics (its ``M``, ``C``, ``g``, its simplified
+      motors driven by its ``u_r``, its payload step) evaluated at the sampled reference
+      state ``x_r`` and time (the reference sub-diagram's ``acceleration`` in a fresh
+      context), with ``u_r`` the same evaluation's ``reference_input``;
+    * ``V_d``: the *designed* controller's voltage: a copy of the controller block built
+      from the scenario's design (``gain_scale`` 1, the other options as in the loop),
+      evaluated at the sampled inputs (the measured plant state, ``x_r``, ``θ̈_r``,
+      ``u_r``), with the loop controller's logged integral/adaptation state and held model
+      terms, limited by the rating;
+    * ``θ̈_p = M_p⁻¹(τ + τ_g − C v − d v)`` of the plant's ``M``, ``C``, ``g`` (and joint
+      damping ``d``) at the sampled ``x_p``, with the plant's motor torque under ``V_d``:
+      the logged motor torque ``K_T i − D θ̇`` (the third-order motor's current is a
+      state) moved quasi-statically by ``(K_T/R)(V_d − V)`` for the difference between the
+      designed and the applied voltage (0 when the controller is its design).
+
+    When the controller implements its design, ``V_d = V`` and ``z′ = ė₂ − K e`` of the
+    simulated motion, so ``V̇ = −eᵀQe + 2vᵀz′`` (3.72) agrees with the numerical
+    derivative of the logged ``V`` to the accuracy of the differentiation; when its gains
+    differ from the design ``P`` came from (``gain_scale`` ≠ 1), ``V_d ≠ V`` and the
+    identity fails by ``≈ 2vᵀ(K_d − K_c)e``. In hand coordinates (chapter 4)
+    ``z′ = ẍ*_d − ẍ_p`` with ``ẍ = J θ̈ + J̇ θ̇`` of the hand frame."""
+    design, n = built.design, built.design.n_joints
     e = result["error"].data
-    z = result["reference_acceleration"].data - result["plant_acceleration"].data
-    hand = built.hand
-    if hand is not None:
-        z = _task_acceleration(built, hand, result["reference_state"].data,
-                               result["reference_acceleration"].data) \
-            - _task_acceleration(built, hand, result["state"].data,
-                                 result["plant_acceleration"].data)
+    t = result["state"].t
+    x_p = result["state"].data
+    x_r = result["reference_state"].data
+    measured = result["measured_state"].data
+    applied = result["voltage"].data
+    torque = result["torque"].data
+    terms = result["model_terms"].data if "model_terms" in result.signals else None
+    xc = result["controller_state"].data if "controller_state" in result.signals else None
+    model = built.controller_model
+    options = dict(built.controller_options, gain_scale=1.0)
+    twin = ModelReferenceAdaptiveController(
+        model.plant, model.context, design, motor=built.reference_motors, output="voltage",
+        **options)
+    tctx = twin.CreateDefaultContext()
+    ports = {name: twin.GetInputPort(name) for name in
+             ("estimated_state", "reference_state", "reference_acceleration",
+              "reference_input")}
+    reference = built.reference
+    rctx = reference.CreateDefaultContext()
+    rplant = built.reference_plant
+    rplant_ctx = reference.GetMutableSubsystemContext(rplant, rctx)
+    plant = built.plant
+    pctx = plant.CreateDefaultContext()
+    damping = np.zeros(n)
+    for i in range(plant.num_joints()):
+        joint = plant.get_joint(JointIndex(i))
+        if joint.num_velocities():
+            damping[joint.velocity_start():joint.velocity_start() + joint.num_velocities()] \
+                = joint.default_damping_vector()
+    motors = built.plant_motors
+    gain = motors.K_T / motors.R
+    limit = built.voltage_limit
+    qdd_r = np.empty((len(t), n))
+    qdd_p = np.empty((len(t), n))
+    for k in range(len(t)):
+        rctx.SetTime(t[k])
+        rplant.SetPositionsAndVelocities(rplant_ctx, x_r[k])
+        qdd_r[k] = reference.GetOutputPort("acceleration").Eval(rctx)
+        u_r = reference.GetOutputPort("reference_input").Eval(rctx)
+        tctx.SetTime(t[k])
+        for name, value in (("estimated_state", measured[k]), ("reference_state", x_r[k]),
+                            ("reference_acceleration", qdd_r[k]), ("reference_input", u_r)):
+            ports[name].FixValue(tctx, value)
+        if xc is not None:
+            tctx.SetContinuousState(xc[k])
+        if terms is not None:
+            tctx.SetDiscreteState(terms[k])
+        V_d = twin.GetOutputPort("control").Eval(tctx)
+        if limit is not None:
+            V_d = np.clip(V_d, -limit, limit)
+        tau = torque[k] + gain * (V_d - applied[k])
+        plant.SetPositionsAndVelocities(pctx, x_p[k])
+        M = plant.CalcMassMatrix(pctx)
+        rhs = (tau + plant.CalcGravityGeneralizedForces(pctx) - plant.CalcBiasTerm(pctx)
+               - damping * x_p[k, n:])
+        qdd_p[k] = np.linalg.solve(M, rhs)
+    if built.hand is None:
+        z = qdd_r - qdd_p
+    else:
+        z = (_task_acceleration(built, built.hand, x_r, qdd_r)
+             - _task_acceleration(built, built.hand, x_p, qdd_p))
     K = [design.K1, design.K2] + ([design.K3] if design.augmented else [])
-    for j, gain in enumerate(K):
-        gain = np.asarray(gain, float)
-        gain = np.diag(gain) if gain.ndim == 1 else gain
-        z = z - e[:, j * n:(j + 1) * n] @ gain.T
+    for j, g in enumerate(K):
+        z = z - e[:, j * n:(j + 1) * n] * np.asarray(g, float)
     return z
 
 
@@ -591,6 +727,11 @@ def metrics(scenario, built, result) -> dict:
     scale = np.abs(bound[interior]) + 1e-12
     applied = np.abs(result["voltage"].data)
     limit = built.voltage_limit
+    demanded_t = result["voltage_command"].t
+    demanded = np.abs(result["voltage_command"].data)
+    clipped = (np.zeros_like(demanded, bool) if limit is None else demanded > limit)
+    # the share of the (uniformly spaced) log samples clipped, times the run's length
+    span = float(demanded_t[-1] - demanded_t[0]) if demanded_t.size > 1 else 0.0
     # rms over the run of the logged (uniformly sampled) joint errors
     rms = np.sqrt(np.mean(e ** 2, axis=0))
     return {
@@ -610,9 +751,16 @@ def metrics(scenario, built, result) -> dict:
         "max_voltage": float(applied.max()),
         "max_voltage_per_motor": applied.max(axis=0).tolist(),
         "voltage_limit": None if limit is None else limit.tolist(),
-        "max_voltage_command": float(np.max(np.abs(result["voltage_command"].data))),
-        "saturated_fraction": (0.0 if limit is None else float(np.mean(np.any(
-            np.abs(result["voltage_command"].data) > limit, axis=1)))),
+        # the controller's demand, before the Saturation block (the motors get the clipped
+        # voltage): its largest |V| per motor, the time and fraction of the run each motor
+        # spends clipped, and the largest clipped amount (demand − rating)
+        "max_voltage_command": float(demanded.max()),
+        "max_demanded_voltage_per_motor": demanded.max(axis=0).tolist(),
+        "saturated_fraction": float(np.mean(np.any(clipped, axis=1))),
+        "saturated_fraction_per_motor": np.mean(clipped, axis=0).tolist(),
+        "saturated_time_s": (np.mean(clipped, axis=0) * span).tolist(),
+        "max_clipped_voltage_per_motor": (np.zeros(n) if limit is None else np.maximum(
+            0.0, demanded.max(axis=0) - limit)).tolist(),
         "max_torque": float(np.max(np.abs(result["torque"].data))),
         "lyapunov_samples_tested": int(out_mask.size),
         "lyapunov_samples_outside": int(np.count_nonzero(out_mask)),
@@ -624,6 +772,37 @@ def metrics(scenario, built, result) -> dict:
         "final_lyapunov": float(result["lyapunov"].data[-1, 0]),
         "final_controller_error": float(np.max(np.abs(result["error"].data[-1, :n]))),
     }
+
+
+#: The task: the plant settles onto the reference robot, its steady-state error (mean
+#: |q_r − q_p| over the last :data:`STEADY_STATE_WINDOW_S`) within this fraction of the
+#: run's largest joint travel (command − start, of the plant or of the reference robot):
+#: a tenth of the motion. The thesis's fixed-model mismatch left 45° on a joint; the
+#: shipped fixed-model twins keep about 2° of their 35° travel (6 %), the adaptive and
+#: integral runs under 0.6°.
+STEADY_STATE_FRACTION = 0.1
+#: ... and at least this (deg), for a run whose start is its command: the smallest offset
+#: the claims call visible (:data:`OFFSET_MIN_DEG`).
+STEADY_STATE_FLOOR_DEG = 0.1
+
+
+def envelope(scenario, built, result, metrics) -> Optional[str]:
+    """A joint of the plant more than a turn from the reference robot's (unstable loop)."""
+    return beyond_a_turn(metrics["max_tracking_error_deg"], "tracking error")
+
+
+def task(scenario, built, result, metrics) -> str:
+    """Achieved when the steady-state error is within :data:`STEADY_STATE_FRACTION` of the
+    largest joint travel (at least :data:`STEADY_STATE_FLOOR_DEG`)."""
+    n = built.plant.num_velocities()
+    q_c = np.rad2deg(joint_target(scenario, built.plant, built.robot))
+    starts = (result["state"].data[0, :n], result["reference_state"].data[0, :n])
+    travel = max(float(np.max(np.abs(q_c - np.rad2deg(q)))) for q in starts)
+    bound = max(STEADY_STATE_FRACTION * travel, STEADY_STATE_FLOOR_DEG)
+    error = metrics["max_steady_state_error_deg"]
+    return verdict([] if error <= bound else
+                   [f"steady-state error {error:.3g} deg > {bound:.3g} deg "
+                    f"({STEADY_STATE_FRACTION:g} of the {travel:.3g} deg travel)"])
 
 
 def discrepancy(c) -> str:
@@ -661,12 +840,15 @@ def figures(scenario, built, result) -> dict:
     ax.legend(ncols=min(n, 3))
     ax = axes[0, 2]
     for j in range(n):
-        ax.plot(result["voltage"].t, result["voltage"].data[:, j], label=f"$V_{{{j + 1}}}$")
+        line, = ax.plot(result["voltage"].t, result["voltage"].data[:, j],
+                        label=f"$V_{{{j + 1}}}$")
+        ax.plot(result["voltage_command"].t, result["voltage_command"].data[:, j], "--",
+                color=line.get_color(), lw=0.8)
     if built.voltage_limit is not None:
         for sign in (1.0, -1.0):
             ax.axhline(sign * float(np.max(built.voltage_limit)), color="k", ls=":", lw=0.8)
-    ax.set(xlabel="time $t$ (s)", ylabel="applied voltage (V)",
-           title="actuator inputs (dotted: rating)")
+    ax.set(xlabel="time $t$ (s)", ylabel="voltage (V)",
+           title="applied (solid), demanded (dashed), rating (dotted)")
     ax.legend(ncols=min(n, 3))
     fig2, axes2 = plots.figure()
     tl, Vdot, bound, _ = lyapunov_check(built, result)
@@ -678,9 +860,14 @@ def figures(scenario, built, result) -> dict:
     return {"response": fig, "lyapunov": fig2}
 
 
-#: Adaptive against fixed model: the fixed-model twin's total rms tracking error must be at
-#: least this many times the adaptive run's (a 20 % smaller error), far above the numerical
-#: noise of the ratio (see :func:`claims`).
+_T = "Tosunoglu 1986"
+
+#: Adaptive against fixed model: the fixed-model twin's total rms tracking error
+#: ``√Σⱼ rmsⱼ²`` must be at least this many times the adaptive run's (a 20 % smaller
+#: error with adaptation). Our choice: the thesis states that the adaptation reduces the
+#: error the discrepancy causes without a number (its comparison figures are lost); the
+#: representative claims declare a :class:`~diagrams.claims.Tuning` over the adaptation
+#: gains, the value of ours the reduction depends on.
 ADAPTATION_RATIO_MIN = 1.25
 #: Integral feedback: the offset without it must exceed this (deg) and be at least
 #: :data:`INTEGRAL_OFFSET_RATIO_MIN` times the offset with it.
@@ -693,9 +880,23 @@ T3_STEADY_STATE_MAX_DEG = 0.01
 #: outside the bound region; V must decrease on at least LYAPUNOV_DECREASE_MIN of them.
 LYAPUNOV_OUTSIDE_MIN = 0.1
 LYAPUNOV_DECREASE_MIN = 0.99
+#: The same as a bound on the share of those samples on which V does not decrease.
+LYAPUNOV_NOT_DECREASING_MAX = 1.0 - LYAPUNOV_DECREASE_MIN
+#: The numerical V̇ (``np.gradient`` of the logged V) and ``−eᵀQe + 2vᵀz′`` must agree
+#: to this median relative difference: 25 times the 4e-5 the second-order difference of
+#: the 5 ms log leaves on the fixed-model run (4.2e-5 shipped, the same at accuracy 1e-6).
+LYAPUNOV_IDENTITY_MAX_REL = 1e-3
 #: A refresh-rate effect is "visible" when the peak tracking overshoot at the lower rate
-#: exceeds the one at 200 Hz by more than this fraction of the latter (and the noise).
+#: exceeds the one at 200 Hz by more than this fraction of the latter.
 REFRESH_VISIBLE_REL = 0.1
+#: Demanded voltage over the rating: at most 1 (the rating itself).
+VOLTAGE_RATIO_MAX = 1.0
+#: The factor of the voltage-rating falsifier (the rating lowered tenfold).
+VOLTAGE_FALSIFIER_FACTOR = 0.1
+#: The hand-coordinate runs' factor: with the rating ×0.5 or lower the clipped arm sags
+#: into the singular configuration and the emergency stop ends the run (``failed``, so the
+#: claim would be not tested); ×0.8 (1200 V) still lies below both runs' demand.
+HAND_VOLTAGE_FALSIFIER_FACTOR = 0.8
 
 #: (experiment, variant) of the adaptive runs that have a ``<variant>_no_adaptation`` twin.
 ADAPTIVE_RUNS = (("three_link_mrac", "plain"), ("three_link_mrac", "integral"),
@@ -703,6 +904,14 @@ ADAPTIVE_RUNS = (("three_link_mrac", "plain"), ("three_link_mrac", "integral"),
                  ("three_link_mrac", "refresh6"), ("t3_776_mrac", "50hz"),
                  ("t3_776_mrac", "200hz"), ("t3_776_mrac", "5hz"),
                  ("t3_776_mrac", "delay"))
+#: The adaptation claims that declare the Tuning over the adaptation gain (a full tuning
+#: of all nine is 36 more runs, about 4 min of the main job: these are the 3-link and
+#: T3-776 representatives, the latter with and without the delay the gain was tuned on).
+TUNED_ADAPTIVE_RUNS = (("three_link_mrac", "plain"), ("t3_776_mrac", "50hz"),
+                       ("t3_776_mrac", "delay"))
+#: Factors of the adaptation-gain Tuning (on ``R_gains``; the adaptive voltage is
+#: proportional to r·s, so ×f on R is k → k + log10(f)/2 on R = S = 10^k I).
+ADAPTATION_GAIN_FACTORS = (0.3, 0.5, 2.0, 3.0)
 
 
 def twin_variant(variant: str) -> str:
@@ -710,181 +919,241 @@ def twin_variant(variant: str) -> str:
     return f"{variant}_no_adaptation"
 
 
-def claims(runs) -> list:
-    """Claim rows of Tosunoglu 1986 from the runs present (by ``experiment``/``variant``);
-    a claim whose runs are missing or failed is a *not tested* row naming them.
+def _short(experiment: str) -> str:
+    return {"three_link_mrac": "three_link", "t3_776_mrac": "t3_776"}[experiment]
 
-    * Adaptation matters: each run of :data:`ADAPTIVE_RUNS` against its fixed-model twin
-      (``<variant>_no_adaptation``: the same scenario and discrepancy, ``adaptation:
-      none``): ratio of the total rms tracking errors ``√Σⱼ rmsⱼ²`` (fixed / adaptive)
-      ``≥`` :data:`ADAPTATION_RATIO_MIN`; and in both runs the applied voltages stay
-      within the rating (``max_voltage ≤ voltage_limit``, the saturation block).
-    * Integral feedback with the same K₁, K₂ (``plain`` against ``integral_same_gains``,
-      and their twins): the offset without ``>`` :data:`OFFSET_MIN_DEG` and ``≥``
-      :data:`INTEGRAL_OFFSET_RATIO_MIN` times the offset with it.
-    * T3-776 (``50hz``, ``200hz``, ``5hz``, ``delay``): steady-state error ``<``
-      :data:`T3_STEADY_STATE_MAX_DEG`.
-    * Refresh rate (``50hz``, and the lower ``5hz``, against ``200hz``): the plant's peak
-      overshoot of the reference robot's motion (``max (q_p − q_r)·sign(q_c − q_p(0))``,
-      the plant ahead of the ideal response; the overshoot past the command is the
-      reference robot's own, the same at every rate) at the lower
-      rate exceeds the 200 Hz one by more than
-      :data:`REFRESH_VISIBLE_REL` of it (a visible difference). In this model the
-      reflected rotor inertias dominate ``M(q)``, which barely changes between refreshes:
-      50 Hz against 200 Hz does not pass, 5 Hz does.
-    * Lyapunov rate (3.72) on the fixed-model run ``initial_error_fixed_model`` (there
-      ``z′`` is the model mismatch alone; in an adaptive run it also holds the adaptive
-      part, and no sample lies outside the region): at least
-      :data:`LYAPUNOV_OUTSIDE_MIN` of the samples outside the bound region, ``V``
-      decreasing on ``≥`` :data:`LYAPUNOV_DECREASE_MIN` of them, and the numerical ``V̇``
-      equal to ``−eᵀQe + 2vᵀz′`` (median relative difference ``< 1e-3``).
 
-    Numerical noise, measured by running every scenario of the family twice, at RK3
-    accuracy 1e-6 (max step 10 ms) and tightened (accuracy 1e-9, max step 1 ms; the
-    same as ``bench/bench_claim_noise.py --only three_link`` / ``--only t3_776``), and
-    comparing the claim metrics: the fixed/adaptive rms ratios moved by ≤ 6e-8
-    (relative), the total rms errors by ≤ 6e-8, the steady-state errors by ≤ 1.5e-5
-    (the delayed T3-776 run; ≤ 2e-7 elsewhere), the overshoots by ≤ 1e-6, the tracking
-    overshoots of the refresh claim by ≤ 5e-8; the Lyapunov run's count of samples
-    outside the region (1546 of 1599) and its decrease fraction did not change.  All are
-    below :data:`~diagrams.experiments.common.NUMERICAL_NOISE_REL` (1e-4); runs are
-    deterministic (no run-to-run noise).  Each test holds only when its margin exceeds
-    ``NOISE_FACTOR`` times that noise (:func:`~diagrams.experiments.common.clears`); the
-    thresholds above lie orders of magnitude beyond it.  The scenarios ship at accuracy
-    1e-4 (about twice as fast): against 1e-6 the claims' metrics move by at most 2e-4 of
-    themselves (the delayed run's steady-state error, 2e-7 deg against a 0.01 deg
-    threshold) and the Lyapunov counts not at all; a test checks three scenarios against
-    the noise band of ``clears``.
-    """
-    rows = []
+def _chapter(experiment: str) -> str:
+    return ("ch. 3, 3-link simulations" if experiment == "three_link_mrac"
+            else "ch. 6, T3-776 simulations")
 
-    def row(reference, claim, measured, holds, condition, margin):
-        rows.append(claim_row(SOURCE.key, f"Tosunoglu 1986, {reference}", claim, measured,
-                              holds, condition=condition, margin=margin))
 
-    def missing(reference, claim, *needs):
-        rows.append(not_tested(SOURCE.key, f"Tosunoglu 1986, {reference}", claim, needs,
-                               runs))
+def _fmt(values, digits=4):
+    return "[" + ", ".join(f"{float(v):.{digits}g}" for v in values) + "]"
 
-    def total(m):
-        return float(np.sqrt(np.sum(np.square(m["rms_tracking_error_deg"]))))
 
-    for experiment, variant in ADAPTIVE_RUNS:
-        a = runs.metrics(experiment, variant)
-        b = runs.metrics(experiment, twin_variant(variant))
-        if not (a and b):
-            missing(f"ch. 3/6, {experiment} {variant}: adaptive vs fixed model",
-                    "the adaptation reduces the tracking error caused by the plant/model "
-                    "discrepancy, with the motor voltages within their rating",
-                    (experiment, variant), (experiment, twin_variant(variant)))
-            continue
-        ea, eb = total(a), total(b)
-        ratio = eb / ea if ea > 0 else float("inf")
-        ok_ratio, margin = clears(ratio, ADAPTATION_RATIO_MIN)
-        over = [max(np.asarray(m["max_voltage_per_motor"]) - np.asarray(m["voltage_limit"]))
-                for m in (a, b)]
-        ok_v = all(o <= 0 for o in over)
-        row(f"ch. 3/6, {experiment} {variant}: adaptive vs fixed model",
-            "the adaptation reduces the tracking error caused by the plant/model "
-            f"discrepancy ({a.get('discrepancy', 'see the scenario')}), with the motor "
-            "voltages within their rating",
-            f"rms tracking error {ea:.3g} deg adaptive, {eb:.3g} deg fixed model (ratio "
-            f"{ratio:.3g}; per joint {np.round(a['rms_tracking_error_deg'], 3).tolist()} vs "
-            f"{np.round(b['rms_tracking_error_deg'], 3).tolist()}); max |V| "
-            f"{a['max_voltage']:.4g} / {b['max_voltage']:.4g} V, rating "
-            f"{max(a['voltage_limit']):.4g} V",
-            ok_ratio and ok_v,
-            f"fixed/adaptive ratio of √Σ rms_j² ≥ {ADAPTATION_RATIO_MIN:g}; max |V| ≤ "
-            "voltage_limit per motor in both runs",
-            f"ratio {margin:+.3g} above {ADAPTATION_RATIO_MIN:g}; largest |V| − rating "
-            f"{max(over):+.3g} V (≤ 0: the saturation block holds it)")
+def _demand_ratio(alias):
+    def of(m):
+        d = np.asarray(m[alias]["max_demanded_voltage_per_motor"], float)
+        lim = np.asarray(m[alias]["voltage_limit"], float)
+        return float(np.max(d / lim))
+    return of
 
-    for suffix, label in (("", "adaptive"), ("_no_adaptation", "fixed model")):
-        plain = runs.metrics("three_link_mrac", "plain" + suffix)
-        integral = runs.metrics("three_link_mrac", "integral_same_gains" + suffix)
-        if not (plain and integral):
-            missing(f"ch. 3, 3-link simulations ({label})",
-                    "with a parameter mismatch a steady-state offset remains without "
-                    "integral feedback; the integral feedback removes it (same K1, K2 in "
-                    "both runs)", ("three_link_mrac", "plain" + suffix),
-                    ("three_link_mrac", "integral_same_gains" + suffix))
-            continue
-        a, b = plain["max_steady_state_error_deg"], integral["max_steady_state_error_deg"]
-        ok_a, margin_a = clears(a, OFFSET_MIN_DEG)
-        ok_r, margin_r = clears(a / max(b, 1e-12), INTEGRAL_OFFSET_RATIO_MIN)
-        row(f"ch. 3, 3-link simulations ({label})",
-            "with a parameter mismatch a steady-state offset remains without integral "
-            "feedback; the integral feedback removes it (same K1, K2 in both runs)",
-            f"largest steady-state error {a:.3g} deg without, {b:.3g} deg with "
-            f"(ratio {a / max(b, 1e-12):.3g})",
-            ok_a and ok_r,
-            f"offset without > {OFFSET_MIN_DEG:g} deg and ≥ {INTEGRAL_OFFSET_RATIO_MIN:g}× "
-            "the offset with",
-            f"{margin_a:+.3g} deg; ratio {margin_r:+.3g} above {INTEGRAL_OFFSET_RATIO_MIN:g}")
 
-    t3 = {k: runs.metrics("t3_776_mrac", k) for k in ("50hz", "200hz", "5hz", "delay")}
-    for key, m in t3.items():
-        if not m:
-            missing(f"ch. 6, T3-776 ({key})",
-                    "with the payload discrepancy the system stays stable, tracks the "
-                    "reference and the steady-state error vanishes with integral feedback",
-                    ("t3_776_mrac", key))
-        else:
-            e = m["max_steady_state_error_deg"]
-            ok, margin = clears(e, T3_STEADY_STATE_MAX_DEG, below=True)
-            row(f"ch. 6, T3-776 ({key})",
-                "with the payload discrepancy the system stays stable, tracks the reference "
-                "and the steady-state error vanishes with integral feedback",
-                f"largest steady-state error {e:.3g} deg (mean |e| over the last "
-                f"{STEADY_STATE_WINDOW_S:g} s)", ok,
-                f"steady-state error < {T3_STEADY_STATE_MAX_DEG:g} deg on every joint",
-                f"{margin:.3g} deg")
-    for key, rate, reference in (("50hz", 50, "ch. 6, Figs. 6.15-6.20"),
-                                 ("5hz", 5, "ch. 6, refresh rate (5 Hz, beyond the thesis)")):
-        if not (t3[key] and t3["200hz"]):
-            missing(reference, f"refreshing the nonlinear terms at 200 Hz instead of {rate} "
-                    "Hz gives a smoother response with smaller overshoot",
-                    ("t3_776_mrac", key), ("t3_776_mrac", "200hz"))
-            continue
-        a, b = (t3[k]["max_tracking_overshoot_deg"] for k in (key, "200hz"))
-        threshold = REFRESH_VISIBLE_REL * b
-        ok, margin = clears(a - b, threshold)
-        row(reference,
-            f"refreshing the nonlinear terms at 200 Hz instead of {rate} Hz gives a "
-            "smoother response with smaller overshoot",
-            f"peak overshoot of the reference robot's motion {a:.4g} deg at {rate} Hz, "
-            f"{b:.4g} deg at 200 Hz (difference {a - b:.3g} deg, {100 * (a - b) / b:.3g} %); "
-            f"overshoot past the command {t3[key]['max_overshoot_deg']:.4g} / "
-            f"{t3['200hz']['max_overshoot_deg']:.4g} deg (the reference robot's own)", ok,
-            f"peak (q_p − q_r)·sign(motion) at {rate} Hz − at 200 Hz > "
-            f"{100 * REFRESH_VISIBLE_REL:g} % "
-            "of the 200 Hz value",
-            f"{margin:+.3g} deg")
+def _voltage_detail(aliases):
+    def detail(m):
+        parts = []
+        for a in aliases:
+            x = m[a]
+            parts.append(
+                f"{a}: demanded max |V| per motor {_fmt(x['max_demanded_voltage_per_motor'])} V "
+                f"against {_fmt(x['voltage_limit'])} V, applied "
+                f"{_fmt(x['max_voltage_per_motor'])} V (the Saturation block clips "
+                f"{_fmt(x['max_clipped_voltage_per_motor'], 3)} V, for "
+                f"{_fmt(x['saturated_time_s'], 3)} s per motor, "
+                f"{100 * x['saturated_fraction']:.3g} % of the run)")
+        return ("; ".join(parts) + ". The rating is our guess [G] (the thesis gives "
+                "none); a demand above it is the honest outcome: the loop keeps the "
+                "saturation, the claim compares the controller's demand before it")
+    return detail
 
-    lyap = runs.metrics("three_link_mrac", "initial_error_fixed_model")
-    if not lyap:
-        missing("ch. 3, (3.71)-(3.74)", "outside the region ‖e‖ ≤ 2 λmax(P) ‖z′‖ / λmin(Q) "
-                "the Lyapunov function decreases (fixed model, the plant starting 5-35 deg "
-                "from the reference robot)", ("three_link_mrac", "initial_error_fixed_model"))
-    else:
-        tested, outside = lyap["lyapunov_samples_tested"], lyap["lyapunov_samples_outside"]
-        fraction = lyap["lyapunov_decrease_fraction"]
-        share = outside / max(tested, 1)
-        ok_o, margin_o = clears(share, LYAPUNOV_OUTSIDE_MIN)
-        ok_d = fraction is not None and fraction >= LYAPUNOV_DECREASE_MIN
-        rel = lyap["lyapunov_bound_median_rel_error"]
-        row("ch. 3, (3.71)-(3.74)",
-            "outside the region ‖e‖ ≤ 2 λmax(P) ‖z′‖ / λmin(Q) the Lyapunov function "
-            "decreases (fixed model, the plant starting 5-35 deg from the reference robot)",
-            f"{outside} of {tested} samples outside the region (largest ratio "
-            f"{lyap['lyapunov_max_bound_ratio']:.3g}), V decreasing on "
-            + ("none" if fraction is None else f"{100 * fraction:.1f} %")
-            + f" of them; V̇ vs −eᵀQe + 2vᵀz′ median relative difference {rel:.2g}",
-            ok_o and ok_d and rel < 1e-3,
-            f"≥ {100 * LYAPUNOV_OUTSIDE_MIN:g} % of samples outside; V decreasing on "
-            f"≥ {100 * LYAPUNOV_DECREASE_MIN:g} % of those; median relative difference "
-            "< 1e-3",
-            f"{100 * margin_o:+.3g} % of samples; decrease "
-            + ("n/a" if fraction is None
-               else f"{100 * (fraction - LYAPUNOV_DECREASE_MIN):+.3g} %"))
-    return rows
+
+def _adaptation_claim(experiment, variant):
+    twin = twin_variant(variant)
+    tuned = (experiment, variant) in TUNED_ADAPTIVE_RUNS
+    return Claim(
+        key=f"tosunoglu.{_short(experiment)}.{variant}.adaptation_helps", section=SOURCE.key,
+        source=f"{_T}, {_chapter(experiment)} ({variant}): adaptive vs fixed model",
+        statement=("the adaptation reduces the tracking error caused by the plant/model "
+                   f"discrepancy ({variant} run against its fixed-model twin {twin})"),
+        runs={"adaptive": (experiment, variant), "fixed": (experiment, twin)},
+        conditions=(
+            Condition(Quantity("total rms tracking error √Σ rms_j², fixed model / adaptive",
+                               "", lambda m: m["fixed"]["total_rms_tracking_error_deg"]
+                               / m["adaptive"]["total_rms_tracking_error_deg"]),
+                      ">=", ADAPTATION_RATIO_MIN,
+                      choice(f"{ADAPTATION_RATIO_MIN:g}: a 20 % smaller rms error with "
+                             "adaptation, ours (the thesis states the reduction without a "
+                             "number; its comparison figures are lost)"
+                             + ("; judged over the adaptation gain (tuning)" if tuned else
+                                "; the tuning over the adaptation gain is declared on the "
+                                "representative runs (3-link plain, T3-776 50 Hz, delay)"))),),
+        detail=lambda m: (
+            f"rms tracking error {m['adaptive']['total_rms_tracking_error_deg']:.4g} deg "
+            f"adaptive, {m['fixed']['total_rms_tracking_error_deg']:.4g} deg fixed model; "
+            f"per joint {_fmt(m['adaptive']['rms_tracking_error_deg'], 3)} vs "
+            f"{_fmt(m['fixed']['rms_tracking_error_deg'], 3)} deg; discrepancy: "
+            f"{m['adaptive'].get('discrepancy', 'see the scenario')}"),
+        falsifiers=(
+            # (adaptation: none would make the adaptive run its twin, already run: the
+            # adaptation gains scaled down leave the adaptive law in place, inert)
+            Falsifier("adaptation gains ×1e-6 in the adaptive run (R_gains)",
+                      {"adaptive": ("controller.R_gains*=1e-6",)}),),
+        tuning=((Tuning("controller.R_gains", ("adaptive",), factors=ADAPTATION_GAIN_FACTORS,
+                        why="the adaptation gains' scale is ours: the thesis's exponent k of "
+                            "R = S = 10^k I is lost (T3-776: k = -0.3 tuned between a limit "
+                            "cycle at k = 0 and too weak at k = -0.5; 3-link: R = (2, 3, 1) "
+                            "on per-unit signals, the units a guess)"),)
+                if tuned else ()))
+
+
+def _voltage_claim(experiment, variant, twin=True):
+    factor = HAND_VOLTAGE_FALSIFIER_FACTOR if variant == "hand" else VOLTAGE_FALSIFIER_FACTOR
+    runs = {"run": (experiment, variant)}
+    if twin:
+        runs["fixed"] = (experiment, twin_variant(variant))
+    aliases = tuple(runs)
+    label = {"run": "the run", "fixed": "its fixed-model twin"}
+    return Claim(
+        key=f"tosunoglu.{_short(experiment)}.{variant}.demanded_voltage_within_rating",
+        section=SOURCE.key,
+        source=f"{_T}, {_chapter(experiment)} ({variant}); the rating is ours [G]",
+        statement=("the controller's demanded motor voltages (before the Saturation block) "
+                   f"stay within the motors' rating in the {variant} run"
+                   + (" and its fixed-model twin" if twin else "")),
+        runs=runs,
+        conditions=tuple(
+            Condition(Quantity(f"largest demanded |V| / rating over the motors, {label[a]}",
+                               "", _demand_ratio(a)), "<=", VOLTAGE_RATIO_MAX,
+                      physical("the rating (voltage_limit, 1500 V, our guess [G]: ~1.5× the "
+                               "962 V the T3-776 data need to hold joint 2 against gravity): "
+                               "above it the Saturation block clips the designed law"))
+            for a in aliases),
+        detail=_voltage_detail(aliases),
+        falsifiers=(Falsifier(
+            f"the rating lowered ×{factor:g} (controller.voltage_limit; the per-unit "
+            "adaptation gains and the reference robot's u_r limit follow it)",
+            {a: (f"controller.voltage_limit*={factor!r}",) for a in aliases}),))
+
+
+def _integral_claim(suffix, label):
+    return Claim(
+        key=f"tosunoglu.three_link.integral_removes_offset{suffix}", section=SOURCE.key,
+        source=f"{_T}, ch. 3, (3.109)-(3.127) and the 3-link simulations ({label})",
+        statement=("with a parameter mismatch a steady-state offset remains without "
+                   "integral feedback; the integral feedback removes it (same K1, K2 in "
+                   f"both runs, {label})"),
+        runs={"plain": ("three_link_mrac", "plain" + suffix),
+              "integral": ("three_link_mrac", "integral_same_gains" + suffix)},
+        conditions=(
+            Condition(Quantity("largest steady-state error without integral feedback", "deg",
+                               lambda m: m["plain"]["max_steady_state_error_deg"]),
+                      ">", OFFSET_MIN_DEG,
+                      physical(f"{OFFSET_MIN_DEG:g} deg: an offset visible at the plots' "
+                               "scale, 1e4× the numerical noise of the metric (the thesis's "
+                               "own mismatch left 45 deg on joint 3)")),
+            Condition(Quantity("steady-state error without / with integral feedback", "",
+                               lambda m: m["plain"]["max_steady_state_error_deg"]
+                               / max(m["integral"]["max_steady_state_error_deg"], 1e-12)),
+                      ">=", INTEGRAL_OFFSET_RATIO_MIN,
+                      physical(f"{INTEGRAL_OFFSET_RATIO_MIN:g}: 'removes' read as an order of "
+                               "magnitude; the integrator's steady state is e = 0 "
+                               "((3.109)-(3.127)), so what remains is its slow last decay"))),
+        detail=lambda m: (
+            f"steady-state error per joint {_fmt(m['plain']['steady_state_error_deg'], 3)} deg "
+            f"without, {_fmt(m['integral']['steady_state_error_deg'], 3)} deg with"),
+        falsifiers=(Falsifier("the integral feedback off in the integral run (K3 removed: "
+                              "it becomes the plain run)",
+                              {"integral": ("controller.K3=[]",)}),))
+
+
+def _steady_state_claim(variant):
+    return Claim(
+        key=f"tosunoglu.t3_776.{variant}.steady_state_error_vanishes", section=SOURCE.key,
+        source=f"{_T}, ch. 6, T3-776 ({variant})",
+        statement=("with the payload discrepancy the system stays stable, tracks the "
+                   "reference and the steady-state error vanishes with integral feedback"),
+        runs={"run": ("t3_776_mrac", variant)},
+        conditions=(
+            Condition(Quantity(f"largest steady-state error (mean |e| over the last "
+                               f"{STEADY_STATE_WINDOW_S:g} s)", "deg",
+                               lambda m: m["run"]["max_steady_state_error_deg"]),
+                      "<", T3_STEADY_STATE_MAX_DEG,
+                      physical(f"{T3_STEADY_STATE_MAX_DEG:g} deg: 1/90 of the 0.9 deg "
+                               "overshoot the thesis reports on joint 6, below its plots' "
+                               "resolution; a 0.13 deg limit cycle does not pass")),),
+        detail=lambda m: (f"steady-state error per joint "
+                          f"{_fmt(m['run']['steady_state_error_deg'], 3)} deg; largest "
+                          f"tracking error {max(m['run']['max_tracking_error_deg']):.3g} deg"),
+        falsifiers=(Falsifier("the integral feedback off (K3 removed)",
+                              {"run": ("controller.K3=[]",)}),))
+
+
+def _refresh_claim(key, rate, reference):
+    return Claim(
+        key=f"tosunoglu.t3_776.refresh_{key}_vs_200hz", section=SOURCE.key,
+        source=f"{_T}, {reference}",
+        statement=(f"refreshing the nonlinear terms at 200 Hz instead of {rate} Hz gives a "
+                   "smoother response with smaller overshoot"),
+        runs={"low": ("t3_776_mrac", key), "high": ("t3_776_mrac", "200hz")},
+        conditions=(
+            Condition(Quantity(f"peak overshoot of the reference robot's motion, {rate} Hz / "
+                               "200 Hz", "", lambda m: m["low"]["max_tracking_overshoot_deg"]
+                               / m["high"]["max_tracking_overshoot_deg"]),
+                      ">", 1.0 + REFRESH_VISIBLE_REL,
+                      choice(f"{1 + REFRESH_VISIBLE_REL:g}: a difference of "
+                             f"{100 * REFRESH_VISIBLE_REL:g} %, ours, for 'visibly smaller' "
+                             "(the thesis gives 0.9 deg on joint 6 at 50 Hz, no number at "
+                             "200 Hz); no tuning: the refresh rate, the only value it "
+                             "depends on, is the claim's own variable")),),
+        detail=lambda m: (
+            f"peak (q_p − q_r)·sign(motion) {m['low']['max_tracking_overshoot_deg']:.4g} deg "
+            f"at {rate} Hz, {m['high']['max_tracking_overshoot_deg']:.4g} deg at 200 Hz; "
+            f"overshoot past the command {m['low']['max_overshoot_deg']:.4g} / "
+            f"{m['high']['max_overshoot_deg']:.4g} deg (the reference robot's own). The "
+            "reflected rotor inertias dominate M(q), which barely changes between refreshes"),
+        falsifiers=(Falsifier(f"the rates made equal: the {rate} Hz run refreshed at 200 Hz",
+                              {"low": ("controller.refresh_rate_hz=200.0",)}),))
+
+
+def _not_decreasing(m):
+    f = m["run"]["lyapunov_decrease_fraction"]
+    return float("nan") if f is None else 1.0 - float(f)
+
+
+LYAPUNOV_CLAIM = Claim(
+    key="tosunoglu.three_link.lyapunov_decreases_outside_region", section=SOURCE.key,
+    source=f"{_T}, ch. 3, (3.71)-(3.74)",
+    statement=("V̇ = −eᵀQe + 2vᵀz′ (3.72), and outside the region ‖e‖ ≤ 2 λmax(P) ‖z′‖ / "
+               "λmin(Q) the Lyapunov function decreases (fixed model, the plant starting "
+               "5-35 deg from the reference robot)"),
+    runs={"run": ("three_link_mrac", "initial_error_fixed_model")},
+    conditions=(
+        Condition(Quantity("share of the samples outside the bound region", "",
+                           lambda m: m["run"]["lyapunov_samples_outside"]
+                           / max(m["run"]["lyapunov_samples_tested"], 1)),
+                  ">=", LYAPUNOV_OUTSIDE_MIN,
+                  choice(f"{LYAPUNOV_OUTSIDE_MIN:g}: the test needs samples outside the "
+                         "region to bite (a tenth of the run, > 150 samples); a "
+                         "precondition, not a tuned value, so no tuning")),
+        Condition(Quantity("share of those on which V does not decrease", "",
+                           _not_decreasing),
+                  "<=", LYAPUNOV_NOT_DECREASING_MAX,
+                  document(f"(3.72)-(3.74): outside the region V̇ < 0 at every instant; "
+                           f"{100 * LYAPUNOV_NOT_DECREASING_MAX:g} % allowance for the "
+                           "one-sample smoothing of the numerical derivative at its edge")),
+        Condition(Quantity("median |V̇ numerical − (−eᵀQe + 2vᵀz′)| / |−eᵀQe + 2vᵀz′|", "",
+                           lambda m: m["run"]["lyapunov_bound_median_rel_error"]),
+                  "<", LYAPUNOV_IDENTITY_MAX_REL,
+                  noise(f"{LYAPUNOV_IDENTITY_MAX_REL:g}: 25× the 4e-5 the numerical "
+                        "derivative of the 5 ms log leaves (z′ from the plant's and the "
+                        "reference robot's models and the designed law, not from the logged "
+                        "accelerations: designed_mismatch)"))),
+    detail=lambda m: (
+        f"{m['run']['lyapunov_samples_outside']} of {m['run']['lyapunov_samples_tested']} "
+        f"samples outside the region (largest ratio {m['run']['lyapunov_max_bound_ratio']:.3g})"),
+    falsifiers=(Falsifier("a controller whose gains differ from the design P came from: "
+                          "K1, K2 ×0.5 in the law, P, v and V kept (implemented_gain_scale)",
+                          {"run": ("controller.implemented_gain_scale=0.5",)}),))
+
+
+CLAIMS = (
+    tuple(_adaptation_claim(e, v) for e, v in ADAPTIVE_RUNS)
+    + tuple(_voltage_claim(e, v) for e, v in ADAPTIVE_RUNS)
+    + (_voltage_claim("three_link_mrac", "initial_error_fixed_model", twin=False),)
+    + (_integral_claim("", "adaptive"), _integral_claim("_no_adaptation", "fixed model"))
+    + tuple(_steady_state_claim(v) for v in ("50hz", "200hz", "5hz", "delay"))
+    + (_refresh_claim("50hz", 50, "ch. 6, Figs. 6.15-6.20"),
+       _refresh_claim("5hz", 5, "ch. 6, refresh rate (5 Hz, beyond the thesis)"),
+       LYAPUNOV_CLAIM)
+)

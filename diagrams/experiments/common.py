@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 import warnings
-from typing import Dict, Mapping, Optional, Tuple
+from typing import Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -199,69 +199,27 @@ def end_effector_position(plant, frame_name: str, q) -> np.ndarray:
     return plant.GetFrameByName(frame_name).CalcPoseInWorld(ctx).translation()
 
 
-# --------------------------------------------------------------------------- claims
+# ------------------------------------------------------------- envelopes and tasks
+
+#: A joint farther than this (deg) from where its controller should hold it has been spun
+#: about its axis: the commanded joint motions of the shipped documents are at most 50°
+#: (the T3-776's joints 4-6; the PD steps 20-30°), so an error beyond a full turn is an
+#: unstable loop, not a tracking error.
+TURN_DEG = 360.0
 
 
-class Runs:
-    """The successful runs of a report, found by the ``experiment`` and ``variant``
-    declared in their scenario files (never by file name).
-
-    ``runs.metrics("wu_lin_ex1", "drrac")`` is the metrics dict of that run, or ``None``
-    when it did not run or failed.
-    """
-
-    def __init__(self, outcomes):
-        self._by_key: Dict[tuple, Mapping] = {}
-        for o in outcomes:
-            if o.status == "ok" and o.metrics and o.experiment:
-                self._by_key.setdefault((o.experiment, o.variant), o.metrics)
-
-    def metrics(self, experiment: str, variant: str = "") -> Optional[Mapping]:
-        return self._by_key.get((experiment, variant))
+def beyond_a_turn(errors_deg: Sequence[float], what: str) -> Optional[str]:
+    """The envelope reason of joint errors (deg) of which one exceeds :data:`TURN_DEG`,
+    else ``None``; ``what`` names the error (e.g. ``"joint error"``)."""
+    errors = np.abs(np.asarray(errors_deg, float))
+    worst = float(np.max(errors)) if errors.size else 0.0
+    if not worst > TURN_DEG:
+        return None
+    return (f"{what} reached {worst:.3g} deg, more than a turn ({TURN_DEG:g} deg; the "
+            "documents' joint motions are at most 50 deg): the loop is unstable")
 
 
-#: Numerical noise of the metrics claims are judged on, relative: the largest relative
-#: change of a claim's metric between a scenario's shipped integration and one 1000×
-#: tighter with 10× smaller steps.  Measured on the Wu & Lin runs (shipped at RK3, accuracy
-#: 1e-4) at 6e-5; ``bench/bench_claim_noise.py`` remeasures any family, and
-#: ``tests/test_wu_lin_measures.py`` checks every Wu & Lin scenario against this bound.
-#: Runs are deterministic: the same scenario on the same machine gives bit-identical
-#: metrics, so run-to-run noise is zero.
-NUMERICAL_NOISE_REL = 1e-4
-#: A claim holds only when its measurement clears the threshold by more than this many
-#: times the numerical noise (:func:`clears`).
-NOISE_FACTOR = 10.0
-
-
-def clears(value: float, threshold: float, *, below: bool = False,
-           atol: float = 0.0) -> Tuple[bool, float]:
-    """``(holds, margin)`` of the test ``value > threshold`` (``below``: ``value <
-    threshold``), where ``margin`` is the signed distance past the threshold and the test
-    holds only when the margin exceeds the noise band ``NOISE_FACTOR ×
-    (NUMERICAL_NOISE_REL × max(|value|, |threshold|) + atol)``: a difference inside the
-    numerical noise never holds.  ``atol``: an absolute noise floor (for metrics near 0)."""
-    value, threshold = float(value), float(threshold)
-    margin = threshold - value if below else value - threshold
-    band = NOISE_FACTOR * (NUMERICAL_NOISE_REL * max(abs(value), abs(threshold)) + atol)
-    return bool(np.isfinite(margin) and margin > band), margin
-
-
-def claim_row(section: str, source: str, claim: str, measured: str,
-              holds: Optional[bool], *, condition: str = "", margin: str = "") -> dict:
-    """One row of a report's claim table: the claim, where the paper makes it, what was
-    measured and whether it holds; ``condition`` states the test applied (thresholds),
-    ``margin`` how far the measurement is from failing it.  ``holds=None``: not tested
-    (``measured`` says why; see :func:`not_tested`)."""
-    return {"section": section, "source": source, "claim": claim, "measured": measured,
-            "holds": None if holds is None else bool(holds), "condition": condition,
-            "margin": margin}
-
-
-def not_tested(section: str, source: str, claim: str, needs, runs, *,
-               condition: str = "") -> dict:
-    """The row of a claim that cannot be tested because runs it needs are missing:
-    ``needs`` = ``[(experiment, variant), ...]``; the row names those absent or failed."""
-    missing = [f"{e}/{v}" if v else e for e, v in needs if runs.metrics(e, v) is None]
-    return claim_row(section, source, claim,
-                     "not tested: no successful run of " + ", ".join(missing), None,
-                     condition=condition)
+def verdict(failures: Sequence[str]) -> str:
+    """A task verdict: ``achieved`` when ``failures`` is empty, else ``not achieved: `` and
+    the failures (each a reason with its numbers), joined by ``; ``."""
+    return "achieved" if not failures else "not achieved: " + "; ".join(failures)

@@ -3,7 +3,9 @@
 Config ``!JointPd``; loop :func:`build_joint_pd_loop`. Metrics: ``final_joint_error_deg``
 (largest joint error at the end), ``settling_time_s`` (to within 0.1°),
 ``final_position_error_m`` (end-effector distance to the target pose's position, when the
-robot has an end-effector frame) and the generic joint metrics.
+robot has an end-effector frame) and the generic joint metrics. Task (:func:`task`): every
+joint ends within 0.1° of its target; envelope (:func:`envelope`): no joint error beyond a
+turn.
 """
 
 
@@ -18,6 +20,7 @@ from diagrams.builders import Built, LoopStart, add_constant, begin_loop, check_
 from diagrams.errors import fields_of
 from diagrams.experiments.common import (
     SourceDocument,
+    beyond_a_turn,
     check_model,
     check_period,
     end_effector_name,
@@ -26,6 +29,7 @@ from diagrams.experiments.common import (
     initial_state,
     joint_metrics,
     joint_target,
+    verdict,
 )
 from diagrams.robots import ModelPerturbation, RobotSource
 from systems.joint_control import PdGravityController
@@ -150,6 +154,29 @@ def metrics(scenario, built: JointPdBuilt, result) -> dict:
         p = end_effector_position(built.plant, frame, q[-1])
         out["final_position_error_m"] = float(np.linalg.norm(p - p_d))
     return out
+
+
+#: The task of a PD step: the arm settles on the commanded joints, every joint within
+#: this (deg) of its target at the end of the run: the band of ``settling_time_s``. With
+#: gravity compensation and a matching model the steady state of PD is exact (the shipped
+#: PUMA and UR5 runs end 0.001° and 0.008° off); 0.1° moves the PUMA's wrist centre by
+#: about 1.5 mm (0.864 m arm), a tenth of a percent of its reach.
+SETTLED_DEG = 0.1
+
+
+def envelope(scenario, built: JointPdBuilt, result, metrics) -> Optional[str]:
+    """A joint more than a turn from its target at any logged sample (unstable loop)."""
+    nq = built.plant.num_positions()
+    _, q, _ = m.split_state(result["state"], nq)
+    return beyond_a_turn(np.rad2deg(q - built.q_desired), "joint error")
+
+
+def task(scenario, built: JointPdBuilt, result, metrics) -> str:
+    """Achieved when every joint ends within :data:`SETTLED_DEG` of its target."""
+    error = metrics["final_joint_error_deg"]
+    return verdict([] if error <= SETTLED_DEG else
+                   [f"final joint error {error:.3g} deg > {SETTLED_DEG:g} deg (the settling "
+                    "band)"])
 
 
 def figures(scenario, built: JointPdBuilt, result) -> dict:

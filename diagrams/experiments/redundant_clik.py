@@ -20,8 +20,38 @@ Metrics
     constraint's distance, enabled or only monitored), ``max_q_watch_deg`` /
     ``final_q_watch_deg`` (the watched joint in the report convention; for the paper's arm
     ``max_q3_deg``, ``final_q3_deg``), ``constraint_events`` (per constraint: activation
-    and release times, s), ``min_distance_m`` per obstacle constraint, ``max_joint_speed``
-    and ``status``.
+    and release times, s; flag changes ``switches`` and ``switch_fraction``; the
+    ``first_activated_s``, ``last_released_s`` and ``excess_after_release``, see
+    :func:`constraint_events`), ``obstacle_distances`` per obstacle constraint,
+    ``obstacle_activation_s``, ``joint_limit_release_s`` and
+    ``joint_limit_release_excess_deg`` (:func:`release_summary`: the order of the
+    activation of the obstacle constraint and the release of the joint limit, and how far
+    the joint moved inside its threshold once released), ``period_s``, ``alpha_per_s``,
+    ``alpha_T`` and ``max_joint_speed``.
+
+Task (:func:`task`): the end point within 1 cm of the line's end at the end of the run,
+every enabled obstacle constraint kept clear of contact and every enabled joint limit not
+passed. No envelope of its own (a kinematic loop: positions are bounded by the arm).
+
+Sampling (the regime of the paper's figures)
+    The paper samples at T = 1 ms with α = 1000, "the optimal choice of the feedback gain
+    as the inverse of the sampling time" (case study, citing its ref. [12]): αT = 1. At
+    αT = 1 the discrete step ``q⁺ = q + Tα J_eᵀ e_e`` is at the dead-beat gain of a unit
+    row, and (measured) one sample with the obstacle row active puts its error below 0:
+    the rule releases it, the next sample the task drives link 4 back and it is
+    activated again. So in the case study as shipped the obstacle constraint switches
+    at every sample while it acts (2,384 flag changes in run 2,
+    2,779 in run 4; the joint limit 264 in run 4), at every T with α = 1/T (experiment
+    ``planar_4link_clik_sampling``: run 4 at T = 0.25, 0.5, 1 and 2 ms with α = 1/T and
+    with α = 1000). With α = 1000 at T ≤ 0.5 ms (αT ≤ 0.5) it is activated once and
+    stays active, the closest approach is 22.7 mm instead of 13.0 mm and the largest
+    tracking error 5.7 mm instead of 22 mm; at T = 2 ms, α = 1000 (αT = 2) the task loop
+    itself is unstable (tracking error 0.35 m). The paper's figures are at αT = 1, the
+    switching regime; its text reports no switching (the activation rule is stated, the
+    flags are not drawn) and its statements (distance tending to d_o from below, q3
+    braked, the joint limit released) hold in both regimes, which is why the claims are
+    judged on the shipped αT = 1 runs and the switching is a claim of its own
+    (``sciavicco87.sampling.chattering_is_alpha_T``, :func:`summary_figures`).
 """
 
 import dataclasses as dc
@@ -34,16 +64,17 @@ from pydrake.systems.framework import DiagramBuilder
 
 from diagrams import plots
 from diagrams.builders import KinematicBuilt, add_kinematic_view, add_logger
+from diagrams.claims import Claim, Condition, Falsifier, Quantity, document, physical
 from diagrams.errors import ScenarioError, fields_of
 from diagrams.experiments.common import (
     SourceDocument,
     check_choice,
     check_period,
-    claim_row,
     end_effector_name,
     fail,
     initial_state,
     joint_convention,
+    verdict,
 )
 from diagrams.robots import RobotSource, add_robot_plant, make_controller_model
 from systems.constraints import (
@@ -368,18 +399,29 @@ def _reported_q(built, q):
     return built.convention.from_model(q) if built.convention is not None else q
 
 
-def constraint_events(t, active, labels, period: float) -> dict:
+def constraint_events(t, active, labels, period: float, quantities=None,
+                      thresholds=None) -> dict:
     """Activation and release of each constraint from its logged 0/1 flag.
 
     The discrete rule (activate at e > 0, release at e < 0) makes a constraint held on its
-    threshold switch at the sample rate; switches closer than two samples are one
-    *episode*. Per constraint: ``episodes``, ``activated_s`` and ``released_s`` (the first
-    and last time of each episode), ``switches`` (raw flag changes), ``active_time_s`` and
-    ``active_at_end``.
+    threshold switch at the sample rate when αT = 1 (module docstring, "Sampling"); switches
+    closer than two samples are one *episode*. Per constraint: ``episodes``,
+    ``activated_s`` and ``released_s`` (the first and last time of each episode),
+    ``switches`` (raw flag changes), ``active_time_s``, ``active_at_end``,
+    ``first_activated_s`` (``None``: never active), ``last_released_s`` (the release after
+    which it stays inactive; ``None`` when never released or active at the end) and
+    ``switch_fraction`` (``switches`` over the samples from the first activation to the
+    end: about 1 for a flag that changes at every sample, 1/N for one switch in N
+    samples; 0 when never active). With ``quantities`` (the logged ``constraint_quantity``,
+    one column per label) and ``thresholds`` (one per label, same unit), also
+    ``excess_after_release``: the largest ``quantity − threshold`` after the last release
+    (how far the motion took the constraint's quantity inside its threshold once
+    released; ``None`` when not released).
     """
     out = {}
+    t = np.asarray(t, float)
     for j, label in enumerate(labels):
-        flag = active[:, j] > 0.5
+        flag = np.asarray(active)[:, j] > 0.5
         on_times = t[flag]
         episodes = []
         if on_times.size:
@@ -388,15 +430,53 @@ def constraint_events(t, active, labels, period: float) -> dict:
             ends = np.concatenate([gaps, [on_times.size - 1]])
             episodes = [(float(on_times[a]), float(on_times[b])) for a, b in zip(starts, ends)]
         at_end = bool(flag[-1])
-        out[label] = {
+        switches = int(np.count_nonzero(np.diff(flag.astype(int))))
+        first = int(np.argmax(flag)) if flag.any() else None
+        # the last sample at which the flag went from 1 to 0 and stayed 0
+        last_off = None
+        if flag.any() and not at_end:
+            last_on = int(np.nonzero(flag)[0][-1])
+            last_off = last_on + 1 if last_on + 1 < flag.size else None
+        entry = {
             "episodes": len(episodes),
             "activated_s": [e[0] for e in episodes],
             "released_s": [e[1] + period for e in episodes[:len(episodes) - at_end]],
-            "switches": int(np.count_nonzero(np.diff(flag.astype(int)))),
+            "switches": switches,
             "active_time_s": float(np.count_nonzero(flag) * period),
             "active_at_end": at_end,
+            "first_activated_s": float(t[first]) if first is not None else None,
+            "last_released_s": float(t[last_off]) if last_off is not None else None,
+            "switch_fraction": (switches / float(flag.size - first)
+                                if first is not None else 0.0),
         }
+        if quantities is not None and thresholds is not None:
+            entry["excess_after_release"] = (
+                float(np.max(np.asarray(quantities)[last_off:, j] - thresholds[j]))
+                if last_off is not None else None)
+        out[label] = entry
     return out
+
+
+def release_summary(events: dict, obstacle: Optional[str], limit: Optional[str],
+                    t_end: float) -> dict:
+    """The case study's activation order as plain numbers (``metrics``), from
+    :func:`constraint_events`: the obstacle constraint ``obstacle``'s first activation
+    ``obstacle_activation_s`` and the joint-limit constraint ``limit``'s last release
+    ``joint_limit_release_s`` (both the run's end time ``t_end`` when it never happens or
+    the constraint is not enabled, so "release after activation" fails when either is
+    missing), and ``joint_limit_release_excess_deg``: how far (deg) the joint moved inside
+    its threshold after that release (0 when not released)."""
+    e = events.get(obstacle) if obstacle is not None else None
+    activated = e is not None and e["first_activated_s"] is not None
+    e = events.get(limit) if limit is not None else None
+    released = e is not None and e["last_released_s"] is not None
+    return {
+        "obstacle_activation_s": float(events[obstacle]["first_activated_s"]
+                                       if activated else t_end),
+        "joint_limit_release_s": float(e["last_released_s"] if released else t_end),
+        "joint_limit_release_excess_deg": float(np.rad2deg(e["excess_after_release"])
+                                                if released else 0.0),
+    }
 
 
 def distances_along(built, constraint, q) -> np.ndarray:
@@ -409,9 +489,12 @@ def metrics(scenario, built: ConstrainedClikBuilt, result) -> dict:
     q = result["q"].data
     e = result["task_error"].data
     err = np.linalg.norm(e, axis=1)
+    alpha = float(built.controller.alpha)
     out = {"max_tracking_error_m": float(np.max(err)),
            "final_tracking_error_m": float(err[-1]),
-           "max_joint_speed": float(np.max(np.abs(result["qdot"].data)))}
+           "max_joint_speed": float(np.max(np.abs(result["qdot"].data))),
+           "period_s": float(built.period), "alpha_per_s": alpha,
+           "alpha_T": alpha * float(built.period)}
     obstacles = [(c.name, distances_along(built, c, q)) for c in
                  built.constraints + built.monitored if isinstance(c, ObstacleAvoidance)]
     if obstacles:
@@ -426,10 +509,56 @@ def metrics(scenario, built: ConstrainedClikBuilt, result) -> dict:
         out[f"max_{key}_deg"] = float(np.max(qw))
         out[f"min_{key}_deg"] = float(np.min(qw))
         out[f"final_{key}_deg"] = float(qw[-1])
+    events = {}
     if built.labels:
-        out["constraint_events"] = constraint_events(t, result["active"].data, built.labels,
-                                                     built.period)
+        events = constraint_events(t, result["active"].data, built.labels, built.period,
+                                   result["constraint_quantity"].data,
+                                   [c.threshold for c in built.constraints])
+        out["constraint_events"] = events
+    obstacle = next((c.name for c in built.constraints if isinstance(c, ObstacleAvoidance)),
+                    None)
+    limit = next((c.name for c in built.constraints if isinstance(c, JointLimit)), None)
+    out.update(release_summary(events, obstacle, limit, float(t[-1])))
     return out
+
+
+#: The task's tolerance on the end point's final distance to the line's end (m): 1 cm,
+#: under 1 % of the planar arm's 1.2 m reach (four 0.3 m links) and 1.4 % of the xArm7's
+#: 0.7 m. The steady-state error of the laws is zero (remark on law (9)); the shipped
+#: runs end within 3.3 mm (T = 2 ms, αT = 1, still switching at the obstacle), while the
+#: unstable αT = 2 run ends 0.27 m off.
+FINAL_ERROR_TOLERANCE_M = 0.01
+#: A joint-limit constraint is kept when its joint never passes the limit by more than
+#: this (deg): 0.1°, which moves the end of the planar arm's link 4 (0.6 m from joint 3)
+#: by 1 mm (the claims' ``JOINT_TOL_DEG``).
+LIMIT_TOLERANCE_DEG = 0.1
+
+
+def task(scenario, built: ConstrainedClikBuilt, result, metrics) -> str:
+    """Achieved when the end point ends within :data:`FINAL_ERROR_TOLERANCE_M` of the line's
+    end and every enabled constraint was kept along the run: an obstacle never touched
+    (the constraint's quantity minus its ``margin``, the signed distance between the
+    surfaces, stays > 0) and a joint never past its limit (by more than
+    :data:`LIMIT_TOLERANCE_DEG`). Monitored (disabled) constraints are not judged."""
+    failures = []
+    final = metrics["final_tracking_error_m"]
+    if not final <= FINAL_ERROR_TOLERANCE_M:
+        failures.append(f"final tracking error {1e3 * final:.3g} mm "
+                        f"(> {1e3 * FINAL_ERROR_TOLERANCE_M:g} mm)")
+    q = result["q"].data
+    for c in built.constraints:
+        quantity = distances_along(built, c, q)
+        if isinstance(c, ObstacleAvoidance):
+            gap = float(np.min(quantity)) - c.margin
+            if not gap > 0:
+                failures.append(f"{c.name}: the link touches the obstacle (signed distance "
+                                f"of the surfaces {1e3 * gap:.3g} mm at the closest)")
+        elif isinstance(c, JointLimit):
+            past = -float(np.rad2deg(np.min(quantity)))
+            if past > LIMIT_TOLERANCE_DEG:
+                failures.append(f"{c.name}: the joint passes its limit by {past:.3g} deg "
+                                f"(> {LIMIT_TOLERANCE_DEG:g} deg)")
+    return verdict(failures)
 
 
 # --------------------------------------------------------------------------- figures
@@ -458,108 +587,407 @@ def figures(scenario, built: ConstrainedClikBuilt, result) -> dict:
     return {"clik": fig}
 
 
+#: The runs of the sampling study (experiment ``planar_4link_clik_sampling``): the variant
+#: of each (T in ms, series); T = 1 ms belongs to both series (alpha = 1000 = 1/T).
+SAMPLING_RUNS = (("T0p25ms_aT1", 0.25, "aT1"), ("T0p5ms_aT1", 0.5, "aT1"),
+                 ("T1ms", 1.0, "aT1"), ("T2ms_aT1", 2.0, "aT1"),
+                 ("T0p25ms_a1000", 0.25, "a1000"), ("T0p5ms_a1000", 0.5, "a1000"),
+                 ("T1ms", 1.0, "a1000"), ("T2ms_a1000", 2.0, "a1000"))
+
+
+def sampling_table(runs) -> dict:
+    """``{series: [(T_ms, metrics), ...]}`` of the sampling study's successful runs
+    (``aT1``: alpha = 1/T; ``a1000``: alpha = 1000), in order of T."""
+    out = {"aT1": [], "a1000": []}
+    for variant, T_ms, series in SAMPLING_RUNS:
+        m = runs.metrics("planar_4link_clik_sampling", variant)
+        if m:
+            out[series].append((T_ms, m))
+    return out
+
+
+def summary_figures(runs) -> dict:
+    """Run 4 against the sample period T (experiment ``planar_4link_clik_sampling``): the
+    obstacle constraint's switches, the closest approach and the final distance, the
+    largest tracking error, and the joint limit (largest and final q3, the time of its
+    release), with alpha = 1/T and with alpha = 1000."""
+    table = sampling_table(runs)
+    if not any(table.values()):
+        return {}
+    fig, axes = plots.figure(2, 2, width=9.0, height=6.4, sharex=True)
+    style = {"aT1": dict(marker="o", label="α = 1/T (αT = 1)"),
+             "a1000": dict(marker="s", ls="--", label="α = 1000 1/s")}
+
+    def events(m, name):
+        return m.get("constraint_events", {}).get(name, {})
+
+    for series, rows in table.items():
+        if not rows:
+            continue
+        T = np.array([r[0] for r in rows])
+        ms = [r[1] for r in rows]
+        kw = style[series]
+        axes[0, 0].plot(T, [max(events(m, "obstacle_link4").get("switches", 0), 0.5)
+                            for m in ms], **kw)
+        axes[0, 1].plot(T, [1e3 * m["min_obstacle_distance_m"] for m in ms],
+                        label=f"closest, {kw['label']}", marker=kw["marker"],
+                        ls=kw.get("ls", "-"))
+        axes[0, 1].plot(T, [1e3 * m["final_obstacle_distance_m"] for m in ms],
+                        label=f"final, {kw['label']}", marker=kw["marker"], ls=":")
+        axes[1, 0].plot(T, [1e3 * m["max_tracking_error_m"] for m in ms], **kw)
+        axes[1, 1].plot(T, [m["max_q3_deg"] for m in ms], label=f"max q3, {kw['label']}",
+                        marker=kw["marker"], ls=kw.get("ls", "-"))
+        axes[1, 1].plot(T, [m["final_q3_deg"] for m in ms], label=f"final q3, {kw['label']}",
+                        marker=kw["marker"], ls=":")
+    axes[0, 0].set(yscale="log", ylabel="obstacle-constraint switches",
+                   title="run 4 against the sample period")
+    axes[0, 1].axhline(1e3 * D_O_M, color="k", lw=0.8, ls="--")
+    axes[0, 1].axhline(1e3 * CONTACT_M, color="C3", lw=0.8, ls="--")
+    axes[0, 1].set(ylabel="link 4 – obstacle distance (mm)")
+    axes[1, 0].set(yscale="log", ylabel="max tracking error (mm)")
+    axes[1, 1].axhline(Q3_LIMIT_DEG, color="C3", lw=0.8, ls="--")
+    axes[1, 1].axhline(Q3_THRESHOLD_DEG, color="k", lw=0.8, ls="--")
+    axes[1, 1].set(ylabel="$q_3$ (deg)")
+    for ax in axes.flat:
+        ax.set_xscale("log", base=2)
+        ax.legend(fontsize=6)
+    for ax in axes[1]:
+        ax.set_xlabel("sample period $T$ (ms)")
+    return {"sampling": fig}
+
+
 # ---------------------------------------------------------------------------- claims
 
-#: Tolerances of the case-study claims (the issue's acceptance figures).
+_SS = "Sciavicco & Siciliano 1987"
+#: The case study's numbers (Sciavicco & Siciliano 1987, "Case study"): obstacle threshold
+#: d_o = 0.03 m on link 4, mechanical limit q3 <= -80 deg with a 2 deg threshold (the
+#: constraint activates above -82 deg), v_max = 0.12 m/s, alpha = 1000 1/s.
+D_O_M = 0.03
+Q3_LIMIT_DEG = -80.0
+Q3_THRESHOLD_DEG = -82.0
+V_MAX_M_S = 0.12
+ALPHA_PAPER = 1000.0
+#: Contact of link 4 with the obstacle: the modelled link is a 5 mm capsule and the
+#: obstacle a 1 mm sphere (the scenarios' ``margin: 0.006``), so their surfaces touch when
+#: the link's axis is 6 mm from c.
+CONTACT_M = 0.006
+#: "Tends to d_o": within 1 mm, the size (diameter 2 mm) of the sphere that stands for the
+#: paper's point obstacle.
 DISTANCE_TOL_M = 1e-3
+#: "Tends to -82 deg" / "on the threshold": within 0.1 deg; turning joint 3 by 0.1 deg moves
+#: the end of link 4 (0.6 m from joint 3) by 1 mm, DISTANCE_TOL_M.
 JOINT_TOL_DEG = 0.1
+#: The bounded tracking error of law (9) scales as ||x_d'|| / alpha (remark on law (9):
+#: "the maximum tracking position error will depend directly on ||x_d'|| and inversely on
+#: alpha; the steady-state error is identically zero"): v_max / alpha = 0.12 mm.
+MOTION_ERROR_SCALE_M = V_MAX_M_S / ALPHA_PAPER
+#: "Tracking maintained": within an order of magnitude of the unconstrained run's error.
+TRACKING_RATIO = 10.0
+#: A constraint whose flag changes at half or more of its samples switches at the
+#: sampling rate (a period of at most 4 samples), not at the time scale of the motion
+#: (the line lasts 3000 samples at 1 ms).
+CHATTER_FRACTION = 0.5
+
+_EXP = "planar_4link_clik"
+_SAMPLING = "planar_4link_clik_sampling"
+_OBSTACLE_OFF = "controller.constraints[0].enabled=false"
+_OBSTACLE_ON = "controller.constraints[0].enabled=true"
+_LIMIT_OFF = "controller.constraints[1].enabled=false"
+_LIMIT_ON = "controller.constraints[1].enabled=true"
 
 
-def claims(runs) -> list:
-    """Claim rows of the four-link case study (experiment ``planar_4link_clik``)."""
-    rows = []
+def _mm(alias, key, name):
+    return Quantity(f"{name} ({alias})", "mm", lambda m: 1e3 * m[alias][key])
 
-    def row(reference, claim, measured, holds, condition, margin):
-        rows.append(claim_row(SOURCE.key, f"Sciavicco & Siciliano 1987, {reference}", claim,
-                              measured, holds, condition=condition, margin=margin))
 
-    exp = "planar_4link_clik"
-    free = runs.metrics(exp, "unconstrained")
-    if free:
-        row("Fig. 3, unconstrained",
-            "without constraints link 4 collides with the obstacle and q3 passes −80°",
-            f"closest approach {1e3 * free['min_obstacle_distance_m']:.3g} mm, "
-            f"max q3 {free['max_q3_deg']:.4g}°",
-            free["min_obstacle_distance_m"] < DISTANCE_TOL_M and free["max_q3_deg"] > -80,
-            "min distance < 1 mm and max q3 > −80°",
-            f"{1e3 * (DISTANCE_TOL_M - free['min_obstacle_distance_m']):.3g} mm, "
-            f"{free['max_q3_deg'] + 80:.3g}°")
-    obstacle = runs.metrics(exp, "obstacle")
-    if obstacle:
-        d_min, d_end = obstacle["min_obstacle_distance_m"], obstacle["final_obstacle_distance_m"]
-        row("Fig. 4, obstacle constraint, law (23)",
-            "the distance dips below d_o = 0.03 m, then tends to it without contact",
-            f"min {1e3 * d_min:.3g} mm, final {1e3 * d_end:.4g} mm, tracking error "
-            f"{1e3 * obstacle['max_tracking_error_m']:.3g} mm",
-            0 < d_min < 0.03 and abs(d_end - 0.03) < DISTANCE_TOL_M,
-            "0 < min < 30 mm and |final − 30 mm| < 1 mm",
-            f"{1e3 * min(d_min, 0.03 - d_min):.3g} mm, "
-            f"{1e3 * (DISTANCE_TOL_M - abs(d_end - 0.03)):.3g} mm")
-    obstacle10 = runs.metrics(exp, "obstacle_law10")
-    if obstacle10:
-        row("law (10) on the extended system, obstacle",
-            "the pseudoinverse-like law keeps the distance at d_o all along",
-            f"min {1e3 * obstacle10['min_obstacle_distance_m']:.4g} mm, tracking error "
-            f"{1e3 * obstacle10['max_tracking_error_m']:.3g} mm",
-            obstacle10["min_obstacle_distance_m"] >= 0.03 - DISTANCE_TOL_M
-            and obstacle10["max_tracking_error_m"] < 1e-3,
-            "min distance ≥ 29 mm and tracking error < 1 mm",
-            f"{1e3 * (obstacle10['min_obstacle_distance_m'] - 0.03 + DISTANCE_TOL_M):.3g} mm, "
-            f"{1e3 * (1e-3 - obstacle10['max_tracking_error_m']):.3g} mm")
-    limit = runs.metrics(exp, "joint_limit")
-    if limit:
-        row("Fig. 5, joint-limit constraint",
-            "q3 is braked before −80° and tends to −82°; tracking error ≤ 2 mm",
-            f"max q3 {limit['max_q3_deg']:.4g}°, final {limit['final_q3_deg']:.4g}°, "
-            f"tracking error {1e3 * limit['max_tracking_error_m']:.3g} mm",
-            limit["max_q3_deg"] <= -80 and abs(limit["final_q3_deg"] + 82) < JOINT_TOL_DEG
-            and limit["max_tracking_error_m"] <= 2e-3,
-            "max q3 ≤ −80°, |final q3 + 82°| < 0.1°, error ≤ 2 mm",
-            f"{-80 - limit['max_q3_deg']:.3g}°, "
-            f"{JOINT_TOL_DEG - abs(limit['final_q3_deg'] + 82):.3g}°, "
-            f"{1e3 * (2e-3 - limit['max_tracking_error_m']):.3g} mm")
-    both = runs.metrics(exp, "both")
-    if both:
-        events = both.get("constraint_events", {})
-        released = any(v["released_s"] and not v["active_at_end"]
-                       for k, v in events.items() if k.startswith("joint"))
-        d_end = both["final_obstacle_distance_m"]
-        row("both constraints, law (23)",
-            "q3 stays below −80°, the obstacle distance tends to d_o without contact and the "
-            "joint-limit constraint is released during the run",
-            f"max q3 {both['max_q3_deg']:.4g}°, final distance {1e3 * d_end:.4g} mm, "
-            f"joint limit released: {released}, tracking error "
-            f"{1e3 * both['max_tracking_error_m']:.3g} mm",
-            both["max_q3_deg"] <= -80 and abs(d_end - 0.03) < DISTANCE_TOL_M
-            and both["min_obstacle_distance_m"] > 0 and released,
-            "max q3 ≤ −80°, |final d − 30 mm| < 1 mm, min d > 0, released",
-            f"{-80 - both['max_q3_deg']:.3g}°, "
-            f"{1e3 * (DISTANCE_TOL_M - abs(d_end - 0.03)):.3g} mm, "
-            f"{1e3 * both['min_obstacle_distance_m']:.3g} mm")
-    both10 = runs.metrics(exp, "both_law10")
-    if both10:
-        row("law (10) on the extended system, both constraints",
-            "both constraints hold all along",
-            f"max q3 {both10['max_q3_deg']:.4g}°, min distance "
-            f"{1e3 * both10['min_obstacle_distance_m']:.4g} mm",
-            both10["max_q3_deg"] <= -80 + JOINT_TOL_DEG
-            and both10["min_obstacle_distance_m"] >= 0.03 - DISTANCE_TOL_M,
-            "max q3 ≤ −79.9°, min distance ≥ 29 mm",
-            f"{-80 + JOINT_TOL_DEG - both10['max_q3_deg']:.3g}°, "
-            f"{1e3 * (both10['min_obstacle_distance_m'] - 0.03 + DISTANCE_TOL_M):.3g} mm")
-    free3d = runs.metrics("xarm7_clik_sphere", "unconstrained")
-    kept3d = runs.metrics("xarm7_clik_sphere", "constrained")
-    if free3d and kept3d:
-        row("task augmentation on a spatial arm (xArm7, SceneGraph distances)",
-            "the same obstacle constraint keeps a spatial arm's link out of a sphere its "
-            "unconstrained motion passes through, without losing the tool path",
-            f"closest approach {1e3 * free3d['min_obstacle_distance_m']:.3g} mm "
-            f"unconstrained, {1e3 * kept3d['min_obstacle_distance_m']:.3g} mm constrained; "
-            f"tracking error {1e3 * kept3d['max_tracking_error_m']:.3g} mm",
-            free3d["min_obstacle_distance_m"] < 0
-            and kept3d["min_obstacle_distance_m"] >= 0.03 - DISTANCE_TOL_M
-            and kept3d["max_tracking_error_m"] < 1e-3,
-            "unconstrained min < 0; constrained min ≥ 29 mm, error < 1 mm",
-            f"{-1e3 * free3d['min_obstacle_distance_m']:.3g} mm, "
-            f"{1e3 * (kept3d['min_obstacle_distance_m'] - 0.03 + DISTANCE_TOL_M):.3g} mm")
-    return rows
+def _min_distance(alias):
+    return _mm(alias, "min_obstacle_distance_m", "closest approach of link 4 to c")
+
+
+def _final_off_threshold(alias):
+    return Quantity(f"|final distance − d_o| ({alias})", "mm",
+                    lambda m: 1e3 * abs(m[alias]["final_obstacle_distance_m"] - D_O_M))
+
+
+def _q3_past_limit(alias):
+    """max q3 − (−80°): > 0 when q3 passes its mechanical limit."""
+    return Quantity(f"largest q3 − (−80°) ({alias})", "deg",
+                    lambda m: m[alias]["max_q3_deg"] - Q3_LIMIT_DEG)
+
+
+def _tracking_ratio(alias, free="free"):
+    return Quantity(f"max tracking error, {alias} / unconstrained", "",
+                    lambda m: m[alias]["max_tracking_error_m"]
+                    / m[free]["max_tracking_error_m"])
+
+
+def _switch_fraction(alias):
+    return Quantity(f"obstacle-constraint switches per sample from its activation ({alias})",
+                    "", lambda m: m[alias]["constraint_events"]["obstacle_link4"]
+                    ["switch_fraction"])
+
+
+def _switches(alias):
+    return Quantity(f"obstacle-constraint flag changes ({alias})", "",
+                    lambda m: m[alias]["constraint_events"]["obstacle_link4"]["switches"],
+                    discrete=True)
+
+
+_CONTACT = physical("6 mm: link 4 is a 5 mm capsule and c a 1 mm sphere (margin 0.006 in "
+                    "the scenarios), so their surfaces touch at 6 mm from the link's axis")
+_TENDS = physical("1 mm: the size of the 1 mm-radius sphere standing for the paper's point "
+                  "obstacle c (DISTANCE_TOL_M)")
+_LIMIT = document(f"{_SS}, case study: mechanical limit q3 ≤ −80° (paper convention)")
+_STEADY = document(f"{_SS}, remark on law (9), carried to (23) (\"the end effector "
+                   "trajectory is still tracked as in (9)\"): the error bound scales as "
+                   "‖ẋ_d‖/α, here v_max/α = 0.12 m/s / 1000 1/s = 0.12 mm, and the "
+                   "steady-state (ẋ_d = 0) error is identically zero; 2 s after the line "
+                   "ends it must be below the error scale of the motion")
+_MAINTAINED = document(f"{_SS}, case study: \"the end point tracking performance remains "
+                       "satisfactory (Fig. 3)\" (run 2), \"is maintained (Fig. 3)\" (runs 3, "
+                       "4); Fig. 3 draws the four runs' errors and is lost in the text, so "
+                       "\"maintained\" is read as within an order of magnitude (10×) of the "
+                       "unconstrained run's error")
+
+#: The claims of Sciavicco & Siciliano 1987 (:mod:`diagrams.claims`), found by
+#: ``experiment``/``variant``: ``planar_4link_clik`` (the four runs of the case study,
+#: variants ``unconstrained``, ``obstacle``, ``joint_limit``, ``both``, and law (10)
+#: ``obstacle_law10``, ``both_law10``), ``planar_4link_clik_sampling`` (run 4 at other
+#: sample periods, see the module docstring, "Sampling") and ``xarm7_clik_sphere``. The
+#: gains and thresholds of the runs are the paper's (alpha = 1000, T = 1 ms, d_o = 0.03 m,
+#: 2 deg), so no claim declares a tuning range; the sampling study varies T and alpha.
+CLAIMS = (
+    Claim(
+        key="sciavicco87.run1.collides_and_passes_limit", section=SOURCE.key,
+        source=f"{_SS}, case study, first set (Figs. 3–5)",
+        statement=("without constraints (law (9), α = 1000) the fourth link collides with "
+                   "the obstacle and q3 exceeds −80°"),
+        runs={"free": (_EXP, "unconstrained")},
+        conditions=(
+            Condition(_min_distance("free"), "<", 1e3 * CONTACT_M, _CONTACT),
+            Condition(_q3_past_limit("free"), ">", 0.0, _LIMIT)),
+        detail=lambda m: (f"max tracking error "
+                          f"{1e3 * m['free']['max_tracking_error_m']:.3g} mm"),
+        falsifiers=(
+            Falsifier("the obstacle constraint on (run 2)", {"free": (_OBSTACLE_ON,)}),
+            Falsifier("the joint-limit constraint on (run 3)", {"free": (_LIMIT_ON,)}))),
+    Claim(
+        key="sciavicco87.run2.distance_tends_to_threshold", section=SOURCE.key,
+        source=f"{_SS}, case study, second set (Fig. 4, Fig. 5)",
+        statement=("with the obstacle constraint (law (23)) the obstacle is avoided: ‖d₄‖ "
+                   "goes below d_o = 0.03 m, then tends asymptotically to it; the joint "
+                   "limit is still violated"),
+        runs={"obs": (_EXP, "obstacle")},
+        conditions=(
+            Condition(_min_distance("obs"), "<", 1e3 * D_O_M,
+                      document(f"{_SS}, case study: ‖d₄‖ goes below d_o = 0.03 m")),
+            Condition(_min_distance("obs"), ">", 1e3 * CONTACT_M, _CONTACT),
+            Condition(_final_off_threshold("obs"), "<", 1e3 * DISTANCE_TOL_M, _TENDS),
+            Condition(_q3_past_limit("obs"), ">", 0.0,
+                      document(f"{_SS}, case study: \"the constraint on the third joint "
+                               "variable, however, is still violated (Fig. 5)\"; limit "
+                               "q3 ≤ −80°"))),
+        falsifiers=(
+            Falsifier("the obstacle constraint off (run 1)", {"obs": (_OBSTACLE_OFF,)}),
+            Falsifier("the activation threshold d_o halved to 0.015 m",
+                      {"obs": ("controller.constraints[0].threshold=0.015",)}))),
+    Claim(
+        key="sciavicco87.run3.joint_braked_at_threshold", section=SOURCE.key,
+        source=f"{_SS}, case study, third set (Figs. 3, 5)",
+        statement=("with the joint-limit constraint q3 is braked against passing the limit "
+                   "−80° and tends asymptotically to −82°; the end point tracking is "
+                   "maintained"),
+        runs={"lim": (_EXP, "joint_limit"), "free": (_EXP, "unconstrained")},
+        conditions=(
+            Condition(_q3_past_limit("lim"), "<", 0.0, _LIMIT),
+            Condition(Quantity("|final q3 − (−82°)| (lim)", "deg",
+                               lambda m: abs(m["lim"]["final_q3_deg"] - Q3_THRESHOLD_DEG)),
+                      "<", JOINT_TOL_DEG,
+                      physical("0.1°: moves the end of link 4 by at most 1 mm (0.6 m from "
+                               "joint 3), DISTANCE_TOL_M; the paper's threshold is 2°")),
+            Condition(_tracking_ratio("lim"), "<", TRACKING_RATIO, _MAINTAINED)),
+        detail=lambda m: (f"max tracking error "
+                          f"{1e3 * m['lim']['max_tracking_error_m']:.3g} mm"),
+        falsifiers=(
+            Falsifier("the joint-limit constraint off (run 1)", {"lim": (_LIMIT_OFF,)}),
+            Falsifier("the activation threshold doubled to 4°",
+                      {"lim": ("controller.constraints[1].threshold=4",)}))),
+    Claim(
+        key="sciavicco87.run4.constraints_met", section=SOURCE.key,
+        source=f"{_SS}, case study, fourth set (Figs. 4, 5)",
+        statement=("with both constraints q3 stays inside its limit and the obstacle "
+                   "constraint is asymptotically met, without contact"),
+        runs={"both": (_EXP, "both")},
+        conditions=(
+            Condition(_q3_past_limit("both"), "<", 0.0, _LIMIT),
+            Condition(_min_distance("both"), ">", 1e3 * CONTACT_M, _CONTACT),
+            Condition(_final_off_threshold("both"), "<", 1e3 * DISTANCE_TOL_M, _TENDS)),
+        falsifiers=(
+            Falsifier("the obstacle constraint off (run 3)", {"both": (_OBSTACLE_OFF,)}),
+            Falsifier("the joint-limit constraint off (run 2)", {"both": (_LIMIT_OFF,)}))),
+    Claim(
+        key="sciavicco87.run4.release_follows_obstacle", section=SOURCE.key,
+        source=f"{_SS}, case study, fourth set (Fig. 5)",
+        statement=("with both constraints the joint-limit constraint is released as the end "
+                   "point trajectory drives q3 away from the limit, due to the activation "
+                   "of the obstacle constraint meanwhile; with the joint limit alone q3 "
+                   "stays on its threshold"),
+        runs={"both": (_EXP, "both"), "lim": (_EXP, "joint_limit")},
+        conditions=(
+            Condition(Quantity("joint-limit release − obstacle activation (both)", "s",
+                               lambda m: m["both"]["joint_limit_release_s"]
+                               - m["both"]["obstacle_activation_s"]), ">", 0.0,
+                      document(f"{_SS}, case study: the release is \"due to the activation "
+                               "of the obstacle constraint meanwhile\": it follows it")),
+            Condition(Quantity("q3 inside its threshold after the release (both)", "deg",
+                               lambda m: m["both"]["joint_limit_release_excess_deg"]),
+                      ">", JOINT_TOL_DEG,
+                      physical("0.1°: farther than the tolerance of 'on the threshold' "
+                               "(JOINT_TOL_DEG, claim run3): the motion drives q3 away")),
+            Condition(Quantity("q3 inside its threshold after the release (lim)", "deg",
+                               lambda m: m["lim"]["joint_limit_release_excess_deg"]),
+                      "<", JOINT_TOL_DEG,
+                      physical("0.1°, JOINT_TOL_DEG: the joint-limit-only run's release "
+                               "(once q3 has settled on −82°) leaves q3 on its threshold"))),
+        detail=lambda m: (f"run 4: obstacle activated at {m['both']['obstacle_activation_s']:.4g}"
+                          f" s, joint limit released at {m['both']['joint_limit_release_s']:.4g}"
+                          f" s, final q3 {m['both']['final_q3_deg']:.4g}°; joint limit "
+                          f"alone: released at {m['lim']['joint_limit_release_s']:.4g} s, "
+                          f"final q3 {m['lim']['final_q3_deg']:.4g}°"),
+        falsifiers=(
+            Falsifier("run 4 without the obstacle constraint (it is run 3)",
+                      {"both": (_OBSTACLE_OFF,)}),
+            Falsifier("run 3 given the obstacle constraint (it is run 4)",
+                      {"lim": (_OBSTACLE_ON,)}))),
+    Claim(
+        key="sciavicco87.tracking.steady_state_zero", section=SOURCE.key,
+        source=f"{_SS}, remark on law (9); overall solution (law (23)); case study, Fig. 3",
+        statement=("with the constraints active law (23) keeps a bounded, not null, "
+                   "tracking error during the motion, and the steady-state error is zero"),
+        runs={"obs": (_EXP, "obstacle"), "both": (_EXP, "both")},
+        conditions=(
+            Condition(_mm("obs", "final_tracking_error_m", "tracking error 2 s after the "
+                          "line ends"), "<", 1e3 * MOTION_ERROR_SCALE_M, _STEADY),
+            Condition(_mm("both", "final_tracking_error_m", "tracking error 2 s after the "
+                          "line ends"), "<", 1e3 * MOTION_ERROR_SCALE_M, _STEADY)),
+        detail=lambda m: (f"max tracking error {1e3 * m['obs']['max_tracking_error_m']:.3g} "
+                          f"mm (run 2), {1e3 * m['both']['max_tracking_error_m']:.3g} mm "
+                          "(run 4)"),
+        falsifiers=(
+            Falsifier("the feedback that drives the error to zero 1000× weaker (α = 1)",
+                      {"obs": ("controller.alpha=1",), "both": ("controller.alpha=1",)}),
+            Falsifier("no rest: the runs end at 2.5 s, during the constrained motion",
+                      {"obs": ("duration=2.5",), "both": ("duration=2.5",)}))),
+    Claim(
+        key="sciavicco87.tracking.maintained_under_constraints", section=SOURCE.key,
+        source=f"{_SS}, case study, second and fourth sets (Fig. 3)",
+        statement=("with the obstacle constraint (alone or with the joint limit) the end "
+                   "point tracking performance remains satisfactory / is maintained"),
+        runs={"obs": (_EXP, "obstacle"), "both": (_EXP, "both"),
+              "free": (_EXP, "unconstrained")},
+        conditions=(
+            Condition(_tracking_ratio("obs"), "<", TRACKING_RATIO, _MAINTAINED),
+            Condition(_tracking_ratio("both"), "<", TRACKING_RATIO, _MAINTAINED)),
+        detail=lambda m: (f"max tracking error {1e3 * m['obs']['max_tracking_error_m']:.3g} "
+                          f"mm (run 2), {1e3 * m['both']['max_tracking_error_m']:.3g} mm "
+                          f"(run 4), {1e3 * m['free']['max_tracking_error_m']:.3g} mm "
+                          "(run 1); at αT = 1 most of it is the constraint's switching "
+                          "(see the sampling claim)"),
+        falsifiers=(
+            Falsifier("the feedback 1000× weaker (α = 1)",
+                      {"obs": ("controller.alpha=1",), "both": ("controller.alpha=1",)}),)),
+    Claim(
+        key="sciavicco87.law10.obstacle_held", section=SOURCE.key,
+        source=f"{_SS}, law (10) applied to the extended system (spec: 'meets all "
+               "constraints exactly')",
+        statement=("law (10) on the extended system keeps the obstacle distance at d_o all "
+                   "along, with a tracking error far below that of law (9)"),
+        runs={"l10": (_EXP, "obstacle_law10")},
+        conditions=(
+            Condition(Quantity("d_o − closest approach (l10)", "mm",
+                               lambda m: 1e3 * (D_O_M - m["l10"]["min_obstacle_distance_m"])),
+                      "<", 1e3 * DISTANCE_TOL_M, _TENDS),
+            Condition(_mm("l10", "max_tracking_error_m", "max tracking error"), "<",
+                      1e3 * MOTION_ERROR_SCALE_M,
+                      document(f"{_SS}, remark on law (9): its error scale v_max/α = "
+                               "0.12 mm; law (10) adds the feedforward ẋ_d, so it must "
+                               "stay below it"))),
+        falsifiers=(
+            Falsifier("law (23) (the transpose) instead of law (10)",
+                      {"l10": ("controller.law=transpose",)}),
+            Falsifier("the obstacle constraint off", {"l10": (_OBSTACLE_OFF,)}))),
+    Claim(
+        key="sciavicco87.law10.both_held", section=SOURCE.key,
+        source=f"{_SS}, law (10) applied to the extended system (spec: 'meets all "
+               "constraints exactly')",
+        statement=("law (10) on the extended system holds q3 on −82° and the obstacle "
+                   "distance at d_o all along"),
+        runs={"b10": (_EXP, "both_law10")},
+        conditions=(
+            Condition(Quantity("|max q3 − (−82°)| (b10)", "deg",
+                               lambda m: abs(m["b10"]["max_q3_deg"] - Q3_THRESHOLD_DEG)),
+                      "<", JOINT_TOL_DEG,
+                      physical("0.1°, JOINT_TOL_DEG (1 mm at the end of link 4)")),
+            Condition(Quantity("d_o − closest approach (b10)", "mm",
+                               lambda m: 1e3 * (D_O_M - m["b10"]["min_obstacle_distance_m"])),
+                      "<", 1e3 * DISTANCE_TOL_M, _TENDS)),
+        falsifiers=(
+            Falsifier("law (23) (the transpose) instead of law (10)",
+                      {"b10": ("controller.law=transpose",)}),
+            Falsifier("the joint-limit constraint off", {"b10": (_LIMIT_OFF,)}))),
+    Claim(
+        key="sciavicco87.xarm7.sphere_avoided", section=SOURCE.key,
+        source=f"{_SS}, task augmentation with convex obstacles in 3-D (spheres)",
+        statement=("the same obstacle constraint keeps a spatial arm's forearm out of a "
+                   "sphere its unconstrained motion passes through, without losing the "
+                   "tool path"),
+        runs={"free": ("xarm7_clik_sphere", "unconstrained"),
+              "kept": ("xarm7_clik_sphere", "constrained")},
+        conditions=(
+            Condition(_mm("free", "min_obstacle_distance_m", "signed distance forearm–sphere"),
+                      "<", 0.0, physical("0: a negative signed distance is penetration")),
+            Condition(Quantity("threshold − closest approach (kept)", "mm",
+                               lambda m: 1e3 * (0.03 - m["kept"]["min_obstacle_distance_m"])),
+                      "<", 1e3 * DISTANCE_TOL_M,
+                      physical("1 mm of the 3 cm threshold (DISTANCE_TOL_M)")),
+            Condition(_mm("kept", "max_tracking_error_m", "max tracking error"), "<", 0.1,
+                      physical("0.1 mm: the tool path of 0.3 m kept to 3e-4 of its length "
+                               "(law (10) with feedforward)"))),
+        falsifiers=(
+            Falsifier("both obstacle constraints off",
+                      {"kept": (_OBSTACLE_OFF, "controller.constraints[1].enabled=false")}),)),
+    Claim(
+        key="sciavicco87.sampling.chattering_is_alpha_T", section=SOURCE.key,
+        source=(f"{_SS}, case study (T = 1 ms, α = 1000: \"the optimal choice of the "
+                "feedback gain as the inverse of the sampling time\") and activation rule "
+                "(\"overall solution\"); measured here"),
+        statement=("the obstacle constraint switching on and off at the sampling rate is a "
+                   "property of the discretisation at αT = 1 (dead-beat on the constraint "
+                   "row), not of the law: at αT = 1 it happens at every T from 0.25 to "
+                   "2 ms, with α = 1000 at T ≤ 0.5 ms (αT ≤ 0.5) the constraint is "
+                   "activated once and stays active"),
+        runs={"T0p25_aT1": (_SAMPLING, "T0p25ms_aT1"), "T0p5_aT1": (_SAMPLING, "T0p5ms_aT1"),
+              "T1": (_SAMPLING, "T1ms"), "T2_aT1": (_SAMPLING, "T2ms_aT1"),
+              "T0p25_a1000": (_SAMPLING, "T0p25ms_a1000"),
+              "T0p5_a1000": (_SAMPLING, "T0p5ms_a1000")},
+        conditions=tuple(
+            Condition(_switch_fraction(a), ">=", CHATTER_FRACTION,
+                      physical("0.5: the flag changes at least every other sample (a "
+                               "period of at most 4 samples), the sampling rate; the line "
+                               "lasts 12000 to 1500 samples"))
+            for a in ("T0p25_aT1", "T0p5_aT1", "T1", "T2_aT1")) + tuple(
+            Condition(_switches(a), "<=", 2,
+                      document(f"{_SS}, overall solution: a constraint is activated when "
+                               "its threshold is violated and released when its error "
+                               "becomes negative: one activation, at most one release"))
+            for a in ("T0p25_a1000", "T0p5_a1000")),
+        detail=lambda m: "; ".join(
+            f"{a}: {m[a]['constraint_events']['obstacle_link4']['switches']} switches, "
+            f"max error {1e3 * m[a]['max_tracking_error_m']:.3g} mm"
+            for a in ("T0p25_aT1", "T0p5_aT1", "T1", "T2_aT1", "T0p25_a1000", "T0p5_a1000")),
+        falsifiers=(
+            Falsifier("αT = 1 → 0.5 at T = 0.5 ms (α = 2000 → 1000)",
+                      {"T0p5_aT1": ("controller.alpha=1000",)}),
+            Falsifier("αT = 0.5 → 1 at T = 0.5 ms (α = 1000 → 2000)",
+                      {"T0p5_a1000": ("controller.alpha=2000",)}))),
+)

@@ -24,6 +24,11 @@ Metrics
     and, for six-joint arms with an angular task, ``q4_q6_counter_rotation``: the mean
     over the last second of ``(q̇4 − q̇6)/2`` (rad/s), i.e. the rate at which joints 4
     and 6 spin in opposite directions.
+
+Task (:func:`task`): the end effector within 1 cm of its goal (the target, or the nearest
+reachable point of an unreachable one) over the final second, and within 0.01 rad of the
+target orientation. No envelope of its own: the end effector's error is bounded by the
+arm's reach, and a diverging run hits the state bound.
 """
 
 
@@ -42,14 +47,13 @@ from diagrams.experiments.common import (
     check_choice,
     check_model,
     check_period,
-    claim_row,
-    clears,
     end_effector_name,
     fail,
     initial_state,
     joint_metrics,
-    not_tested,
+    verdict,
 )
+from diagrams.claims import Claim, Condition, Falsifier, Quantity, document, physical
 from diagrams.robots import ModelPerturbation, RobotSource
 from systems.damping import DAMPING_SCHEDULES, ConstantDamping, GaussianShoulderDamping
 from systems.kinematics import ORIENTATION_ERRORS, ORIENTATION_SCALES, TASK_ROWS, task_rows
@@ -324,6 +328,38 @@ def metrics(scenario, built, result) -> dict:
     return out
 
 
+#: The task's tolerance on the end effector's distance to its goal (m) over the final
+#: second (``end_position_error_m``, or ``end_boundary_error_m`` when the catalogue's
+#: boundary makes the target unreachable: the goal is then the nearest reachable point):
+#: 1 cm, the width of the damped band at σ_0 = 0.02 (Wu & Lin's eq. 26, the basis of the
+#: example-2 claim): inside it the damped law trades accuracy for bounded rates by design;
+#: 1 % of the 1 m paths. The shipped runs end within 2.3 mm (DARAC fluctuating at the
+#: planar arm's reach) and 1.8 mm (DRRAC at the wrist singularity of example 3).
+GOAL_TOLERANCE_M = 0.01
+#: The same for the orientation (rad): 0.01 rad turns a point 1 m from the frame by 1 cm.
+ORIENTATION_TOLERANCE_RAD = 0.01
+
+
+def task(scenario, built: ResolvedAccelerationBuilt, result, metrics) -> str:
+    """Achieved when the end effector is at its goal over the final second: the target,
+    or the nearest reachable point when the robot catalogue's boundary puts the target out
+    of reach (:data:`GOAL_TOLERANCE_M`), and, with angular rows, at the target
+    orientation at the end (:data:`ORIENTATION_TOLERANCE_RAD`)."""
+    failures = []
+    if "end_boundary_error_m" in metrics:
+        error, goal = metrics["end_boundary_error_m"], "the nearest reachable point"
+    else:
+        error, goal = metrics["end_position_error_m"], "the target"
+    if not error <= GOAL_TOLERANCE_M:
+        failures.append(f"end effector up to {1e3 * error:.3g} mm from {goal} over the final "
+                        f"{END_STATE_WINDOW_S:g} s (> {1e3 * GOAL_TOLERANCE_M:g} mm)")
+    angle = metrics.get("final_orientation_error_rad")
+    if angle is not None and not angle <= ORIENTATION_TOLERANCE_RAD:
+        failures.append(f"final orientation error {angle:.3g} rad "
+                        f"(> {ORIENTATION_TOLERANCE_RAD:g} rad)")
+    return verdict(failures)
+
+
 # ---------------------------------------------------------------------------- figures
 
 
@@ -398,114 +434,120 @@ def comparison_figure(runs):
 
 # ----------------------------------------------------------------------------- claims
 
+_WL = "Wu & Lin 1996"
 
-def claims(runs) -> list:
-    """Claim rows of Wu & Lin 1996 from the runs present (by ``experiment``/``variant``:
-    ``wu_lin_ex1``…``wu_lin_ex3``, variants ``darac``/``drrac``).  A claim whose runs are
-    missing is a *not tested* row naming them.
 
-    End-state claims use the final second (``end_position_error_m``,
-    ``end_boundary_error_m``) and the last 0.5 s (``residual_joint_speed``).  Continuous
-    comparisons hold only past the numerical noise band (:func:`common.clears`); touch
-    counts are integers and were the same at accuracy 1e-6 and 1e-9 in every example.
-    """
-    rows = []
+def _touches(alias):
+    return Quantity(f"σ_min touches ({alias})", "", lambda m: m[alias]["boundary_touches"],
+                    discrete=True)
 
-    def row(reference, claim, measured, holds, condition="", margin=""):
-        rows.append(claim_row(SOURCE.key, f"Wu & Lin 1996, {reference}", claim, measured,
-                              holds, condition=condition, margin=margin))
 
-    def missing(reference, claim, *needs, condition=""):
-        rows.append(not_tested(SOURCE.key, f"Wu & Lin 1996, {reference}", claim, needs, runs,
-                               condition=condition))
+def _speed_ratio(a, b):
+    return lambda m: m[a]["residual_joint_speed"] / max(m[b]["residual_joint_speed"], 1e-300)
 
-    dr1, da1 = runs.metrics("wu_lin_ex1", "drrac"), runs.metrics("wu_lin_ex1", "darac")
-    claim = ("DRRAC touches the singular circle once, slides along it and reaches the "
-             "target without fluctuation")
-    condition = ("exactly 1 local minimum of σ_min below the threshold; largest position "
-                 "error over the final second < 1 mm")
-    if dr1:
-        touches, error = dr1["boundary_touches"], dr1["end_position_error_m"]
-        ok, margin = clears(error, 1e-3, below=True)
-        row("ex. 1, Fig. 3(b)", claim,
-            f"{touches} touch(es) (paper: {PAPER_TOUCHES_EX1['drrac']}), end error "
-            f"{error * 1e3:.3g} mm", ok and touches == 1, condition,
-            f"{margin * 1e3:.3g} mm")
-    else:
-        missing("ex. 1, Fig. 3(b)", claim, ("wu_lin_ex1", "drrac"), condition=condition)
-    claim = ("DARAC touches the singular circle several times before reaching the target, "
-             "DRRAC once")
-    condition = "DARAC ≥ 2 and DRRAC = 1 local minima of σ_min below the threshold"
-    if da1 and dr1:
-        a, b = da1["boundary_touches"], dr1["boundary_touches"]
-        row("ex. 1, Fig. 3(a) vs 3(b)", claim,
-            f"DARAC {a} touches (paper: {PAPER_TOUCHES_EX1['darac']}), DRRAC {b} (paper: "
-            f"{PAPER_TOUCHES_EX1['drrac']}); DARAC end error "
-            f"{da1['end_position_error_m'] * 1e3:.3g} mm",
-            a >= 2 and b == 1, condition, f"{a - 2} touch(es) above the condition")
-    else:
-        missing("ex. 1, Fig. 3(a) vs 3(b)", claim, ("wu_lin_ex1", "darac"),
-                ("wu_lin_ex1", "drrac"), condition=condition)
-    free = runs.metrics("wu_lin_ex1", "darac_free_wrist")
-    claim = ("position task with the wrist free (3×6 Jacobian, joints 4–6 unused): under "
-             "DARAC the wrist keeps the velocity it picks up near the singular circle; "
-             "held (the spec's option, used by examples 1–2) it comes to rest")
-    condition = "mean ‖q̇‖ over the last 0.5 s: free wrist > 1e-2 rad/s, held < 1e-3 rad/s"
-    if free and da1:
-        a, b = free["residual_joint_speed"], da1["residual_joint_speed"]
-        ok_a, m_a = clears(a, 1e-2)
-        ok_b, m_b = clears(b, 1e-3, below=True)
-        rows.append(claim_row(
-            SOURCE.key, "spec (resolved_acceleration, position tasks), ex. 1", claim,
-            f"residual speed {a:.3g} rad/s free, {b:.3g} rad/s held", ok_a and ok_b,
-            condition=condition, margin=f"{m_a:.3g} rad/s, {m_b:.3g} rad/s"))
-    else:
-        rows.append(not_tested(SOURCE.key, "spec (resolved_acceleration, position tasks), "
-                               "ex. 1", claim, [("wu_lin_ex1", "darac_free_wrist"),
-                                                ("wu_lin_ex1", "darac")], runs,
-                               condition=condition))
-    dr2, da2 = runs.metrics("wu_lin_ex2", "drrac"), runs.metrics("wu_lin_ex2", "darac")
-    claim = ("DRRAC stops at the boundary point nearest the target "
-             "(≈ (−0.1061, 0.1061, 0.8)) with joint velocities decaying to 0")
-    condition = ("largest distance to that point over the final second < 2 mm; mean ‖q̇‖ "
-                 "over the last 0.5 s < 1e-3 rad/s")
-    if dr2 and "end_boundary_error_m" in dr2:
-        d, speed = dr2["end_boundary_error_m"], dr2["residual_joint_speed"]
-        ok_d, m_d = clears(d, 2e-3, below=True)
-        ok_v, m_v = clears(speed, 1e-3, below=True)
-        row("ex. 2, Fig. 4(b)", claim,
-            f"{d * 1e3:.3g} mm from it, residual speed {speed:.3g} rad/s", ok_d and ok_v,
-            condition, f"{m_d * 1e3:.3g} mm, {m_v:.3g} rad/s")
-    else:
-        missing("ex. 2, Fig. 4(b)", claim, ("wu_lin_ex2", "drrac"), condition=condition)
-    claim = "DARAC fluctuates around the workspace boundary"
-    condition = ("≥ 2 local minima of σ_min below the threshold, or a residual speed ≥ 10× "
-                 "DRRAC's")
-    if da2:
-        ref = dr2["residual_joint_speed"] if dr2 else None
-        ratio = da2["residual_joint_speed"] / max(ref, 1e-300) if ref is not None else None
-        fast = ratio is not None and clears(ratio, 10.0)[0]
-        row("ex. 2, Fig. 4(a)", claim,
-            f"{da2['boundary_touches']} touch(es), residual speed "
-            f"{da2['residual_joint_speed']:.3g} rad/s"
-            + (f" (DRRAC {ref:.3g})" if ref is not None else ""),
-            da2["boundary_touches"] >= 2 or fast, condition,
-            f"{da2['boundary_touches'] - 2} touch(es)"
-            + (f", {ratio:.3g}× DRRAC's speed" if ratio is not None else ""))
-    else:
-        missing("ex. 2, Fig. 4(a)", claim, ("wu_lin_ex2", "darac"), condition=condition)
-    dr3, da3 = runs.metrics("wu_lin_ex3", "drrac"), runs.metrics("wu_lin_ex3", "darac")
-    claim = ("at the wrist singularity (q5 → 0) joints 4 and 6 keep rotating in opposite "
-             "directions under DARAC; under DRRAC both stop")
-    condition = "mean (q̇4 − q̇6)/2 over the last second: DARAC ≥ 10× DRRAC"
-    if da3 and dr3:
-        a, b = abs(da3["q4_q6_counter_rotation"]), abs(dr3["q4_q6_counter_rotation"])
-        ratio = a / b if b > 0 else np.inf
-        ok = a > 0 and (b == 0 or clears(ratio, 10.0)[0])
-        row("ex. 3, Fig. 5", claim,
-            f"counter-rotation DARAC {a:.3g} rad/s, DRRAC {b:.3g} rad/s", ok, condition,
-            f"{ratio:.3g}× (needs 10×)" if b > 0 else "DRRAC exactly 0")
-    else:
-        missing("ex. 3, Fig. 5", claim, ("wu_lin_ex3", "darac"), ("wu_lin_ex3", "drrac"),
-                condition=condition)
-    return rows
+
+#: The claims of Wu & Lin 1996 (:mod:`diagrams.claims`), found by ``experiment``/``variant``
+#: (``wu_lin_ex1``…``wu_lin_ex3``, variants ``darac``/``drrac``). End-state claims use the
+#: final second (``end_position_error_m``, ``end_boundary_error_m``) and the last 0.5 s
+#: (``residual_joint_speed``); touch counts are integers and were the same at accuracy
+#: 1e-6 and 1e-9 in every example. The damping law (eq. 26: ρ_max = σ_0 = 0.02) and the
+#: gains (K_P = 64, K_D = 16) are the paper's, so no claim declares a tuning range.
+CLAIMS = (
+    Claim(
+        key="wu_lin.ex1.drrac_one_touch", section=SOURCE.key,
+        source=f"{_WL}, ex. 1, Fig. 3(b)",
+        statement=("DRRAC touches the singular circle once, slides along it and reaches the "
+                   "target without fluctuation"),
+        runs={"drrac": ("wu_lin_ex1", "drrac")},
+        conditions=(
+            Condition(_touches("drrac"), "==", 1,
+                      document(f"{_WL}, Fig. 3(b): one touch "
+                               f"(PAPER_TOUCHES_EX1 = {PAPER_TOUCHES_EX1['drrac']})")),
+            Condition(Quantity("largest position error over the final second", "mm",
+                               lambda m: 1e3 * m["drrac"]["end_position_error_m"]),
+                      "<", 1.0,
+                      physical("1 mm: 0.1 % of the 1 m path, below the resolution of the "
+                               "paper's plots (Fig. 3(b) ends on the target)"))),
+        falsifiers=(Falsifier("DRRAC's damped rate removed: the same run under DARAC",
+                              {"drrac": ("controller.method=darac",)}),)),
+    Claim(
+        key="wu_lin.ex1.darac_several_touches", section=SOURCE.key,
+        source=f"{_WL}, ex. 1, Fig. 3(a) vs 3(b)",
+        statement=("DARAC touches the singular circle several times before reaching the "
+                   "target, DRRAC once"),
+        runs={"darac": ("wu_lin_ex1", "darac"), "drrac": ("wu_lin_ex1", "drrac")},
+        conditions=(
+            Condition(_touches("darac"), ">=", 2,
+                      document(f"{_WL}, Fig. 3(a): several touches (read as "
+                               f"{PAPER_TOUCHES_EX1['darac']})")),
+            Condition(_touches("drrac"), "==", 1, document(f"{_WL}, Fig. 3(b): one touch"))),
+        detail=lambda m: (f"DARAC end error {1e3 * m['darac']['end_position_error_m']:.3g} mm"),
+        falsifiers=(Falsifier("the DARAC run given DRRAC's damped rate",
+                              {"darac": ("controller.method=drrac",)}),)),
+    Claim(
+        key="wu_lin.ex1.free_wrist_keeps_moving", section=SOURCE.key,
+        source="spec (resolved_acceleration, position tasks), ex. 1",
+        statement=("position task with the wrist free (3×6 Jacobian, joints 4–6 unused): "
+                   "under DARAC the wrist keeps the velocity it picks up near the singular "
+                   "circle; held (the spec's option, used by examples 1–2) it comes to rest"),
+        runs={"free": ("wu_lin_ex1", "darac_free_wrist"), "held": ("wu_lin_ex1", "darac")},
+        conditions=(
+            Condition(Quantity("mean ‖q̇‖ over the last 0.5 s, wrist free", "rad/s",
+                               lambda m: m["free"]["residual_joint_speed"]), ">", 1e-2,
+                      physical("1e-2 rad/s: 0.6 deg/s, a motion visible in 0.5 s")),
+            Condition(Quantity("mean ‖q̇‖ over the last 0.5 s, wrist held", "rad/s",
+                               lambda m: m["held"]["residual_joint_speed"]), "<", 1e-3,
+                      physical("1e-3 rad/s: 0.06 deg/s, at rest at the scale of the task"))),
+        falsifiers=(Falsifier("the free wrist held by the joint PD, as in the other run",
+                              {"free": ("controller.held_joints=[3,4,5]",)}),)),
+    Claim(
+        key="wu_lin.ex2.drrac_stops_at_boundary", section=SOURCE.key,
+        source=f"{_WL}, ex. 2, Fig. 4(b)",
+        statement=("DRRAC stops at the boundary point nearest the target "
+                   "(≈ (−0.1061, 0.1061, 0.8)) with joint velocities decaying to 0"),
+        runs={"drrac": ("wu_lin_ex2", "drrac")},
+        conditions=(
+            Condition(Quantity("largest distance to the nearest boundary point over the "
+                               "final second", "mm",
+                               lambda m: 1e3 * m["drrac"]["end_boundary_error_m"]), "<", 2.0,
+                      physical("2 mm: the width of the damped band at σ_0 = 0.02 is about "
+                               "1 cm; 2 mm is inside it, below the plots' resolution")),
+            Condition(Quantity("mean ‖q̇‖ over the last 0.5 s", "rad/s",
+                               lambda m: m["drrac"]["residual_joint_speed"]), "<", 1e-3,
+                      physical("1e-3 rad/s: at rest at the scale of the task"))),
+        falsifiers=(Falsifier("DRRAC's damped rate removed: the same run under DARAC",
+                              {"drrac": ("controller.method=darac",)}),)),
+    Claim(
+        key="wu_lin.ex2.darac_fluctuates", section=SOURCE.key,
+        source=f"{_WL}, ex. 2, Fig. 4(a)",
+        statement="DARAC fluctuates around the workspace boundary (DRRAC comes to rest)",
+        runs={"darac": ("wu_lin_ex2", "darac"), "drrac": ("wu_lin_ex2", "drrac")},
+        conditions=(
+            Condition(Quantity("residual speed DARAC / DRRAC", "",
+                               _speed_ratio("darac", "drrac")), ">", 10.0,
+                      physical("an order of magnitude: a fluctuation against a rest, not a "
+                               "difference of decay rates")),),
+        detail=lambda m: (f"DARAC {m['darac']['boundary_touches']} touch(es), residual speed "
+                          f"{m['darac']['residual_joint_speed']:.3g} rad/s, DRRAC "
+                          f"{m['drrac']['residual_joint_speed']:.3g} rad/s"),
+        falsifiers=(Falsifier("the DARAC run given DRRAC's damped rate",
+                              {"darac": ("controller.method=drrac",)}),)),
+    Claim(
+        key="wu_lin.ex3.wrist_counter_rotation", section=SOURCE.key,
+        source=f"{_WL}, ex. 3, Fig. 5",
+        statement=("at the wrist singularity (q5 → 0) joints 4 and 6 keep rotating in "
+                   "opposite directions under DARAC; under DRRAC both stop"),
+        runs={"darac": ("wu_lin_ex3", "darac"), "drrac": ("wu_lin_ex3", "drrac")},
+        conditions=(
+            Condition(Quantity("|mean (q̇4 − q̇6)/2| over the last second, DARAC / DRRAC",
+                               "", lambda m: abs(m["darac"]["q4_q6_counter_rotation"])
+                               / max(abs(m["drrac"]["q4_q6_counter_rotation"]), 1e-300)),
+                      ">", 10.0,
+                      physical("an order of magnitude: a rotation that persists against "
+                               "one that stops")),),
+        detail=lambda m: (f"counter-rotation DARAC "
+                          f"{abs(m['darac']['q4_q6_counter_rotation']):.3g} rad/s, DRRAC "
+                          f"{abs(m['drrac']['q4_q6_counter_rotation']):.3g} rad/s"),
+        falsifiers=(Falsifier("the DARAC run given DRRAC's damped rate",
+                              {"darac": ("controller.method=drrac",)}),)),
+)

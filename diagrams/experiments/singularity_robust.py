@@ -19,7 +19,15 @@ Metrics (``strategies``: one row per strategy)
     on the logged configurations, :data:`COST_SAMPLES` of them), and ``status``
     (``ok`` or ``diverged``: joint speeds beyond :data:`SPEED_LIMIT`).
     Also ``min_abs_q_singular_deg`` per strategy when the scenario names the singular joint
-    (``singular_joint``): how close each run came to it.
+    (``singular_joint``): how close each run came to it; and ``max_rate_residual_away``
+    (every strategy but the transpose, :func:`rate_residual_away`): the largest task-space
+    residual ``‖J q̇ − ẋ‖`` of the rate it returned, relative to the largest ``‖ẋ‖``, over
+    the samples whose singular joint is at least :data:`AWAY_DEG` from 0 (0 for an exact
+    inverse, up to rounding; ``λ²/(σ² + λ²)`` along a damped direction).
+
+Task (:func:`task`): every damped strategy (all of them when none is damped) keeps its
+rates bounded and ends within 1 cm of the line's end; a line ending outside the workspace
+is not achieved. ``period`` must be > 0 (:class:`DifferentialIk`).
 """
 
 import dataclasses as dc
@@ -32,21 +40,23 @@ from pydrake.systems.framework import DiagramBuilder
 
 from diagrams import plots
 from diagrams.builders import KinematicBuilt, add_kinematic_view, add_logger
+from diagrams.claims import Claim, Condition, Falsifier, Quantity, Tuning, noise, physical
 from diagrams.errors import ScenarioError, fields_of
 from diagrams.experiments.common import (
     SourceDocument,
     check_choice,
     check_period,
-    claim_row,
     end_effector_name,
     fail,
     initial_state,
+    verdict,
 )
 from diagrams.robots import RobotSource, make_controller_model
 from systems.differential_ik import ClosedLoopInverseKinematics
 from systems.inverses import STRATEGIES, make_strategy
 from systems.kinematics import ORIENTATION_ERRORS, TASK_ROWS, jacobian, task_rows
 from systems.trajectories import TIME_LAWS, CartesianLine
+from systems.validation import symmetric_positive_definite
 
 SOURCE = SourceDocument(
     "singularity_robust",
@@ -60,6 +70,11 @@ SOURCE = SourceDocument(
 SPEED_LIMIT = 1e4
 #: Logged configurations on which the cost of one strategy evaluation is timed.
 COST_SAMPLES = 200
+#: A sample is "away from the singular region" for ``max_rate_residual_away`` when the
+#: singular joint (``singular_joint``) is at least this far from 0 (degrees): the half-width
+#: of the singular region of the shipped modified pseudoinverse (``border_deg: 10``, the
+#: region of eqs. 18-20).
+AWAY_DEG = 10.0
 #: The most strategies one comparison runs (each is an integrator of its own).
 MAX_STRATEGIES = 32
 
@@ -122,10 +137,12 @@ class DifferentialIk:
     Each strategy drives its own closed-loop inverse-kinematics integrator
     ``q̇ = J⁻¹(v_d + K e)`` (the transpose: ``q̇ = Jᵀ K_t e``) along the same reference.
     ``task`` (rows), ``orientation_error`` (kind), ``K`` (CLIK gain, 1/s), ``period`` (s,
-    the discrete CLIK sample; 0 = continuous), ``trajectory`` (timing), ``strategies`` (the
-    list compared), ``singular_joint`` (index of the joint whose zero is the singularity of
-    interest, e.g. 4 for the PUMA's θ5; -1 = none), ``show`` (the label drawn in an
-    animation; default the first).
+    the discrete CLIK sample, > 0: the strategies share one simulation, and a continuous
+    one would end at the first strategy that blows up; from Python,
+    :func:`build_differential_ik_comparison` still takes 0), ``trajectory`` (timing),
+    ``strategies`` (the list compared), ``singular_joint`` (index of the joint whose zero
+    is the singularity of interest, e.g. 4 for the PUMA's θ5; -1 = none), ``show`` (the
+    label drawn in an animation; default the first).
     """
 
     strategies: List[Strategy] = dc.field(default_factory=lambda: [Strategy()])
@@ -156,7 +173,11 @@ class DifferentialIk:
         check_choice("orientation_error", self.orientation_error, ORIENTATION_ERRORS)
         if not (np.isfinite(self.K) and self.K > 0):
             fail("K", "a gain > 0 (1/s)", self.K)
-        check_period("period", self.period, allow_zero=True)
+        if self.period == 0:
+            fail("period", "a sample period > 0 s (e.g. 0.001): the strategies share one "
+                 "simulation, and a continuous one ends at the first strategy whose rate "
+                 "blows up (sampled, that strategy is marked diverged)", self.period)
+        check_period("period", self.period, allow_zero=False)
         t = self.trajectory
         if not (np.isfinite(t.duration) and t.duration > 0):
             fail("trajectory.duration", "a time > 0 s", t.duration)
@@ -197,6 +218,8 @@ class DifferentialIkBuilt(KinematicBuilt):
     period: float
     singular_joint: int
     shown: str
+    #: the CLIK error gain ``K`` (m×m, 1/s) of every integrator
+    K: np.ndarray = None
 
     def shown_positions(self, result):
         """The joints of the strategy drawn in an animation (``show``)."""
@@ -276,7 +299,8 @@ def build_differential_ik_comparison(
         controller=line, model=model, x0=np.concatenate([q0, np.zeros(plant.num_velocities())]),
         X_0=X_0, X_1=X_1, end_effector=end_effector, task=task, labels=labels,
         strategies=list(strategies), integrators=integrators, period=period,
-        singular_joint=singular_joint, shown=labels[show], source=robot)
+        singular_joint=singular_joint, shown=labels[show], source=robot,
+        K=symmetric_positive_definite("K", K, len(task_rows(task))))
 
 
 def build(scenario, meshcat=None) -> DifferentialIkBuilt:
@@ -333,6 +357,44 @@ def step_cost_us(built: DifferentialIkBuilt, label: str, strategy, q_samples) ->
     return 1e6 * (time.perf_counter() - start) / max(len(problems), 1)
 
 
+def rate_residual_away(built: DifferentialIkBuilt, result, label: str,
+                       away_deg: float = AWAY_DEG):
+    """How exactly strategy ``label`` realised its task rate away from the singular region:
+    ``max_k ‖J(q_k) q̇_k − ẋ_k‖ / max_k ‖ẋ_k‖`` over the logged samples ``k`` whose singular
+    joint is at least ``away_deg`` from 0, where ``ẋ_k = v_d(t_k) + K e_k`` is the vector
+    the strategy inverted at that sample (the reference's twist rows, the logged task error,
+    the CLIK gain ``K``) and ``q̇_k`` the rate it returned. Dimensionless (task rows mix
+    rad/s and m/s: the ratio is to the largest commanded rate of those samples).
+
+    With a sampled CLIK (``period`` T > 0) a logger's value at ``t`` is the one held since
+    the sample at ``t − T`` (Drake publishes before the discrete update due at the same
+    time), so the reference is evaluated at ``max(t − T, 0)``. ``None`` for the transpose
+    (it does not invert ``J``), without a singular joint, or with no sample away."""
+    strategy = built.strategies[built.labels.index(label)]
+    if getattr(strategy, "uses_error_gain", False) or built.singular_joint < 0:
+        return None
+    q, qdot = result[f"{label}.q"], result[f"{label}.qdot"]
+    e = result[f"{label}.task_error"].data
+    plant, frame = built.plant, built.plant.GetFrameByName(built.end_effector)
+    ctx = plant.CreateDefaultContext()
+    rows = list(task_rows(built.task))
+    away = np.deg2rad(away_deg)
+    residual, rate = [], []
+    for t, q_k, qdot_k, e_k in zip(q.t, q.data, qdot.data, e):
+        if abs(q_k[built.singular_joint]) < away or not (
+                np.all(np.isfinite(q_k)) and np.all(np.isfinite(qdot_k))):
+            continue
+        plant.SetPositions(ctx, q_k)
+        J = jacobian(plant, ctx, frame, rows)
+        twist = built.controller.evaluate(max(t - built.period, 0.0))[12:18]
+        xdot = built.K @ e_k + twist[rows]
+        residual.append(float(np.linalg.norm(J @ qdot_k - xdot)))
+        rate.append(float(np.linalg.norm(xdot)))
+    if not rate or max(rate) == 0.0:
+        return None
+    return max(residual) / max(rate)
+
+
 def strategy_metrics(built: DifferentialIkBuilt, result, label: str, strategy) -> dict:
     q = result[f"{label}.q"].data
     qdot = result[f"{label}.qdot"].data
@@ -354,6 +416,9 @@ def strategy_metrics(built: DifferentialIkBuilt, result, label: str, strategy) -
     if built.singular_joint >= 0:
         out["min_abs_q_singular_deg"] = float(np.rad2deg(np.min(np.abs(
             q[:, built.singular_joint]))))
+    residual = rate_residual_away(built, result, label)
+    if residual is not None:
+        out["max_rate_residual_away"] = residual
     picks = np.linspace(0, len(q) - 1, min(COST_SAMPLES, len(q))).astype(int)
     out["mean_step_cost_us"] = step_cost_us(built, label, strategy, q[picks])
     out["status"] = "ok" if out["max_joint_speed"] < SPEED_LIMIT else "diverged"
@@ -366,6 +431,36 @@ def metrics(scenario, built: DifferentialIkBuilt, result) -> dict:
     return {"strategies": table, "period_s": built.period,
             "trajectory_length_m": float(np.linalg.norm(built.X_1.translation()
                                                         - built.X_0.translation()))}
+
+
+#: The strategy kinds that do not damp the inverse: the comparison's task is judged on the
+#: others (the documents' robust inverses), or on every row when there are none.
+_UNDAMPED_KINDS = ("pseudoinverse", "pseudoinverse_rows", "transpose")
+
+
+def task(scenario, built: DifferentialIkBuilt, result, metrics) -> str:
+    """Achieved when every damped strategy of the comparison (every strategy when there is
+    none: :data:`_UNDAMPED_KINDS`) kept its joint rates bounded (below
+    :data:`SPEED_LIMIT`) and ended within :data:`DAMPED_ERROR_BOUND_M` (1 cm, 1 % of the
+    arms' reach) of the line's end. The pseudoinverse blowing up at a singularity is what
+    the comparison shows, not a failure of its task; a line ending outside the workspace
+    is not achieved by any strategy."""
+    kinds = {s.name(): s.kind for s in scenario.controller.strategies}
+    rows = metrics["strategies"]
+    judged = [k for k in rows if kinds.get(k) not in _UNDAMPED_KINDS] or list(rows)
+    failures = []
+    diverged = [k for k in judged if rows[k]["status"] != "ok"]
+    if diverged:
+        failures.append(f"joint rates over {SPEED_LIMIT:g} rad/s: {', '.join(diverged)}")
+    off = {k: rows[k]["final_tracking_error"] for k in judged
+           if not rows[k]["final_tracking_error"] <= DAMPED_ERROR_BOUND_M}
+    if off:
+        worst = max(off, key=off.get)
+        failures.append(f"{len(off)} of {len(judged)} strategies end more than "
+                        f"{1e3 * DAMPED_ERROR_BOUND_M:g} mm from the line's end (up to "
+                        f"{1e3 * off[worst]:.4g} mm, {worst}; the line is "
+                        f"{metrics['trajectory_length_m']:.3g} m long)")
+    return verdict(failures)
 
 
 # --------------------------------------------------------------------------- figures
@@ -400,87 +495,213 @@ def figures(scenario, built: DifferentialIkBuilt, result) -> dict:
 
 # ---------------------------------------------------------------------------- claims
 
-#: The undamped strategies; every other one of the comparison is "damped" in the claims.
+#: The undamped strategies; every other one of the comparison but the transpose is
+#: "damped" in the claims.
 UNDAMPED = ("pseudoinverse", "pseudoinverse_rows")
 #: Bound (m) on the tracking error of every damped strategy through the singularity:
-#: the damped schemes give up accuracy only along the degenerate direction, and the CLIK
-#: feedback recovers it once past the singularity.
+#: 1 % of the arms' reach (PUMA 560 wrist centre a2 + d4 = 0.864 m from the shoulder, UR5
+#: about 0.85 m), a deviation at which the line is still followed, two orders above the
+#: arms' rated repeatability (±0.1 mm, Unimation PUMA 560 and Universal Robots UR5 data).
 DAMPED_ERROR_BOUND_M = 0.01
-
-
-def _ratio(a, b) -> float:
-    return a / max(b, 1e-300)
+#: Bound (m) on the error left once the line has ended: the rated repeatability of both
+#: arms, ±0.1 mm: below it the arm is on the target for any practical purpose.
+RECOVERED_ERROR_BOUND_M = 1e-4
+#: The rows' indices in the shipped comparison files (``strategies:`` lists of
+#: ``*_ik_*.yaml``), which the falsifiers edit (the claims themselves find rows by label);
+#: ``tests/test_sr_trussarm_claims.py`` checks the files still have these kinds there.
+STRATEGY_INDEX = {"pseudoinverse": 0, "modified_pseudoinverse": 2, "dls": 4,
+                  "dls_manipulability": 5}
+#: Peak |s̈|/|ṡ| of the quintic time law over a line of duration D is (10/√3)/(15/8)/D:
+#: on the shipped 4 s lines a continuous joint rate changes by at most about 0.77e-3 of its
+#: peak per 1 ms sample; a change of 10 % of the peak in one sample is a jump (two orders
+#: above that).
+JUMP_FRACTION = 0.1
+_CSS = "Chiaverini, Sciavicco & Siciliano"
+_ARMS = (("puma", "puma_ik", "PUMA 560"), ("ur5", "ur5_ik", "UR5"))
 
 
 def _rows(m):
     return m.get("strategies", {}) if m else {}
 
 
-def claims(runs) -> list:
-    """Claim rows of the singularity-robust inverse comparison (experiment ``*_ik``,
-    variants ``through_wrist``, ``near_wrist``, ``outside_workspace``)."""
-    rows = []
-    for arm in ("puma_ik", "ur5_ik"):
-        through = _rows(runs.metrics(arm, "through_wrist"))
-        who = "PUMA 560" if arm == "puma_ik" else "UR5"
-        plain = through.get("pseudoinverse")
-        damped = {k: v for k, v in through.items()
-                  if k not in UNDAMPED and not k.startswith("transpose")}
-        if plain and damped:
-            worst = max(v["max_joint_speed"] for v in damped.values())
-            ratio = plain["max_joint_speed"] / worst
-            rows.append(claim_row(
-                SOURCE.key, f"{who}, through the wrist singularity",
-                "the pseudoinverse is exact but its joint rates blow up at the singularity; "
-                "every damped inverse keeps them bounded (≥ 10× smaller)",
-                f"peak joint speed {plain['max_joint_speed']:.3g} rad/s (pseudoinverse) vs "
-                f"at most {worst:.3g} rad/s (damped): ratio {ratio:.3g}", ratio >= 10,
-                condition="peak speed ratio ≥ 10", margin=f"×{ratio / 10:.3g}"))
-            err = max(v["max_tracking_error"] for v in damped.values())
-            rows.append(claim_row(
-                SOURCE.key, f"{who}, through the wrist singularity",
-                f"damping costs accuracy only near the singularity: every damped inverse "
-                f"tracks within {DAMPED_ERROR_BOUND_M * 1e3:g} mm",
-                f"largest tracking error of the damped inverses {err * 1e3:.3g} mm",
-                err < DAMPED_ERROR_BOUND_M,
-                condition=f"error < {DAMPED_ERROR_BOUND_M * 1e3:g} mm",
-                margin=f"{(DAMPED_ERROR_BOUND_M - err) * 1e3:.3g} mm"))
-        modified = through.get("modified_pseudoinverse")
-        if plain and modified:
-            rows.append(claim_row(
-                SOURCE.key, f"{who}, eqs. (18)-(20)",
-                "the singular-region modification removes the pseudoinverse's jump in "
-                "joint velocities at the singularity",
-                f"largest jump between samples {modified['max_joint_velocity_jump']:.3g} "
-                f"rad/s vs {plain['max_joint_velocity_jump']:.3g} (pseudoinverse)",
-                modified["max_joint_velocity_jump"] < plain["max_joint_velocity_jump"],
-                condition="modified jump < pseudoinverse jump",
-                margin="×{:.3g}".format(_ratio(plain["max_joint_velocity_jump"],
-                                                modified["max_joint_velocity_jump"]))))
-        near = _rows(runs.metrics(arm, "near_wrist"))
-        if near.get("pseudoinverse") and near.get("dls"):
-            p, d = near["pseudoinverse"], near["dls"]
-            rows.append(claim_row(
-                SOURCE.key, f"{who}, near the wrist singularity (eqs. 21-24)",
-                "near a singularity DLS trades tracking accuracy for bounded joint rates",
-                f"pseudoinverse {p['max_joint_speed']:.3g} rad/s, "
-                f"{p['max_tracking_error'] * 1e3:.3g} mm; DLS {d['max_joint_speed']:.3g} "
-                f"rad/s, {d['max_tracking_error'] * 1e3:.3g} mm",
-                d["max_joint_speed"] < p["max_joint_speed"]
-                and d["max_tracking_error"] > p["max_tracking_error"],
-                condition="DLS slower and less accurate than the pseudoinverse",
-                margin=f"speed ×{_ratio(p['max_joint_speed'], d['max_joint_speed']):.3g}, "
-                       f"error ×{_ratio(d['max_tracking_error'], p['max_tracking_error']):.3g}"))
-        outside = _rows(runs.metrics(arm, "outside_workspace"))
-        if outside.get("pseudoinverse") and outside.get("dls"):
-            p, d = outside["pseudoinverse"], outside["dls"]
-            rows.append(claim_row(
-                SOURCE.key, f"{who}, target outside the workspace",
-                "with the target out of reach the pseudoinverse's rates grow without bound "
-                "at the boundary while DLS stays bounded",
-                f"peak joint speed {p['max_joint_speed']:.3g} rad/s (pseudoinverse) vs "
-                f"{d['max_joint_speed']:.3g} (DLS)",
-                p["max_joint_speed"] >= 10 * d["max_joint_speed"],
-                condition="peak speed ratio ≥ 10",
-                margin=f"×{p['max_joint_speed'] / d['max_joint_speed'] / 10:.3g}"))
-    return rows
+def _damped(m) -> dict:
+    return {k: v for k, v in _rows(m).items()
+            if k not in UNDAMPED and not k.startswith("transpose")}
+
+
+def _fastest_damped_speed(m) -> float:
+    """The largest peak joint speed of the damped strategies: "every damped inverse is
+    bounded" is judged on the worst (fastest) of them."""
+    return max(v["max_joint_speed"] for v in _damped(m).values())
+
+
+def _edit(kind: str, field: str, value) -> str:
+    return f"controller.strategies[{STRATEGY_INDEX[kind]}].{field}={value}"
+
+
+_DLS_OFF = ("DLS damping off (λ = 0: the plain pseudoinverse with a cut-off at rounding)",
+            (_edit("dls", "damping", 0),))
+_MANIPULABILITY_OFF = ("manipulability-based damping off (λ₀ = 0)",
+                       (_edit("dls_manipulability", "damping_max", 0),))
+
+
+def _arm_claims(arm: str, experiment: str, who: str) -> tuple:
+    key = f"{SOURCE.key}.{arm}"
+    through = (experiment, "through_wrist")
+    speed = lambda m, label, alias: m[alias]["strategies"][label]["max_joint_speed"]  # noqa
+    return (
+        Claim(
+            key=f"{key}.through_wrist.pseudoinverse_exact_away", section=SOURCE.key,
+            source=f"{_CSS}, eqs. (12)-(15); {who}, line through the wrist singularity",
+            statement=("the pseudoinverse is exact away from the singularity: the rate it "
+                       "returns realises the commanded task rate, J q̇ = ẋ, to rounding"),
+            runs={"through": through},
+            conditions=(Condition(
+                Quantity(f"max ‖J q̇ − ẋ‖ / max ‖ẋ‖ of the pseudoinverse, |q5| ≥ "
+                         f"{AWAY_DEG:g}°", "",
+                         lambda m: m["through"]["strategies"]["pseudoinverse"]
+                         ["max_rate_residual_away"]),
+                "<", 1e-9,
+                noise("double precision: an SVD solve is backward stable, residual ≲ "
+                      "n·eps·cond(J)·‖ẋ‖ ≈ 6 · 2.2e-16 · 1e2 ≈ 1e-13 for |q5| ≥ 10° "
+                      "(σ_max ≈ 2, σ_min ≳ 0.02); 1e-9 leaves four orders for accumulated "
+                      "rounding and is far below any damping (λ²/(σ²+λ²) ≈ 1e-3 at "
+                      "σ = 1.6 for the smallest λ = 0.05 shipped)")),),
+            detail=lambda m: "DLS {:.3g}, DLS manipulability {:.3g}".format(
+                m["through"]["strategies"]["dls"]["max_rate_residual_away"],
+                m["through"]["strategies"]["dls_manipulability"]["max_rate_residual_away"]),
+            falsifiers=(
+                Falsifier("the pseudoinverse's row replaced by DLS (λ = 0.05) under its label",
+                          {"through": (_edit("pseudoinverse", "kind", "dls"),
+                                       _edit("pseudoinverse", "damping", 0.05),
+                                       _edit("pseudoinverse", "label", "pseudoinverse"))}),
+                Falsifier("the pseudoinverse's rank cut-off raised to 0.1 σ_max (its smallest "
+                          "directions dropped)",
+                          {"through": (_edit("pseudoinverse", "rcond", 0.1),)}))),
+        Claim(
+            key=f"{key}.through_wrist.damped_rates_bounded", section=SOURCE.key,
+            source=f"{_CSS}, eqs. (15), (21)-(24); {who}, line through the wrist singularity",
+            statement=("the pseudoinverse's joint rates blow up at the singularity; every "
+                       "damped inverse keeps them bounded, the fastest of them an order of "
+                       "magnitude below"),
+            runs={"through": through},
+            conditions=(Condition(
+                Quantity("peak joint speed, pseudoinverse / fastest damped inverse", "",
+                         lambda m: speed(m, "pseudoinverse", "through")
+                         / max(_fastest_damped_speed(m["through"]), 1e-300)),
+                ">=", 10.0,
+                physical("an order of magnitude: a blow-up against a bounded rate, not a "
+                         "difference of tuning between inverses")),),
+            detail=lambda m: "pseudoinverse {:.3g} rad/s, fastest damped {:.3g} rad/s".format(
+                speed(m, "pseudoinverse", "through"), _fastest_damped_speed(m["through"])),
+            falsifiers=(Falsifier(_DLS_OFF[0], {"through": _DLS_OFF[1]}),
+                        Falsifier(_MANIPULABILITY_OFF[0],
+                                  {"through": _MANIPULABILITY_OFF[1]}))),
+        Claim(
+            key=f"{key}.through_wrist.damped_accuracy", section=SOURCE.key,
+            source=f"{_CSS}, eqs. (21)-(24) and the CLIK feedback; {who}",
+            statement=("damping costs accuracy only near the singularity: every damped inverse "
+                       f"tracks within {DAMPED_ERROR_BOUND_M * 1e3:g} mm through it and is back "
+                       f"within {RECOVERED_ERROR_BOUND_M * 1e3:g} mm at the end"),
+            runs={"through": through},
+            conditions=(
+                Condition(Quantity("largest position error of the damped inverses", "mm",
+                                   lambda m: 1e3 * max(v["max_tracking_error"] for v in
+                                                       _damped(m["through"]).values())),
+                          "<", 1e3 * DAMPED_ERROR_BOUND_M,
+                          physical("1 % of the arm's reach (PUMA wrist centre 0.864 m, UR5 "
+                                   "0.85 m): still on the line (DAMPED_ERROR_BOUND_M)")),
+                Condition(Quantity("largest final position error of the damped inverses",
+                                   "mm", lambda m: 1e3 * max(
+                                       v["final_tracking_error"]
+                                       for v in _damped(m["through"]).values())),
+                          "<", 1e3 * RECOVERED_ERROR_BOUND_M,
+                          physical("±0.1 mm, the arms' rated repeatability "
+                                   "(RECOVERED_ERROR_BOUND_M)"))),
+            falsifiers=(Falsifier("the CLIK feedback removed (K = 1e-6 1/s): nothing "
+                                  "recovers what damping gave up",
+                                  {"through": ("controller.K=1e-6",)}),)),
+        Claim(
+            key=f"{key}.through_wrist.modified_removes_jump", section=SOURCE.key,
+            source=f"{_CSS}, eqs. (18)-(20); {who}",
+            statement=("the singular-region modification removes the pseudoinverse's jump in "
+                       "joint velocities at the singularity"),
+            runs={"through": through},
+            conditions=(
+                Condition(Quantity("largest jump between samples, pseudoinverse / modified",
+                                   "", lambda m: m["through"]["strategies"]["pseudoinverse"]
+                                   ["max_joint_velocity_jump"] / max(
+                                       m["through"]["strategies"]["modified_pseudoinverse"]
+                                       ["max_joint_velocity_jump"], 1e-300)),
+                          ">=", 10.0,
+                          physical("an order of magnitude: the jump removed, not reduced")),
+                Condition(Quantity("largest jump between samples / peak joint speed, "
+                                   "modified pseudoinverse", "",
+                                   lambda m: m["through"]["strategies"]
+                                   ["modified_pseudoinverse"]["max_joint_velocity_jump"]
+                                   / max(speed(m, "modified_pseudoinverse", "through"),
+                                         1e-300)),
+                          "<", JUMP_FRACTION,
+                          physical("a continuous rate on the 4 s quintic line changes by "
+                                   "≈ 0.8e-3 of its peak per 1 ms sample; 10 % of the peak "
+                                   "in one sample is a jump (JUMP_FRACTION)"))),
+            falsifiers=(Falsifier("the singular region shrunk to 1e-6 deg (the plain "
+                                  "pseudoinverse everywhere)",
+                                  {"through": (_edit("modified_pseudoinverse", "border_deg",
+                                                     1e-6),)}),)),
+        Claim(
+            key=f"{key}.near_wrist.dls_trades_accuracy", section=SOURCE.key,
+            source=f"{_CSS}, eqs. (21)-(24); {who}, line 2° from the wrist singularity",
+            statement="near a singularity DLS trades tracking accuracy for bounded joint rates",
+            runs={"near": (experiment, "near_wrist")},
+            conditions=(
+                Condition(Quantity("peak joint speed, pseudoinverse / DLS", "",
+                                   lambda m: speed(m, "pseudoinverse", "near")
+                                   / max(speed(m, "dls", "near"), 1e-300)),
+                          ">=", 2.0,
+                          physical("eq. (23): where σ ≤ λ the damped gain σ/(σ²+λ²) is at "
+                                   "most half the pseudoinverse's 1/σ; the near line has "
+                                   "σ_min below λ = 0.05")),
+                Condition(Quantity("largest position error, DLS / pseudoinverse", "",
+                                   lambda m: m["near"]["strategies"]["dls"]
+                                   ["max_tracking_error"] / max(
+                                       m["near"]["strategies"]["pseudoinverse"]
+                                       ["max_tracking_error"], 1e-300)),
+                          ">=", 10.0,
+                          physical("an order of magnitude: accuracy given up, not a "
+                                   "rounding difference"))),
+            falsifiers=(Falsifier(_DLS_OFF[0], {"near": _DLS_OFF[1]}),),
+            tuning=(Tuning(f"controller.strategies[{STRATEGY_INDEX['dls']}].damping",
+                           ("near",),
+                           why="λ = 0.05 is ours (the documents give the law, not the "
+                               "value): the trade must not hinge on it"),)),
+        Claim(
+            key=f"{key}.outside_workspace.dls_bounded", section=SOURCE.key,
+            source=f"{_CSS}, eqs. (21)-(24); {who}, target outside the workspace",
+            statement=("with the target out of reach the pseudoinverse's rates grow without "
+                       "bound at the boundary while DLS stays bounded"),
+            runs={"outside": (experiment, "outside_workspace")},
+            conditions=(
+                Condition(Quantity("peak joint speed, pseudoinverse / DLS", "",
+                                   lambda m: speed(m, "pseudoinverse", "outside")
+                                   / max(speed(m, "dls", "outside"), 1e-300)),
+                          ">=", 10.0,
+                          physical("an order of magnitude: a blow-up against a bounded "
+                                   "rate")),
+                Condition(Quantity("peak joint speed, DLS", "rad/s",
+                                   lambda m: speed(m, "dls", "outside")),
+                          "<", SPEED_LIMIT,
+                          physical(f"{SPEED_LIMIT:g} rad/s (SPEED_LIMIT, the family's mark of "
+                                   "a diverged row): no joint rate of an arm"))),
+            falsifiers=(Falsifier(_DLS_OFF[0], {"outside": _DLS_OFF[1]}),)),
+    )
+
+
+#: The claims of the singularity-robust comparison (:mod:`diagrams.claims`), found by
+#: ``experiment`` (``puma_ik``, ``ur5_ik``) and ``variant`` (``through_wrist``,
+#: ``near_wrist``, ``outside_workspace``). The damping parameters (λ = 0.05, ε = 0.1,
+#: w₀ = 0.02) are the shipped values, ours; the claims are about damping against none, and
+#: each falsifier turns the damping (or the region, or the feedback) off. The near-wrist
+#: trade of accuracy for bounded rates depends on λ itself (σ_min against λ), so it is also
+#: judged over λ × 0.3 … × 3 (a Tuning).
+CLAIMS = tuple(c for arm in _ARMS for c in _arm_claims(*arm))

@@ -29,6 +29,11 @@ Metrics
     velocity: ``velocity_tracking_error_norm`` (m, RMS of the tip error over the lap),
     ``final_position_error_m``, ``max_position_error_m``, ``max_actuator_extension_m``,
     ``trajectory_points``; performance: see :func:`performance_metrics`.
+
+Task (:func:`task`): tracking, every point reachable, the actuators within their stroke
+and the error within twice the thesis's of the layer (1.3 mm coarse, 0.2 mm fine);
+velocity, the tip within 1.25 arcs of one trajectory interval; performance, the tip held
+at home.
 """
 
 import dataclasses as dc
@@ -42,7 +47,8 @@ from pydrake.systems.primitives import ConstantVectorSource
 from diagrams import plots
 from diagrams.builders import Built, add_logger
 from diagrams.errors import ScenarioError, fields_of
-from diagrams.experiments.common import SourceDocument, check_choice, claim_row, fail
+from diagrams.claims import Claim, Condition, Falsifier, Quantity, document, noise, physical
+from diagrams.experiments.common import SourceDocument, check_choice, fail, verdict
 from systems.trussarm import chain, geometry, measures, redundancy
 from systems.trussarm.measures import actuator_speed_limits
 from systems.trussarm.blocks import (
@@ -72,6 +78,9 @@ SOURCE = SourceDocument(
 USES_ROBOT = False
 
 STUDIES = ("tracking", "velocity", "performance")
+#: The most modules of a performance study: the extension method enumerates 27ⁿ
+#: configurations (3 settings of 3 actuators per module), 531,441 for the thesis's 4.
+MAX_PERFORMANCE_MODULES = 4
 SHAPES = ("square", "circle")
 
 
@@ -121,11 +130,16 @@ class PerformanceConfig:
     controllable and reach-hierarchy fractions are measured (an even, deterministic
     subsample of the 9ⁿ section), the number of samples along the dexterity curve
     and line, and the number of random reachable goals (fixed seed) on which Broyden's
-    method is compared with ``scipy.optimize``."""
+    method is compared with ``scipy.optimize``; ``optimisation_iterations``, the cap on each
+    Broyden run of that comparison (scipy gets 5× as many); ``amplifier_limit``
+    (counts/s), the amplifiers' limit that sets the actuator speeds of the tip-speed
+    measure (thesis 5.4.1: 37,440)."""
 
     section_samples: int = 120
     dexterity_samples: int = 41
     optimisation_goals: int = 20
+    optimisation_iterations: int = 200
+    amplifier_limit: float = measures.AMPLIFIER_LIMIT_COUNTS_PER_SECOND
 
 
 @dc.dataclass
@@ -159,6 +173,10 @@ class Trussarm:
         check_choice("path.shape", self.path.shape, SHAPES)
         if int(self.modules) != self.modules or not 1 <= self.modules <= 8:
             fail("modules", "a whole number of modules in 1..8", self.modules)
+        if self.study == "performance" and self.modules > MAX_PERFORMANCE_MODULES:
+            fail("modules", f"1..{MAX_PERFORMANCE_MODULES} modules for the performance study "
+                 "(its workspace enumerates 27^n configurations: 531,441 at n = 4, 14 "
+                 "million at 5)", self.modules)
         for name in ("tool", "path.centre", "velocity.centre", "error_model.offset"):
             _vector(self, name, 3)
         if self.error_model.reference:
@@ -169,7 +187,7 @@ class Trussarm:
             if w.shape != (3,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
                 fail("cost_weights", "3 positive weights (θ, φ, l)", self.cost_weights)
         for name in ("path.size", "path.speed", "servo_gain", "sensor_period", "fine_period",
-                     "velocity.radius", "velocity.rate"):
+                     "velocity.radius", "velocity.rate", "performance.amplifier_limit"):
             value = _get(self, name)
             if not (np.isfinite(value) and value > 0):
                 fail(name, "a finite value > 0", value)
@@ -181,10 +199,11 @@ class Trussarm:
             fail("fine_gain", "a step fraction in (0, 1]", self.fine_gain)
         # upper bounds keep the analysis of one run to minutes (a limited IK solve takes
         # up to a few tenths of a second; the section has 9^4 points)
-        for name, low, high in (("path.points", 3, 10_000), ("velocity.points", 3, 100_000),
+        for name, low, high in (("path.points", 3, 10_000), ("velocity.points", 3, 10_000),
                                 ("performance.section_samples", 1, 500),
                                 ("performance.dexterity_samples", 2, 10_000),
-                                ("performance.optimisation_goals", 1, 200)):
+                                ("performance.optimisation_goals", 1, 200),
+                                ("performance.optimisation_iterations", 1, 10_000)):
             value = _get(self, name)
             if int(value) != value or value < low or value > high:
                 fail(name, f"a whole number in {low}..{high}", value)
@@ -486,6 +505,53 @@ def velocity_metrics(built: TrussarmBuilt, result) -> dict:
     }
 
 
+#: The velocity study's tip error bound, as a multiple of the arc the held velocity spans
+#: (one trajectory interval, 2πr/n_t: the left Riemann sum's first-order error, see
+#: :data:`FIRST_ORDER_FRACTION`): the rate resolution itself is exact, and the shipped runs
+#: stay within 1.002 of it; 1.25 leaves a quarter for the higher-order terms.
+VELOCITY_ARC_FACTOR = 1.25
+#: The performance study holds the arm at home: its tip may drift by at most this (m).
+HOME_DRIFT_M = 1e-6
+
+
+def task(scenario, built: TrussarmBuilt, result, metrics) -> str:
+    """Whether the study's controller did its job.
+
+    ``tracking``: every path point reachable, every actuator within its stroke and the
+    largest tracking error within :data:`COARSE_SIZE_FACTOR` times the thesis's error of
+    the layer used (1.3 mm coarse, 0.2 mm fine; section 6.2). ``velocity``: the tip within
+    :data:`VELOCITY_ARC_FACTOR` arcs of one trajectory interval of the circle (the error
+    the held velocity makes by itself). ``performance``: the tip held at home (within
+    :data:`HOME_DRIFT_M`)."""
+    failures = []
+    if built.study == "tracking":
+        if metrics["unreachable_point"]:
+            failures.append(f"control point {metrics['unreachable_point']} unreachable")
+        if not metrics["within_limits"]:
+            failures.append(f"an actuator extends {metrics['max_actuator_extension_mm']:.4g} mm"
+                            f", beyond its ±{STROKE_MM:g} mm stroke")
+        thesis = THESIS_FINE_ERROR_MM if built.fine else THESIS_COARSE_ERROR_MM
+        bound = COARSE_SIZE_FACTOR * thesis
+        if not metrics["max_tracking_error_mm"] <= bound:
+            failures.append(f"largest tracking error {metrics['max_tracking_error_mm']:.3g} mm "
+                            f"> {bound:g} mm ({COARSE_SIZE_FACTOR:g} × the thesis's "
+                            f"{thesis:g} mm, {'fine' if built.fine else 'coarse'})")
+    elif built.study == "velocity":
+        v = scenario.controller.velocity
+        arc = 2 * np.pi * v.radius / v.points
+        bound = VELOCITY_ARC_FACTOR * arc
+        if not metrics["max_position_error_m"] <= bound:
+            failures.append(f"largest tip error {1e3 * metrics['max_position_error_m']:.3g} mm"
+                            f" > {1e3 * bound:.3g} mm ({VELOCITY_ARC_FACTOR:g} × the "
+                            f"{1e3 * arc:.3g} mm arc of one of the {v.points} intervals)")
+    else:
+        tip = result["tip"].data
+        drift = float(np.max(np.linalg.norm(tip - tip[0], axis=1)))
+        if not drift <= HOME_DRIFT_M:
+            failures.append(f"the tip drifts {drift:.3g} m from home (> {HOME_DRIFT_M:g} m)")
+    return verdict(failures)
+
+
 #: Thesis figures the performance study is compared with (Lee 2000, chapter 3 and 5).
 THESIS_HOME_STACK_M = 1.9345
 THESIS_STACK_PLUS_6CM_M = 1.675
@@ -503,12 +569,14 @@ def stack_height(extension: float, modules: int = 4, module_geometry=geometry.TR
     return float(modules * q[2]) if ok else float("nan")
 
 
-def compare_optimisers(modules: int, module_geometry, goals: int, seed: int = 0) -> dict:
+def compare_optimisers(modules: int, module_geometry, goals: int, seed: int = 0,
+                       max_iterations: int = 200) -> dict:
     """Configuration optimisation by Broyden's method (the thesis's) against
     ``scipy.optimize`` (SLSQP) on the same problem: ``goals`` tip positions of random
     configurations (every actuator uniform within its stroke; fixed ``seed``), so each is
-    reachable. Returns the largest cost and configuration differences, both methods'
-    statuses and mean times per solve (s)."""
+    reachable; ``max_iterations`` caps each Broyden run (scipy gets 5× as many). Returns
+    the largest cost and configuration differences, both methods' statuses and mean times
+    per solve (s)."""
     rng = np.random.default_rng(seed)
     task = chain.Task(modules=modules, tool=(0.0, 0.0, 0.0))
     cost = redundancy.QuadraticCost.home(modules, module_geometry)
@@ -521,8 +589,10 @@ def compare_optimisers(modules: int, module_geometry, goals: int, seed: int = 0)
         if not np.all(ok):
             continue
         goal, _ = chain.forward_kinematics(q.reshape(-1), tool=(0.0, 0.0, 0.0))
-        b = redundancy.solve_configuration(goal, task, cost, method="broyden")
-        c = redundancy.solve_configuration(goal, task, cost, method="scipy")
+        b = redundancy.solve_configuration(goal, task, cost, method="broyden",
+                                           max_iterations=max_iterations)
+        c = redundancy.solve_configuration(goal, task, cost, method="scipy",
+                                           max_iterations=max_iterations)
         out["goals"] += 1
         out["broyden_ok"] += b.status == "ok"
         out["scipy_ok"] += c.status == "ok"
@@ -555,9 +625,12 @@ def performance_analysis(config: Trussarm, built: TrussarmBuilt) -> dict:
     line = measures.line_trajectory(samples, n, g)
     pen = chain.Task(modules=n, tool=chain.PEN_TOOL)
     cost = redundancy.QuadraticCost.home(n, g)
-    speeds = {axis: measures.tip_speed(cost.home, np.eye(3)["xyz".index(axis)], pen, cost, g)
+    limits = actuator_speed_limits(n, limit_counts_per_second=config.performance.amplifier_limit)
+    speeds = {axis: measures.tip_speed(cost.home, np.eye(3)["xyz".index(axis)], pen, cost, g,
+                                       speed_limits=limits)
               for axis in "xz"}
-    comparison = compare_optimisers(n, g, config.performance.optimisation_goals)
+    comparison = compare_optimisers(n, g, config.performance.optimisation_goals,
+                                    max_iterations=config.performance.optimisation_iterations)
     built.analysis = dict(full=full, workspace_s=workspace_s, section=section, reach=reach,
                           optimisers=comparison,
                           postures=named, posture_dexterity=posture_dex,
@@ -711,82 +784,231 @@ def summary_figures(runs) -> dict:
 
 # ---------------------------------------------------------------------------- claims
 
-#: The thesis's fine-positioning improvement (1.3 mm → 0.2 mm) is about 6.5×; the issue
-#: asks for at least 5× under the same error model.
-FINE_RATIO = 5.0
+#: Lee 2000, section 6.2 (text under Figures 6.3-6.4): the maximum tracking error "is
+#: 1.3 mm for coarse control only. When fine control is applied additionally, tracking
+#: error is reduced to 0.2 mm".
+THESIS_COARSE_ERROR_MM = 1.3
+THESIS_FINE_ERROR_MM = 0.2
+#: The thesis's fine-positioning improvement, 1.3 mm / 0.2 mm = 6.5×.
+FINE_RATIO = THESIS_COARSE_ERROR_MM / THESIS_FINE_ERROR_MM
+#: The shipped error model is a guess (the thesis's fitted model is not in its text) sized
+#: to the thesis's coarse error: within this factor of 1.3 mm the comparison of the
+#: improvement is at the thesis's scale.
+COARSE_SIZE_FACTOR = 2.0
+#: Actuator stroke (mm): ±0.0762 m about the base length (thesis chapter 3, the exterior
+#: penalty's limit g_j = |k_j| − 0.0762).
+STROKE_MM = 76.2
 VELOCITY_POINTS = (20, 50, 100, 150, 200, 1000)
+#: Velocity tracking (section 5.6): the tip integrates the velocity held between the n_t
+#: points, a left Riemann sum, so its error is first order in the step 2π/n_t (for the
+#: circle of radius r the RMS error is ≈ √2 π r / n_t): between consecutive runs the error
+#: falls by n_t' / n_t. A pair is judged on (error ratio) / (n_t ratio) ≥ this: 0.8 keeps
+#: the decrease certain for the closest pair (150 → 200: 0.8 × 4/3 > 1) and leaves 20 % for
+#: the higher-order terms (the step is at most 0.31 rad).
+FIRST_ORDER_FRACTION = 0.8
+#: Section 5.4.2 and Table 5.4: the actuator-limited tip speed "is 20 cm/s in horizontal
+#: motion, and 5 cm/s in vertical motion".
+THESIS_TIP_SPEED_X_CM_S = 20.0
+THESIS_TIP_SPEED_Z_CM_S = 5.0
+_LEE = "Lee 2000"
 
 
-def claims(runs) -> list:
-    rows = []
+def _tracking_claim(shape: str) -> Claim:
+    err = lambda alias: (lambda m: m[alias]["max_tracking_error_mm"])  # noqa: E731
+    size = Quantity("max error coarse / the thesis's 1.3 mm", "",
+                    lambda m: err("coarse")(m) / THESIS_COARSE_ERROR_MM)
+    return Claim(
+        key=f"{SOURCE.key}.{shape}.fine_cuts_error", section=SOURCE.key,
+        source=f"{_LEE}, section 6.2, {shape} path (Figures 6.3-6.4)",
+        statement=("fine positioning from a Cartesian sensor cuts the maximum tracking error "
+                   "of coarse positioning at least as much as the thesis's 1.3 mm → 0.2 mm, "
+                   "with every actuator within its stroke"),
+        runs={"coarse": (f"trussarm_{shape}", "coarse"), "fine": (f"trussarm_{shape}", "fine")},
+        conditions=(
+            Condition(Quantity("max error coarse / fine", "",
+                               lambda m: err("coarse")(m) / max(err("fine")(m), 1e-300)),
+                      ">=", FINE_RATIO,
+                      document(f"{_LEE}, section 6.2: 1.3 mm coarse, 0.2 mm fine: "
+                               f"{FINE_RATIO:g}× (FINE_RATIO)")),
+            Condition(Quantity("max error with fine positioning", "mm", err("fine")), "<=",
+                      THESIS_FINE_ERROR_MM,
+                      document(f"{_LEE}, section 6.2: 0.2 mm with fine control")),
+            Condition(size, ">=", 1.0 / COARSE_SIZE_FACTOR,
+                      physical("the error model (a guess) is sized to the thesis's 1.3 mm: "
+                               "at least half of it, or the improvement is not at the "
+                               "thesis's scale (COARSE_SIZE_FACTOR)")),
+            Condition(size, "<=", COARSE_SIZE_FACTOR,
+                      physical("at most twice the thesis's 1.3 mm (COARSE_SIZE_FACTOR)")),
+            Condition(Quantity("largest actuator extension, fine", "mm",
+                               lambda m: m["fine"]["max_actuator_extension_mm"]),
+                      "<=", STROKE_MM, physical("the actuator stroke ±76.2 mm (thesis "
+                                                "chapter 3)")),
+            Condition(Quantity("largest actuator extension, coarse", "mm",
+                               lambda m: m["coarse"]["max_actuator_extension_mm"]),
+                      "<=", STROKE_MM, physical("the actuator stroke ±76.2 mm (thesis "
+                                                "chapter 3)"))),
+        detail=lambda m: (f"RMS error {m['coarse']['rms_tracking_error_mm']:.3g} mm coarse, "
+                          f"{m['fine']['rms_tracking_error_mm']:.3g} mm fine"),
+        falsifiers=(
+            Falsifier("the fine layer and its sensor removed from the fine run",
+                      {"fine": ("controller.fine=false",)}),
+            Falsifier("the fine layer's step cut to 1 % (fine_gain = 0.01)",
+                      {"fine": ("controller.fine_gain=0.01",)})))
 
-    def row(reference, claim, measured, holds, condition, margin):
-        rows.append(claim_row(SOURCE.key, f"Lee 2000, {reference}", claim, measured, holds,
-                              condition=condition, margin=margin))
 
-    for shape in SHAPES:
-        coarse = runs.metrics(f"trussarm_{shape}", "coarse")
-        fine = runs.metrics(f"trussarm_{shape}", "fine")
-        if coarse and fine:
-            e_c, e_f = coarse["max_tracking_error_mm"], fine["max_tracking_error_mm"]
-            ratio = e_c / e_f if e_f > 0 else float("inf")
-            row(f"section 6.2, {shape} path",
-                "fine positioning from a Cartesian sensor cuts the tracking error of coarse "
-                "positioning (thesis: 1.3 mm → 0.2 mm)",
-                f"max error {e_c:.3g} mm coarse, {e_f:.3g} mm fine ({ratio:.3g}×)",
-                ratio >= FINE_RATIO and coarse["within_limits"] and fine["within_limits"],
-                f"coarse/fine ≥ {FINE_RATIO:g}, actuators within ±76.2 mm",
-                f"{ratio - FINE_RATIO:.3g}×")
-    errors = []
-    for n in VELOCITY_POINTS:
-        m = runs.metrics("trussarm_velocity", f"nt{n}")
-        errors.append(None if m is None else m["velocity_tracking_error_norm"])
-    if all(e is not None for e in errors):
-        drops = [a / b for a, b in zip(errors[:-1], errors[1:])]
-        row("section 5.6, Figure 5.42",
-            "under resolved-motion-rate control the tip error falls as the number of "
-            "trajectory points n_t grows",
-            ", ".join(f"n_t={n}: {1e3 * e:.3g} mm" for n, e in zip(VELOCITY_POINTS, errors)),
-            all(d > 1 for d in drops),
-            "error strictly decreasing in n_t",
-            f"smallest ratio of consecutive errors {min(drops):.3g}")
-    perf = runs.metrics("trussarm_performance", "")
-    if perf:
-        checks = (("home", perf["home_stack_m"], THESIS_HOME_STACK_M),
-                  ("+6 cm", perf["stack_plus_6cm_m"], THESIS_STACK_PLUS_6CM_M),
-                  ("−6 cm", perf["stack_minus_6cm_m"], THESIS_STACK_MINUS_6CM_M))
-        worst = max(abs(ours - theirs) for _, ours, theirs in checks)
-        row("chapter 3, petal-angle module kinematics",
-            "four modules stack to 1.9345 m at home, 1.675 m with every actuator at +6 cm "
-            "and 2.109 m at −6 cm",
-            ", ".join(f"{name}: {ours:.4f} m (thesis {theirs} m)"
-                      for name, ours, theirs in checks),
-            worst <= STACK_TOLERANCE_M, "each within 2 mm of the thesis",
-            f"{1e3 * (STACK_TOLERANCE_M - worst):.3g} mm")
-        c, h = perf["controllable_fraction"], perf["reach_hierarchy_fraction"]
-        d, se = perf["reach_difference"], perf["reach_difference_error"]
-        row("sections 5.1.4–5.1.5, xz-section",
-            "the reach-hierarchy algorithm reaches more of the reachable section than the "
-            "plain inverse kinematics within the actuator limits (thesis ≈ 92 % vs 69 %)",
-            f"{100 * h:.0f} % vs {100 * c:.0f} % of {perf['section_samples']} goals "
-            f"(difference {100 * d:.0f} ± {100 * se:.0f} %)",
-            d > 2 * se and d > 0, "difference > 2 standard errors (paired)",
-            f"{(d - 2 * se) / se:.3g} standard errors" if se > 0 else f"{100 * d:.0f} %")
-        o = perf["optimisation"]
-        row("section 3.2, configuration optimisation",
-            "Broyden's method on the normality conditions finds the optimum configuration "
-            "(checked against scipy.optimize SLSQP on the same problem)",
-            f"{o['broyden_ok']}/{o['goals']} goals solved by Broyden, {o['scipy_ok']} by "
-            f"SLSQP; largest cost difference {o['max_cost_difference']:.2g}; "
-            f"{1e3 * o['broyden_s']:.3g} ms vs {1e3 * o['scipy_s']:.3g} ms a solve",
-            o["goals"] > 0 and o["broyden_ok"] == o["goals"] == o["scipy_ok"]
-            and o["max_cost_difference"] < 1e-6,
-            "every goal solved by both, costs within 1e-6",
-            f"{1e-6 - o['max_cost_difference']:.2g} in cost")
-        vx, vz = perf["tip_speed_x_cm_s"], perf["tip_speed_z_cm_s"]
-        row("section 5.4, actuator-limited tip speed",
-            "the tip moves several times faster sideways than along the arm "
-            "(thesis: about 20 cm/s horizontally, 5 cm/s vertically)",
-            f"{vx:.3g} cm/s along x, {vz:.3g} cm/s along z at home (pen tool)",
-            vx > 2 * vz, "horizontal > 2 × vertical", f"{vx / vz - 2:.3g}×")
-    return rows
+def _pair_ratio(a: int, b: int):
+    """(error at n_t = a / error at n_t = b) / (b / a): 1 for an error ∝ 1/n_t. The n_t of a
+    run is its variant's (nt<a>), the number the claim is about."""
+    return lambda m: (m[f"nt{a}"]["velocity_tracking_error_norm"]
+                      / max(m[f"nt{b}"]["velocity_tracking_error_norm"], 1e-300)) / (b / a)
+
+
+_VELOCITY_CLAIM = Claim(
+    key=f"{SOURCE.key}.velocity.error_falls_with_nt", section=SOURCE.key,
+    source=f"{_LEE}, section 5.6, Figures 5.40-5.42",
+    statement=("under resolved-motion-rate control the tip error falls as the number of "
+               "trajectory points n_t grows (\"relatively small step in trajectory would "
+               "lead to higher accuracy\"), at the first-order rate ∝ 1/n_t"),
+    runs={f"nt{n}": ("trussarm_velocity", f"nt{n}") for n in VELOCITY_POINTS},
+    conditions=tuple(
+        Condition(Quantity(f"(error n_t={a} / n_t={b}) / ({b}/{a})", "", _pair_ratio(a, b)),
+                  ">=", FIRST_ORDER_FRACTION,
+                  physical("held velocity = left Riemann sum: error ∝ 1/n_t; 0.8 of the "
+                           "first-order fall keeps every pair decreasing "
+                           "(FIRST_ORDER_FRACTION)"))
+        for a, b in zip(VELOCITY_POINTS[:-1], VELOCITY_POINTS[1:])),
+    detail=lambda m: ", ".join(
+        f"n_t={n}: {1e3 * m[f'nt{n}']['velocity_tracking_error_norm']:.3g} mm"
+        for n in VELOCITY_POINTS),
+    falsifiers=(
+        Falsifier("no refinement: the n_t = 50 run driven by 20 points",
+                  {"nt50": ("controller.velocity.points=20",)}),
+        Falsifier("no refinement: the n_t = 1000 run driven by 200 points",
+                  {"nt1000": ("controller.velocity.points=200",)})))
+
+
+_STACKS = (("home", "home_stack_m", THESIS_HOME_STACK_M),
+           ("+6 cm", "stack_plus_6cm_m", THESIS_STACK_PLUS_6CM_M),
+           ("−6 cm", "stack_minus_6cm_m", THESIS_STACK_MINUS_6CM_M))
+_ONE_MODULE = ("controller.modules=1", "controller.performance.section_samples=9")
+#: Falsifiers of the claims that do not read the section study run a 12-goal section only
+#: (the full 120-goal study takes about 2 minutes; the quantity they perturb is unaffected).
+_SMALL_SECTION = "controller.performance.section_samples=12"
+_PERFORMANCE = {"perf": ("trussarm_performance", "")}
+
+
+def _tip(axis):
+    return lambda m: m["perf"][f"tip_speed_{axis}_cm_s"]
+
+
+_TIP_TOLERANCE = physical(
+    "a factor 2: the thesis's speeds are path figures (a 20 cm horizontal line from "
+    "(0, 0, 0) with actuator 3 at 36,432 of 37,440 counts/s; the 43.4 cm vertical stroke "
+    "at 1.4 cm/s), ours the instantaneous actuator-limited speed at home")
+
+_PERFORMANCE_CLAIMS = (
+    Claim(
+        key=f"{SOURCE.key}.performance.stack_heights", section=SOURCE.key,
+        source=f"{_LEE}, chapter 3, petal-angle module kinematics; section 5.4.2",
+        statement=("four modules stack to 1.9345 m at home, 1.675 m with every actuator at "
+                   "+6 cm and 2.109 m at −6 cm"),
+        runs=_PERFORMANCE,
+        conditions=tuple(
+            Condition(Quantity(f"|stack {name} − thesis {thesis} m|", "mm",
+                               lambda m, key=key, thesis=thesis:
+                               1e3 * abs(m["perf"][key] - thesis)),
+                      "<=", 1e3 * STACK_TOLERANCE_M,
+                      physical("2 mm: the thesis gives the stacks to the millimetre (1.675, "
+                               "2.109 m) and its module constants to 0.1 mm; four modules "
+                               "and that rounding allow ≈ 1 mm, twice that is the "
+                               "tolerance (STACK_TOLERANCE_M)"))
+            for name, key, thesis in _STACKS),
+        falsifiers=(Falsifier("one module instead of the Trussarm II's four",
+                              {"perf": _ONE_MODULE}),)),
+    Claim(
+        key=f"{SOURCE.key}.performance.reach_hierarchy", section=SOURCE.key,
+        source=f"{_LEE}, sections 5.1.4-5.1.5, xz-section",
+        statement=("the reach-hierarchy algorithm reaches more of the reachable section than "
+                   "the plain inverse kinematics within the actuator limits (thesis ≈ 92 % "
+                   "vs 69 %)"),
+        runs=_PERFORMANCE,
+        conditions=(Condition(
+            Quantity("(hierarchy − controllable fraction) / its standard error", "",
+                     lambda m: m["perf"]["reach_difference"]
+                     / max(m["perf"]["reach_difference_error"], 1e-300)),
+            ">", 2.0,
+            noise("two standard errors of the paired difference on the sampled goals "
+                  "(≈ 95 % one-sided confidence that the hierarchy reaches more)")),),
+        detail=lambda m: (f"{100 * m['perf']['reach_hierarchy_fraction']:.0f} % vs "
+                          f"{100 * m['perf']['controllable_fraction']:.0f} % of "
+                          f"{m['perf']['section_samples']} goals (thesis "
+                          f"{100 * THESIS_REACH_HIERARCHY:.0f} % vs "
+                          f"{100 * THESIS_CONTROLLABLE:.0f} %)"),
+        falsifiers=(Falsifier("one module: no sub-chain for the hierarchy to adjust, the same "
+                              "inverse kinematics as the plain one", {"perf": _ONE_MODULE}),)),
+    Claim(
+        key=f"{SOURCE.key}.performance.broyden_optimum", section=SOURCE.key,
+        source=f"{_LEE}, section 3.2, configuration optimisation",
+        statement=("Broyden's method on the normality conditions finds the optimum "
+                   "configuration (checked against scipy.optimize SLSQP on the same problem)"),
+        runs=_PERFORMANCE,
+        conditions=(
+            Condition(Quantity("goals Broyden failed", "",
+                               lambda m: m["perf"]["optimisation"]["goals"]
+                               - m["perf"]["optimisation"]["broyden_ok"], discrete=True),
+                      "==", 0, physical("every goal is reachable (drawn from configurations "
+                                        "within the strokes)")),
+            Condition(Quantity("goals SLSQP failed", "",
+                               lambda m: m["perf"]["optimisation"]["goals"]
+                               - m["perf"]["optimisation"]["scipy_ok"], discrete=True),
+                      "==", 0, physical("every goal is reachable")),
+            Condition(Quantity("largest cost difference Broyden − SLSQP", "",
+                               lambda m: m["perf"]["optimisation"]["max_cost_difference"]),
+                      "<", 1e-6,
+                      noise("the solvers' tolerances: Broyden |F| ≤ 1e-10, SLSQP "
+                            "stationarity ≤ 1e-6 (redundancy.solve_configuration)"),
+                      atol=1e-12)),
+        detail=lambda m: (f"{m['perf']['optimisation']['goals']} goals; "
+                          f"{1e3 * m['perf']['optimisation']['broyden_s']:.3g} ms vs "
+                          f"{1e3 * m['perf']['optimisation']['scipy_s']:.3g} ms a solve"),
+        falsifiers=(Falsifier("Broyden's iteration cut to one step",
+                              {"perf": ("controller.performance.optimisation_iterations=1",
+                                        _SMALL_SECTION)}),)),
+    Claim(
+        key=f"{SOURCE.key}.performance.tip_speed", section=SOURCE.key,
+        source=f"{_LEE}, section 5.4.2 and Table 5.4, actuator-limited tip speed",
+        statement=("the tip moves about 20 cm/s horizontally and 5 cm/s vertically, several "
+                   "times faster sideways than along the arm"),
+        runs=_PERFORMANCE,
+        conditions=(
+            Condition(Quantity("tip speed along x / thesis 20 cm/s", "",
+                               lambda m: _tip("x")(m) / THESIS_TIP_SPEED_X_CM_S),
+                      ">=", 0.5, _TIP_TOLERANCE),
+            Condition(Quantity("tip speed along x / thesis 20 cm/s", "",
+                               lambda m: _tip("x")(m) / THESIS_TIP_SPEED_X_CM_S),
+                      "<=", 2.0, _TIP_TOLERANCE),
+            Condition(Quantity("tip speed along z / thesis 5 cm/s", "",
+                               lambda m: _tip("z")(m) / THESIS_TIP_SPEED_Z_CM_S),
+                      ">=", 0.5, _TIP_TOLERANCE),
+            Condition(Quantity("tip speed along z / thesis 5 cm/s", "",
+                               lambda m: _tip("z")(m) / THESIS_TIP_SPEED_Z_CM_S),
+                      "<=", 2.0, _TIP_TOLERANCE),
+            Condition(Quantity("(x / z tip speed) / thesis 20/5", "",
+                               lambda m: _tip("x")(m) / max(_tip("z")(m), 1e-300)
+                               / (THESIS_TIP_SPEED_X_CM_S / THESIS_TIP_SPEED_Z_CM_S)),
+                      ">=", 0.5,
+                      document(f"{_LEE}, section 5.4.2: 20 vs 5 cm/s, 4×; at least half "
+                               "of it (2×) is \"several times faster\""))),
+        detail=lambda m: f"{_tip('x')(m):.3g} cm/s along x, {_tip('z')(m):.3g} cm/s along z",
+        falsifiers=(Falsifier("the amplifiers' limit cut tenfold (3,744 counts/s)",
+                              {"perf": ("controller.performance.amplifier_limit=3744",
+                                        _SMALL_SECTION)}),)),
+)
+
+#: The claims of Lee 2000 (:mod:`diagrams.claims`), found by ``experiment``/``variant``:
+#: ``trussarm_square``/``trussarm_circle`` (``coarse``, ``fine``), ``trussarm_velocity``
+#: (``nt20`` … ``nt1000``) and ``trussarm_performance``. The error model of the tracking
+#: runs is a guess sized to the thesis's 1.3 mm (its fitted model is not in the text); the
+#: claims compare against the thesis's numbers, so no tuning range is declared.
+CLAIMS = (_tracking_claim("square"), _tracking_claim("circle"), _VELOCITY_CLAIM) \
+    + _PERFORMANCE_CLAIMS

@@ -36,3 +36,6 @@ duration: 5.0
 # bound lets the other strategies finish (the metrics mark a strategy whose joint speeds
 # pass 1e4 rad/s as diverged).
 simulation: {state_bound: 1.0e+12}
+# The line ends outside the workspace on purpose (the strategies are compared on how they
+# fail): the task is not achieved, as intended.
+task_expected: false

@@ -34,3 +34,6 @@ command:
 duration: 5.0
 # the plain pseudoinverse's joints grow without bound: a loose state bound lets the others finish
 simulation: {state_bound: 1.0e+12}
+# The line ends outside the workspace on purpose (the strategies are compared on how they
+# fail): the task is not achieved, as intended.
+task_expected: false

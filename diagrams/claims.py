@@ -1,0 +1,564 @@
+"""The source documents' claims as data, judged by one evaluator, each with a falsifier.
+
+A family declares its claims as a tuple ``CLAIMS`` of :class:`Claim` records: where the
+document makes the claim, what it says, the runs it needs (by ``experiment``/``variant``,
+never by file name), the measured quantities with their units, and the test as
+:class:`Condition` records, *quantity op threshold*, each threshold with its
+:class:`Basis` (a number of the document, a physical tolerance, a multiple of the measured
+numerical noise, or a choice of ours that the claim must survive). :func:`evaluate` turns
+declarations and runs into report rows, with the same rules for every family:
+
+* ``not tested`` when a run it needs is missing or failed (the row names them);
+* ``does not hold`` when any condition fails (a margin ``≤ 0``; ``== `` needs equality);
+* ``fragile`` when every condition holds but one of them by less than
+  :data:`FRAGILE_FRACTION` of its threshold, or inside the numerical noise band
+  (:data:`NUMERICAL_NOISE_REL` × :data:`NOISE_FACTOR` of the larger of value and
+  threshold, plus the condition's ``atol``), or when it does not hold over the whole range
+  of a :class:`Tuning` (a value of ours the claim depends on);
+* ``holds`` otherwise.
+
+Counts (``Quantity(discrete=True)``) are exact: no noise band and no fraction.
+
+Every claim declares at least one :class:`Falsifier`: scenario edits in the sweep's
+``NAME=VALUE`` syntax (:mod:`diagrams.sweep`) applied to some of its runs, under which the
+physics the claim is about is gone (adaptation off, the rating lowered, damping off, ...)
+and the claim must come out ``does not hold``. The edited runs are *probes*
+(:class:`Probe`: a scenario file and its edits); :func:`plan_probes` lists those a set of
+claims needs, :func:`run_probes` runs them (in worker processes with ``jobs > 1``), and
+:func:`evaluate` judges each falsifier on its probes. Because a probe edits the scenario
+file a run came from, ``reproduce --scenarios DIR`` on edited copies judges and falsifies
+the claims of the edited runs exactly as it does the shipped ones.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses as dc
+import math
+from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+
+#: What a threshold rests on. ``document``: a number the document states (table, figure,
+#: page); ``physical``: a physical tolerance (a rating, a resolution, a size of the arm);
+#: ``noise``: a multiple of the measured numerical noise; ``choice``: a value of ours
+#: (the claim should then declare a :class:`Tuning` or say why not).
+BASIS_KINDS = ("document", "physical", "noise", "choice")
+#: The verdicts of a row, in the report's order.
+VERDICTS = ("holds", "fragile", "does not hold", "not tested")
+#: The comparisons a condition may make.
+OPS = ("<", "<=", ">", ">=", "==")
+#: A condition that holds by less than this fraction of its threshold makes the claim
+#: ``fragile`` (a verdict a modest change of the run could overturn).
+FRAGILE_FRACTION = 0.1
+#: Numerical noise of the metrics claims are judged on, relative: the largest relative
+#: change of a claim's metric between a scenario's shipped integration and one 1000×
+#: tighter with 10× smaller steps.  Measured on the Wu & Lin runs (shipped at RK3, accuracy
+#: 1e-4) at 6e-5, on the Tosunoglu runs at ≤ 2e-4 (see the family's docstring);
+#: ``bench/bench_claim_noise.py`` remeasures any family. Runs are deterministic: the same
+#: scenario on the same machine gives bit-identical metrics, so run-to-run noise is zero.
+NUMERICAL_NOISE_REL = 1e-4
+#: The noise band of a condition is this many times the numerical noise.
+NOISE_FACTOR = 10.0
+#: The factors a :class:`Tuning` multiplies its value by when none are declared.
+TUNING_FACTORS = (0.3, 0.5, 2.0, 3.0)
+
+
+# ----------------------------------------------------------------------------- records
+
+
+@dc.dataclass(frozen=True)
+class Basis:
+    """What a threshold rests on: ``kind`` (one of :data:`BASIS_KINDS`) and the reference
+    (``"Wu & Lin 1996, Fig. 3(b): one touch"``)."""
+
+    kind: str
+    text: str
+
+    def __post_init__(self):
+        if self.kind not in BASIS_KINDS:
+            raise ValueError(f"Basis.kind: expected one of {BASIS_KINDS}, got {self.kind!r}")
+        if not self.text.strip():
+            raise ValueError("Basis.text: say what the threshold rests on")
+
+
+def document(text: str) -> Basis:
+    return Basis("document", text)
+
+
+def physical(text: str) -> Basis:
+    return Basis("physical", text)
+
+
+def noise(text: str) -> Basis:
+    return Basis("noise", text)
+
+
+def choice(text: str) -> Basis:
+    return Basis("choice", text)
+
+
+@dc.dataclass(frozen=True)
+class Quantity:
+    """A measured quantity: its ``name``, ``unit`` (``""`` for a ratio or a count) and
+    ``of``, which computes it from the runs' metrics ``{alias: metrics dict}`` (the aliases
+    of :attr:`Claim.runs`). ``discrete``: a count, compared exactly."""
+
+    name: str
+    unit: str
+    of: Callable[[Mapping[str, Mapping]], float]
+    discrete: bool = False
+
+
+@dc.dataclass(frozen=True)
+class Condition:
+    """``quantity op threshold``; ``atol``: an absolute noise floor added to the noise
+    band (for quantities near 0)."""
+
+    quantity: Quantity
+    op: str
+    threshold: float
+    basis: Basis
+    atol: float = 0.0
+
+    def __post_init__(self):
+        if self.op not in OPS:
+            raise ValueError(f"Condition.op: expected one of {OPS}, got {self.op!r}")
+        if not math.isfinite(float(self.threshold)):
+            raise ValueError("Condition.threshold: expected a finite number")
+        if self.op == "==" and not self.quantity.discrete:
+            raise ValueError("Condition.op: '==' is for discrete quantities (counts)")
+
+    @property
+    def text(self) -> str:
+        unit = f" {self.quantity.unit}" if self.quantity.unit else ""
+        return f"{self.quantity.name} {self.op} {self.threshold:g}{unit}"
+
+
+@dc.dataclass(frozen=True)
+class Falsifier:
+    """A perturbation under which the claim must not hold: ``edits`` maps run aliases to
+    scenario edits (``"controller.adaptation=none"``, the sweep's ``NAME=VALUE``);
+    ``why`` says what physics it removes."""
+
+    why: str
+    edits: Mapping[str, Tuple[str, ...]]
+
+    def __post_init__(self):
+        if not self.edits:
+            raise ValueError("Falsifier.edits: edit at least one run")
+        object.__setattr__(self, "edits", {k: tuple(v) for k, v in self.edits.items()})
+
+
+@dc.dataclass(frozen=True)
+class Tuning:
+    """A value of ours the claim depends on (``param``, a sweep ``NAME``, in the runs
+    ``runs``): the claim is judged again with it multiplied by each of ``factors``
+    (elementwise for a list), or set to each of ``values``; the row reports where it holds,
+    and a claim that does not hold over the whole range is ``fragile``."""
+
+    param: str
+    runs: Tuple[str, ...]
+    factors: Tuple[float, ...] = TUNING_FACTORS
+    values: Tuple[object, ...] = ()
+    why: str = ""
+
+
+@dc.dataclass(frozen=True)
+class Claim:
+    """One claim of a document (see the module docstring).
+
+    ``key``: unique, stable id; ``section``: the family's ``SOURCE.key``; ``source``: where
+    the document makes it; ``statement``: what it says; ``runs``: ``{alias: (experiment,
+    variant)}``; ``conditions``: all must hold; ``falsifiers``: at least one;
+    ``detail``: optional text of further measurements from ``{alias: metrics}``;
+    ``tuning``: values of ours to judge it over."""
+
+    key: str
+    section: str
+    source: str
+    statement: str
+    runs: Mapping[str, Tuple[str, str]]
+    conditions: Tuple[Condition, ...]
+    falsifiers: Tuple[Falsifier, ...]
+    detail: Optional[Callable[[Mapping[str, Mapping]], str]] = None
+    tuning: Tuple[Tuning, ...] = ()
+
+    def __post_init__(self):
+        object.__setattr__(self, "runs", {k: tuple(v) for k, v in self.runs.items()})
+        object.__setattr__(self, "conditions", tuple(self.conditions))
+        object.__setattr__(self, "falsifiers", tuple(self.falsifiers))
+        object.__setattr__(self, "tuning", tuple(self.tuning))
+        if not self.conditions:
+            raise ValueError(f"claim {self.key}: no condition")
+        if not self.falsifiers:
+            raise ValueError(f"claim {self.key}: no falsifier (every claim must be able "
+                             "to fail)")
+        for f in self.falsifiers:
+            unknown = set(f.edits) - set(self.runs)
+            if unknown:
+                raise ValueError(f"claim {self.key}: falsifier edits unknown runs "
+                                 f"{sorted(unknown)}")
+        for t in self.tuning:
+            unknown = set(t.runs) - set(self.runs)
+            if unknown:
+                raise ValueError(f"claim {self.key}: tuning edits unknown runs "
+                                 f"{sorted(unknown)}")
+
+
+# ----------------------------------------------------------------------------- runs
+
+
+class Runs:
+    """The successful runs of a report, found by the ``experiment`` and ``variant``
+    declared in their scenario files (never by file name).
+
+    ``runs.metrics("wu_lin_ex1", "drrac")`` is the metrics dict of that run, or ``None``
+    when it did not run or failed; ``runs.path(...)`` the scenario file it came from
+    (``""`` when unknown), which a probe edits.
+    """
+
+    def __init__(self, outcomes):
+        self._by_key: Dict[tuple, Mapping] = {}
+        self._paths: Dict[tuple, str] = {}
+        for o in outcomes:
+            if o.status == "ok" and o.metrics and o.experiment:
+                key = (o.experiment, o.variant)
+                if key not in self._by_key:
+                    self._by_key[key] = o.metrics
+                    self._paths[key] = getattr(o, "scenario_path", "") or ""
+
+    def metrics(self, experiment: str, variant: str = "") -> Optional[Mapping]:
+        return self._by_key.get((experiment, variant))
+
+    def path(self, experiment: str, variant: str = "") -> str:
+        return self._paths.get((experiment, variant), "")
+
+
+@dc.dataclass(frozen=True)
+class Probe:
+    """A run of a scenario file with edits (``NAME=VALUE`` strings, in order)."""
+
+    path: str
+    edits: Tuple[str, ...]
+
+
+@dc.dataclass
+class ProbeResult:
+    """What a probe produced: the run's ``status``, its ``metrics`` and its wall time."""
+
+    status: str
+    metrics: Dict[str, object]
+    wall_time_s: float = 0.0
+
+
+# ----------------------------------------------------------------------------- judging
+
+
+@dc.dataclass
+class ConditionResult:
+    condition: Condition
+    value: float
+    margin: float       # signed, in the quantity's unit: > 0 satisfied (== : 0 satisfied)
+    band: float         # the noise band, in the quantity's unit
+    holds: bool
+    fragile: bool
+
+    def row(self) -> dict:
+        c = self.condition
+        return {"quantity": c.quantity.name, "unit": c.quantity.unit, "op": c.op,
+                "threshold": float(c.threshold), "basis_kind": c.basis.kind,
+                "basis": c.basis.text, "value": _plain(self.value),
+                "margin": _plain(self.margin),
+                "margin_rel": _plain(self.margin / abs(c.threshold))
+                if c.threshold != 0 else None,
+                "noise_band": _plain(self.band), "holds": self.holds,
+                "fragile": self.fragile}
+
+
+def _plain(x):
+    x = float(x)
+    return x if math.isfinite(x) else str(x)
+
+
+def judge_condition(condition: Condition, value: float) -> ConditionResult:
+    """One condition on one measured value (the rules of the module docstring)."""
+    value, t = float(value), float(condition.threshold)
+    op = condition.op
+    if condition.quantity.discrete:
+        margin = -abs(value - t) if op == "==" else (t - value if op in ("<", "<=")
+                                                     else value - t)
+        strict = op in ("<", ">")
+        holds = math.isfinite(value) and (margin == 0 if op == "==" else
+                                          (margin > 0 if strict else margin >= 0))
+        return ConditionResult(condition, value, margin, 0.0, bool(holds), False)
+    margin = t - value if op in ("<", "<=") else value - t
+    band = NOISE_FACTOR * (NUMERICAL_NOISE_REL * max(abs(value), abs(t)) + condition.atol)
+    strict = op in ("<", ">")
+    holds = math.isfinite(margin) and (margin > 0 if strict else margin >= 0)
+    fragile = bool(holds and (margin <= band or (t != 0 and margin < FRAGILE_FRACTION * abs(t))))
+    return ConditionResult(condition, value, margin, band, bool(holds), fragile)
+
+
+@dc.dataclass
+class Judgement:
+    verdict: str
+    conditions: List[ConditionResult]
+    missing: List[str]
+    error: str = ""
+
+
+def _label(run: Tuple[str, str]) -> str:
+    return f"{run[0]}/{run[1]}" if run[1] else run[0]
+
+
+def judge(claim: Claim, metrics: Mapping[str, Optional[Mapping]]) -> Judgement:
+    """The claim on ``{alias: metrics or None}``: ``not tested`` when a run is missing (or
+    a quantity cannot be computed from its metrics), else by its conditions."""
+    missing = [_label(claim.runs[a]) for a in claim.runs if not metrics.get(a)]
+    if missing:
+        return Judgement("not tested", [], missing)
+    results = []
+    for c in claim.conditions:
+        try:
+            value = float(c.quantity.of(metrics))
+        except (KeyError, TypeError, ValueError, IndexError, ZeroDivisionError) as exc:
+            return Judgement("not tested", results, [],
+                             f"{c.quantity.name}: cannot be computed ({type(exc).__name__}: "
+                             f"{exc})")
+        results.append(judge_condition(c, value))
+    if not all(r.holds for r in results):
+        verdict = "does not hold"
+    elif any(r.fragile for r in results):
+        verdict = "fragile"
+    else:
+        verdict = "holds"
+    return Judgement(verdict, results, [])
+
+
+# ----------------------------------------------------------------------------- probes
+
+
+def _run_paths(claim: Claim, runs: Runs) -> Dict[str, str]:
+    return {a: runs.path(*claim.runs[a]) for a in claim.runs}
+
+
+def falsifier_probes(claim: Claim, falsifier: Falsifier, runs: Runs) -> Dict[str, Probe]:
+    """``{alias: Probe}`` of the runs a falsifier edits (the runs' own scenario files)."""
+    paths = _run_paths(claim, runs)
+    return {a: Probe(paths[a], tuple(e)) for a, e in falsifier.edits.items() if paths[a]}
+
+
+def tuning_points(claim: Claim, tuning: Tuning, runs: Runs) -> List[Tuple[object, Dict[str, Probe]]]:
+    """``[(point, {alias: Probe})]``, one per point of the tuning's range: ``point`` is the
+    factor (``"×0.3"``) or the value set. A factor is the edit ``NAME*=FACTOR``, which the
+    probe runner (:mod:`diagrams.falsify`) resolves against the run's own file."""
+    paths = _run_paths(claim, runs)
+    if not all(paths[a] for a in tuning.runs):
+        return []
+    if tuning.values:
+        edits = [(v, f"{tuning.param}={_value_text(v)}") for v in tuning.values]
+    else:
+        edits = [(f"×{f:g}", f"{tuning.param}*={f!r}") for f in tuning.factors]
+    return [(point, {a: Probe(paths[a], (edit,)) for a in tuning.runs})
+            for point, edit in edits]
+
+
+def plan_probes(claims: Sequence[Claim], runs: Runs, *, falsifiers: bool = True,
+                tuning: bool = True) -> List[Probe]:
+    """Every probe the claims need whose runs are all present, once each."""
+    out: Dict[Probe, None] = {}
+    for claim in claims:
+        if judge(claim, _metrics_of(claim, runs)).verdict == "not tested":
+            continue
+        if falsifiers:
+            for f in claim.falsifiers:
+                out.update(dict.fromkeys(falsifier_probes(claim, f, runs).values()))
+        if tuning:
+            for t in claim.tuning:
+                for _, probes in tuning_points(claim, t, runs):
+                    out.update(dict.fromkeys(probes.values()))
+    return list(out)
+
+
+# ----------------------------------------------------------------------------- rows
+
+
+def _metrics_of(claim: Claim, runs: Runs) -> Dict[str, Optional[Mapping]]:
+    return {a: runs.metrics(*claim.runs[a]) for a in claim.runs}
+
+
+def _with_probes(base: Mapping[str, Optional[Mapping]], probes: Mapping[str, Probe],
+                 results: Mapping[Probe, ProbeResult]):
+    """The claim's metrics with the probed runs replaced; ``None`` when a probe has not
+    run, and the failed probes' statuses."""
+    metrics = dict(base)
+    failed = []
+    for alias, probe in probes.items():
+        r = results.get(probe)
+        if r is None:
+            return None, []
+        if r.status != "ok" or not r.metrics:
+            failed.append(f"{alias}: {r.status}")
+            metrics[alias] = None
+        else:
+            metrics[alias] = r.metrics
+    return metrics, failed
+
+
+def _measured(judgement: Judgement) -> str:
+    parts = []
+    for r in judgement.conditions:
+        unit = f" {r.condition.quantity.unit}" if r.condition.quantity.unit else ""
+        value = f"{r.value:.4g}" if not r.condition.quantity.discrete else f"{r.value:g}"
+        parts.append(f"{r.condition.quantity.name} = {value}{unit}")
+    return "; ".join(parts)
+
+
+def _margin_text(judgement: Judgement) -> str:
+    parts = []
+    for r in judgement.conditions:
+        if r.condition.op == "==":
+            parts.append("exact" if r.margin == 0 else f"off by {abs(r.margin):g}")
+            continue
+        unit = f" {r.condition.quantity.unit}" if r.condition.quantity.unit else ""
+        rel = (f" ({100 * r.margin / abs(r.condition.threshold):+.3g} % of the threshold)"
+               if r.condition.threshold != 0 and not r.condition.quantity.discrete else "")
+        parts.append(f"{r.margin:+.3g}{unit}{rel}")
+    return "; ".join(parts)
+
+
+def evaluate_claim(claim: Claim, runs: Runs,
+                   results: Optional[Mapping[Probe, ProbeResult]] = None) -> dict:
+    """The report row of one claim (see :func:`evaluate`)."""
+    base = _metrics_of(claim, runs)
+    j = judge(claim, base)
+    row = {
+        "key": claim.key, "section": claim.section, "source": claim.source,
+        "claim": claim.statement,
+        "runs": {a: _label(r) for a, r in claim.runs.items()},
+        "condition": "; ".join(c.text for c in claim.conditions),
+        "basis": "; ".join(f"{c.basis.kind}: {c.basis.text}" for c in claim.conditions),
+        "conditions": [r.row() for r in j.conditions] or [
+            {"quantity": c.quantity.name, "unit": c.quantity.unit, "op": c.op,
+             "threshold": float(c.threshold), "basis_kind": c.basis.kind,
+             "basis": c.basis.text} for c in claim.conditions],
+        "verdict": j.verdict, "fragile_because": [],
+    }
+    if j.verdict == "not tested":
+        row["measured"] = ("not tested: " + (("no successful run of " + ", ".join(j.missing))
+                                             if j.missing else j.error))
+        row["margin"] = ""
+    else:
+        measured = _measured(j)
+        if claim.detail is not None:
+            try:
+                measured += "; " + claim.detail(base)
+            except (KeyError, TypeError, ValueError, IndexError, ZeroDivisionError):
+                pass
+        row["measured"] = measured
+        row["margin"] = _margin_text(j)
+        row["fragile_because"] = [
+            f"{r.condition.quantity.name}: margin {r.margin:.3g} "
+            + ("inside the noise band" if r.margin <= r.band else
+               f"below {100 * FRAGILE_FRACTION:g} % of the threshold")
+            for r in j.conditions if r.fragile]
+    row["falsifiers"] = []
+    for f in claim.falsifiers:
+        entry = {"why": f.why, "edits": {a: list(e) for a, e in f.edits.items()},
+                 "verdict": "not run", "flipped": None, "status": ""}
+        if j.verdict != "not tested" and results is not None:
+            metrics, failed = _with_probes(base, falsifier_probes(claim, f, runs), results)
+            if metrics is not None:
+                fj = judge(claim, metrics)
+                entry["verdict"] = fj.verdict
+                entry["flipped"] = fj.verdict == "does not hold"
+                entry["status"] = "; ".join(failed)
+                entry["measured"] = _measured(fj) if fj.conditions else ""
+        row["falsifiers"].append(entry)
+    row["tuning"] = []
+    for t in claim.tuning:
+        entry = {"param": t.param, "runs": list(t.runs), "why": t.why, "points": [],
+                 "holds_over": ""}
+        if j.verdict != "not tested" and results is not None:
+            points = []
+            for value, probes in tuning_points(claim, t, runs):
+                metrics, failed = _with_probes(base, probes, results)
+                if metrics is None:
+                    points = []
+                    break
+                tj = judge(claim, metrics)
+                points.append({"value": value, "verdict": tj.verdict,
+                               "status": "; ".join(failed)})
+            entry["points"] = points
+            if points:
+                held = [p["value"] for p in points if p["verdict"] in ("holds", "fragile")]
+                entry["holds_over"] = (f"{len(held)} of {len(points)} points: "
+                                       + ", ".join(_value_text(v) for v in held)
+                                       if held else "at none of the points")
+                if len(held) < len(points) and j.verdict == "holds":
+                    row["fragile_because"].append(
+                        f"{t.param}: does not hold at "
+                        + ", ".join(_value_text(p["value"]) for p in points
+                                    if p["verdict"] not in ("holds", "fragile")))
+        row["tuning"].append(entry)
+    if row["verdict"] == "holds" and row["fragile_because"]:
+        row["verdict"] = "fragile"
+    # the compact form older readers of summary.json use
+    row["holds"] = {"holds": True, "fragile": True, "does not hold": False}.get(row["verdict"])
+    return row
+
+
+def _value_text(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, list):
+        return "[" + ", ".join(_value_text(x) for x in v) + "]"
+    return str(v)
+
+
+def evaluate(claims: Sequence[Claim], runs: Runs,
+             results: Optional[Mapping[Probe, ProbeResult]] = None) -> List[dict]:
+    """One row per claim: the claim, its runs, each condition (value, threshold, basis,
+    margin in the quantity's unit and relative to the threshold, noise band), the verdict
+    (:data:`VERDICTS`), why it is fragile, each falsifier's verdict on its probes (``not
+    run`` without ``results``) and each tuning's points."""
+    keys = [c.key for c in claims]
+    dupes = {k for k in keys if keys.count(k) > 1}
+    if dupes:
+        raise ValueError(f"claims: keys declared twice: {sorted(dupes)}")
+    return [evaluate_claim(c, runs, results) for c in claims]
+
+
+def declared(families) -> List[Claim]:
+    """The claims every family module declares (``CLAIMS``), in registry order."""
+    out: List[Claim] = []
+    for module in families:
+        out.extend(getattr(module, "CLAIMS", ()))
+    return out
+
+
+def perturbed(claim: Claim, **changes) -> Claim:
+    """A copy of ``claim`` with fields replaced (for tests and studies)."""
+    return dc.replace(claim, **changes)
+
+
+def copy_metrics(metrics: Mapping[str, Optional[Mapping]]) -> Dict[str, Optional[dict]]:
+    return {a: copy.deepcopy(dict(m)) if m is not None else None for a, m in metrics.items()}
+
+
+def falsify_table(rows: Sequence[dict]) -> List[dict]:
+    """One line per falsifier of ``rows``: claim, perturbation, verdict as shipped and
+    perturbed, flipped."""
+    out = []
+    for r in rows:
+        for f in r["falsifiers"]:
+            out.append({"key": r["key"], "claim": r["claim"], "section": r["section"],
+                        "perturbation": f["why"],
+                        "edits": "; ".join(f"{a}: {', '.join(e)}"
+                                           for a, e in f["edits"].items()),
+                        "verdict_shipped": r["verdict"], "verdict_perturbed": f["verdict"],
+                        "flipped": f["flipped"], "status": f.get("status", "")})
+    return out
+
+
+def summary_counts(rows: Sequence[dict]) -> Dict[str, int]:
+    return {v: sum(r["verdict"] == v for r in rows) for v in VERDICTS}
