@@ -170,6 +170,21 @@ class Scenario:
         return experiments.family(self).SOURCE.key
 
 
+def _listing(names, limit: int = 240) -> str:
+    """``names`` joined by commas, cut after ``limit`` characters (``… and N more``)."""
+    out = []
+    for i, name in enumerate(names):
+        if len(", ".join(out + [name])) > limit:
+            return ", ".join(out) + f", … and {len(names) - i} more"
+        out.append(name)
+    return ", ".join(out)
+
+
+def excerpt_path(where: str, limit: int = 100) -> str:
+    """A field path shortened to ``limit`` characters (a key of a user's file can be long)."""
+    return where if len(where) <= limit else where[:limit - 1] + "…"
+
+
 def scenario_schema() -> type:
     """The YAML schema: :class:`Scenario` with ``controller`` typed as the union of the
     registered families' configs (rebuilt when a family is registered)."""
@@ -215,8 +230,9 @@ def _locate(data, schema, path: str, tagged: bool = False) -> Optional[Tuple[str
             where = f"{path}.{key}" if path else str(key)
             if key not in names:
                 near = difflib.get_close_matches(str(key), sorted(names), n=1)
-                return (where, "unknown field" + (f" (did you mean {near[0]!r}?)" if near else "")
-                        + f"; expected one of: {', '.join(sorted(names))}")
+                return (excerpt_path(where), "unknown field"
+                        + (f" (did you mean {near[0]!r}?)" if near else "")
+                        + f"; expected one of: {_listing(sorted(names))}")
             found = _locate(value, hints[key], where)
             if found:
                 return found

@@ -1,6 +1,6 @@
 """Every claim's conditions pinned: quantity, comparison, threshold and the kind of basis.
 
-The generic tests (``tests/test_falsifiers.py``) prove each condition can fail on its own
+The generic tests (``tests/falsifier_checks.py``) prove each condition can fail on its own
 at the threshold declared; this table proves the declared threshold is the one reviewed.
 Loosening a threshold, turning a comparison round, dropping a condition or relabelling a
 basis fails here, so such a change is made in this table too, where review sees it. The

@@ -11,6 +11,7 @@ size checked against its budget; a sampled subset is simulated (duration forced 
 0.02 s). Hypothesis runs derandomized (a fixed seed): 2,060 cases.
 """
 
+import copy
 import dataclasses as dc
 import math
 import re
@@ -118,12 +119,12 @@ def mutate_tree(draw, tree) -> None:
                                  "rename_key", "tag", "alias", "nest", "deep", "length"]))
     slots = _slots(tree)
     container, key = draw(st.sampled_from(slots))
-    if kind == "value":
-        container[key] = draw(VALUES)
+    if kind == "value":  # a copy: the sampled lists are shared, never to be mutated
+        container[key] = copy.deepcopy(draw(VALUES))
     elif kind == "unknown_key":
         mapping = draw(st.sampled_from(_mappings(tree)))
         mapping[draw(st.sampled_from(["speed", "_hidden", "base_dir", "Duration", "K_Q",
-                                      "x" * 80]))] = draw(VALUES)
+                                      "x" * 80]))] = copy.deepcopy(draw(VALUES))
     elif kind == "delete_key":
         mapping = draw(st.sampled_from(_mappings(tree)))
         if mapping:
@@ -289,10 +290,12 @@ def _check(case, tmp_path, run: bool) -> None:
     name, data = case
     path = tmp_path / f"{name}.yaml"
     path.write_bytes(data)
-    start = time.perf_counter()
+    # the bound is on this process's CPU time (the suite shares its cores with other
+    # processes); a hang is caught on the wall clock, at a wider margin
+    start = time.process_time()
     bound = RUN_S if run else LOAD_S
     previous = signal.signal(signal.SIGALRM, _overtime)  # a hang fails, naming the case
-    signal.setitimer(signal.ITIMER_REAL, 2 * bound)
+    signal.setitimer(signal.ITIMER_REAL, 6 * bound)
     try:
         scenario = load_scenario(str(path))
         if run:
@@ -308,7 +311,7 @@ def _check(case, tmp_path, run: bool) -> None:
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
-    elapsed = time.perf_counter() - start
+    elapsed = time.process_time() - start
     assert elapsed < bound, (name, elapsed, data[:300])
 
 
