@@ -32,7 +32,6 @@ the claims of the edited runs exactly as it does the shipped ones.
 
 from __future__ import annotations
 
-import copy
 import dataclasses as dc
 import math
 from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
@@ -536,15 +535,6 @@ def declared(families) -> List[Claim]:
     return out
 
 
-def perturbed(claim: Claim, **changes) -> Claim:
-    """A copy of ``claim`` with fields replaced (for tests and studies)."""
-    return dc.replace(claim, **changes)
-
-
-def copy_metrics(metrics: Mapping[str, Optional[Mapping]]) -> Dict[str, Optional[dict]]:
-    return {a: copy.deepcopy(dict(m)) if m is not None else None for a, m in metrics.items()}
-
-
 def falsify_table(rows: Sequence[dict]) -> List[dict]:
     """One line per falsifier of ``rows``: claim, perturbation, verdict as shipped and
     perturbed, flipped."""
@@ -558,7 +548,3 @@ def falsify_table(rows: Sequence[dict]) -> List[dict]:
                         "verdict_shipped": r["verdict"], "verdict_perturbed": f["verdict"],
                         "flipped": f["flipped"], "status": f.get("status", "")})
     return out
-
-
-def summary_counts(rows: Sequence[dict]) -> Dict[str, int]:
-    return {v: sum(r["verdict"] == v for r in rows) for v in VERDICTS}

@@ -9,6 +9,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
 
 import diagrams.urdf
+from diagrams.scenario import scenarios_dir
 
 URDF_DIR = Path(diagrams.urdf.__file__).resolve().parent
 
@@ -84,3 +85,13 @@ def modified_dh(alpha, a, theta, d):
     """One modified-DH (Craig) link transform ``Rx(alpha) Tx(a) Rz(theta) Tz(d)``; also
     Duffy's ``^(j-1)T_j`` with ``alpha = alpha_(j-1)j``, ``a = a_(j-1)j``, ``d = S_j``."""
     return rot_x(alpha) @ trans(x=a) @ rot_z(theta) @ trans(z=d)
+
+
+def shipped(name, *edits):
+    """The text of shipped scenario ``name`` with each ``(old, new)`` of ``edits`` made
+    (each ``old`` must be there)."""
+    text = (scenarios_dir() / f"{name}.yaml").read_text()
+    for old, new in edits:
+        assert old in text, old
+        text = text.replace(old, new)
+    return text

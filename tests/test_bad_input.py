@@ -22,14 +22,14 @@ from diagrams.execution import execute
 from diagrams.files import MANIFEST, remove_stale
 from diagrams.robots import RobotModelError, RobotSource, add_robot_plant, make_controller_model
 from diagrams.runner import reproduce
-from diagrams.scenario import load_scenario, parse_scenario, scenarios_dir
+from diagrams.scenario import load_scenario, parse_scenario
 from diagrams.simulation import simulate
 from pydrake.geometry import Role
 from pydrake.systems.framework import DiagramBuilder
 from systems.damping import GaussianShoulderDamping
 from systems.validation import ParameterError
 
-from model_helpers import TINY_PD_YAML
+from model_helpers import TINY_PD_YAML, shipped
 
 TINY = TINY_PD_YAML
 #: A run of TINY that lasts tens of seconds on any machine (at most 0.1 ms steps), so an
@@ -37,12 +37,6 @@ TINY = TINY_PD_YAML
 LONG = "duration: 110\nsimulation: {max_step: 1.0e-4, budget: {max_steps: 1.0e9}}"
 
 
-def shipped(name, *edits):
-    text = (scenarios_dir() / f"{name}.yaml").read_text()
-    for old, new in edits:
-        assert old in text, old
-        text = text.replace(old, new)
-    return text
 
 
 def refused(text, field):

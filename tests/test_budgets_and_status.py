@@ -24,10 +24,10 @@ from diagrams.cli import EXIT_NOT_ACHIEVED, main
 from diagrams.errors import ScenarioError
 from diagrams.execution import execute
 from diagrams.experiments import joint_pd
-from diagrams.scenario import parse_scenario, scenarios_dir
+from diagrams.scenario import parse_scenario
 from diagrams.simulation import PACE_AFTER_S, simulate, wall_clock_budget
 
-from model_helpers import TINY_PD_YAML
+from model_helpers import TINY_PD_YAML, shipped
 
 #: The generous bound on the wall time of a run these tests stop (s).
 WALL_BOUND_S = 20.0
@@ -52,12 +52,6 @@ duration: 1.5
 """
 
 
-def shipped(name, *edits):
-    text = (scenarios_dir() / f"{name}.yaml").read_text()
-    for old, new in edits:
-        assert old in text, old
-        text = text.replace(old, new)
-    return text
 
 
 def run(text, name="x"):

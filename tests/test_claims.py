@@ -200,8 +200,10 @@ def test_each_declared_claim_names_shipped_runs_and_valid_edits(claim):
                 assert sweep.value_in(path, t.param) is not None, (claim.key, t.param)
 
 
-def test_a_replaced_field_is_a_new_claim():
-    claim = CLAIMS[0]
-    looser = cl.perturbed(claim, conditions=tuple(
+def test_a_loosened_declaration_is_judged_by_its_new_threshold():
+    claim = _claim(Condition(_q(), "<", 1.0, BASIS))
+    looser = dc.replace(claim, conditions=tuple(
         dc.replace(c, threshold=c.threshold * 10) for c in claim.conditions))
     assert looser.key == claim.key and looser.conditions != claim.conditions
+    assert judge(claim, {"a": {"x": 5.0}}).verdict == "does not hold"
+    assert judge(looser, {"a": {"x": 5.0}}).verdict == "holds"
