@@ -4,6 +4,15 @@
 (:func:`diagrams.experiments.register`), so its YAML tag, ``list``, ``run`` and the report
 know it.
 
+stderr carries one line per message. A model warning (Drake ignoring elements of a robot
+file, joints outside their limits under ``robot.joint_limits: warn``) reads ``warning:
+<scenario>: <file or field>: <detail>`` and is printed once per command, however many
+scenarios and worker processes repeat it (:func:`diagrams.workers.configure_console`);
+Drake's and Meshcat's INFO lines are off unless ``--verbose`` (before or after the
+command). Python's warning filters (``-W``, ``PYTHONWARNINGS``) apply as usual. A
+scenario file that is not valid YAML, or a field the schema refuses, is reported with the
+file, line and column: ``error: my.yaml:3:7: <field>: <detail>``.
+
 Exit status: 0 on success (every run ``ok`` and its task achieved), 1 if a run failed
 (diverged, stopped by a budget, outside its envelope, or a scenario in ``reproduce``
 failed; or writing a result failed late, e.g. a full disk: one line), 3 when every run
@@ -34,8 +43,8 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 import time
-import warnings
 from pathlib import Path
 
 from diagrams import falsify, sweep
@@ -44,7 +53,8 @@ from diagrams.execution import NOT_ACHIEVED
 from diagrams.experiments import register_module
 from diagrams.files import check_output_dir, check_output_file, refuse_foreign, remove_stale
 from diagrams.runner import reproduce, run_scenario
-from diagrams.scenario import load_scenario, shipped_scenarios
+from diagrams.scenario import load_scenario, shipped_scenarios, written_at
+from diagrams.workers import Console, configure_console
 
 #: Wall-clock seconds between two progress lines of a long ``run`` (the first comes after
 #: as long: a short run prints none).
@@ -54,6 +64,8 @@ PROGRESS_INTERVAL_S = 5.0
 EXIT_NOT_ACHIEVED = 3
 #: What ``falsify`` writes in its output folder.
 _FALSIFY_FILES = ("falsify.json", "falsify.csv")
+_VERBOSE = ("show Drake's and Meshcat's INFO lines (e.g. where Meshcat listens), off by "
+            "default")
 _FORCE = ("replace what is in --out under the names this command writes even if this "
           "project did not write it (a symbolic link is replaced, never followed)")
 
@@ -62,15 +74,23 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m diagrams", description=__doc__.splitlines()[0])
     p.add_argument("--family", action="append", default=[], metavar="MODULE",
                    help="import and register an experiment family module (repeatable)")
+    p.add_argument("--verbose", action="store_true", help=_VERBOSE)
+    # also accepted after the command (SUPPRESS: absent there, the global value stands)
+    verbose = argparse.ArgumentParser(add_help=False)
+    verbose.add_argument("--verbose", action="store_true", default=argparse.SUPPRESS,
+                         help=_VERBOSE)
     sub = p.add_subparsers(dest="command", required=True)
-    lst = sub.add_parser("list", help="shipped scenarios with one-line descriptions")
+    lst = sub.add_parser("list", parents=[verbose],
+                         help="shipped scenarios with one-line descriptions")
     lst.add_argument("--scenarios", default=None,
                      help="folder of scenario YAML files (default: the shipped ones)")
-    run = sub.add_parser("run", help="run one scenario (a shipped name or a YAML file)")
+    run = sub.add_parser("run", parents=[verbose],
+                         help="run one scenario (a shipped name or a YAML file)")
     run.add_argument("scenario")
     run.add_argument("--out", default="results", help="output folder (default: results)")
     run.add_argument("--force", action="store_true", help=_FORCE)
-    rep = sub.add_parser("reproduce", help="run every shipped scenario and write the report")
+    rep = sub.add_parser("reproduce", parents=[verbose],
+                         help="run every shipped scenario and write the report")
     rep.add_argument("--out", default="results", help="output folder (default: results)")
     rep.add_argument("--force", action="store_true", help=_FORCE)
     rep.add_argument("--only", default=None, help="only scenarios whose name contains this")
@@ -81,7 +101,8 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--no-falsify", action="store_true",
                      help="skip the claims' falsifiers and tuning ranges (the report then "
                           "shows them as not run)")
-    fal = sub.add_parser("falsify", help="run every claim's falsifiers and write the table")
+    fal = sub.add_parser("falsify", parents=[verbose],
+                         help="run every claim's falsifiers and write the table")
     fal.add_argument("--only", default=None,
                      help="only claims whose key, section or statement contains this")
     fal.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
@@ -89,8 +110,9 @@ def _parser() -> argparse.ArgumentParser:
     fal.add_argument("--scenarios", default=None,
                      help="folder of scenario YAML files (default: the shipped ones)")
     fal.add_argument("--force", action="store_true", help=_FORCE)
-    swp = sub.add_parser("sweep", help="run a scenario over the cartesian product of "
-                                       "parameter values, one row per variant")
+    swp = sub.add_parser("sweep", parents=[verbose],
+                         help="run a scenario over the cartesian product of "
+                              "parameter values, one row per variant")
     swp.add_argument("scenario")
     swp.add_argument("--param", action="append", required=True, metavar="NAME=VALUES",
                      help="a dotted scenario path and its values, e.g. controller.sigma_0="
@@ -134,7 +156,9 @@ def _cmd_run(args) -> int:
 
     remove_stale(out)
     try:
-        outcome = run_scenario(scenario, out, progress=progress,
+        # the animation too, as reproduce records it: a result folder holds the same files
+        # whichever command wrote it, so a report's row rewritten by run keeps its link
+        outcome = run_scenario(scenario, out, animate=True, progress=progress,
                                progress_interval_s=PROGRESS_INTERVAL_S, force=args.force,
                                scenario_path=str(path.resolve()))
     except ScenarioError:
@@ -280,7 +304,12 @@ def _os_error(exc: OSError) -> str:
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
-    warnings.simplefilter("default")
+    with tempfile.TemporaryDirectory(prefix="diagrams-warnings-") as seen:
+        configure_console(Console(verbose=args.verbose, seen=seen))
+        return _main(args)
+
+
+def _main(args) -> int:
     try:
         for module in args.family:
             try:
@@ -297,7 +326,9 @@ def main(argv=None) -> int:
             return _cmd_falsify(args)
         return _cmd_reproduce(args)
     except ScenarioError as exc:
-        print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        where = written_at(exc)
+        print(f"error: {where + ': ' if where else ''}{str(exc).splitlines()[0]}",
+              file=sys.stderr)
         return 2
     except OSError as exc:  # writing failed after the checks (a full disk, a folder removed)
         print(f"error: cannot write the results: {_os_error(exc)}", file=sys.stderr)

@@ -50,13 +50,9 @@ def execute(scenario: Scenario, meshcat=None, progress=None, progress_interval_s
     fam = family(scenario)
     built = fam.build(scenario, meshcat=meshcat)
     check_run_size(scenario, built.diagram)
-    sim = scenario.simulation
     result = simulate(built.diagram, scenario.duration, built.context(),
-                      state_bound=sim.state_bound, integrator=sim.integrator,
-                      accuracy=sim.accuracy, max_step=sim.max_step,
-                      max_steps=sim.budget.max_steps, max_wall_s=sim.budget.max_wall_s,
-                      progress=progress, progress_interval_s=progress_interval_s,
-                      check_period=sim.log_period)
+                      settings=scenario.simulation, progress=progress,
+                      progress_interval_s=progress_interval_s)
     metrics = fam.metrics(scenario, built, result) if recorded(result) else {}
     judge(scenario, built, result, metrics)
     return built, result, metrics

@@ -5,9 +5,33 @@ Small functions of logged arrays, shared by every experiment family.
 
 from __future__ import annotations
 
+import re
+from typing import Optional
+
 import numpy as np
 
 from diagrams.simulation import Signal
+
+#: Unit suffixes of metric names (``max_joint_speed_rad_s``: rad/s), longest first.
+UNIT_SUFFIXES = (
+    ("_rad_s2", "rad/s²"), ("_deg_s", "deg/s"), ("_rad_s", "rad/s"), ("_m_s", "m/s"),
+    ("_mm_s", "mm/s"), ("_nm", "N·m"), ("_deg", "deg"), ("_rad", "rad"), ("_mm", "mm"),
+    ("_m", "m"), ("_ms", "ms"), ("_us", "µs"), ("_s", "s"), ("_hz", "Hz"), ("_kg", "kg"),
+    ("_v", "V"), ("_a", "A"), ("_w", "W"), ("_j", "J"), ("_percent", "%"), ("_pct", "%"),
+    ("_count", "count"), ("_ratio", "1"), ("_fraction", "1"),
+)
+
+_TABLE_COLUMN = re.compile(r"^[^.]+\.")
+
+
+def unit_from_name(name: str) -> Optional[str]:
+    """The unit a metric's name ends with (case-insensitive; for a table's column
+    ``"<metric>.<column>"``, the column's name), or ``None``."""
+    last = _TABLE_COLUMN.sub("", name).lower()
+    for suffix, unit in UNIT_SUFFIXES:
+        if last.endswith(suffix):
+            return unit
+    return None
 
 
 def split_state(state: Signal, nq: int):

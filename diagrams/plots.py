@@ -4,10 +4,16 @@ Uses matplotlib's object API on figures it creates (no global pyplot state); the
 set once in :data:`STYLE` and applied with :func:`figure`.  matplotlib is imported on the
 first figure, not with this module, so a run that draws nothing (a test, a sweep, the
 benchmark's simulations) does not pay its import (about 0.3 s).
+
+No backend is selected and pyplot is never imported: a ``Figure`` saves itself to PNG on
+the Agg canvas whatever the backend (the CLI, the workers and the tests need no display).
+In a Jupyter kernel, the first :func:`figure` registers PNG as the way IPython shows a
+``Figure`` (:func:`show_inline`), so a notebook cell ending in a figure shows the picture.
 """
 
 from __future__ import annotations
 
+import sys
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -15,7 +21,7 @@ import numpy as np
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-_BACKEND_SET = False
+_INLINE_CHECKED = False
 
 STYLE = {
     "axes.grid": True,
@@ -52,6 +58,35 @@ def _fixed_layout(fig, nrows: int, ncols: int, width: float, height: float) -> N
                         hspace=m["between_rows"] / axes_h)
 
 
+def _jupyter_shell():
+    """The running IPython shell when this process is a Jupyter kernel, else ``None``.
+
+    IPython is not imported here: outside a kernel (the CLI, a worker, a test) it is not
+    in ``sys.modules`` or has no shell with a kernel."""
+    ipython = sys.modules.get("IPython")
+    shell = ipython.get_ipython() if ipython is not None else None
+    return shell if getattr(shell, "kernel", None) is not None else None
+
+
+def show_inline(shell) -> None:
+    """Have IPython ``shell`` show every matplotlib ``Figure`` as a PNG image.
+
+    What the inline backend does when pyplot is imported in a kernel, without importing
+    pyplot or selecting a backend: the shell's ``image/png`` formatter draws the figure
+    (cropped to its content, as the inline backend does). :func:`figure` calls it in a
+    Jupyter kernel; call it yourself for another IPython front end that shows images.
+    """
+    from IPython.core.pylabtools import print_figure
+    from matplotlib.figure import Figure
+
+    formatters = getattr(getattr(shell, "display_formatter", None), "formatters", None)
+    if not formatters or "image/png" not in formatters:
+        raise ValueError(f"shell: expected an IPython shell with an image/png display "
+                         f"formatter, got {type(shell).__name__}")
+    formatters["image/png"].for_type(
+        Figure, lambda fig: print_figure(fig, fmt="png", base64=True))
+
+
 def figure(nrows: int = 1, ncols: int = 1, width: float = 6.4, height: float = 3.6,
            layout: str = "fixed", **kwargs):
     """A new ``Figure`` and its axes, in the project's style.
@@ -67,10 +102,12 @@ def figure(nrows: int = 1, ncols: int = 1, width: float = 6.4, height: float = 3
 
     if layout not in LAYOUTS:
         raise ValueError(f"layout: expected one of {list(LAYOUTS)}, got {layout!r}")
-    global _BACKEND_SET
-    if not _BACKEND_SET:  # as before the lazy import: the non-interactive Agg backend
-        matplotlib.use("Agg", force=False)
-        _BACKEND_SET = True
+    global _INLINE_CHECKED
+    if not _INLINE_CHECKED:
+        _INLINE_CHECKED = True
+        shell = _jupyter_shell()
+        if shell is not None:
+            show_inline(shell)
     with matplotlib.rc_context(STYLE):
         fig = Figure(figsize=(width, height),
                      layout="constrained" if layout == "constrained" else None)
@@ -96,3 +133,22 @@ def joint_traces(t, values, ylabel: str, title: str, labels=None, scale: float =
     ax.set_title(title)
     ax.legend(ncols=min(values.shape[1], 6), loc="best")
     return fig
+
+
+def legend_beside(fig, ax, **kwargs) -> None:
+    """The legend of ``ax`` to the right of the axes, outside the data (the figure's
+    layout becomes constrained, so the legend stays inside the figure)."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kwargs)
+    fig.set_layout_engine("constrained")
+
+
+def drop_empty(axes, used: int) -> None:
+    """Hide the axes of a grid of small multiples past the first ``used``; the axes above
+    a hidden one shows the x tick labels and x label the hidden one would have had."""
+    nrows, ncols = axes.shape
+    for k in range(used, nrows * ncols):
+        r, c = divmod(k, ncols)
+        axes[r, c].set_visible(False)
+        if r > 0:
+            axes[r - 1, c].xaxis.set_tick_params(labelbottom=True)
+            axes[r - 1, c].set_xlabel(axes[-1, 0].get_xlabel())

@@ -1,11 +1,27 @@
-"""The report of a ``reproduce`` run: ``summary.json`` and a self-contained ``index.html``.
+"""The report of a ``reproduce`` run: ``summary.json``, an index page and one page per document.
 
-One section per source document (the registered families' ``SOURCE``, with its
-citation): each scenario's status, task, metrics and figures, the variants of one
-experiment side by side, and the paper's claims as rows *claim / what we measured /
-condition and its basis / margin / verdict / falsifier* (every family's declared
-``CLAIMS``, judged by the one evaluator :func:`diagrams.claims.evaluate`; the falsifiers'
-and tuning ranges' verdicts come from the probes ``reproduce`` runs after the scenarios).
+``index.html`` is the verdict summary: how many claims hold, are fragile, do not hold or
+were not tested; the scenarios counted by status and by task; a table of the source
+documents (the registered families' ``SOURCE``) with their counts, each linking to its
+page; the claims that do not hold or are fragile and the runs that failed or missed their
+task, each linked to its row; and the result folders of earlier runs no row describes.
+
+Each document has its own page, ``report.<section>.html`` (:func:`page_name`: its dots
+keep it apart from any result folder, and its ``.html`` from the figures
+``<section>.<name>.png``), which reads like a paper: a table of contents (anchored links
+to the claims, the figures across runs, each comparison group and each scenario); the
+claims as rows *claim / what we measured / condition and its basis / margin / verdict /
+falsifier* (every family's declared ``CLAIMS``, judged by the one evaluator
+:func:`diagrams.claims.evaluate`; the falsifiers' and tuning ranges' verdicts come from the
+probes ``reproduce`` runs after the scenarios); the document's figures across runs; the
+runs of one experiment side by side (at most three figures a row, two for a wide figure,
+or the family's small-multiples figure in their place when it declares one,
+:func:`diagrams.experiments.small_multiples`); then each scenario's status, task, metrics
+(each with its unit, :func:`diagrams.experiments.metric_unit`, or "—" where none is known:
+``summary.json`` lists those under ``metrics_without_unit``) and figures. Every figure is a
+``<figure>`` with its caption (:func:`diagrams.experiments.figure_caption`, else its file
+name). Nothing is wider than a 1280 px window: tables scroll inside their own box and long
+words wrap. Every ``src`` and ``href`` of every page names a file of the report folder.
 
 The report describes exactly the result folders of its output folder: each row names its
 ``folder`` (``null`` when it wrote none); a row still ``pending`` says whether its folder
@@ -13,16 +29,20 @@ holds an earlier run's result; a row read back from the folder of an earlier run
 ``reproduce --only`` did not repeat) is ``kept``, with the time it ran (``ran_at``); the
 project's result folders that no row describes (their ``metrics.json`` unreadable) are
 listed as ``earlier_runs``. Only what the project wrote is replaced or deleted
-(:mod:`diagrams.files`): a figure name holding someone else's file is not written (listed
-under ``figures_not_written``).
+(:mod:`diagrams.files`; the pages are recorded as kind ``report``): a figure or page name
+holding someone else's file is neither written nor linked (``figures_not_written``,
+``pages_not_written``), and the figures and pages the project wrote before and no longer
+draws are removed. ``summary.json`` lists the pages written (``pages``: ``{section: file}``).
 """
 
 from __future__ import annotations
 
 import html
 import json
+import re
 from pathlib import Path
 from typing import Dict, List
+from urllib.parse import quote
 
 from diagrams import experiments
 from diagrams.claims import VERDICTS, Runs, declared, evaluate
@@ -32,8 +52,25 @@ from diagrams.files import (owned, remove_owned, write_figure, write_json, write
 
 #: The status of a row of ``reproduce`` not run (yet).
 PENDING = "pending"
-#: The report's own files in its output folder.
+#: The report's own files in its output folder (besides its pages, :func:`page_name`).
 REPORT_FILES = ("index.html", "summary.json")
+#: The section of the rows whose document is not known (a file that did not load).
+UNKNOWN = "unknown"
+#: The title of the index page (also how :mod:`diagrams.files` recognises it).
+TITLE = "manipulator-diagrams: reproduction report"
+_PAGE = re.compile(r"report\.[A-Za-z0-9_-]+\.html")
+
+
+def page_name(section: str) -> str:
+    """The file name of the page of document ``section``: ``report.<section>.html`` (a
+    section key that is not letters, digits, ``_`` and ``-`` is spelled with ``_`` and a
+    short hash of the key, so two keys never share a page)."""
+    if re.fullmatch(r"[A-Za-z0-9_-]+", section or ""):
+        return f"report.{section}.html"
+    import hashlib
+
+    digest = hashlib.sha1((section or "").encode("utf-8")).hexdigest()[:8]
+    return f"report.{re.sub(r'[^A-Za-z0-9_-]', '_', section or '')}_{digest}.html"
 
 
 def claims(outcomes, probes=None) -> List[dict]:
@@ -109,6 +146,39 @@ def _folder_state(out_dir, o) -> str:
     return ""
 
 
+def _section(o) -> str:
+    return o.source or UNKNOWN
+
+
+def _is_table(value) -> bool:
+    """A metric that is a table: ``{row: {column: value}}`` (e.g. one row per strategy)."""
+    return (isinstance(value, dict) and bool(value)
+            and all(isinstance(row, dict) for row in value.values()))
+
+
+def _columns(rows: dict) -> List[str]:
+    return list(dict.fromkeys(c for row in rows.values() for c in row))
+
+
+def metric_names(o) -> List[str]:
+    """The metric names of outcome ``o`` as the units know them: a scalar's name, and
+    ``"<metric>.<column>"`` for each column of a table metric."""
+    names = []
+    for k, v in o.metrics.items():
+        if _is_table(v):
+            names.extend(f"{k}.{c}" for c in _columns(v))
+        else:
+            names.append(k)
+    return names
+
+
+def metrics_without_unit(outcomes) -> List[str]:
+    """``"section: name"`` of every metric of ``outcomes`` whose unit is not known
+    (:func:`diagrams.experiments.metric_unit` returns ``None``), sorted, each once."""
+    return sorted({f"{_section(o)}: {name}" for o in outcomes for name in metric_names(o)
+                   if experiments.metric_unit(o.source, name) is None})
+
+
 def summary(outcomes, out_dir=None, interrupted: bool = False, probes=None,
             rows=None) -> dict:
     rows = claims(outcomes, probes) if rows is None else rows
@@ -134,7 +204,11 @@ def summary(outcomes, out_dir=None, interrupted: bool = False, probes=None,
         "claims_not_tested": [r["claim"] for r in rows if r["verdict"] == "not tested"],
         "falsifiers_not_flipped": [f"{r['key']}: {f['why']}" for r in rows
                                    for f in r["falsifiers"] if f["flipped"] is False],
+        "metrics_without_unit": metrics_without_unit(outcomes),
     }
+
+
+# ----------------------------------------------------------------------------- rendering
 
 
 def _fmt(value) -> str:
@@ -145,27 +219,124 @@ def _fmt(value) -> str:
     return html.escape(str(value))
 
 
-def _is_table(value) -> bool:
-    """A metric that is a table: ``{row: {column: value}}`` (e.g. one row per strategy)."""
-    return (isinstance(value, dict) and bool(value)
-            and all(isinstance(row, dict) for row in value.values()))
+def _cell(value, number_class: str = "num") -> str:
+    """A table cell of ``value``: a number on one line (class ``number_class``), anything
+    else (a list, a label) wrapping."""
+    number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    return (f"<td class='{number_class}'>{_fmt(value)}</td>" if number
+            else f"<td>{_fmt(value)}</td>")
 
 
-def _table(name: str, rows: dict) -> str:
-    columns = list(dict.fromkeys(c for row in rows.values() for c in row))
-    out = [f"<table class='metrics-table'><caption>{html.escape(name)}</caption><tr><th></th>"
-           + "".join(f"<th>{html.escape(c)}</th>" for c in columns) + "</tr>"]
-    for label, row in rows.items():
-        out.append(f"<tr><td>{html.escape(str(label))}</td>"
-                   + "".join(f"<td>{_fmt(row.get(c, ''))}</td>" for c in columns) + "</tr>")
-    out.append("</table>")
-    return "".join(out)
+def _e(text) -> str:
+    return html.escape(str(text))
 
+
+def _wbr(text) -> str:
+    """``text`` escaped, with a line-break opportunity after each ``_`` and ``.``."""
+    return re.sub(r"([_.])", r"\1<wbr>", _e(text))
+
+
+def _url(*parts) -> str:
+    """A relative URL of a file of the report folder (each path part percent-encoded)."""
+    return _e("/".join(quote(str(p), safe="") for p in parts))
+
+
+def _unit(section: str, name: str) -> str:
+    unit = experiments.metric_unit(section, name)
+    return "—" if unit is None else unit
+
+
+class _Ids:
+    """Unique, valid HTML ids for the anchors of one page."""
+
+    def __init__(self):
+        self.used = set()
+
+    def __call__(self, prefix: str, name: str) -> str:
+        base = f"{prefix}-{re.sub(r'[^A-Za-z0-9_.-]', '-', str(name)) or 'x'}"
+        anchor, n = base, 1
+        while anchor in self.used:
+            n += 1
+            anchor = f"{base}-{n}"
+        self.used.add(anchor)
+        return anchor
+
+
+_STYLE = (
+    "*{box-sizing:border-box}"
+    "body{font-family:system-ui,sans-serif;max-width:1200px;margin:1.5em auto;padding:0 16px;"
+    "color:#222;line-height:1.4;overflow-wrap:anywhere}"
+    "h1,h2,h3{line-height:1.25}h2{margin-top:1.6em;border-bottom:1px solid #ddd}"
+    "h3{margin-top:1.5em}"
+    "table{border-collapse:collapse;margin:.5em 0}"
+    "td,th{border:1px solid #ccc;padding:3px 8px;font-size:13px;text-align:left;"
+    "vertical-align:top}th{overflow-wrap:normal}"
+    ".wide{overflow-x:auto;max-width:100%;margin:.5em 0}.wide>table{margin:0}"
+    "table.claims{width:100%}table.claims td:nth-child(1){min-width:14em}"
+    "table.metrics td,table.metrics th{overflow-wrap:normal}"
+    "td.num{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}"
+    "td.value{font-variant-numeric:tabular-nums;white-space:nowrap}"
+    ".pair{display:flex;flex-wrap:wrap;gap:0 16px;align-items:flex-start}"
+    ".pair>.wide{flex:1 1 480px;margin:.5em 0}.pair table{width:100%}"
+    "caption{text-align:left;font-weight:bold;padding:2px 0}"
+    ".grid{display:grid;gap:14px;margin:.6em 0;align-items:start}"
+    ".cols-1{grid-template-columns:minmax(0,1fr)}"
+    ".cols-2{grid-template-columns:repeat(2,minmax(0,1fr))}"
+    ".cols-3{grid-template-columns:repeat(3,minmax(0,1fr))}"
+    ".grid>figure.span{grid-column:1/-1}"
+    "figure{margin:0}figure img{display:block;max-width:100%;height:auto;"
+    "border:1px solid #eee}"
+    "figure.group{margin:.8em 0 1.4em}figure.group>figcaption{margin-top:2px}"
+    "figcaption{font-size:13px;color:#444;margin-top:4px}"
+    "nav.toc{background:#f7f7f7;border:1px solid #ddd;padding:.4em 1.2em;margin:1em 0}"
+    "nav.toc ul{margin:.2em 0;padding-left:1.2em}nav.toc ul.runs{columns:3 16em}"
+    "nav.docs{font-size:14px;margin-bottom:1em}"
+    ".ok{color:#17702b}.untested{color:#8a6d00}.bad{color:#b00020;font-weight:bold}"
+    ".cite{color:#555;font-size:13px}.unit{color:#555;font-weight:normal}"
+)
 
 _PLURAL = {"holds": "hold", "fragile": "fragile", "does not hold": "do not hold",
            "not tested": "not tested"}
 _VERDICT_CLASS = {"holds": "ok", "fragile": "untested", "does not hold": "bad",
                   "not tested": "untested"}
+_FRAGILE_NOTE = (
+    "<p class='cite'>A claim is judged by its conditions (quantity, comparison, threshold "
+    "and the threshold's basis); <i>fragile</i>: it holds, but by less than a tenth of a "
+    "threshold, inside the numerical noise band, or not over the whole range of a value "
+    "of ours it depends on. Each falsifier is a perturbation of the claim's runs that "
+    "removes the physics the claim is about: the claim must then not hold.</p>")
+
+
+def _head(title: str) -> str:
+    return ("<!doctype html><html lang='en'><head><meta charset='utf-8'>"
+            "<meta name='viewport' content='width=device-width, initial-scale=1'>"
+            f"<title>{_e(title)}</title><style>{_STYLE}</style></head><body>")
+
+
+def _kind(text: str) -> str:
+    """The kind of a status or task: the words before its first ``:``."""
+    return (text or "").split(":", 1)[0].strip() or "not run"
+
+
+def _counts(values) -> Dict[str, int]:
+    out: Dict[str, int] = {}
+    for v in values:
+        out[v] = out.get(v, 0) + 1
+    return out
+
+
+def _count_text(counts: Dict[str, int]) -> str:
+    return ", ".join(f"{n} {_e(k)}" for k, n in counts.items()) or "none"
+
+
+def _verdict_text(rows) -> str:
+    return ", ".join(f"{sum(r['verdict'] == v for r in rows)} {_PLURAL[v]}" for v in VERDICTS)
+
+
+def _task_of(o) -> str:
+    if o.status == PENDING:
+        return ""
+    return o.task or "not judged"
 
 
 def _falsifier_text(f: dict) -> str:
@@ -178,140 +349,396 @@ def _falsifier_text(f: dict) -> str:
     return f"{f['why']} [{edits}]: {result}"
 
 
-def _claims_table(rows) -> str:
-    out = ["<table class='claims'><tr><th>claim</th><th>where</th><th>what we measured</th>"
-           "<th>condition (basis)</th><th>margin</th><th>verdict</th><th>falsifier</th></tr>"]
+def _claims_table(rows, anchors: Dict[str, str]) -> str:
+    out = ["<div class='wide'><table class='claims'><tr><th>claim</th><th>where</th>"
+           "<th>what we measured</th><th>condition (basis)</th><th>margin</th>"
+           "<th>verdict</th><th>falsifier</th></tr>"]
     for r in rows:
         verdict = r["verdict"]
         if r.get("fragile_because"):
             verdict += ": " + "; ".join(r["fragile_because"])
         conditions = "<br>".join(
-            html.escape(f"{c['quantity']} {c['op']} {c['threshold']:g}"
-                        + (f" {c['unit']}" if c["unit"] else "")
-                        + f" ({c['basis_kind']}: {c['basis']})") for c in r["conditions"])
-        tuning = "".join(f"<br>{html.escape(t['param'])}: holds over "
-                         f"{html.escape(t['holds_over'] or 'not run')}" for t in r["tuning"])
-        out.append(f"<tr><td>{html.escape(r['claim'])}</td>"
-                   f"<td>{html.escape(r.get('source', ''))}</td>"
-                   f"<td>{html.escape(r['measured'])}</td>"
+            _e(f"{c['quantity']} {c['op']} {c['threshold']:g}"
+               + (f" {c['unit']}" if c["unit"] else "")
+               + f" ({c['basis_kind']}: {c['basis']})") for c in r["conditions"])
+        tuning = "".join(f"<br>{_e(t['param'])}: holds over "
+                         f"{_e(t['holds_over'] or 'not run')}" for t in r["tuning"])
+        falsifiers = "".join(f"<div>{_e(_falsifier_text(f))}</div>" for f in r["falsifiers"])
+        out.append(f"<tr id='{anchors[r['key']]}'><td>{_e(r['claim'])}</td>"
+                   f"<td>{_e(r.get('source', ''))}</td>"
+                   f"<td>{_e(r['measured'])}</td>"
                    f"<td>{conditions}</td>"
-                   f"<td>{html.escape(r.get('margin', ''))}</td>"
-                   f"<td class='{_VERDICT_CLASS[r['verdict']]}'>{html.escape(verdict)}"
-                   f"{tuning}</td>"
-                   f"<td>{'<br>'.join(html.escape(_falsifier_text(f)) for f in r['falsifiers'])}"
-                   "</td></tr>")
-    out.append("</table>")
+                   f"<td>{_e(r.get('margin', ''))}</td>"
+                   f"<td class='{_VERDICT_CLASS[r['verdict']]}'>{_e(verdict)}{tuning}</td>"
+                   f"<td>{falsifiers}</td></tr>")
+    out.append("</table></div>")
     return "".join(out)
 
 
-def render(outcomes, rows, earlier=(), interrupted: bool = False, figures=()) -> str:
-    """The report page; ``figures``: ``(section, file name)`` of figures across runs,
-    shown under their section's claims."""
-    by_source: Dict[str, list] = {}
-    for o in outcomes:
-        by_source.setdefault(o.source or "unknown", []).append(o)
-    parts = [
-        "<!doctype html><html><head><meta charset='utf-8'>",
-        "<title>manipulator-diagrams: reproduction report</title>",
-        "<style>body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;"
-        "padding:0 1em;color:#222}table{border-collapse:collapse;margin:.5em 0}"
-        "td,th{border:1px solid #ccc;padding:3px 8px;font-size:13px;text-align:left}"
-        ".ok{color:#17702b}.untested{color:#8a6d00}.bad{color:#b00020;font-weight:bold}img{max-width:48%;"
-        "margin:4px}h3{margin-top:1.5em}table.cmp td{border:none;padding:0}"
-        "table.cmp img{max-width:100%}.cite{color:#555;font-size:13px}"
-        "caption{text-align:left;font-weight:bold}</style></head><body>",
-        "<h1>manipulator-diagrams: reproduction report</h1>",
-        f"<p>{len(outcomes)} scenarios, "
-        f"{sum(o.status == 'ok' for o in outcomes)} ok"
-        + (f", {sum(o.status == PENDING for o in outcomes)} pending"
-           + (" (interrupted)" if interrupted else " (running)")
-           if any(o.status == PENDING for o in outcomes) else "")
-        + f"; {len(rows)} claims: "
-        + ", ".join(f"{sum(r['verdict'] == v for r in rows)} {_PLURAL[v]}" for v in VERDICTS
-                    if v in ("holds", "does not hold") or any(r["verdict"] == v for r in rows))
-        + ".</p>",
-        "<p class='cite'>A claim is judged by its conditions (quantity, comparison, threshold "
-        "and the threshold's basis); <i>fragile</i>: it holds, but by less than a tenth of a "
-        "threshold, inside the numerical noise band, or not over the whole range of a value "
-        "of ours it depends on. Each falsifier is a perturbation of the claim's runs that "
-        "removes the physics the claim is about: the claim must then not hold.</p>",
-    ]
-    documents = experiments.sources()
-    order = list(documents)  # the registry's order; unknown (failed) runs last
-    for source, items in sorted(by_source.items(),
-                                key=lambda kv: order.index(kv[0]) if kv[0] in order
-                                else len(order)):
-        document = documents.get(source)
-        parts.append(f"<h2>{html.escape(document.title if document else source)}</h2>")
-        if document is not None and document.citation:
-            parts.append(f"<p class='cite'>{html.escape(document.citation)}</p>")
-        source_rows = [r for r in rows if r.get("section") == source]
-        if source_rows:
-            parts.append(_claims_table(source_rows))
-        for section, name in figures:
-            if section == source:
-                parts.append(f"<img src='{html.escape(name)}' alt='{html.escape(name)}'>")
-        groups = comparison_groups(items)
-        shown_in_comparison = set()
-        for members in groups:
-            common = [f for f in members[0].figures if all(f in m.figures for m in members)]
-            if not common:
-                continue
-            names = " vs ".join(html.escape(m.scenario) for m in members)
-            parts.append(f"<h3>side by side: {names}</h3><table class='cmp'><tr>"
-                         + "".join(f"<th>{html.escape(m.scenario)}</th>" for m in members)
-                         + "</tr>")
-            for fig in common:
-                parts.append("<tr>" + "".join(
-                    f"<td><img src='{html.escape(m.scenario)}/{html.escape(fig)}' "
-                    f"alt='{html.escape(m.scenario)}/{html.escape(fig)}'></td>"
-                    for m in members) + "</tr>")
-            parts.append("</table>")
-            shown_in_comparison.update((m.scenario, f) for m in members for f in common)
-        for o in items:
-            cls = "ok" if o.status == "ok" else "bad"
-            parts.append(f"<h3 id='{html.escape(o.scenario)}'>{html.escape(o.scenario)}</h3>")
-            if o.description:
-                parts.append(f"<p>{html.escape(o.description)}</p>")
-            if o.status == PENDING:
-                parts.append("<p>status: pending (not run yet; its folder, if any, holds an "
-                             "earlier run's result)</p>")
-                continue
-            kept = (f" (kept: the result of an earlier run, written {html.escape(o.ran_at)})"
-                    if o.kept else "")
-            task = o.task or "not judged"
-            task_cls = ("ok" if task == "achieved" else
-                        "bad" if task.startswith("not achieved") else "untested")
-            parts.append(f"<p>status: <span class='{cls}'>{html.escape(o.status)}</span>; "
-                         f"task: <span class='{task_cls}'>{html.escape(task)}</span>; "
-                         f"simulated {o.duration_s:.3g} s in {o.wall_time_s:.3g} s wall time"
-                         f"{kept}</p>")
-            if o.metrics:
-                parts.append("<table><tr><th>metric</th><th>value</th></tr>")
-                for k, v in o.metrics.items():
-                    if not _is_table(v):
-                        parts.append(f"<tr><td>{html.escape(k)}</td><td>{_fmt(v)}</td></tr>")
-                parts.append("</table>")
-                for k, v in o.metrics.items():
-                    if _is_table(v):
-                        parts.append(_table(k, v))
-            if o.animation:
-                href = html.escape(f"{o.scenario}/{o.animation}")
-                parts.append(f"<p><a href='{href}'>3-D animation (Meshcat)</a></p>")
-            for fig in o.figures:
-                if (o.scenario, fig) in shown_in_comparison:
-                    continue
-                src = html.escape(f"{o.scenario}/{fig}")
-                parts.append(f"<img src='{src}' alt='{src}'>")
-    if earlier:
-        parts.append("<h2>Results of earlier runs in this folder</h2><table><tr><th>folder"
-                     "</th><th>status</th></tr>")
-        for e in earlier:
-            parts.append(f"<tr><td>{html.escape(e['folder'])}</td>"
-                         f"<td>{html.escape(e['status'])}</td></tr>")
-        parts.append("</table>")
+def _metrics_tables(section: str, metrics: dict) -> str:
+    """The scalar metrics as rows *metric / value / unit*, then each table metric (one row
+    per label, each column headed with its unit), in a box of its own that scrolls."""
+    out = []
+    scalars = [(k, v) for k, v in metrics.items() if not _is_table(v)]
+    # a long list in two tables side by side (one below the other in a narrow window)
+    halves = [scalars] if len(scalars) <= 10 else [scalars[:(len(scalars) + 1) // 2],
+                                                  scalars[(len(scalars) + 1) // 2:]]
+    if scalars:
+        out.append("<div class='pair'>")
+    for half in halves if scalars else ():
+        out.append("<div class='wide'><table class='metrics'><tr><th>metric</th>"
+                   "<th>value</th><th>unit</th></tr>")
+        for k, v in half:
+            out.append(f"<tr><td>{_wbr(k)}</td>{_cell(v, 'value')}"
+                       f"<td>{_e(_unit(section, k))}</td></tr>")
+        out.append("</table></div>")
+    if scalars:
+        out.append("</div>")
+    for k, rows in metrics.items():
+        if not _is_table(rows):
+            continue
+        columns = _columns(rows)
+        out.append(f"<div class='wide'><table class='metrics'><caption>{_wbr(k)}</caption>"
+                   "<tr><th></th>" + "".join(
+                       f"<th>{_wbr(c)} <span class='unit'>({_e(_unit(section, f'{k}.{c}'))})"
+                       "</span></th>" for c in columns) + "</tr>")
+        for label, row in rows.items():
+            out.append(f"<tr><td>{_wbr(label)}</td>" + "".join(
+                _cell(row.get(c, "")) for c in columns) + "</tr>")
+        out.append("</table></div>")
+    return "".join(out)
+
+
+#: A figure at least this wide (px, as drawn) takes a whole row of a grid of single
+#: runs' figures; in a comparison, a row holds two of them (one above twice as wide).
+WIDE_FIGURE_PX = 800
+
+
+def _png_size(path: Path):
+    """``(width, height)`` in pixels of the PNG file ``path`` (its header), or ``None``."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(24)
+    except OSError:
+        return None
+    if len(head) < 24 or head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
+        return None
+    return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+
+
+def _width(sizes, *parts) -> int:
+    size = (sizes or {}).get("/".join(parts))
+    return size[0] if size else 0
+
+
+def _figure(src: str, label: str, caption: str, extra: str = "", span: bool = False) -> str:
+    """One figure: the image (a link to itself at full size) and its caption; ``span``:
+    it takes a whole row of its grid."""
+    text = f"<b>{_e(label)}</b>" + (f": {_e(caption)}" if caption else "") + extra
+    opening = "<figure class='span'>" if span else "<figure>"
+    return (f"{opening}<a href='{src}'><img src='{src}' alt='{_e(label)}'></a>"
+            f"<figcaption>{text}</figcaption></figure>")
+
+
+def _grid(cells: List[str], columns: int = 3) -> str:
+    """``cells`` in rows of at most ``columns`` (three at most)."""
+    columns = max(1, min(columns, 3, len(cells)))
+    return f"<div class='grid cols-{columns}'>" + "".join(cells) + "</div>"
+
+
+def _stem(figure_file: str) -> str:
+    return figure_file[:-4] if figure_file.endswith(".png") else figure_file
+
+
+def _summary_stem(section: str, name: str) -> str:
+    """``name`` of a figure across runs ``<section>.<name>.png``."""
+    return _stem(name)[len(section) + 1:] if name.startswith(section + ".") else _stem(name)
+
+
+def _short(title: str) -> str:
+    short = title.split(":", 1)[0]
+    return short.split(", ", 1)[0] if len(short) > 40 else short
+
+
+def _documents(outcomes, rows) -> List[str]:
+    """The sections of this report, in the registry's order, unknown ones last."""
+    order = list(experiments.sources())
+    present = list(dict.fromkeys([*(_section(o) for o in outcomes),
+                                  *(r.get("section") for r in rows if r.get("section"))]))
+    return sorted(present, key=lambda s: order.index(s) if s in order else len(order))
+
+
+def _title(section: str) -> str:
+    document = experiments.sources().get(section)
+    if document is not None:
+        return document.title
+    return "Runs of no known document" if section == UNKNOWN else section
+
+
+def _docs_nav(pages: Dict[str, str], current: str = "") -> str:
+    links = ["<a href='index.html'>report index</a>"]
+    for section, name in pages.items():
+        label = _e(_short(_title(section)))
+        links.append(f"<b>{label}</b>" if section == current
+                     else f"<a href='{_url(name)}'>{label}</a>")
+    return "<nav class='docs'>" + " · ".join(links) + "</nav>"
+
+
+def render_document(section: str, items, rows, figures=(), pages=None,
+                    interrupted: bool = False, sizes=None) -> str:
+    """The page of document ``section``: its runs ``items``, its claim ``rows`` and its
+    figures across runs ``figures`` (``(section, file name)``; others' are ignored);
+    ``pages``: ``{section: page file}`` of the pages written (the links between them);
+    ``sizes``: ``{figure path: (width, height)}`` in pixels (a wide figure takes a whole
+    row, :data:`WIDE_FIGURE_PX`)."""
+    pages = dict(pages or {})
+    ids = _Ids()
+    document = experiments.sources().get(section)
+    title = _title(section)
+    parts = [_head(f"{title}: {TITLE}"), _docs_nav(pages, section), f"<h1>{_e(title)}</h1>"]
+    if document is not None and document.citation:
+        parts.append(f"<p class='cite'>{_e(document.citation)}</p>")
+    ok = sum(o.status == "ok" for o in items)
+    pending = sum(o.status == PENDING for o in items)
+    parts.append(f"<p>{len(items)} scenarios, {ok} ok"
+                 + (f", {pending} pending" + (" (interrupted)" if interrupted else " (running)")
+                    if pending else "")
+                 + (f"; {len(rows)} claims: {_verdict_text(rows)}" if rows else "") + ".</p>")
+    toc: List[str] = []
+    body: List[str] = []
+    if rows:
+        anchor = ids("sec", "claims")
+        keys = [r["key"] for r in rows]
+        claim_ids = dict(zip(keys, _anchors("claim", keys)))
+        toc.append(f"<li><a href='#{anchor}'>Claims</a> ({_verdict_text(rows)})</li>")
+        body += [f"<h2 id='{anchor}'>Claims</h2>", _FRAGILE_NOTE, _claims_table(rows, claim_ids)]
+    run_ids = {id(o): a for o, a in zip(items, _anchors("run", [o.scenario for o in items]))}
+    groups = comparison_groups(items)
+    multiples = experiments.small_multiples(section)
+    drawn = {name for s, name in figures if s == section}
+    in_groups = {}
+    for members in groups:
+        name = multiples.get(members[0].experiment)
+        file = f"{section}.{name}.png" if name else ""
+        if file in drawn:
+            in_groups[members[0].experiment] = file
+    across = [name for s, name in figures if s == section and name not in in_groups.values()]
+    if across:
+        anchor = ids("sec", "figures")
+        toc.append(f"<li><a href='#{anchor}'>Figures across runs</a></li>")
+        body += [f"<h2 id='{anchor}'>Figures across runs</h2>", _grid(
+            [_figure(_url(n), n, experiments.figure_caption(section, _summary_stem(section, n)),
+                     span=_width(sizes, n) >= WIDE_FIGURE_PX) for n in across], 2)]
+    shown_in_comparison = set()
+    group_toc = []
+    cmp_ids = {id(g): a
+               for g, a in zip(groups, _anchors("cmp", [g[0].experiment for g in groups]))}
+    side_by_side = ids("sec", "comparisons")
+    if groups:
+        body.append(f"<h2 id='{side_by_side}'>Runs side by side</h2>")
+    for members in groups:
+        experiment = members[0].experiment
+        anchor = cmp_ids[id(members)]
+        runs = ", ".join(f"<a href='#{run_ids[id(m)]}'>{_e(m.scenario)}</a>" for m in members)
+        group_toc.append(f"<li><a href='#{anchor}'>{_e(experiment)}</a> "
+                         f"({len(members)} runs)</li>")
+        body.append(f"<h3 id='{anchor}'>Side by side: {_e(experiment)}</h3>"
+                    f"<p>{len(members)} runs: {runs}</p>")
+        if experiment in in_groups:
+            file = in_groups[experiment]
+            body.append(_grid([_figure(_url(file), file, experiments.figure_caption(
+                section, _summary_stem(section, file)))], 1))
+            continue
+        common = [f for f in members[0].figures
+                  if all(f in m.figures and m.folder for m in members)]
+        for fig in common:
+            cells = [_figure(_url(m.folder, fig), m.scenario, "",
+                             f" ({_e(m.variant)})" if m.variant else "") for m in members]
+            caption = experiments.figure_caption(section, _stem(fig))
+            width = max(_width(sizes, m.folder, fig) for m in members)
+            columns = 1 if width >= 2 * WIDE_FIGURE_PX else 2 if width >= WIDE_FIGURE_PX else 3
+            body.append("<figure class='group'>" + _grid(cells, columns)
+                        + f"<figcaption><b>{_e(fig)}</b>"
+                        + (f": {_e(caption)}" if caption else "") + "</figcaption></figure>")
+        shown_in_comparison.update((id(m), f) for m in members for f in common)
+    if group_toc:
+        toc.append(f"<li><a href='#{side_by_side}'>Runs side by side</a><ul>"
+                   + "".join(group_toc) + "</ul></li>")
+    if items:
+        scenarios = ids("sec", "scenarios")
+        body.append(f"<h2 id='{scenarios}'>Scenarios</h2>")
+        toc.append(f"<li><a href='#{scenarios}'>Scenarios</a><ul class='runs'>" + "".join(
+            f"<li><a href='#{run_ids[id(o)]}'>{_e(o.scenario)}</a></li>" for o in items)
+            + "</ul></li>")
+    for o in items:
+        body.append(_scenario(section, o, run_ids[id(o)], shown_in_comparison, sizes))
+    parts.append("<nav class='toc'><b>Contents</b><ul>" + "".join(toc) + "</ul></nav>")
+    parts += body
     parts.append("</body></html>")
     return "\n".join(parts)
+
+
+def _scenario(section: str, o, anchor: str, shown_in_comparison, sizes=None) -> str:
+    cls = "ok" if o.status == "ok" else "bad"
+    out = [f"<h3 id='{anchor}'>{_e(o.scenario)}</h3>"]
+    if o.description:
+        out.append(f"<p>{_e(o.description)}</p>")
+    if o.status == PENDING:
+        out.append("<p>status: pending (not run yet; its folder, if any, holds an "
+                   "earlier run's result)</p>")
+        return "\n".join(out)
+    kept = (f" (kept: the result of an earlier run, written {_e(o.ran_at)})"
+            if o.kept else "")
+    task = o.task or "not judged"
+    task_cls = ("ok" if task == "achieved" else
+                "bad" if task.startswith("not achieved") else "untested")
+    out.append(f"<p>status: <span class='{cls}'>{_e(o.status)}</span>; "
+               f"task: <span class='{task_cls}'>{_e(task)}</span>; "
+               f"simulated {o.duration_s:.3g} s in {o.wall_time_s:.3g} s wall time{kept}</p>")
+    if o.metrics:
+        out.append(_metrics_tables(o.source, o.metrics))
+    if o.animation and o.folder:
+        out.append(f"<p><a href='{_url(o.folder, o.animation)}'>3-D animation (Meshcat)</a>"
+                   "</p>")
+    figures = [f for f in o.figures if (id(o), f) not in shown_in_comparison] \
+        if o.folder else []
+    if figures:
+        out.append(_grid([_figure(_url(o.folder, f), f,
+                                  experiments.figure_caption(section, _stem(f)),
+                                  span=_width(sizes, o.folder, f) >= WIDE_FIGURE_PX)
+                          for f in figures], 2))
+    return "\n".join(out)
+
+
+def render_index(outcomes, rows, earlier=(), interrupted: bool = False, pages=None,
+                 not_written=()) -> str:
+    """The index page: the verdicts, the scenarios by status and by task, the claims
+    that do not hold or are fragile, the documents (``pages``: ``{section: page file}``
+    written; ``not_written``: ``{"file", "why"}`` of those not) and the earlier runs."""
+    pages = dict(pages or {})
+    ids = _Ids()
+    sections = _documents(outcomes, rows)
+    parts = [_head(TITLE), f"<h1>{_e(TITLE)}</h1>"]
+    pending = sum(o.status == PENDING for o in outcomes)
+    parts.append(f"<p>{len(outcomes)} scenarios of {len(sections)} documents, "
+                 f"{sum(o.status == 'ok' for o in outcomes)} ok"
+                 + (f", {pending} pending" + (" (interrupted)" if interrupted else " (running)")
+                    if pending else "")
+                 + f"; {len(rows)} claims: {_verdict_text(rows)}.</p>")
+    toc, body = [], []
+
+    def section(key: str, title: str) -> None:
+        anchor = ids("sec", key)
+        toc.append(f"<li><a href='#{anchor}'>{_e(title)}</a></li>")
+        body.append(f"<h2 id='{anchor}'>{_e(title)}</h2>")
+
+    section("verdicts", "Verdicts")
+    body.append("<div class='wide'><table><tr>"
+                + "".join(f"<th>{_e(v)}</th>" for v in VERDICTS) + "</tr><tr>"
+                + "".join(f"<td class='num {_VERDICT_CLASS[v]}'>"
+                          f"{sum(r['verdict'] == v for r in rows)}</td>" for v in VERDICTS)
+                + "</tr></table></div>")
+    body.append(_FRAGILE_NOTE)
+    section("scenarios", "Scenarios by status and task")
+    status = _counts(_kind(o.status) for o in outcomes)
+    task = _counts(_kind(_task_of(o)) for o in outcomes)
+    body.append("<div class='wide'><table><tr><th>status</th>"
+                + "".join(f"<th>{_e(k)}</th>" for k in status) + "</tr><tr><td>scenarios</td>"
+                + "".join(f"<td class='num'>{n}</td>" for n in status.values())
+                + "</tr></table></div>")
+    body.append("<div class='wide'><table><tr><th>task</th>"
+                + "".join(f"<th>{_e(k)}</th>" for k in task) + "</tr><tr><td>scenarios</td>"
+                + "".join(f"<td class='num'>{n}</td>" for n in task.values())
+                + "</tr></table></div>")
+    section("documents", "Documents")
+    body.append("<div class='wide'><table class='documents'><tr><th>document</th>"
+                "<th>scenarios</th><th>status</th><th>task</th><th>claims</th></tr>")
+    for key in sections:
+        items = [o for o in outcomes if _section(o) == key]
+        doc_rows = [r for r in rows if r.get("section") == key]
+        title = _e(_title(key))
+        link = (f"<a href='{_url(pages[key])}'>{title}</a>" if key in pages
+                else f"{title} (page not written)")
+        document = experiments.sources().get(key)
+        cite = (f"<div class='cite'>{_e(document.citation)}</div>"
+                if document is not None and document.citation else "")
+        body.append(f"<tr><td>{link}{cite}</td><td class='num'>{len(items)}</td>"
+                    f"<td>{_count_text(_counts(_kind(o.status) for o in items))}</td>"
+                    f"<td>{_count_text(_counts(_kind(_task_of(o)) for o in items))}</td>"
+                    f"<td>{_verdict_text(doc_rows) if doc_rows else 'none'}</td></tr>")
+    body.append("</table></div>")
+    for f in not_written:
+        body.append(f"<p class='bad'>{_e(f['file'])} not written: {_e(f['why'])}</p>")
+    attention = [r for r in rows if r["verdict"] in ("does not hold", "fragile")]
+    if attention:
+        section("attention", "Claims that do not hold or are fragile")
+        body.append("<ul>")
+        for r in attention:
+            key = r.get("section", "")
+            link = (f" (<a href='{_url(pages[key])}#{_claim_anchor(rows, r)}'>"
+                    f"{_e(_short(_title(key)))}</a>)" if key in pages else "")
+            body.append(f"<li><span class='{_VERDICT_CLASS[r['verdict']]}'>"
+                        f"{_e(r['verdict'])}</span>: {_e(r['claim'])}{link}</li>")
+        body.append("</ul>")
+    problems = [o for o in outcomes if o.status not in ("ok", PENDING)
+                or o.task.startswith("not achieved")]
+    if problems:
+        section("problems", "Runs that failed or missed their task")
+        body.append("<ul>")
+        for o in problems:
+            key = _section(o)
+            name = _e(o.scenario)
+            anchor = _run_anchor(outcomes, key, o)
+            name = f"<a href='{_url(pages[key])}#{anchor}'>{name}</a>" if key in pages else name
+            body.append(f"<li>{name}: {_e(o.status)}; task: {_e(o.task or 'not judged')}</li>")
+        body.append("</ul>")
+    if earlier:
+        section("earlier", "Results of earlier runs in this folder")
+        body.append("<div class='wide'><table><tr><th>folder</th><th>status</th></tr>")
+        for e in earlier:
+            body.append(f"<tr><td>{_e(e['folder'])}</td><td>{_e(e['status'])}</td></tr>")
+        body.append("</table></div>")
+    parts.append("<nav class='toc'><b>Contents</b><ul>" + "".join(toc) + "</ul></nav>")
+    parts += body
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def _anchors(prefix: str, names) -> List[str]:
+    """The ids of anchors ``prefix-<name>`` for ``names``, in order, each unique (the same
+    on the document page and in the index's links to it)."""
+    ids = _Ids()
+    return [ids(prefix, n) for n in names]
+
+
+def _claim_anchor(rows, row) -> str:
+    same = [r for r in rows if r.get("section") == row.get("section")]
+    return _anchors("claim", [r["key"] for r in same])[next(
+        i for i, r in enumerate(same) if r is row)]
+
+
+def _run_anchor(outcomes, section: str, outcome) -> str:
+    items = [o for o in outcomes if _section(o) == section]
+    return _anchors("run", [o.scenario for o in items])[next(
+        i for i, o in enumerate(items) if o is outcome)]
+
+
+def render_pages(outcomes, rows, earlier=(), interrupted: bool = False, figures=(),
+                 pages=None, not_written=(), sizes=None) -> Dict[str, str]:
+    """Every page of the report, ``{file name: HTML}``: ``index.html``
+    (:func:`render_index`) and one page per document (:func:`render_document`, named by
+    :func:`page_name`); ``pages``: ``{section: file}`` of the pages to render (default:
+    every document's), ``figures``: ``(section, file name)`` of the figures across runs,
+    ``sizes``: ``{figure path: (width, height)}`` (:func:`render_document`)."""
+    if pages is None:
+        pages = {s: page_name(s) for s in _documents(outcomes, rows)}
+    out = {}
+    for section, name in pages.items():
+        out[name] = render_document(section, [o for o in outcomes if _section(o) == section],
+                                    [r for r in rows if r.get("section") == section],
+                                    figures, pages, interrupted, sizes)
+    out["index.html"] = render_index(outcomes, rows, earlier, interrupted, pages, not_written)
+    return out
 
 
 def summary_figures(outcomes) -> List[tuple]:
@@ -328,16 +755,28 @@ def summary_figures(outcomes) -> List[tuple]:
     return out
 
 
+def _writable(out_dir: Path, name: str, force: bool) -> str:
+    """Why the project may not write ``out_dir/name`` (``""``: it may)."""
+    from diagrams.files import refuse_foreign
+
+    try:
+        refuse_foreign(out_dir, [name], force)
+    except ScenarioError as exc:
+        return exc.detail
+    return ""
+
+
 def write_report(out_dir: Path, outcomes, interrupted: bool = False, probes=None,
                  force: bool = False) -> None:
-    """Write ``summary.json`` and ``index.html`` (atomically) for ``outcomes``, the rows of
-    the report (a run's first: their runs are the ones the claims read; then the rows
-    kept from earlier runs), and the project's result folders no row describes; and the
-    families' figures across runs (:func:`summary_figures`), removing those the project
-    wrote before and no longer draws. Only the project's files are replaced
-    (:func:`diagrams.files.owning`): ``index.html`` or ``summary.json`` of someone else is
-    a :class:`ScenarioError` (unless ``force``); a figure name holding someone else's file
-    is left alone and the figure not written (``figures_not_written``)."""
+    """Write the report (atomically) for ``outcomes``, the rows of the report (a run's
+    first: their runs are the ones the claims read; then the rows kept from earlier runs),
+    and the project's result folders no row describes: the families' figures across runs
+    (:func:`summary_figures`), the document pages (:func:`page_name`), ``summary.json``
+    and ``index.html``, removing the figures and pages the project wrote before and no
+    longer draws. Only the project's files are replaced (:func:`diagrams.files.owning`):
+    ``index.html`` or ``summary.json`` of someone else is a :class:`ScenarioError`
+    (unless ``force``); a figure or page name holding someone else's file is left alone,
+    not written (``figures_not_written``, ``pages_not_written``) and not linked."""
     out_dir = Path(out_dir)
     rows = claims(outcomes, probes)
     data = summary(outcomes, out_dir, interrupted, rows=rows)
@@ -354,6 +793,36 @@ def write_report(out_dir: Path, outcomes, interrupted: bool = False, probes=None
             remove_owned(out_dir, name)
     data["figures"] = sorted(current)
     data["figures_not_written"] = not_written
+    pages, pages_not_written = {}, []
+    for section in _documents(outcomes, rows):
+        name = page_name(section)
+        why = _writable(out_dir, name, force)
+        if why:
+            pages_not_written.append({"file": name, "why": why})
+        else:
+            pages[section] = name
+    sizes = {}
+    for path in [*(f"{o.folder}/{f}" for o in outcomes if o.folder for f in o.figures),
+                 *(name for _, name in drawn)]:
+        size = _png_size(out_dir / path)
+        if size:
+            sizes[path] = size
+    html_pages = render_pages(outcomes, rows, data["earlier_runs"], interrupted, drawn,
+                              pages, pages_not_written, sizes)
+    written = {}
+    for section, name in pages.items():
+        try:
+            write_owned(out_dir / name, lambda path: write_text(path, html_pages[name]),
+                        "report", force)
+            written[section] = name
+        except ScenarioError as exc:  # became someone else's meanwhile
+            pages_not_written.append({"file": name, "why": exc.detail})
+    for name, entry in _ours(out_dir).items():
+        if entry.get("kind") == "report" and _PAGE.fullmatch(name) \
+                and name not in written.values():
+            remove_owned(out_dir, name)
+    data["pages"] = written
+    data["pages_not_written"] = pages_not_written
     write_owned(out_dir / "summary.json", lambda path: write_json(path, data), "report", force)
-    page = render(outcomes, rows, data["earlier_runs"], interrupted, drawn)
-    write_owned(out_dir / "index.html", lambda path: write_text(path, page), "report", force)
+    write_owned(out_dir / "index.html", lambda path: write_text(path, html_pages["index.html"]),
+                "report", force)

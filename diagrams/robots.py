@@ -313,6 +313,9 @@ class RobotSource:
     packages: Dict[str, str] = dc.field(default_factory=dict)
     reflected_inertia: Optional[bool] = None
     allow_outside_paths: bool = False
+    #: name of the scenario the robot belongs to, named in the model's warnings
+    #: (:class:`ScenarioWarning`); set by the scenario loader, not part of the model
+    scenario: str = dc.field(default="", compare=False)
 
     def resolve(self) -> tuple[Path, Optional[NamedRobot]]:
         if bool(self.name) == bool(self.file):
@@ -335,6 +338,26 @@ class RobotSource:
         return path.resolve(), None
 
 
+class ScenarioWarning(RuntimeWarning):
+    """A problem of a scenario's model or values that lets the run go on (Drake ignoring
+    elements of a robot file, joints outside their limits with ``robot.joint_limits:
+    warn``).
+
+    ``scenario`` (the scenario's name; empty when not known), ``where`` (the robot file's
+    name or the scenario field) and ``detail`` are data; the message is
+    ``"<scenario>: <where>: <detail>"``. ``key`` says which warnings are the same: the
+    command line prints each key once per command, whatever the number of scenarios and
+    worker processes (:func:`diagrams.workers.configure_console`). A subclass of
+    ``RuntimeWarning``: a library user's ``warnings`` filters apply as before (e.g.
+    ``warnings.simplefilter("ignore", ScenarioWarning)``).
+    """
+
+    def __init__(self, scenario: str, where: str, detail: str, key=None):
+        self.scenario, self.where, self.detail = scenario, where, detail
+        self.key = key if key is not None else (scenario, where, detail)
+        super().__init__(": ".join(part for part in (scenario, where, detail) if part))
+
+
 class _DrakeLogCapture(logging.Filter):
     """Takes Drake's parser warnings off the log while a file is parsed.
 
@@ -353,16 +376,20 @@ class _DrakeLogCapture(logging.Filter):
         return True
 
 
-def _summarise_parser_warnings(messages: List[str], path: Path) -> None:
+def _summarise_parser_warnings(messages: List[str], path: Path, scenario: str = "") -> None:
+    """One :class:`ScenarioWarning` for Drake's parser warnings of the file ``path``
+    (counted by kind); the same file with the same warnings is the same warning, whichever
+    scenario loads it."""
     if not messages:
         return
     kinds: Dict[str, int] = {}
     for message in messages:
-        text = message.split("warning:", 1)[-1].strip()
+        text = " ".join(message.split("warning:", 1)[-1].split())
         kinds[text] = kinds.get(text, 0) + 1
     what = "; ".join(f"{n} x {text}" for text, n in kinds.items())
-    warnings.warn(f"{path.name}: Drake ignored {len(messages)} unsupported element(s): {what}",
-                  RuntimeWarning, stacklevel=3)
+    detail = f"Drake ignored {len(messages)} unsupported element(s): {what}"
+    warnings.warn(ScenarioWarning(scenario, path.name, detail, key=(str(path), detail)),
+                  stacklevel=3)
 
 
 _INERTIA_WARNING = re.compile(r"inertia|physically valid|triangle inequality", re.IGNORECASE)
@@ -891,7 +918,7 @@ def _add_robot(plant: MultibodyPlant, source: RobotSource) -> "LoadedRobot":
         raise RobotModelError(f"{path}: invalid inertia: {bad_inertia[0]}")
     if not models:
         raise RobotModelError(f"{path}: the file defines no model")
-    _summarise_parser_warnings(capture.messages, path)
+    _summarise_parser_warnings(capture.messages, path, source.scenario)
     model = models[0]
     _check_inertias(plant, model, path)
     weld = source.weld_frame or (info.weld_frame if info else "")

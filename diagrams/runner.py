@@ -412,6 +412,7 @@ def _plan(names: Dict[str, Path]):
             row.description, row.experiment, row.variant = (scenario.description,
                                                             scenario.experiment,
                                                             scenario.variant)
+            row.source = scenario.source  # a pending row sits on its document's page
         if error:
             failures.append((stem, error))
         else:

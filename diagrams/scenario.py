@@ -60,12 +60,16 @@ class RobotConfig:
     gravity: List[float] = dc.field(default_factory=lambda: [0.0, 0.0, -9.81])
     joint_limits: str = "error"
     allow_outside_paths: bool = False
+    #: name of the scenario, named by the model's warnings; set by the loader, never
+    #: from the file (not compared: two scenarios on one robot have equal robot configs)
+    scenario: str = dc.field(default="", compare=False, metadata={"internal": True})
 
     def source(self) -> RobotSource:
         return RobotSource(name=self.name, file=self.file, weld_frame=self.weld_frame,
                            packages=dict(self.packages),
                            reflected_inertia=self.reflected_inertia,
-                           allow_outside_paths=self.allow_outside_paths)
+                           allow_outside_paths=self.allow_outside_paths,
+                           scenario=self.scenario)
 
 
 @dc.dataclass
@@ -214,9 +218,10 @@ def _type_name(t) -> str:
     return getattr(t, "__name__", str(t))
 
 
-def _locate(data, schema, path: str, tagged: bool = False) -> Optional[Tuple[str, str]]:
+def _locate(data, schema, path: str, tagged: bool = False) -> Optional[tuple]:
     """Walk raw YAML ``data`` against dataclass ``schema``; the first problem as
-    ``(field path, detail)``, or ``None``."""
+    ``(field path, detail)`` (``(field path, detail, True)`` when the key itself is wrong:
+    an unknown field), or ``None``."""
     if dc.is_dataclass(schema):
         if not isinstance(data, dict):
             return (path or "scenario", f"expected a mapping, got {type(data).__name__}")
@@ -232,7 +237,7 @@ def _locate(data, schema, path: str, tagged: bool = False) -> Optional[Tuple[str
                 near = difflib.get_close_matches(str(key), sorted(names), n=1)
                 return (excerpt_path(where), "unknown field"
                         + (f" (did you mean {near[0]!r}?)" if near else "")
-                        + f"; expected one of: {_listing(sorted(names))}")
+                        + f"; expected one of: {_listing(sorted(names))}", True)
             found = _locate(value, hints[key], where)
             if found:
                 return found
@@ -318,12 +323,47 @@ MAX_ITEMS = 1000
 _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
-def _check_structure(text: str, loader=_LOADER) -> None:
+#: Where a field is written in a file: ``(line, column)``, both counted from 1.
+Position = Tuple[int, int]
+
+
+def _position(mark) -> Position:
+    return (mark.line + 1, mark.column + 1)
+
+
+def _at(error: ScenarioError, position: Optional[Position]) -> ScenarioError:
+    """``error`` with where it is in the file (``error.line``, ``error.column``; ``None``
+    when not known): :func:`parse_scenario` adds the file's name to its message."""
+    error.line, error.column = position if position else (None, None)
+    return error
+
+
+def _syntax_error(exc: "yaml.MarkedYAMLError") -> ScenarioError:
+    """The one-line :class:`ScenarioError` of PyYAML's ``exc``, at its problem's mark; the
+    construct the problem is in (an unclosed bracket) is named with its own line and
+    column."""
+    problem = " ".join(str(getattr(exc, "problem", "") or "").split()) or \
+        (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+    context, where = getattr(exc, "context", None), getattr(exc, "context_mark", None)
+    mark = getattr(exc, "problem_mark", None) or where
+    if context:
+        context = " ".join(str(context).split())
+        problem += (f" ({context} at line {where.line + 1}, column {where.column + 1})"
+                    if where is not None and where is not mark else f" ({context})")
+    return _at(ScenarioError("scenario", f"malformed YAML: {problem[:200]}"),
+               _position(mark) if mark is not None else None)
+
+
+def _check_structure(text: str, loader=_LOADER) -> Dict[str, Tuple[Position, Position]]:
     """Refuse what the typed reading would silently accept or choke on: files too large,
     too deep or expanding to too many nodes through aliases, duplicate keys, keys that are
     not strings, and keys starting with ``_`` (Drake's reader drops those). A file libyaml
     rejects is read again by PyYAML's own reader, whose messages (and depth limit) are
-    the ones given."""
+    the ones given. Each error carries where it is (:func:`_at`).
+
+    Returns where every field is written: its path (``robot.name``, ``initial.q[2]``; a
+    map entry also as ``robot.packages['a']``) → ``(position of its key, position of its
+    value)`` (a list item's key position is its value's)."""
     if len(text.encode("utf-8", errors="replace")) > MAX_BYTES:
         raise ScenarioError("scenario", f"the file is larger than {MAX_BYTES} bytes")
     try:
@@ -339,11 +379,11 @@ def _check_structure(text: str, loader=_LOADER) -> None:
     except yaml.YAMLError as exc:
         if loader is not yaml.SafeLoader:
             return _check_structure(text, yaml.SafeLoader)
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ScenarioError("scenario", f"malformed YAML: {first[:200]}") from None
+        raise _syntax_error(exc) from None
     if root is None:
         raise ScenarioError("scenario", "the file is empty; expected a mapping of fields "
                                         "(name, robot, controller, ...)")
+    positions: Dict[str, Tuple[Position, Position]] = {}
     count = 0
     stack = [(root, "", 0)]
     while stack:
@@ -353,29 +393,90 @@ def _check_structure(text: str, loader=_LOADER) -> None:
             raise ScenarioError("scenario", f"expands to more than {MAX_NODES} values "
                                             f"(aliases?) at {excerpt(path)}")
         if depth > MAX_DEPTH:
-            raise ScenarioError("scenario", f"nested deeper than {MAX_DEPTH} levels at "
-                                            f"{excerpt(path)}")
+            raise _at(ScenarioError("scenario", f"nested deeper than {MAX_DEPTH} levels at "
+                                                f"{excerpt(path)}"),
+                      _position(node.start_mark))
         if isinstance(node, yaml.MappingNode):
             seen = set()
             for key, value in node.value:
                 if not isinstance(key, yaml.ScalarNode) or key.tag != "tag:yaml.org,2002:str":
-                    raise ScenarioError(path or "scenario",
-                                        f"keys must be field names, got {excerpt(key.value)}")
+                    raise _at(ScenarioError(path or "scenario", "keys must be field names, "
+                                                                f"got {excerpt(key.value)}"),
+                              _position(key.start_mark))
                 where = f"{path}.{key.value}" if path else key.value
                 if key.value in seen:
-                    raise ScenarioError(where, "duplicate key")
+                    raise _at(ScenarioError(where, "duplicate key"), _position(key.start_mark))
                 if key.value.startswith("_"):
-                    raise ScenarioError(where, "unknown field (names starting with '_' are "
-                                               "not fields)")
+                    raise _at(ScenarioError(where, "unknown field (names starting with '_' "
+                                                   "are not fields)"),
+                              _position(key.start_mark))
                 seen.add(key.value)
+                at = (_position(key.start_mark), _position(value.start_mark))
+                positions.setdefault(where, at)
+                if path:
+                    positions.setdefault(f"{path}[{key.value!r}]", at)
                 stack.append((value, where, depth + 1))
         elif isinstance(node, yaml.SequenceNode):
-            stack.extend((item, f"{path}[{i}]", depth + 1) for i, item in enumerate(node.value))
+            for i, item in enumerate(node.value):
+                positions.setdefault(f"{path}[{i}]", (_position(item.start_mark),) * 2)
+                stack.append((item, f"{path}[{i}]", depth + 1))
+    return positions
 
 
-def parse_scenario(text: str, name: str = "", base_dir: str = "") -> Scenario:
-    """Parse YAML ``text`` into a validated :class:`Scenario`."""
-    _check_structure(text)
+def _parent(field: str) -> str:
+    """The path holding ``field`` (``controller.gains[0]`` → ``controller.gains`` →
+    ``controller``), ``""`` at the top."""
+    match = re.match(r"^(.+?)(\.[^.\[\]]+|\[[^\]]*\])$", field)
+    return match.group(1) if match else ""
+
+
+def _where(positions, field: str, at_key: bool = False) -> Optional[Position]:
+    """Where ``field`` is written (its key when ``at_key``, else its value); a field the
+    file leaves out (a default) is placed at the nearest field holding it that is written;
+    ``None`` for a whole-file problem."""
+    exact = True
+    while field:
+        if field in positions:
+            key, value = positions[field]
+            return key if at_key or not exact else value
+        field, exact = _parent(field), False
+    return None
+
+
+def parse_scenario(text: str, name: str = "", base_dir: str = "", path: str = "") -> Scenario:
+    """Parse YAML ``text`` into a validated :class:`Scenario`.
+
+    A :class:`ScenarioError` carries where the problem is written, when that is known:
+    ``path`` (the file ``text`` was read from, as given; ``""`` for text), ``line`` and
+    ``column`` (from 1; ``None`` when not known): a YAML syntax error at the parser's
+    mark, an unknown field at its key, any other field at its value (a field left out,
+    e.g. a default refused, at the nearest written field holding it). Its message stays
+    ``<field>: <detail>``; :func:`written_at` gives ``<path>:<line>:<column>``, which the
+    command line puts first.
+    """
+    positions: Dict[str, Tuple[Position, Position]] = {}
+    try:
+        positions = _check_structure(text)
+        return _parse(text, name, base_dir, positions)
+    except ScenarioError as exc:
+        if getattr(exc, "line", None) is None:
+            _at(exc, _where(positions, exc.field, getattr(exc, "at_key", False)))
+        exc.path = path
+        raise
+
+
+def written_at(error: BaseException) -> str:
+    """Where the :class:`ScenarioError` ``error`` of :func:`parse_scenario` is written:
+    ``<path>:<line>:<column>`` (``line:<line>:<column>`` for text read from no file),
+    ``""`` when not known (the whole file, a field the file does not hold, or any other
+    error)."""
+    line = getattr(error, "line", None)
+    if line is None:
+        return ""
+    return f"{getattr(error, 'path', '') or 'line'}:{line}:{error.column}"
+
+
+def _parse(text: str, name: str, base_dir: str, positions) -> Scenario:
     try:
         raw = yaml_load(data=text)
     except Exception as exc:  # malformed YAML
@@ -386,7 +487,9 @@ def parse_scenario(text: str, name: str = "", base_dir: str = "") -> Scenario:
     schema = scenario_schema()
     problem = _locate(raw, schema, "")
     if problem:
-        raise ScenarioError(*problem)
+        error = ScenarioError(*problem[:2])
+        error.at_key = len(problem) > 2 and problem[2]
+        raise error
     try:
         scenario = yaml_load_typed(schema=schema, data=text)
     except (RuntimeError, ValueError, TypeError, OverflowError) as exc:
@@ -395,6 +498,7 @@ def parse_scenario(text: str, name: str = "", base_dir: str = "") -> Scenario:
     if not scenario.name:
         scenario.name = name
     scenario.base_dir = base_dir
+    scenario.robot.scenario = scenario.name
     validate(scenario)
     return scenario
 
@@ -423,7 +527,8 @@ def load_scenario(name_or_path: str) -> Scenario:
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError("scenario", f"cannot read {excerpt(str(path))}: "
                                         f"{str(exc).splitlines()[0][:200]}") from None
-    return parse_scenario(text, name=path.stem, base_dir=str(path.parent.resolve()))
+    return parse_scenario(text, name=path.stem, base_dir=str(path.parent.resolve()),
+                          path=str(path))
 
 
 def _resolve(path: str, base_dir: str) -> Path:
@@ -608,4 +713,5 @@ def _field_of_period(config, period: float, path: str) -> str:
 
 __all__ = ["Scenario", "RobotConfig", "InitialState", "Command", "SimulationConfig", "Budget",
            "ScenarioError", "check_run_size", "slow_sampling", "load_scenario", "parse_scenario",
+           "written_at",
            "shipped_scenarios", "scenario_schema"]

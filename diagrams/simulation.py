@@ -7,7 +7,9 @@ status such as ``"diverged: non-finite state at t=1.234 s"``, and the logs end a
 no NaN plots. A run also stops at its budgets, checked at every step (Drake's monitor): a
 number of steps (``budget: more than … steps``) and wall-clock time (``budget: wall clock
 …``, :func:`wall_clock_budget`); a numerical failure inside a block (a singular solve, an
-overflow) ends it with ``failed: …`` naming the block.
+overflow) ends it with ``failed: …`` naming the block. ``simulate(..., settings=
+scenario.simulation)`` applies a scenario's ``simulation:`` settings as
+:func:`diagrams.execution.execute` does (:func:`settings_options`).
 """
 
 from __future__ import annotations
@@ -150,32 +152,71 @@ def failing_block(exc: BaseException) -> str:
     return ""
 
 
+#: What :func:`simulate` uses for a setting that neither its keyword nor ``settings`` gives.
+DEFAULTS = {"state_bound": 1e6, "integrator": "runge_kutta3", "accuracy": 1e-6,
+            "max_step": 0.01, "check_period": 0.0, "max_steps": None, "max_wall_s": None}
+
+
+def settings_options(settings) -> dict:
+    """The :func:`simulate` keywords that a scenario's ``simulation:`` settings
+    (:class:`diagrams.scenario.SimulationConfig`, or any object with its fields) stand for,
+    as :func:`diagrams.execution.execute` applies them: ``integrator``, ``accuracy``,
+    ``max_step``, ``state_bound``; the state checked at every ``log_period``
+    (``check_period``); ``budget.max_steps`` and ``budget.max_wall_s``.
+
+    (``log_period`` itself is the loggers' period, fixed when the loop is built: a
+    family's ``build`` reads it from the scenario.)
+    """
+    missing = [name for name in ("integrator", "accuracy", "max_step", "state_bound",
+                                 "log_period", "budget") if not hasattr(settings, name)]
+    if missing:
+        raise ValueError(f"settings: expected a scenario's simulation settings "
+                         f"(diagrams.scenario.SimulationConfig), missing {missing} in "
+                         f"{type(settings).__name__}")
+    budget = settings.budget
+    return {"integrator": settings.integrator, "accuracy": float(settings.accuracy),
+            "max_step": float(settings.max_step), "state_bound": float(settings.state_bound),
+            "check_period": float(settings.log_period),
+            "max_steps": float(budget.max_steps), "max_wall_s": float(budget.max_wall_s)}
+
+
 def simulate(
     diagram,
     duration: float,
     context=None,
     *,
-    state_bound: float = 1e6,
-    integrator: str = "runge_kutta3",
-    accuracy: float = 1e-6,
-    max_step: float = 0.01,
+    settings=None,
+    state_bound: Optional[float] = None,
+    integrator: Optional[str] = None,
+    accuracy: Optional[float] = None,
+    max_step: Optional[float] = None,
     record_state_period: float = 0.0,
     max_steps: Optional[float] = None,
     progress: Optional[Callable[[float], None]] = None,
     progress_interval_s: float = 5.0,
-    check_period: float = 0.0,
+    check_period: Optional[float] = None,
     max_wall_s: Optional[float] = None,
 ) -> Result:
     """Simulate ``diagram`` for ``duration`` seconds from ``context`` (default: its default).
 
     Parameters
     ----------
+    settings
+        A scenario's ``simulation:`` settings (``scenario.simulation``, a
+        :class:`diagrams.scenario.SimulationConfig`), applied as
+        :func:`diagrams.execution.execute` applies them (:func:`settings_options`):
+        integrator, accuracy, maximum step, state bound, the state checked at the logging
+        period, the budgets of steps, wall clock and (``budget.max_duration_s``) duration.
+        A keyword below given explicitly overrides its setting; without ``settings`` the
+        defaults are :data:`DEFAULTS`.
     state_bound
         The run stops with a ``"bound: ..."`` status when any continuous or discrete state
         entry exceeds this in magnitude (and ``"diverged: ..."`` when one is non-finite).
+        Default 1e6.
     integrator, accuracy, max_step
-        Drake integration scheme (:data:`INTEGRATORS`), its target accuracy (for error-
-        controlled schemes) and its maximum step (s).
+        Drake integration scheme (:data:`INTEGRATORS`, default ``runge_kutta3``), its
+        target accuracy (for error-controlled schemes, default 1e-6) and its maximum step
+        (s, default 0.01).
     record_state_period
         If > 0, the diagram's whole continuous state is recorded at about this period into
         ``Result.state`` (for Lyapunov functions along the trajectory).
@@ -189,12 +230,27 @@ def simulate(
         first time after that long: a short run never calls it).
     check_period
         The state is checked against ``state_bound`` (and for non-finite entries) at the
-        first step past every ``check_period`` s of simulated time; 0 checks every step.
-        Scenarios check at their logging period: a step costs a few microseconds instead
-        of the copy and scan of the whole state (tens of microseconds), and a divergence
-        is still caught within one logging period (non-finite logged samples are cut and
-        reported in any case).
+        first step past every ``check_period`` s of simulated time; 0 (the default) checks
+        every step. Scenarios check at their logging period: a step costs a few
+        microseconds instead of the copy and scan of the whole state (tens of
+        microseconds), and a divergence is still caught within one logging period
+        (non-finite logged samples are cut and reported in any case).
     """
+    given = {"state_bound": state_bound, "integrator": integrator, "accuracy": accuracy,
+             "max_step": max_step, "check_period": check_period, "max_steps": max_steps,
+             "max_wall_s": max_wall_s}
+    options = dict(DEFAULTS)
+    if settings is not None:
+        options.update(settings_options(settings))
+        longest = float(settings.budget.max_duration_s)
+        if duration > longest:
+            raise ValueError(f"duration: {duration:g} s is over the settings' budget of "
+                             f"{longest:g} s (simulation.budget.max_duration_s)")
+    options.update({name: value for name, value in given.items() if value is not None})
+    state_bound, integrator, accuracy = (options["state_bound"], options["integrator"],
+                                         options["accuracy"])
+    max_step, check_period = options["max_step"], options["check_period"]
+    max_steps, max_wall_s = options["max_steps"], options["max_wall_s"]
     if not (np.isfinite(duration) and duration > 0):
         raise ValueError(f"duration: expected a finite time > 0 s, got {duration!r}")
     if integrator not in INTEGRATORS:

@@ -1135,7 +1135,8 @@ def estimate_region(plan: Plan, directions: int = 256, radii: int = 48, seed: in
     try:
         for _ in range(3):
             context.SetContinuousState(x_eq)
-            x_eq = x_eq - np.linalg.solve(linearize(diagram, context).A, f(x_eq))
+            x_eq = x_eq - np.linalg.solve(
+                linearize(diagram, context, equilibrium="ignore").A, f(x_eq))
     except np.linalg.LinAlgError:
         raise ScenarioError("--map", "the linearisation at the base run's end is singular; "
                                      "a map needs an isolated equilibrium") from None
@@ -1253,6 +1254,27 @@ def stability_map(source: str, params: Sequence[Union[str, Param]], out=None,
     return made
 
 
+def _axis_unit(made: StabilityMap, k: int) -> str:
+    """The unit of map axis ``k`` as the scenario writes it: ``initial.q[i]`` in the
+    scenario's ``initial.unit`` (deg or rad) for a revolute joint, m for a prismatic one
+    (which ``unit: deg`` leaves unconverted: its column of ``J``, the initial state's change
+    per unit of the parameter, is 1, not π/180); ``initial.v[i]`` the same per second (the
+    reader converts every velocity with ``unit: deg``)."""
+    region = made.region
+    segments = _segments(region.axes[k])
+    initial = made.result.plan.base.get("initial") or {}
+    unit = initial.get("unit", "deg") if isinstance(initial, dict) else "deg"
+    step = float(np.max(np.abs(region.J[:, k])))
+    per_second = len(segments) > 1 and segments[1] == "v"
+    if unit == "deg" and np.isclose(step, np.pi / 180.0):
+        base = "deg"
+    elif unit == "deg":
+        base = "m"
+    else:
+        base = "rad or m"
+    return f"{base}/s" if per_second else base
+
+
 def draw_map(made: StabilityMap):
     """The stability map's figure (see :func:`stability_map`)."""
     region, rows = made.region, made.result.rows
@@ -1295,8 +1317,8 @@ def draw_map(made: StabilityMap):
                                                         if region.bounded else ""))
     a_min, b_min = region.slice_minimum()
     ax.plot([a_min], [b_min], "+", color="black", ms=10, label="V's minimum on this slice")
-    ax.set_xlabel(f"{name_a} (scenario units)")
-    ax.set_ylabel(f"{name_b} (scenario units)")
+    ax.set_xlabel(f"{name_a} ({_axis_unit(made, 0)})")
+    ax.set_ylabel(f"{name_b} ({_axis_unit(made, 1)})")
     ax.set_title(f"{made.result.plan.name}: runs over the linearised region-of-attraction "
                  "estimate", fontsize=9)
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7)

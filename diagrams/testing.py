@@ -517,14 +517,19 @@ def _fmt_complex(z: complex) -> str:
 
 
 def assert_stable_linearization(linearization, margin: float = 0.0) -> None:
-    """Assert every eigenvalue of the linearisation has real part ``< -margin``.
+    """Assert the linearisation is exponentially stable with decay rate ``margin`` (1/s).
+
+    Continuous (a square matrix ``A``, or a :class:`~diagrams.analysis.Linearization` with
+    ``time == "continuous"``): every eigenvalue has real part ``< -margin``. Discrete (a
+    ``Linearization`` of a sampled graph, period ``T``): every eigenvalue has modulus
+    ``< exp(-margin T)``.
 
     Parameters
     ----------
     linearization
         A :class:`~diagrams.analysis.Linearization` (or a square matrix ``A``).
     margin
-        Required stability margin (>= 0): real parts must be below ``-margin``.
+        Required stability margin (>= 0), a decay rate in 1/s.
 
     Raises
     ------
@@ -532,6 +537,7 @@ def assert_stable_linearization(linearization, margin: float = 0.0) -> None:
         The message lists the offending eigenvalues (and the linearisation method).
     """
     __tracebackhide__ = True
+    discrete = getattr(linearization, "time", "continuous") == "discrete"
     if hasattr(linearization, "eigenvalues"):
         ev = np.asarray(linearization.eigenvalues)
         method = getattr(linearization, "method", None)
@@ -544,11 +550,23 @@ def assert_stable_linearization(linearization, margin: float = 0.0) -> None:
         method = None
     if not margin >= 0:
         raise ValueError(f"margin: expected >= 0, got {margin!r}")
+    how = f" (method {method!r})" if method else ""
+    if discrete:
+        radius = float(np.exp(-margin * linearization.period))
+        offending = ev[~(np.abs(ev) < radius)]
+        if offending.size == 0:
+            return
+        offending = offending[np.argsort(-np.abs(offending))]
+        raise SimulationAssertionError(
+            f"discrete linearisation{how} is not stable with margin {margin:g}: "
+            f"{offending.size} of {ev.size} eigenvalues have modulus >= {radius:.6g} "
+            f"(period {linearization.period:g} s): "
+            f"[{', '.join(_fmt_complex(z) for z in offending)}]"
+        )
     offending = ev[~(ev.real < -margin)]
     if offending.size == 0:
         return
     offending = offending[np.argsort(-offending.real)]
-    how = f" (method {method!r})" if method else ""
     raise SimulationAssertionError(
         f"linearisation{how} is not stable with margin {margin:g}: {offending.size} of "
         f"{ev.size} eigenvalues have real part >= {(-margin if margin else 0.0):g}: "

@@ -7,18 +7,30 @@ pools of ``reproduce``, ``sweep`` and the claims' probes: spawned processes (Dra
 are not fork-safe) whose initializer first calls :func:`die_with_parent`, so a worker exits
 within :data:`POLL_S` seconds of its parent's death (at once on Linux), and the resource
 tracker, left without users, exits too.
+
+The command line's console settings (:class:`Console`: Drake's log level, one line per
+warning, each warning once per command) are carried into every worker of these pools
+(:func:`configure_console`), so what a worker prints on the terminal it shares with the
+command reads as the command's own output.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
 import ctypes
+import dataclasses as dc
+import hashlib
+import logging
 import multiprocessing
 import os
 import signal
 import sys
 import threading
 import time
+import warnings
+from typing import Optional
+
+from diagrams.robots import ScenarioWarning
 
 #: Seconds between two checks of a worker that its parent still runs.
 POLL_S = 0.5
@@ -49,8 +61,100 @@ def die_with_parent(parent: int) -> None:
     threading.Thread(target=watch, name="die-with-parent", daemon=True).start()
 
 
-def _start(parent: int, initializer, initargs: tuple) -> None:
+# ----------------------------------------------------------------------------- console
+
+@dc.dataclass(frozen=True)
+class Console:
+    """How a command talks on stderr, in its own process and in its workers.
+
+    ``verbose``: Drake's INFO lines (e.g. Meshcat's ``listening for connections``) are
+    shown (Drake's default); otherwise Drake logs warnings and errors only. ``seen``: a
+    folder private to the command in which each warning printed leaves a record (a file
+    named by the warning's key, made with ``O_CREAT | O_EXCL``, which succeeds in exactly
+    one process), so a warning repeated by several scenarios, or by the same scenario in
+    several worker processes, is printed once; empty: once per process."""
+
+    verbose: bool = False
+    seen: str = ""
+
+
+_console: Optional[Console] = None
+_printed: set = set()
+
+
+def configure_console(console: Console) -> None:
+    """Make this process talk as ``console`` says: Drake's ``drake`` logger at INFO when
+    ``console.verbose`` (Drake's default), else at WARNING; and every warning (Python's
+    ``warnings``, after the filters in force: ``-W``, ``PYTHONWARNINGS``) printed on one
+    line, ``warning: <message>`` (a :class:`~diagrams.robots.ScenarioWarning`:
+    ``warning: <scenario>: <file or field>: <detail>``; any other adds its category and
+    where it was raised), at most once per command for the same key
+    (:class:`Console`). Called by the command line, and in each worker of
+    :func:`worker_pool` with the settings of the process that made the pool. A library user
+    who never calls it keeps Drake's and Python's defaults."""
+    global _console
+    _console = console
+    logging.getLogger("drake").setLevel(logging.INFO if console.verbose else logging.WARNING)
+    warnings.showwarning = _show_warning
+
+
+def current_console() -> Optional[Console]:
+    """The settings :func:`configure_console` installed in this process, if any."""
+    return _console
+
+
+def _first_time(key) -> bool:
+    """Whether the warning ``key`` is printed for the first time in this command."""
+    digest = hashlib.sha256(repr(key).encode("utf-8", "replace")).hexdigest()[:40]
+    if digest in _printed:
+        return False
+    _printed.add(digest)
+    if _console is None or not _console.seen:
+        return True
+    try:
+        os.close(os.open(os.path.join(_console.seen, digest),
+                         os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600))
+    except FileExistsError:
+        return False
+    except OSError:  # no record can be kept (the folder is gone): print rather than lose it
+        return True
+    return True
+
+
+def _is_terminal(stream) -> bool:
+    try:
+        return bool(stream is not None and stream.isatty())
+    except (AttributeError, ValueError, OSError):
+        return False
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    if isinstance(message, ScenarioWarning):
+        text, key = str(message), ("scenario", message.key)
+    else:
+        where = f"{os.path.basename(str(filename))}:{lineno}"
+        text = f"{message} ({category.__name__}, {where})"
+        key = (category.__name__, str(message), str(filename), lineno)
+    if not _first_time(key):
+        return
+    stream = sys.stderr if file is None else file
+    if stream is None:
+        return
+    # a progress bar being redrawn on the same terminal: the warning takes its line
+    clear = "\r\033[K" if _is_terminal(stream) and _is_terminal(sys.stdout) else ""
+    try:
+        stream.write(clear + "warning: " + " ".join(text.split()) + "\n")
+        stream.flush()
+    except (OSError, ValueError):  # a closed or broken stream: a warning is not worth dying
+        pass
+
+
+# ----------------------------------------------------------------------------- pools
+
+def _start(parent: int, console: Optional[Console], initializer, initargs: tuple) -> None:
     die_with_parent(parent)
+    if console is not None:
+        configure_console(console)
     if initializer is not None:
         initializer(*initargs)
 
@@ -58,13 +162,17 @@ def _start(parent: int, initializer, initargs: tuple) -> None:
 def worker_pool(max_workers: int, initializer=None, initargs: tuple = (),
                 **kwargs) -> cf.ProcessPoolExecutor:
     """A ``ProcessPoolExecutor`` of ``max_workers`` spawned processes that die with this
-    one (:func:`die_with_parent`), then run ``initializer(*initargs)`` (a module-level
-    function, as for any pool); ``kwargs`` go to the executor (``max_tasks_per_child``)."""
+    one (:func:`die_with_parent`), talk on stderr as this one does (the
+    :func:`configure_console` settings of this process, when it has any), then run
+    ``initializer(*initargs)`` (a module-level function, as for any pool); ``kwargs`` go to
+    the executor (``max_tasks_per_child``)."""
     return cf.ProcessPoolExecutor(max_workers=max_workers,
                                   mp_context=multiprocessing.get_context("spawn"),
                                   initializer=_start,
-                                  initargs=(os.getpid(), initializer, tuple(initargs)),
+                                  initargs=(os.getpid(), _console, initializer,
+                                            tuple(initargs)),
                                   **kwargs)
 
 
-__all__ = ["POLL_S", "die_with_parent", "worker_pool"]
+__all__ = ["POLL_S", "Console", "configure_console", "current_console", "die_with_parent",
+           "worker_pool"]

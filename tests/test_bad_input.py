@@ -261,7 +261,7 @@ def test_ctrl_c_ends_a_reproduce_with_the_rest_pending_in_the_report(tmp_path):
     summary = _report_matches_folders(out)
     assert summary["interrupted"] is True and summary["pending"] == ["b_long"]
     assert sorted(p.name for p in out.iterdir()) == ["a_quick", "index.html", MANIFEST,
-                                                     "summary.json"]
+                                                     "report.foundation.html", "summary.json"]
 
 
 # --------------------------------------------- findings 7, 8, 10: reproduce and its report
@@ -337,8 +337,9 @@ def test_output_names_are_checked_and_other_folders_never_touched(tmp_path):
     assert rows["twin"]["folder"] is None
     assert (out / "mine" / "data.txt").read_text() == "mine"
     assert (out / "notes.txt").read_text() == "notes"
-    assert sorted(p.name for p in out.iterdir()) == ["good", "index.html", MANIFEST, "mine",
-                                                     "notes.txt", "slash", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "good", "index.html", MANIFEST, "mine", "notes.txt", "report.foundation.html",
+        "report.unknown.html", "slash", "summary.json"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "scenarios"]
 
 
@@ -362,7 +363,8 @@ def test_a_reproduce_of_a_subset_keeps_the_rows_of_the_other_folders(tmp_path):
     assert rows["first"]["scenario_path"] == str((folder / "first.yaml").resolve())
     for key in ("status", "experiment", "variant", "final_joint_error_deg", "figures"):
         assert rows["first"][key] == before["first"][key], key
-    assert "kept: the result of an earlier run" in (out / "index.html").read_text()
+    assert "kept: the result of an earlier run" in (
+        out / summary["pages"]["foundation"]).read_text()
 
 
 def _dead_pid() -> int:
@@ -429,8 +431,9 @@ def test_sigkill_in_the_middle_then_a_rerun_leaves_no_temporaries_and_a_matching
     assert [o.status[:7] for o in outcomes] == ["failed:", "ok", "ok"]
     summary = _report_matches_folders(out)
     assert summary["pending"] == [] and summary["earlier_runs"] == []
-    assert sorted(p.name for p in out.iterdir()) == ["a_broken", "b_good", "c_long",
-                                                     "index.html", MANIFEST, "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "a_broken", "b_good", "c_long", "index.html", MANIFEST, "report.foundation.html",
+        "report.unknown.html", "summary.json"]
 
 
 # -------------------------------------------------------------- finding 9: robot files

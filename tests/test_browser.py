@@ -2,11 +2,19 @@
 
 Runs a one-scenario report (``reproduce(only="puma_pd_gravity")``) and its 3-D animation,
 serves them from a loopback HTTP server and checks, in Chromium: no console errors or
-uncaught exceptions, every ``<img>`` of ``index.html`` decoded (``naturalWidth > 0``), and
+uncaught exceptions, every ``<img>`` of the document's page decoded (``naturalWidth > 0``), and
 the animation's WebGL canvas drew the robot (a screenshot of the canvas that is not blank
 and that changes where the robot is hidden). The same canvas check runs on short
 animations of the published arms (xArm7: STL meshes, drawn from their converted OBJ
 files; UR5: COLLADA visuals), recorded with ``record_animation`` alone.
+
+The commands composed as a user runs them (``reproduce`` of scenarios of two documents,
+``run`` of one of them into the same folder, then ``reproduce --only`` of another, all
+through :func:`diagrams.cli.main`) leave a report whose every page (the index and each
+document's page), in a 1280 px wide window, scrolls not sideways, has a table of contents
+whose every anchor names an element, decodes every figure and links only to what the
+loopback server holds (HTTP 200, anchors of other pages included). The width check is
+shown to fail on a page made too wide on purpose.
 
 Chromium is driven through ``--remote-debugging-pipe`` (DevTools protocol messages on file
 descriptors 3 and 4, NUL-separated JSON): no websocket client and no browser download, only
@@ -265,7 +273,8 @@ def site(tmp_path_factory):
     assert [o.status for o in outcomes] == ["ok"]
     # reproduce records the animation of a spatial scenario and links it from the report
     assert outcomes[0].animation == "animation.html"
-    assert f"{SCENARIO}/animation.html" in (out / "index.html").read_text()
+    page = json.loads((out / "summary.json").read_text())["pages"][outcomes[0].source]
+    assert f"{SCENARIO}/animation.html" in (out / page).read_text()
     yield from _serve(out)
 
 
@@ -314,13 +323,15 @@ def browser():
 
 def test_report_figures_render(site, browser):
     out, base = site
-    session = browser.open(f"{base}/index.html")
+    page = json.loads((out / "summary.json").read_text())["pages"]["foundation"]
+    assert f"href='{page}'" in (out / "index.html").read_text()
+    session = browser.open(f"{base}/{page}")
     images = browser.evaluate(session, """
         Promise.all(Array.from(document.images).map(img => img.decode().catch(() => null)))
           .then(() => Array.from(document.images).map(
               img => [img.getAttribute('src'), img.complete, img.naturalWidth]))
     """)
-    assert images, "index.html has no <img>"
+    assert images, f"{page} has no <img>"
     assert any(src.startswith(f"{SCENARIO}/") for src, _, _ in images), images
     blank = [src for src, complete, width in images if not (complete and width > 0)]
     assert not blank, f"figures that did not render: {blank}"
@@ -395,3 +406,141 @@ def _check_robot_drawn(browser, base: str, page: str, robot: str) -> None:
     # Self-contained: nothing requested beyond the page itself and its data:/blob: URLs.
     external = [u for u in browser.requests(session) if not _offline(u, base)]
     assert not external, external
+
+
+# ------------------------------------------------ the report after commands that compose
+
+#: Shipped scenarios of two documents (copied unchanged: each ends with its task achieved)
+#: for the composed commands; the first two record a 3-D animation.
+COMPOSED = ("puma_pd_gravity", "wu_lin_ex1_darac", "wu_lin_ex1_drrac")
+
+#: Checks of one page, in the page: its width, its table of contents, its images, and
+#: every link fetched from the server (a link to another page's anchor: that page is
+#: parsed and the anchor looked up).
+PAGE_CHECKS = """(async () => {
+  await Promise.all(Array.from(document.images).map(i => i.decode().catch(() => null)));
+  const out = {scrollWidth: document.documentElement.scrollWidth,
+               innerWidth: window.innerWidth,
+               toc: Array.from(document.querySelectorAll('nav.toc a[href]'))
+                      .map(a => a.getAttribute('href')),
+               images: Array.from(document.images).map(
+                      i => [i.getAttribute('src'), i.complete && i.naturalWidth > 0]),
+               links: [], missingAnchors: []};
+  const pages = {};
+  for (const a of document.querySelectorAll('a[href]')) {
+    const href = a.getAttribute('href');
+    const url = new URL(href, location.href);
+    let doc = document;
+    if (url.origin !== location.origin) { out.links.push([href, 'external']); continue; }
+    if (url.pathname !== location.pathname) {
+      const reply = await fetch(url.href, {cache: 'no-store'});
+      out.links.push([href, reply.status]);
+      if (!url.hash || !reply.ok) continue;
+      if (!(url.pathname in pages))
+        pages[url.pathname] = new DOMParser().parseFromString(await reply.text(), 'text/html');
+      doc = pages[url.pathname];
+    }
+    if (url.hash && !doc.getElementById(decodeURIComponent(url.hash.slice(1))))
+      out.missingAnchors.push(href);
+  }
+  return out;
+})()"""
+
+
+@pytest.fixture(scope="module")
+def composed_site(tmp_path_factory):
+    """``reproduce`` of :data:`COMPOSED`, ``run`` of the first into the same folder, then
+    ``reproduce --only`` of the last, as a user types them; the folder served."""
+    from diagrams.cli import main
+    from diagrams.scenario import shipped_scenarios
+
+    if CHROMIUM is None:
+        pytest.skip("headless Chromium not installed (apt-get install chromium)")
+    root = tmp_path_factory.mktemp("composed")
+    scenarios, out = root / "scenarios", root / "out"
+    scenarios.mkdir()
+    shipped = shipped_scenarios()
+    for name in COMPOSED:
+        shutil.copy(shipped[name], scenarios / f"{name}.yaml")
+    common = ["--scenarios", str(scenarios), "--out", str(out), "--no-falsify"]
+    summaries = []
+    assert main(["reproduce", *common]) == 0
+    summaries.append(json.loads((out / "summary.json").read_text()))
+    assert main(["run", str(scenarios / f"{COMPOSED[0]}.yaml"), "--out", str(out)]) == 0
+    summaries.append(json.loads((out / "summary.json").read_text()))
+    assert main(["reproduce", *common, "--only", COMPOSED[-1]]) == 0
+    yield from ((folder, base, summaries) for folder, base in _serve(out))
+
+
+def test_the_composed_commands_leave_one_consistent_report(composed_site):
+    from diagrams.files import owned
+
+    out, base, (first, after_run) = composed_site
+    summary = json.loads((out / "summary.json").read_text())
+    rows = {s["scenario"]: s for s in summary["scenarios"]}
+    assert sorted(rows) == sorted(COMPOSED) and summary["earlier_runs"] == []
+    # ``run`` rewrote its row (the run's own outcome) and kept the other two
+    assert [s["scenario"] for s in after_run["scenarios"] if not s["kept"]] == [COMPOSED[0]]
+    assert sorted(s["scenario"] for s in after_run["scenarios"]) == sorted(COMPOSED)
+    # the last reproduce ran only its own row; the others are kept, each with the time its
+    # folder was written (by ``run`` for the first, by the first reproduce for the second)
+    assert [s for s in rows if not rows[s]["kept"]] == [COMPOSED[-1]]
+    written = owned(out)
+    for name in COMPOSED[:2]:
+        assert rows[name]["ran_at"] == written[name]["written"], name
+    before = {s["scenario"]: s for s in first["scenarios"]}
+    assert rows[COMPOSED[1]]["ran_at"] == before[COMPOSED[1]]["ran_at"]
+    assert all(rows[s]["status"] == "ok" and rows[s]["task"] == "achieved" for s in rows)
+    assert summary["pages"] == {"foundation": "report.foundation.html",
+                                "resolved_acceleration": "report.resolved_acceleration.html"}
+    # a row links its animation exactly when its folder holds one
+    for name, row in rows.items():
+        holds = (out / name / "animation.html").is_file()
+        assert (row["animation"] == "animation.html") == holds, name
+        page = (out / summary["pages"][row["source"]]).read_text()
+        assert (f"href='{name}/animation.html'" in page) == holds, name
+    assert rows[COMPOSED[-1]]["animation"] == "animation.html"
+
+
+@pytest.mark.parametrize("page", ["index.html", "report.foundation.html",
+                                  "report.resolved_acceleration.html"])
+def test_every_report_page_fits_the_window_and_every_link_resolves(composed_site, browser,
+                                                                   page):
+    out, base, _ = composed_site
+    summary = json.loads((out / "summary.json").read_text())
+    assert page == "index.html" or page in summary["pages"].values()
+    session = browser.open(f"{base}/{page}")
+    found = browser.evaluate(session, PAGE_CHECKS)
+    assert found["innerWidth"] == 1280
+    assert found["scrollWidth"] <= found["innerWidth"], found["scrollWidth"]
+    assert found["toc"], "no table of contents"
+    assert all(link.startswith("#") for link in found["toc"]), found["toc"]
+    assert not found["missingAnchors"], found["missingAnchors"]
+    statuses = dict(found["links"])
+    assert statuses and all(code == 200 for code in statuses.values()), found["links"]
+    blank = [src for src, ok in found["images"] if not ok]
+    assert not blank, f"figures that did not render: {blank}"
+    if page == "index.html":  # the index links every document's page
+        assert set(summary["pages"].values()) <= set(statuses)
+    else:
+        assert found["images"], "a document page without its figures"
+        section = next(s for s, name in summary["pages"].items() if name == page)
+        for row in summary["scenarios"]:
+            if row["source"] == section:
+                assert f"#run-{row['scenario']}" in found["toc"]
+                shown = {src for src, _ in found["images"]}
+                assert {f"{row['folder']}/{f}" for f in row["figures"]} <= shown, row
+
+    assert not browser.errors(session), browser.errors(session)
+    assert all(url.startswith(base) for url in browser.requests(session))
+
+
+def test_the_width_check_fails_on_a_page_too_wide(composed_site, browser):
+    out, base, _ = composed_site
+    (out / "too_wide.html").write_text(
+        "<!doctype html><html><body><nav class='toc'><a href='#x'>x</a></nav>"
+        "<table id='x'><tr>" + "<td>a_long_unbreakable_metric_name</td>" * 60
+        + "</tr></table></body></html>")
+    session = browser.open(f"{base}/too_wide.html")
+    found = browser.evaluate(session, PAGE_CHECKS)
+    assert found["scrollWidth"] > found["innerWidth"] == 1280

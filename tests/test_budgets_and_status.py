@@ -251,7 +251,7 @@ def test_the_report_shows_the_task_and_reproduce_exits_3(tmp_path, capsys):
     assert summary["failed"] == [] and summary["task_not_achieved"] == ["clik_unreachable"]
     row = summary["scenarios"][0]
     assert row["status"] == "ok" and row["task"].startswith("not achieved")
-    page = (out / "index.html").read_text()
+    page = (out / summary["pages"][row["source"]]).read_text()
     assert "task: <span class='bad'>not achieved: final tracking error" in page
     assert "task not achieved by 1: clik_unreachable" in capsys.readouterr().out
     # the same scenario saying it is built to fail: reported, and the exit status is 0

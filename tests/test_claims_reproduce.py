@@ -47,5 +47,5 @@ def test_edited_copies_are_judged_and_falsified_on_their_own_files(tmp_path):
     # the claim that needs a run the folder does not hold is named as not tested
     other = _row(edited, "wu_lin.ex1.darac_several_touches")
     assert other["verdict"] == "not tested" and "wu_lin_ex1/darac" in other["measured"]
-    page = (edited / "index.html").read_text()
+    page = (edited / "report.resolved_acceleration.html").read_text()
     assert "does not hold" in page and "did not flip" not in page

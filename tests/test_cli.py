@@ -135,8 +135,9 @@ def test_reproduce_reports_a_broken_scenario_and_runs_the_others(tmp_path, capsy
     assert status["tiny_pd"] == "ok"
     assert status["broken"].startswith("failed: controller.K_P[0]: expected a number")
     assert summary["failed"] == ["broken"]
-    page = (out / "index.html").read_text()
-    assert "tiny_pd" in page and "broken" in page and "tiny_pd/joints.png" in page
+    page = (out / summary["pages"]["foundation"]).read_text()  # the document's page
+    assert "tiny_pd" in page and "tiny_pd/joints.png" in page
+    assert "broken" in (out / summary["pages"]["unknown"]).read_text()
     assert json.loads((out / "broken" / "metrics.json").read_text())["status"].startswith("failed")
     lines = capsys.readouterr().out.strip().splitlines()
     assert any(line.startswith("[") and "broken: failed" in line for line in lines)
@@ -156,10 +157,10 @@ def test_report_shows_the_paper_claims_in_their_section(tmp_path):
     # the runs are found by experiment and variant, whatever their file names
     write_report(tmp_path, [outcome("my_darac_copy", "darac", 0.2),
                             outcome("another_name", "drrac", 0.05)])
-    page = (tmp_path / "index.html").read_text()
-    section = page.split("damped-rate resolved-acceleration")[1]
-    assert "joints 4 and 6 keep rotating" in section and "does not hold" in section
     summary = json.loads((tmp_path / "summary.json").read_text())
+    section = (tmp_path / summary["pages"]["resolved_acceleration"]).read_text()
+    row = section.split("joints 4 and 6 keep rotating")[1].split("</tr>")[0]
+    assert "does not hold" in row
     tested = [r for r in summary["claims"] if r["holds"] is not None]
     assert len(tested) == 1 and tested[0]["holds"] is False
     assert summary["claims_failing"] == [tested[0]["claim"]]
@@ -215,7 +216,7 @@ def test_a_second_reproduce_schedules_the_longest_runs_first(tmp_path):
 
 
 def test_report_puts_variants_of_one_experiment_side_by_side(tmp_path):
-    from diagrams.report import comparison_groups, render
+    from diagrams.report import comparison_groups, render_document
     from diagrams.runner import RunOutcome
 
     def outcome(name, experiment, figures):
@@ -229,9 +230,11 @@ def test_report_puts_variants_of_one_experiment_side_by_side(tmp_path):
              outcome("ex2_drrac", "ex2", ["path.png"]), outcome("ex1_rac", "", ["path.png"])]
     groups = comparison_groups(items)
     assert [[o.scenario for o in g] for g in groups] == [["ex1_darac", "ex1_drrac"]]
-    page = render(items, [])
-    row = page.split("side by side: ex1_darac vs ex1_drrac")[1].split("</table>")[0]
+    for o in items:
+        o.folder = o.scenario
+    page = render_document("resolved_acceleration", items, [])
+    row = page.split("id='cmp-ex1'")[1].split("</figure></div>")[0]
     assert "ex1_darac/path.png" in row and "ex1_drrac/path.png" in row
     assert "q.png" not in row                     # only figures both runs have
-    assert page.count("ex1_darac/path.png") == 2  # src and alt, once: not repeated below
-    assert "ex1_darac/q.png" in page and "ex2_drrac/path.png" in page
+    assert page.count("src='ex1_darac/path.png'") == 1  # once: not repeated below
+    assert "src='ex1_darac/q.png'" in page and "src='ex2_drrac/path.png'" in page

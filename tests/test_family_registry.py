@@ -143,7 +143,8 @@ def test_a_family_in_one_module_runs_lists_and_reports(toy):
     # the family's own falsifier ran on its own scenario file, and flipped the claim
     [falsifier] = row["falsifiers"]
     assert falsifier["verdict"] == "does not hold" and falsifier["flipped"] is True
-    page = (tmp_path / "rep" / "index.html").read_text()
+    assert "A toy document" in (tmp_path / "rep" / "index.html").read_text()
+    page = (tmp_path / "rep" / "report.toy_document.html").read_text()
     assert "A toy document" in page and "Nobody, Toys, 2026." in page
     assert "a damped arm comes to rest" in page
 
@@ -159,7 +160,7 @@ def test_an_unregistered_tag_is_a_field_error_and_the_toy_tag_a_config_error(toy
     bad.write_text(TOY_SCENARIO.replace("b: 4.0", "b: -1"))
     refused = _cli(["run", str(bad), "--out", str(tmp_path / "o")], env, tmp_path)
     assert refused.returncode == 2
-    assert refused.stderr.strip() == "error: controller.b: expected a damping > 0, got -1.0"
+    assert refused.stderr.strip() == f"error: {bad}:7:28: controller.b: expected a damping > 0, got -1.0"
 
 
 def test_schema_controller_union_is_derived_from_the_registry():

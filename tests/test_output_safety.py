@@ -512,7 +512,7 @@ def test_run_into_a_report_folder_rewrites_its_row(scenarios, tmp_path):
     rows = {s["scenario"]: s for s in summary["scenarios"]}
     assert rows["tiny_pd"]["status"].startswith("bound: ") and summary["failed"] == ["tiny_pd"]
     assert rows["tiny_b"]["status"] == "ok" and rows["tiny_b"]["kept"] is True
-    assert "bound: " in (out / "index.html").read_text()
+    assert "bound: " in (out / summary["pages"]["foundation"]).read_text()
 
 
 # ----------------------------------------------------------------------------- D: sweeps

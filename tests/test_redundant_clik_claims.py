@@ -192,7 +192,7 @@ def test_sampling_table_and_figure_from_synthetic_runs():
     assert [T for T, _ in table["aT1"]] == [0.25, 0.5, 1.0, 2.0]
     assert [T for T, _ in table["a1000"]] == [0.25, 0.5, 1.0, 2.0]
     figs = fam.summary_figures(Runs(outcomes))
-    assert set(figs) == {"sampling"}
+    assert set(figs) == {"sampling", "runs_planar_4link_clik_sampling"}
     assert fam.summary_figures(Runs([])) == {}
 
 

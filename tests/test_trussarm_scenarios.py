@@ -81,7 +81,7 @@ def test_tracking_claims_hold_and_a_weak_fine_layer_makes_them_fail(tracking_run
     rows = report.claims(outcomes)
     summary = report.summary(outcomes)
     assert any("fine positioning" in claim for claim in summary["claims_failing"])
-    page = report.render(outcomes, rows)
+    page = report.render_pages(outcomes, rows)[report.page_name("trussarm")]
     assert "does not hold" in page
 
 
@@ -194,7 +194,7 @@ def test_the_report_draws_the_error_against_the_trajectory_points(tmp_path):
     report.write_report(tmp_path, outcomes)
     name = "trussarm.velocity_error_vs_points.png"
     assert (tmp_path / name).stat().st_size > 1000
-    assert f"src='{name}'" in (tmp_path / "index.html").read_text()
+    assert f"src='{name}'" in (tmp_path / report.page_name("trussarm")).read_text()
     # a later report without those runs drops the figure it no longer draws
     report.write_report(tmp_path, outcomes[:1])
     assert not (tmp_path / name).exists()

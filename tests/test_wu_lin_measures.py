@@ -262,8 +262,7 @@ def test_a_perturbed_scenario_fails_its_claim_in_the_report(tmp_path):
     # claims without their runs are listed as not tested, not as holding
     assert any("wu_lin_ex3" in r["measured"] for r in summary["claims"]
                if r["holds"] is None)
-    page = (tmp_path / "index.html").read_text()
-    section = page.split("damped-rate resolved-acceleration")[1]
+    section = (tmp_path / summary["pages"]["resolved_acceleration"]).read_text()
     row = section.split("DRRAC touches the singular circle once")[1].split("</tr>")[0]
     assert "does not hold" in row
     assert "not tested" in section

@@ -30,6 +30,20 @@ A family module holds everything about one kind of experiment:
     its document), or ``None``: the run's status becomes ``outside envelope: <reason>``.
     Both are called by :func:`diagrams.execution.judge`, after the generic envelope (two
     samples logged, no controller period as long as the run).
+``METRIC_UNITS`` (optional)
+    ``{metric name: unit}`` for the metrics whose name carries no unit suffix
+    (:func:`diagrams.metrics.unit_from_name`): ``"V"``, ``"rad/s"``, ``"1"`` for a
+    dimensionless ratio or fraction, ``"count"``, ``"text"`` for a label. A table metric's
+    columns are keyed ``"<metric>.<column>"``. The report prints every metric with its unit
+    (:func:`metric_unit`).
+``FIGURE_CAPTIONS`` (optional)
+    ``{figure name: caption}`` for the figures of :func:`figures` and ``summary_figures``
+    (the name is the key of their dict): what is drawn, and every shaded band or marker
+    explained. The report prints it under the figure (:func:`figure_caption`).
+``SMALL_MULTIPLES`` (optional)
+    ``{experiment: summary figure name}``: the runs of that experiment are drawn side by
+    side as one figure of ``summary_figures`` (small multiples with shared axes), which the
+    report shows in place of the runs' own figures next to each other.
 
 The scenario schema's controller choice (:func:`diagrams.scenario.scenario_schema`), the
 report's sections and ``python -m diagrams list`` are derived from :func:`families`. A
@@ -145,3 +159,45 @@ def uses_robot(scenario) -> bool:
     or a catalogue name). A family that builds its own arm (e.g. the Trussarm's truss
     modules) sets ``USES_ROBOT = False`` in its module."""
     return bool(getattr(family(scenario), "USES_ROBOT", True))
+
+
+def _family_for_source(source: str):
+    for module in _FAMILIES:
+        if module.SOURCE.key == source:
+            yield module
+
+
+def metric_unit(source: str, name: str):
+    """The unit of metric ``name`` (``"<metric>.<column>"`` for a table's column) of a run
+    of section ``source``: the unit its name ends with
+    (:func:`diagrams.metrics.unit_from_name`), else the one a family of that section
+    declares in ``METRIC_UNITS``, else ``None``."""
+    from diagrams.metrics import unit_from_name
+
+    unit = unit_from_name(name)
+    if unit is not None:
+        return unit
+    for module in _family_for_source(source):
+        declared = getattr(module, "METRIC_UNITS", {})
+        if name in declared:
+            return declared[name]
+    return None
+
+
+def figure_caption(source: str, name: str) -> str:
+    """The caption a family of section ``source`` declares for figure ``name``
+    (``FIGURE_CAPTIONS``), or ``""``."""
+    for module in _family_for_source(source):
+        caption = getattr(module, "FIGURE_CAPTIONS", {}).get(name)
+        if caption:
+            return caption
+    return ""
+
+
+def small_multiples(source: str) -> Dict[str, str]:
+    """``{experiment: summary figure name}`` of the families of section ``source``
+    (``SMALL_MULTIPLES``)."""
+    out: Dict[str, str] = {}
+    for module in _family_for_source(source):
+        out.update(getattr(module, "SMALL_MULTIPLES", {}))
+    return out

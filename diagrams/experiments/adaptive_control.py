@@ -818,26 +818,88 @@ def discrepancy(c) -> str:
     return "; ".join(parts)
 
 
+#: Units of the metrics whose name carries none (:func:`diagrams.experiments.metric_unit`).
+#: The arms' joints are revolute and every motor is a voltage-driven DC motor. The
+#: controller's error ``e = [e₁; e₂ (; e₃)]`` holds the position error, its rate (and its
+#: integral) in joint (rad) or hand (m) coordinates, so ``V = eᵀPe`` mixes their units.
+METRIC_UNITS = {
+    "adaptation": "text",
+    "discrepancy": "text",
+    "max_voltage": "V",
+    "max_voltage_per_motor": "V",
+    "voltage_limit": "V",
+    "max_voltage_command": "V",
+    "max_demanded_voltage_per_motor": "V",
+    "max_clipped_voltage_per_motor": "V",
+    "saturated_fraction_per_motor": "1",
+    "max_torque": "N·m",
+    "lyapunov_samples_tested": "count",
+    "lyapunov_samples_outside": "count",
+    "lyapunov_bound_median_rel_error": "1",
+    "final_lyapunov": "mixed (eᵀPe; e in rad, rad/s or m, m/s)",
+    "final_controller_error": "rad (m in hand coordinates)",
+}
+
+#: The captions of :func:`figures` and :func:`summary_figures`.
+FIGURE_CAPTIONS = {
+    "response": ("Joint angles of the plant (solid) and of the reference model (dashed, same "
+                 "colour); the tracking errors q_r − q_p; the motor voltages applied "
+                 "(solid) and demanded by the controller before the saturation (dashed), "
+                 "with the voltage rating ±V_max (black dotted)."),
+    "lyapunov": ("The rate of the Lyapunov function V = eᵀPe: differentiated numerically "
+                 "from the logged V (solid) and computed as −eᵀQe + 2vᵀz′ from the models "
+                 "(dashed); the two agree when the controller implements its design."),
+    "runs_three_link_mrac": ("One panel per run of the three-link arm (variants without "
+                             "'_no_adaptation' adapt; their twins do not), sharing the log "
+                             "axis: per joint, the rms (blue) and largest (orange) tracking "
+                             "error |q_r − q_p|."),
+    "runs_t3_776_mrac": ("One panel per run of the T3-776 arm at each model refresh rate "
+                         "(and with a measurement delay), adaptive and fixed-model twins, "
+                         "sharing the log axis: per joint, the rms (blue) and largest "
+                         "(orange) tracking error |q_r − q_p|."),
+}
+
+#: The shipped runs drawn as small multiples, per experiment (:data:`SMALL_MULTIPLES`).
+MULTIPLE_VARIANTS = {
+    "three_link_mrac": ("plain", "plain_no_adaptation", "initial_error_fixed_model",
+                        "integral", "integral_no_adaptation", "integral_same_gains",
+                        "integral_same_gains_no_adaptation", "refresh6",
+                        "refresh6_no_adaptation", "hand", "hand_no_adaptation"),
+    "t3_776_mrac": ("200hz", "200hz_no_adaptation", "50hz", "50hz_no_adaptation", "5hz",
+                    "5hz_no_adaptation", "delay", "delay_no_adaptation"),
+}
+
+#: The experiments whose runs the report draws as one figure of small multiples.
+SMALL_MULTIPLES = {experiment: f"runs_{experiment}" for experiment in MULTIPLE_VARIANTS}
+
+
+def _legend_below(ax, n: int) -> None:
+    """The legend of ``ax`` under its axes (outside the data), in up to three columns."""
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncols=min(n, 3),
+              borderaxespad=0.0)
+
+
 def figures(scenario, built, result) -> dict:
     n = built.plant.num_velocities()
     t = result["state"].t
     deg = 180.0 / np.pi
-    fig, axes = plots.figure(1, 3, width=13.0, height=3.6)
+    fig, axes = plots.figure(1, 3, width=13.0, height=4.2, layout="constrained")
+    fig.suptitle(scenario.name)
     ax = axes[0, 0]
     for j in range(n):
         line, = ax.plot(t, result["state"].data[:, j] * deg, label=f"$q_{{p{j + 1}}}$")
         ax.plot(result["reference_state"].t, result["reference_state"].data[:, j] * deg, "--",
                 color=line.get_color(), lw=0.9)
     ax.set(xlabel="time $t$ (s)", ylabel="joint angle (deg)",
-           title="plant (solid) and reference model (dashed)")
-    ax.legend(ncols=min(n, 3))
+           title="plant (solid), reference model (dashed)")
+    _legend_below(ax, n)
     ax = axes[0, 1]
     joint_error = result["reference_state"].data[:, :n] - result["state"].data[:, :n]
     for j in range(n):
         ax.plot(t, joint_error[:, j] * deg, label=f"$e_{{{j + 1}}}$")
     ax.set(xlabel="time $t$ (s)", ylabel=r"tracking error $e_1 = q_r - q_p$ (deg)",
            title="tracking errors")
-    ax.legend(ncols=min(n, 3))
+    _legend_below(ax, n)
     ax = axes[0, 2]
     for j in range(n):
         line, = ax.plot(result["voltage"].t, result["voltage"].data[:, j],
@@ -846,18 +908,64 @@ def figures(scenario, built, result) -> dict:
                 color=line.get_color(), lw=0.8)
     if built.voltage_limit is not None:
         for sign in (1.0, -1.0):
-            ax.axhline(sign * float(np.max(built.voltage_limit)), color="k", ls=":", lw=0.8)
+            ax.axhline(sign * float(np.max(built.voltage_limit)), color="k", ls=":", lw=0.8,
+                       label="rating" if sign > 0 else None)
     ax.set(xlabel="time $t$ (s)", ylabel="voltage (V)",
-           title="applied (solid), demanded (dashed), rating (dotted)")
-    ax.legend(ncols=min(n, 3))
-    fig2, axes2 = plots.figure()
+           title="applied (solid), demanded (dashed)")
+    _legend_below(ax, n + (built.voltage_limit is not None))
+    fig2, axes2 = plots.figure(width=6.4, height=3.8)
     tl, Vdot, bound, _ = lyapunov_check(built, result)
     ax = axes2[0, 0]
     ax.plot(tl, Vdot, label=r"$\dot V$ (numerical, from logged $V = e^T P e$)")
     ax.plot(tl, bound, "--", label=r"$-e^T Q e + 2 v^T z'$")
-    ax.set(xlabel="time $t$ (s)", ylabel=r"$\dot V$", title=f"{scenario.name}: Lyapunov rate")
-    ax.legend()
+    ax.set(xlabel="time $t$ (s)", ylabel=r"$\dot V$ (unit of $V$ per s)",
+           title=f"{scenario.name}: Lyapunov rate")
+    _legend_below(ax, 2)
+    fig2.set_layout_engine("constrained")
     return {"response": fig, "lyapunov": fig2}
+
+
+def _error_panels(runs, experiment: str, variants):
+    """Small multiples of the runs of ``experiment`` found: one panel per run (titled by
+    its variant, at most three per row, shared axes), the per-joint rms and largest
+    tracking errors (deg, log scale)."""
+    found = [(v, runs.metrics(experiment, v)) for v in variants]
+    found = [(v, m) for v, m in found
+             if m and m.get("rms_tracking_error_deg") and m.get("max_tracking_error_deg")]
+    if not found:
+        return None
+    ncols = min(3, len(found))
+    nrows = -(-len(found) // ncols)
+    fig, axes = plots.figure(nrows, ncols, width=3.4 * ncols, height=2.4 * nrows + 0.6,
+                             layout="constrained", sharex=True, sharey=True)
+    floor = 1e-6  # deg: the axis floor for a zero error
+    for ax, (variant, m) in zip(axes.flat, found):
+        rms = np.maximum(np.asarray(m["rms_tracking_error_deg"], float), floor)
+        top = np.maximum(np.asarray(m["max_tracking_error_deg"], float), floor)
+        x = np.arange(1, rms.size + 1)
+        ax.bar(x - 0.2, rms, width=0.4, color="C0", label="rms")
+        ax.bar(x + 0.2, top, width=0.4, color="C1", label="largest")
+        ax.set(yscale="log", title=variant, xticks=x)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("tracking error (deg)")
+    for ax in axes[-1]:
+        ax.set_xlabel("joint (index $j$)")
+    plots.drop_empty(axes, len(found))
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=2)
+    fig.suptitle(f"{experiment}: one panel per run")
+    return fig
+
+
+def summary_figures(runs) -> dict:
+    """Small multiples of the runs of each experiment of :data:`SMALL_MULTIPLES` found in
+    the report (:func:`_error_panels`)."""
+    out = {}
+    for experiment, name in SMALL_MULTIPLES.items():
+        fig = _error_panels(runs, experiment, MULTIPLE_VARIANTS[experiment])
+        if fig is not None:
+            out[name] = fig
+    return out
 
 
 _T = "Tosunoglu 1986"

@@ -11,7 +11,7 @@ import numpy as np
 
 from diagrams import metrics as m
 from diagrams.errors import ScenarioError
-from diagrams.robots import ModelPerturbation
+from diagrams.robots import ModelPerturbation, ScenarioWarning
 
 
 @dc.dataclass(frozen=True)
@@ -76,8 +76,8 @@ def joint_vector(values, unit: str, plant, field: str) -> np.ndarray:
 
 def check_joint_limits(q, plant, field: str, scenario) -> None:
     """Joint positions ``q`` (SI) inside ``plant``'s position limits, else the
-    :class:`ScenarioError` of ``field``; with ``robot.joint_limits: warn`` a warning
-    instead."""
+    :class:`ScenarioError` of ``field``; with ``robot.joint_limits: warn`` a
+    :class:`~diagrams.robots.ScenarioWarning` naming the scenario and ``field`` instead."""
     q = np.asarray(q, float)
     lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
     tolerance = 1e-9 * np.maximum(1.0, np.abs(q))
@@ -99,7 +99,7 @@ def check_joint_limits(q, plant, field: str, scenario) -> None:
     detail = (f"joint {name!r} at {q[i] * scale:.4g}{unit} is outside its limits "
               f"[{lower[i] * scale:.4g}, {upper[i] * scale:.4g}]{unit}")
     if scenario.robot.joint_limits == "warn":
-        warnings.warn(f"{field}: {detail}", RuntimeWarning, stacklevel=2)
+        warnings.warn(ScenarioWarning(scenario.name, field, detail), stacklevel=2)
         return
     raise ScenarioError(field, f"{detail} (robot.joint_limits: warn runs it anyway)")
 

@@ -179,15 +179,42 @@ def task(scenario, built: JointPdBuilt, result, metrics) -> str:
                     "band)"])
 
 
+#: Units of the metrics whose name carries none (:func:`diagrams.experiments.metric_unit`):
+#: the generic joint metrics (:func:`diagrams.experiments.common.joint_metrics`) of an arm
+#: whose joints are revolute (the shipped PUMA 560 and UR5); a prismatic joint's speed is
+#: in m/s and its force in N.
+METRIC_UNITS = {
+    "max_joint_speed": "rad/s (m/s for a prismatic joint)",
+    "residual_joint_speed": "rad/s (m/s for a prismatic joint)",
+    "residual_joint_speed_max": "rad/s (m/s for a prismatic joint)",
+    "max_torque": "N·m (N for a prismatic joint)",
+}
+
+#: The captions of :func:`figures`.
+FIGURE_CAPTIONS = {
+    "joints": ("Joint angles against time under joint PD with gravity compensation; each "
+               "dashed line, in its joint's colour, is that joint's commanded angle."),
+    "torques": ("Joint torques the PD-plus-gravity controller applies against time (N for "
+                "a prismatic joint)."),
+}
+
+
+def _force_unit(plant) -> str:
+    """``N·m``, or ``N·m or N`` when the arm has a prismatic joint."""
+    kinds = {plant.get_joint(i).type_name() for i in plant.GetJointIndices()}
+    return r"N$\cdot$m or N" if "prismatic" in kinds else r"N$\cdot$m"
+
+
 def figures(scenario, built: JointPdBuilt, result) -> dict:
     nq = built.plant.num_positions()
     t, q, _ = m.split_state(result["state"], nq)
-    return {
-        "joints": plots.joint_traces(t, q, "joint angle $q_i$ (deg)",
-                                     f"{scenario.name}: joint angles", scale=180 / np.pi,
-                                     target=built.q_desired),
-        "torques": plots.joint_traces(result["torque"].t, result["torque"].data,
-                                      r"joint torque $\tau_i$ (N$\cdot$m)",
-                                      f"{scenario.name}: joint torques",
-                                      labels=[rf"$\tau_{j + 1}$" for j in range(nq)]),
-    }
+    joints = plots.joint_traces(t, q, "joint angle $q_i$ (deg)",
+                                f"{scenario.name}: joint angles (dashed: targets)",
+                                scale=180 / np.pi, target=built.q_desired)
+    torques = plots.joint_traces(result["torque"].t, result["torque"].data,
+                                 rf"joint torque $\tau_i$ ({_force_unit(built.plant)})",
+                                 f"{scenario.name}: joint torques",
+                                 labels=[rf"$\tau_{j + 1}$" for j in range(nq)])
+    for fig in (joints, torques):
+        plots.legend_beside(fig, fig.axes[0])
+    return {"joints": joints, "torques": torques}

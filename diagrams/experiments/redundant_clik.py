@@ -564,6 +564,57 @@ def task(scenario, built: ConstrainedClikBuilt, result, metrics) -> str:
 # --------------------------------------------------------------------------- figures
 
 
+#: Units of the metrics whose name carries none (:func:`diagrams.experiments.metric_unit`);
+#: ``constraint_events`` columns are per constraint: an obstacle's quantity is a distance
+#: (m), a joint limit's a joint angle (rad; the arms' joints are revolute).
+METRIC_UNITS = {
+    "alpha_T": "1",
+    "max_joint_speed": "rad/s",
+    "constraint_events": "per constraint",
+    "constraint_events.episodes": "count",
+    "constraint_events.switches": "count",
+    "constraint_events.active_at_end": "true/false",
+    "constraint_events.excess_after_release": "m (obstacle) or rad (joint limit)",
+    "obstacle_distances": "per obstacle constraint",
+}
+
+#: The captions of :func:`figures` and :func:`summary_figures`.
+FIGURE_CAPTIONS = {
+    "clik": ("The end point's tracking error, each obstacle constraint's distance (the "
+             "dashed line is its threshold d_o) and the watched joint against time. Where a "
+             "trace looks like a solid band it chatters: with αT = 1 the active constraint "
+             "is released and activated again at every sample (module docstring, "
+             "'Sampling'), so the trace alternates between two values faster than the "
+             "picture resolves."),
+    "sampling": ("Run 4 (both constraints) against the sample period T, with α = 1/T "
+                 "(circles) and α = 1000 1/s (squares): the obstacle constraint's flag "
+                 "changes (0 drawn as 0.5 on the log scale), the closest and the final "
+                 "link-4–obstacle distance with the threshold d_o = 30 mm (black dashed) and "
+                 "contact at 6 mm (red dashed), the largest tracking error, and the largest "
+                 "and final q3 with the activation threshold −82° (black dashed) and the "
+                 "mechanical limit −80° (red dashed)."),
+    "runs_planar_4link_clik": ("One panel per run of the case study (law (9) unless "
+                               "'law10'), sharing the log distance axis: the largest and "
+                               "final tracking errors, the closest approach of link 4 to the "
+                               "obstacle and its final distance; the dashed line is the "
+                               "threshold d_o = 30 mm, the dotted line contact (6 mm)."),
+    "runs_planar_4link_clik_sampling": ("One panel per run of the sampling study (run 4 at "
+                                        "sample period T and gain α), as the case study's "
+                                        "panels: the largest and final tracking errors, the "
+                                        "closest and final link-4–obstacle distances; dashed: "
+                                        "d_o = 30 mm, dotted: contact (6 mm)."),
+}
+
+#: The experiments whose runs the report draws as one figure of small multiples
+#: (:func:`summary_figures`).
+SMALL_MULTIPLES = {"planar_4link_clik": "runs_planar_4link_clik",
+                   "planar_4link_clik_sampling": "runs_planar_4link_clik_sampling"}
+
+#: The case study's runs (experiment ``planar_4link_clik``), in the paper's order.
+CASE_STUDY_VARIANTS = ("unconstrained", "obstacle", "joint_limit", "both", "obstacle_law10",
+                       "both_law10")
+
+
 def figures(scenario, built: ConstrainedClikBuilt, result) -> dict:
     """The paper's Figs. 3-5: end-point tracking error, obstacle distance, watched joint."""
     t = result["q"].t
@@ -572,19 +623,55 @@ def figures(scenario, built: ConstrainedClikBuilt, result) -> dict:
     fig, axes = plots.figure(rows, 1, width=6.4, height=2.4 * rows, sharex=True)
     axes[0, 0].plot(t, 1e3 * np.linalg.norm(result["task_error"].data, axis=1))
     axes[0, 0].set(ylabel="tracking error (mm)", title=scenario.name)
-    for c in built.constraints + built.monitored:
-        if isinstance(c, ObstacleAvoidance):
-            axes[1, 0].plot(t, distances_along(built, c, q), label=c.name)
-            axes[1, 0].axhline(c.threshold, color="k", ls="--", lw=0.8)
+    obstacles = [c for c in built.constraints + built.monitored
+                 if isinstance(c, ObstacleAvoidance)]
+    for k, c in enumerate(obstacles):
+        line, = axes[1, 0].plot(t, distances_along(built, c, q), label=c.name)
+        axes[1, 0].axhline(c.threshold, color=line.get_color(), ls="--", lw=0.8,
+                           label=f"threshold $d_o$ = {c.threshold:g} m"
+                           if len(obstacles) == 1 else f"$d_o$ of {c.name}")
     axes[1, 0].set(ylabel="distance (m)")
-    if any(isinstance(c, ObstacleAvoidance) for c in built.constraints + built.monitored):
-        axes[1, 0].legend(fontsize=7)
+    if obstacles:
+        plots.legend_beside(fig, axes[1, 0], fontsize=7)
     if built.watch_joint >= 0:
         qw = np.rad2deg(_reported_q(built, q)[:, built.watch_joint])
         axes[2, 0].plot(t, qw)
         axes[2, 0].set(ylabel=f"$q_{{{built.watch_joint + 1}}}$ (deg)")
     axes[-1, 0].set_xlabel("time $t$ (s)")
     return {"clik": fig}
+
+
+def _distance_panels(runs, experiment: str, variants) -> Optional[object]:
+    """Small multiples, one panel per run of ``experiment`` found (titled by its variant,
+    at most three per row, shared axes): its largest and final tracking errors and its
+    closest and final obstacle distances (mm, log scale), with d_o and contact."""
+    found = [(v, runs.metrics(experiment, v)) for v in variants]
+    found = [(v, m) for v, m in found if m]
+    if not found:
+        return None
+    ncols = min(3, len(found))
+    nrows = -(-len(found) // ncols)
+    fig, axes = plots.figure(nrows, ncols, width=3.4 * ncols, height=2.7 * nrows + 0.6,
+                             layout="constrained", sharex=True, sharey=True)
+    names = ("max error", "final error", "closest", "final dist.")
+    keys = ("max_tracking_error_m", "final_tracking_error_m", "min_obstacle_distance_m",
+            "final_obstacle_distance_m")
+    x = np.arange(len(keys))
+    floor = 1e-4  # mm: a zero (or rounding-level) error is drawn at the floor of the axis
+    for ax, (variant, m) in zip(axes.flat, found):
+        values = [1e3 * m[k] if m.get(k) is not None else np.nan for k in keys]
+        ax.bar(x, np.maximum(values, floor), color=["C0", "C0", "C1", "C1"])
+        ax.axhline(1e3 * D_O_M, color="k", ls="--", lw=0.8)
+        ax.axhline(1e3 * CONTACT_M, color="C3", ls=":", lw=0.9)
+        ax.set(yscale="log", title=variant)
+        ax.set_xticks(x, names, fontsize=7, rotation=30)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("error, distance (mm)")
+    for ax in axes[-1]:
+        ax.set_xlabel("quantity (mm)")
+    plots.drop_empty(axes, len(found))
+    fig.suptitle(f"{experiment}: one panel per run (dashed: $d_o$ = 30 mm, dotted: contact)")
+    return fig
 
 
 #: The runs of the sampling study (experiment ``planar_4link_clik_sampling``): the variant
@@ -610,11 +697,20 @@ def summary_figures(runs) -> dict:
     """Run 4 against the sample period T (experiment ``planar_4link_clik_sampling``): the
     obstacle constraint's switches, the closest approach and the final distance, the
     largest tracking error, and the joint limit (largest and final q3, the time of its
-    release), with alpha = 1/T and with alpha = 1000."""
+    release), with alpha = 1/T and with alpha = 1000 (``sampling``); and the small
+    multiples of :data:`SMALL_MULTIPLES`, one panel per run found of the case study
+    (:data:`CASE_STUDY_VARIANTS`) and of the sampling study (:data:`SAMPLING_RUNS`)."""
+    out = {}
+    for experiment, variants in (("planar_4link_clik", CASE_STUDY_VARIANTS),
+                                 ("planar_4link_clik_sampling",
+                                  tuple(dict.fromkeys(v for v, _, _ in SAMPLING_RUNS)))):
+        fig = _distance_panels(runs, experiment, variants)
+        if fig is not None:
+            out[SMALL_MULTIPLES[experiment]] = fig
     table = sampling_table(runs)
     if not any(table.values()):
-        return {}
-    fig, axes = plots.figure(2, 2, width=9.0, height=6.4, sharex=True)
+        return out
+    fig, axes = plots.figure(2, 2, width=10.0, height=6.4, sharex=True)
     style = {"aT1": dict(marker="o", label="α = 1/T (αT = 1)"),
              "a1000": dict(marker="s", ls="--", label="α = 1000 1/s")}
 
@@ -639,21 +735,25 @@ def summary_figures(runs) -> dict:
                         marker=kw["marker"], ls=kw.get("ls", "-"))
         axes[1, 1].plot(T, [m["final_q3_deg"] for m in ms], label=f"final q3, {kw['label']}",
                         marker=kw["marker"], ls=":")
-    axes[0, 0].set(yscale="log", ylabel="obstacle-constraint switches",
+    axes[0, 0].set(yscale="log", ylabel="obstacle-constraint switches (count)",
                    title="run 4 against the sample period")
-    axes[0, 1].axhline(1e3 * D_O_M, color="k", lw=0.8, ls="--")
-    axes[0, 1].axhline(1e3 * CONTACT_M, color="C3", lw=0.8, ls="--")
-    axes[0, 1].set(ylabel="link 4 – obstacle distance (mm)")
-    axes[1, 0].set(yscale="log", ylabel="max tracking error (mm)")
-    axes[1, 1].axhline(Q3_LIMIT_DEG, color="C3", lw=0.8, ls="--")
-    axes[1, 1].axhline(Q3_THRESHOLD_DEG, color="k", lw=0.8, ls="--")
-    axes[1, 1].set(ylabel="$q_3$ (deg)")
+    axes[0, 1].axhline(1e3 * D_O_M, color="k", lw=0.8, ls="--", label="$d_o$ = 30 mm")
+    axes[0, 1].axhline(1e3 * CONTACT_M, color="C3", lw=0.8, ls="--", label="contact, 6 mm")
+    axes[0, 1].set(ylabel="link 4 – obstacle distance (mm)", title="obstacle distance")
+    axes[1, 0].set(yscale="log", ylabel="max tracking error (mm)", title="tracking error")
+    axes[1, 1].axhline(Q3_LIMIT_DEG, color="C3", lw=0.8, ls="--", label="limit −80°")
+    axes[1, 1].axhline(Q3_THRESHOLD_DEG, color="k", lw=0.8, ls="--", label="threshold −82°")
+    axes[1, 1].set(ylabel="$q_3$ (deg)", title="joint 3")
     for ax in axes.flat:
         ax.set_xscale("log", base=2)
-        ax.legend(fontsize=6)
+    for ax in axes[:, 1]:
+        ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    axes[0, 0].legend(fontsize=6, loc="lower left")
+    fig.set_layout_engine("constrained")
     for ax in axes[1]:
         ax.set_xlabel("sample period $T$ (ms)")
-    return {"sampling": fig}
+    out["sampling"] = fig
+    return out
 
 
 # ---------------------------------------------------------------------------- claims

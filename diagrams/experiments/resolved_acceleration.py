@@ -390,45 +390,94 @@ def _path_axes(ax, scenario, built, result, label=None):
     ax.set_ylabel("$y$ (m)")
 
 
+#: Units of the metrics whose name carries none (:func:`diagrams.experiments.metric_unit`).
+#: ``σ_min`` is the smallest singular value of the task Jacobian (rows ``m/s`` and, for
+#: angular rows, ``rad/s`` per joint rate in ``rad/s``): ``m/rad`` for a position task; with
+#: angular rows the value mixes ``m/rad`` and ``1``.
+METRIC_UNITS = {
+    "boundary_touches": "count",
+    "boundary_episodes": "count",
+    "min_sigma_min": "m/rad (mixed with 1 for angular task rows)",
+    "final_sigma_min": "m/rad (mixed with 1 for angular task rows)",
+    "q4_q6_counter_rotation": "rad/s",
+    "max_joint_speed": "rad/s",
+    "residual_joint_speed": "rad/s",
+    "residual_joint_speed_max": "rad/s",
+    "max_torque": "N·m",
+}
+
+#: The captions of :func:`figures`.
+FIGURE_CAPTIONS = {
+    "path_xy": ("The end effector's path projected on the x–y plane, from its start (green "
+                "dot) towards the target (red cross); the dashed circle is the robot "
+                "catalogue's boundary (the singular circle or the workspace's edge) and the "
+                "purple plus, when drawn, the reachable point nearest an unreachable "
+                "target."),
+    "wrist_joints": ("The wrist joints q4, q5, q6 of the 6-joint arm against time."),
+    "joints": "Every joint angle against time.",
+    "sigma_min": ("The task Jacobian's smallest singular value σ_min and the damping ρ (ρ_r "
+                  "for DRRAC) against time; the dashed line is the damping threshold σ_0 "
+                  "below which the damping acts (eq. 26), each dip under it a boundary "
+                  "touch."),
+}
+
+
+def _sigma_unit(built) -> str:
+    """The unit of the task Jacobian's singular values: m/rad for a position task."""
+    angular = any(r < 3 for r in task_rows(built.task))
+    return "m/rad and 1, mixed rows" if angular else "m/rad"
+
+
 def figures(scenario, built, result) -> dict:
     c = scenario.controller
     nq = built.plant.num_positions()
     t, q, _ = m.split_state(result["state"], nq)
-    fig, axes = plots.figure(width=4.8, height=4.4)
+    fig, axes = plots.figure(width=6.6, height=4.4)
     _path_axes(axes[0, 0], scenario, built, result)
-    axes[0, 0].set_title(f"{scenario.name}: {c.method.upper()} path, x–y projection")
-    axes[0, 0].legend(loc="best")
+    axes[0, 0].set_title(f"{scenario.name}:\n{c.method.upper()} path, x–y projection")
+    plots.legend_beside(fig, axes[0, 0])
     figs = {"path_xy": fig}
     if nq == 6:
         figs["wrist_joints"] = plots.joint_traces(
             t, q[:, 3:6], "joint angle (deg)", f"{scenario.name}: wrist joints, "
             f"{c.method.upper()}", labels=["$q_4$", "$q_5$", "$q_6$"], scale=180 / np.pi)
+        plots.legend_beside(figs["wrist_joints"], figs["wrist_joints"].axes[0])
     else:
         figs["joints"] = plots.joint_traces(t, q, "joint angle (deg)",
                                             f"{scenario.name}: joints", scale=180 / np.pi)
+        plots.legend_beside(figs["joints"], figs["joints"].axes[0])
     sigma = result["sigma_min"]
-    fig, axes = plots.figure(height=3.0)
+    fig, axes = plots.figure(height=3.4)
     ax = axes[0, 0]
     ax.plot(sigma.t, sigma.data[:, 0], label=r"$\sigma_{min}(J)$")
     ax.axhline(built.damping.threshold, color="k", ls="--", lw=0.8,
-               label="damping threshold")
-    ax.plot(result["rho"].t, result["rho"].data[:, 0], label=r"$\rho$ ($\rho_r$ for DRRAC)")
+               label=r"damping threshold $\sigma_0$")
+    ax.plot(result["rho"].t, result["rho"].data[:, 0], ls="-.",
+            label=r"$\rho$ ($\rho_r$ for DRRAC)")
     ax.set_xlabel("time $t$ (s)")
-    ax.set_ylabel("singular value, damping")
-    ax.set_title(f"{scenario.name}: smallest singular value and damping")
-    ax.legend(loc="best")
+    ax.set_ylabel(f"σ_min, damping ({_sigma_unit(built)})")
+    ax.set_title(f"{scenario.name}:\nsmallest singular value and damping")
+    plots.legend_beside(fig, ax)
     figs["sigma_min"] = fig
     return figs
 
 
 def comparison_figure(runs):
     """Side-by-side x–y paths of several runs: ``runs`` = ``{label: (scenario, built,
-    result)}`` (e.g. DARAC and DRRAC of one example, as in the paper's Figs. 3–4)."""
-    fig, axes = plots.figure(1, len(runs), width=4.4 * len(runs), height=4.2)
-    for ax, (label, (scenario, built, result)) in zip(axes[0], runs.items()):
+    result)}`` (e.g. DARAC and DRRAC of one example, as in the paper's Figs. 3–4), at most
+    three per row, sharing their axes."""
+    ncols = min(3, len(runs))
+    nrows = -(-len(runs) // ncols)
+    fig, axes = plots.figure(nrows, ncols, width=4.4 * ncols, height=4.2 * nrows,
+                             layout="constrained", sharex=True, sharey=True)
+    for ax, (label, (scenario, built, result)) in zip(axes.flat, runs.items()):
         _path_axes(ax, scenario, built, result)
+        ax.set_aspect("equal", adjustable="box")  # "datalim" is refused on shared axes
         ax.set_title(label)
-    axes[0, 0].legend(loc="best")
+    for ax in axes.flat[len(runs):]:
+        ax.set_visible(False)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 5))
     return fig
 
 

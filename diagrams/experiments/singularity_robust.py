@@ -466,28 +466,65 @@ def task(scenario, built: DifferentialIkBuilt, result, metrics) -> str:
 # --------------------------------------------------------------------------- figures
 
 
+#: Units of the strategy table's columns whose name carries none
+#: (:func:`diagrams.experiments.metric_unit`). The arms' joints are revolute. The task
+#: Jacobian of a ``full`` task maps joint rates (rad/s) to a linear (m/s) and an angular
+#: (rad/s) velocity, so its singular values and the DLS damping λ (added to them,
+#: ``σ/(σ² + λ²)``) mix ``m/rad`` and ``1``; a position task's are in ``m/rad``.
+METRIC_UNITS = {
+    "strategies.max_joint_speed": "rad/s",
+    "strategies.rms_tracking_error": "m",
+    "strategies.max_tracking_error": "m",
+    "strategies.final_tracking_error": "m",
+    "strategies.max_orientation_error": "rad",
+    "strategies.max_joint_velocity_jump": "rad/s",
+    "strategies.max_damping": "m/rad (mixed with 1 for angular task rows)",
+    "strategies.min_sigma_min": "m/rad (mixed with 1 for angular task rows)",
+    "strategies.max_rate_residual_away": "1 (relative to the largest ‖ẋ‖)",
+    "strategies.status": "text",
+}
+
+#: The captions of :func:`figures`.
+FIGURE_CAPTIONS = {
+    "strategies": ("Every strategy along the same straight-line reference: the largest "
+                   "joint speed (floored at 1e-6 rad/s for the log scale), the position "
+                   "error ‖p_d − p‖ (floored at 1e-12 m) and the singular joint's angle "
+                   "(or, without one, the damping λ) against time; line styles repeat "
+                   "every four strategies, colours every ten."),
+}
+
+#: Line styles cycled over the strategies (nine share ten colours; equal strategies, e.g.
+#: the two pseudoinverses, overlap: the style tells them apart).
+_STYLES = ("-", "--", "-.", ":")
+
+
+def _sigma_unit(built) -> str:
+    return "m/rad and 1, mixed rows" if _orientation_rows(built.task) else "m/rad"
+
+
 def figures(scenario, built: DifferentialIkBuilt, result) -> dict:
     fig, axes = plots.figure(3, 1, width=9.0, height=8.0, sharex=True, layout="constrained")
-    for label in built.labels:
+    for k, label in enumerate(built.labels):
+        style = dict(label=label, ls=_STYLES[k % len(_STYLES)])
         qdot = result[f"{label}.qdot"]
         e = result[f"{label}.task_error"]
         pos = np.linalg.norm(e.data[:, _position_rows(built.task)], axis=1)
         axes[0, 0].semilogy(qdot.t, np.maximum(np.max(np.abs(qdot.data), axis=1), 1e-6),
-                            label=label)
-        axes[1, 0].semilogy(e.t, np.maximum(pos, 1e-12), label=label)
+                            **style)
+        axes[1, 0].semilogy(e.t, np.maximum(pos, 1e-12), **style)
         if built.singular_joint >= 0:
             q = result[f"{label}.q"]
-            axes[2, 0].plot(q.t, np.rad2deg(q.data[:, built.singular_joint]), label=label)
+            axes[2, 0].plot(q.t, np.rad2deg(q.data[:, built.singular_joint]), **style)
         else:
             axes[2, 0].plot(result[f"{label}.damping"].t,
-                            result[f"{label}.damping"].data[:, 0], label=label)
+                            result[f"{label}.damping"].data[:, 0], **style)
     axes[0, 0].set(ylabel=r"$\max_i |\dot q_i|$ (rad/s)",
                    title=f"{scenario.name}: joint speeds and tracking error per strategy")
     axes[1, 0].set(ylabel=r"$\|p_d - p\|$ (m)")
     if built.singular_joint >= 0:
         axes[2, 0].set(ylabel=f"$q_{{{built.singular_joint + 1}}}$ (deg)")
     else:
-        axes[2, 0].set(ylabel=r"damping $\lambda$")
+        axes[2, 0].set(ylabel=rf"damping $\lambda$ ({_sigma_unit(built)})")
     axes[2, 0].set_xlabel("time $t$ (s)")
     axes[0, 0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return {"strategies": fig}

@@ -676,6 +676,68 @@ def performance_metrics(config: Trussarm, built: TrussarmBuilt) -> dict:
 # --------------------------------------------------------------------------- figures
 
 
+#: Units of the metrics whose name carries none (:func:`diagrams.experiments.metric_unit`).
+#: The chain's configuration ``q = [θ, φ, l]`` per module mixes angles (rad) and lengths
+#: (m), so the tip's position Jacobian has columns in m/rad and m/m (1): its
+#: manipulability and singular values mix the two; the cost ``Z`` of the optimisation is
+#: normalised by each variable's working range (dimensionless).
+_MIXED_J = "mixed (J columns in m/rad and 1)"
+METRIC_UNITS = {
+    "workspace_configurations": "count",
+    "workspace_seconds": "s",
+    "section_points": "count",
+    "section_samples": "count",
+    "controllable_standard_error": "1",
+    "reach_hierarchy_standard_error": "1",
+    "reach_difference": "1",
+    "reach_difference_error": "1",
+    "optimisation": "per field",
+    "optimisation.goals": "count",
+    "optimisation.broyden_ok": "count",
+    "optimisation.scipy_ok": "count",
+    "optimisation.max_cost_difference": "1",
+    "optimisation.max_q_difference": "rad or m",
+    "trajectory_points": "count",
+    "velocity_tracking_error_norm": "m",
+    "within_limits": "true/false",
+    "unreachable_point": "index (0: none)",
+}
+for _k in range(1, 5):
+    METRIC_UNITS.update({f"dexterity_posture_{_k}": "per measure",
+                         f"dexterity_posture_{_k}.manipulability": _MIXED_J,
+                         f"dexterity_posture_{_k}.sigma_min": _MIXED_J,
+                         f"dexterity_posture_{_k}.condition": "1",
+                         f"dexterity_posture_{_k}.joint_range": "1"})
+
+#: The captions of :func:`figures` and :func:`summary_figures`.
+FIGURE_CAPTIONS = {
+    "tracking": ("The tip's path in the xz-plane against the desired path (black dotted) "
+                 "and the tip of the controller's model (orange dashed), and the tip's "
+                 "distance to the desired point from the start of the path."),
+    "velocity_tracking": ("Resolved-rate control of the tip along the desired circle (black) "
+                          "with n_t trajectory points (dotted: the tip), and the tip's "
+                          "distance to the desired point against time."),
+    "workspace": ("The xz-section of the reachable workspace (grey dots), and the sampled "
+                  "goals of the section: reached by the plain inverse kinematics "
+                  "(controllable, blue circles), only by the reach hierarchy (orange "
+                  "squares), or by neither (crosses)."),
+    "dexterity": ("Dexterity measures of the position Jacobian along the curve (every module "
+                  "bent by κ) and the line (every actuator extended by κ), and at the four "
+                  "postures with the tip at (0, 0, 1.85) m: manipulability η and σ_min mix "
+                  "m/rad and 1 (the configuration holds angles and lengths); the condition "
+                  "number and the joint-range availability are dimensionless."),
+    "velocity_error_vs_points": ("RMS tip error of resolved-rate control against the number "
+                                 "of trajectory points n_t (thesis Fig. 5.42); the dotted "
+                                 "line is ∝ 1/n_t through the first point."),
+    "runs_trussarm_velocity": ("One panel per velocity-tracking run (n_t trajectory "
+                               "points), sharing the log axis: the RMS, largest and final "
+                               "tip errors."),
+}
+
+#: The experiments whose runs the report draws as one figure of small multiples.
+SMALL_MULTIPLES = {"trussarm_velocity": "runs_trussarm_velocity"}
+
+
 def figures(scenario, built: TrussarmBuilt, result) -> dict:
     if built.study == "tracking":
         return {"tracking": _tracking_figure(scenario, built, result)}
@@ -711,9 +773,10 @@ def _velocity_figure(scenario, built, result):
     ax.plot(tip.data[:, 0], tip.data[:, 2], ":", label="resolved-rate control")
     ax.set(xlabel="x (m)", ylabel="z (m)", aspect="equal",
            title=f"{scenario.name}: $n_t$ = {built.trajectory_points}")
-    ax.legend(fontsize=7)
+    plots.legend_beside(fig, ax, fontsize=7)
     axes[0, 1].plot(desired.t, 1e3 * np.linalg.norm(tip.data - desired.data, axis=1))
-    axes[0, 1].set(xlabel="time $t$ (s)", ylabel="position error (mm)")
+    axes[0, 1].set(xlabel="time $t$ (s)", ylabel="position error (mm)",
+                   title="tip's distance to the desired point")
     return fig
 
 
@@ -738,14 +801,15 @@ def measures_figures(scenario, built: TrussarmBuilt) -> dict:
     ax.set(xlabel="x (m)", ylabel="z (m)", aspect="equal",
            title=f"workspace xz-section: controllable {100 * reach.controllable.fraction:.0f} %,"
                  f" hierarchy {100 * reach.hierarchy.fraction:.0f} %")
-    ax.legend(fontsize=7, loc="lower center")
+    fig.legend(fontsize=7, loc="outside lower center", ncols=2)  # below: not over the goals
     dex, axes = plots.figure(1, 3, width=10.5, height=3.4, layout="constrained")
     for ax, (label, (kappa, d)) in zip(axes[0, :2], (("curve", a["curve"]),
                                                      ("line", a["line"]))):
         ax.plot(1e3 * kappa, d.manipulability, label=r"$\eta$")
         ax.plot(1e3 * kappa, d.condition, label="condition")
         ax.plot(1e3 * kappa, d.sigma_min, label=r"$\sigma_{min}$")
-        ax.set(xlabel="actuator setting κ (mm)", title=f"dexterity along the {label}")
+        ax.set(xlabel="actuator setting κ (mm)", title=f"dexterity along the {label}",
+               ylabel="η, σ_min (mixed); condition (1)")
         ax.legend(fontsize=7)
     if a["postures"]:
         names = [p.name for p in a["postures"]]
@@ -757,29 +821,60 @@ def measures_figures(scenario, built: TrussarmBuilt) -> dict:
             axes[0, 2].bar(x + 0.27 * (i - 1), values, width=0.27, label=label)
         axes[0, 2].set_xticks(x, names, fontsize=7)
         top = max(float(d.manipulability) for d in a["posture_dexterity"])
-        axes[0, 2].set(title="four postures, tip at (0, 0, 1.85) m", ylim=(0, 1.4 * top))
+        axes[0, 2].set(title="four postures", ylim=(0, 1.4 * top),
+                       xlabel="posture (tip at (0, 0, 1.85) m)",
+                       ylabel="η (mixed); condition, joint range (1)")
         axes[0, 2].legend(fontsize=7)
     return {"workspace": fig, "dexterity": dex}
 
 
 def summary_figures(runs) -> dict:
     """Figures across runs (the report's section shows them): the velocity-tracking error
-    against the number of trajectory points (thesis Figure 5.42), when those runs are
-    present."""
+    against the number of trajectory points (thesis Figure 5.42), when two or more of those
+    runs are present, and their small multiples (:data:`SMALL_MULTIPLES`)."""
     found = [(n, runs.metrics("trussarm_velocity", f"nt{n}")) for n in VELOCITY_POINTS]
     found = [(n, m) for n, m in found if m]
+    out = {}
+    if found:
+        out[SMALL_MULTIPLES["trussarm_velocity"]] = _velocity_panels(found)
     if len(found) < 2:
-        return {}
+        return out
     n_t = np.array([n for n, _ in found], float)
     error = np.array([m["velocity_tracking_error_norm"] for _, m in found])
     fig, axes = plots.figure(1, 1, width=5.0, height=3.4)
     ax = axes[0, 0]
     ax.loglog(n_t, 1e3 * error, "o-", label="resolved-rate control")
     ax.loglog(n_t, 1e3 * error[0] * n_t[0] / n_t, "k:", lw=0.8, label=r"$\propto 1/n_t$")
-    ax.set(xlabel="trajectory points $n_t$", ylabel="RMS tip error (mm)",
+    ax.set(xlabel="trajectory points $n_t$ (count)", ylabel="RMS tip error (mm)",
            title="velocity tracking: error against $n_t$ (thesis Fig. 5.42)")
     ax.legend(fontsize=7)
-    return {"velocity_error_vs_points": fig}
+    out["velocity_error_vs_points"] = fig
+    return out
+
+
+def _velocity_panels(found):
+    """Small multiples of the velocity-tracking runs ``found`` (``[(n_t, metrics)]``): one
+    panel per run (at most three per row, shared axes), its RMS, largest and final tip
+    errors (mm, log scale)."""
+    ncols = min(3, len(found))
+    nrows = -(-len(found) // ncols)
+    fig, axes = plots.figure(nrows, ncols, width=3.2 * ncols, height=2.5 * nrows + 0.5,
+                             layout="constrained", sharex=True, sharey=True)
+    keys = (("velocity_tracking_error_norm", "RMS"), ("max_position_error_m", "largest"),
+            ("final_position_error_m", "final"))
+    x = np.arange(len(keys))
+    for ax, (n, m) in zip(axes.flat, found):
+        values = [1e3 * m[k] if m.get(k) is not None else np.nan for k, _ in keys]
+        ax.bar(x, np.maximum(values, 1e-6), color=["C0", "C1", "C2"])  # a missing one: none
+        ax.set(yscale="log", title=f"nt{n} ($n_t$ = {n})")
+        ax.set_xticks(x, [label for _, label in keys])
+    for ax in axes[:, 0]:
+        ax.set_ylabel("tip error (mm)")
+    for ax in axes[-1]:
+        ax.set_xlabel("tip error statistic (mm)")
+    plots.drop_empty(axes, len(found))
+    fig.suptitle("trussarm_velocity: one panel per run")
+    return fig
 
 
 # ---------------------------------------------------------------------------- claims
