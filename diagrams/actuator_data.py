@@ -22,10 +22,19 @@ motors are actuators 1–3 [G].
 
 Units below are the thesis's: J lbm·ft², D lbf·ft/(rad/s), K_T lbf·ft/A, R Ω, K_b V/(rad/s),
 L H. The functions return SI :class:`~systems.dc_motor.DcMotorParameters`.
+
+A scenario gives motors either by preset name (``motors: t3_776``: the tables below,
+:func:`preset_motors`) or inline as :class:`Motors` (motor-side SI values with a gear
+ratio and a voltage rating, e.g. ``plant_motors: {J: [...], ...}``).
 """
 
-from __future__ import annotations
+import dataclasses as dc
+import math
+from typing import List, Optional, Tuple
 
+import numpy as np
+
+from diagrams.errors import ScenarioError
 from systems.dc_motor import DcMotorParameters
 
 #: Exponent k of the rotor inertias J = (…)·10^k lbm·ft² (lost in the scan; reconstruction).
@@ -92,3 +101,120 @@ MOTOR_TABLES = {
     "t3_776": (t3_776_plant_motors, t3_776_reference_motors),
     "three_link": (three_link_plant_motors, three_link_reference_motors),
 }
+
+
+# --- motor data of a scenario: inline values or a named preset ------------------------------
+
+#: Rating (V) given to the presets' motors [G]: the thesis gives none; about 1.5 times the
+#: largest voltage the T3-776 data need to hold the arm against gravity (962 V on joint 2
+#: at the initial pose). The same as ``adaptive_control.DEFAULT_VOLTAGE_LIMIT_V``.
+PRESET_RATING_V = 1500.0
+
+#: The motor-data fields, in the order the messages list them.
+MOTOR_FIELDS = ("J", "D", "K_T", "R", "K_b", "L", "gear_ratio", "rating")
+_POSITIVE = ("K_T", "R", "gear_ratio", "rating")  # > 0; the others >= 0
+
+#: ``K_T`` (N·m/A) and ``K_b`` (V·s/rad) of one motor differing by more than this factor
+#: get a warning (:meth:`Motors.constant_mismatch`). For the ideal DC motor the two are the
+#: same number in SI units (the electrical power ``K_b θ̇ i`` is the mechanical ``K_T i θ̇``);
+#: data sheets of brushless motors state them with line-to-line or phase, peak or rms
+#: conventions that differ by √(3/2) ≈ 1.22 or √3 ≈ 1.73 [G: the factor 2 admits both].
+CONSTANT_MISMATCH_FACTOR = 2.0
+
+
+@dc.dataclass
+class Motors:
+    """One DC motor per joint, as a scenario writes it (``controller.plant_motors``,
+    ``controller.reference_motors`` of ``!ModelReferenceAdaptive``).
+
+    Values on the **motor side** of an ideal (lossless, rigid) gear of ratio ``gear_ratio``
+    ``N`` (motor turns per joint turn), SI units, one value per joint:
+
+    ``J`` rotor inertia (kg·m², ≥ 0; include the gear's input inertia), ``D`` viscous
+    damping (N·m·s/rad, ≥ 0), ``K_T`` torque constant (N·m/A, > 0), ``R`` armature
+    resistance (Ω, > 0), ``K_b`` back-EMF constant (V·s/rad, ≥ 0), ``L`` armature
+    inductance (H, ≥ 0; 0 only with ``plant_actuator: second_order``), ``gear_ratio``
+    (> 0; 1 = direct drive) and ``rating`` (V, > 0: the voltage limit; may be left empty
+    when ``controller.voltage_limit`` is given, and for ``reference_motors``, which then
+    use the plant's).
+
+    Seen at the joint (:meth:`joint_parameters`, what the blocks use): ``J N²``, ``D N²``,
+    ``K_T N``, ``K_b N``, ``R``, ``L``. For the ideal DC motor ``K_T`` and ``K_b`` are the
+    same number in SI units; values further apart than :data:`CONSTANT_MISMATCH_FACTOR`
+    get a warning.
+    """
+
+    J: List[float] = dc.field(default_factory=list)
+    D: List[float] = dc.field(default_factory=list)
+    K_T: List[float] = dc.field(default_factory=list)
+    R: List[float] = dc.field(default_factory=list)
+    K_b: List[float] = dc.field(default_factory=list)
+    L: List[float] = dc.field(default_factory=list)
+    gear_ratio: List[float] = dc.field(default_factory=list)
+    rating: List[float] = dc.field(default_factory=list)
+
+    def check(self, field: str, n: Optional[int] = None, rating_required: bool = True,
+              count: str = "one per joint") -> None:
+        """Raise the :class:`~diagrams.errors.ScenarioError` of the first bad value,
+        naming it under ``field`` (e.g. ``controller.plant_motors.R[2]``): every list of
+        ``n`` values (``count`` says which: one per joint; ``n`` = the length of ``J``
+        when not given), finite, ``K_T``, ``R``, ``gear_ratio``, ``rating`` > 0, the others
+        ≥ 0; ``rating`` may be empty unless ``rating_required``."""
+        if n is None:
+            n = len(self.J)
+        if n == 0:
+            raise ScenarioError(f"{field}.J", "expected one rotor inertia per joint (kg m^2), "
+                                              "got none")
+        for name in MOTOR_FIELDS:
+            values = getattr(self, name)
+            if name == "rating" and not values and not rating_required:
+                continue
+            if len(values) != n:
+                raise ScenarioError(f"{field}.{name}", f"expected {n} values ({count}), "
+                                                       f"got {len(values)}")
+            for i, value in enumerate(values):
+                positive = name in _POSITIVE
+                if not (math.isfinite(value) and (value > 0 if positive else value >= 0)):
+                    raise ScenarioError(
+                        f"{field}.{name}[{i}]",
+                        f"expected a finite value {'> 0' if positive else '>= 0'} "
+                        f"({_UNITS[name]}), got {value!r}")
+
+    def joint_parameters(self) -> DcMotorParameters:
+        """The motors seen at the joints (SI): ``J N²``, ``D N²``, ``K_T N``, ``K_b N``,
+        ``R``, ``L`` (``N`` the gear ratio; call :meth:`check` first)."""
+        N = np.asarray(self.gear_ratio, float)
+        return DcMotorParameters(
+            J=np.asarray(self.J, float) * N ** 2, D=np.asarray(self.D, float) * N ** 2,
+            K_T=np.asarray(self.K_T, float) * N, R=self.R, K_b=np.asarray(self.K_b, float) * N,
+            L=self.L)
+
+    def constant_mismatch(self) -> List[int]:
+        """The joints whose ``K_T`` and ``K_b`` differ by more than
+        :data:`CONSTANT_MISMATCH_FACTOR` (they are one number for the ideal DC motor)."""
+        return [i for i, (kt, kb) in enumerate(zip(self.K_T, self.K_b))
+                if not (kb > 0 and 1.0 / CONSTANT_MISMATCH_FACTOR
+                        <= kt / kb <= CONSTANT_MISMATCH_FACTOR)]
+
+    @classmethod
+    def at_the_joint(cls, parameters: DcMotorParameters, rating) -> "Motors":
+        """Motor data of joint-side ``parameters`` (gear ratio 1), with ``rating`` (V, one
+        value for every motor or one per motor)."""
+        n = parameters.n
+        rating = np.broadcast_to(np.asarray(rating, float).reshape(-1), (n,))
+        return cls(**{name: getattr(parameters, name).tolist()
+                      for name in ("J", "D", "K_T", "R", "K_b", "L")},
+                   gear_ratio=[1.0] * n, rating=rating.tolist())
+
+
+_UNITS = {"J": "kg m^2", "D": "N m s/rad", "K_T": "N m/A", "R": "ohm", "K_b": "V s/rad",
+          "L": "H", "gear_ratio": "motor turns per joint turn", "rating": "V"}
+
+
+def preset_motors(name: str) -> Tuple[Motors, Motors]:
+    """``(plant, reference-model)`` :class:`Motors` of the preset ``name`` (a key of
+    :data:`MOTOR_TABLES`): the tables' joint-side values, gear ratio 1, rating
+    :data:`PRESET_RATING_V` [G]."""
+    plant, reference = MOTOR_TABLES[name]
+    return (Motors.at_the_joint(plant(), PRESET_RATING_V),
+            Motors.at_the_joint(reference(), PRESET_RATING_V))

@@ -1,4 +1,4 @@
-"""Command line: ``python -m diagrams [--family MODULE] list | run SCENARIO_OR_YAML | reproduce | sweep | falsify``.
+"""Command line: ``python -m diagrams [--family MODULE] list | run SCENARIO_OR_YAML [--set NAME=VALUE ...] | reproduce | sweep | falsify``.
 
 ``--family MODULE`` (repeatable) imports a family module of your own and registers it
 (:func:`diagrams.experiments.register`), so its YAML tag, ``list``, ``run`` and the report
@@ -26,6 +26,17 @@ one-line message, nothing half written). A long ``run`` prints its progress on s
 :data:`PROGRESS_INTERVAL_S` seconds. ``run`` into a folder holding a report of
 ``reproduce`` rewrites that scenario's row of the report and its claims.
 
+``run SCENARIO --set NAME=VALUE [--set ...]`` runs the scenario with one-off edits, in the
+sweep's syntax and under its rules (:mod:`diagrams.sweep`: a dotted path, ``[i]`` for a
+list item, one YAML value; the edited text read by the same loader and checks as a file):
+a bad NAME or VALUE exits 2 naming it (``--set duration=-1: duration: expected a time >
+0 s``). An edited run is not the scenario as written, so it never takes its place: it is
+the scenario ``<name>-edited`` (:data:`EDITED_SUFFIX`), written to ``<out>/<name>-edited/``,
+whose ``metrics.json`` lists the edits (``"edits": ["duration=0.5"]``, in the order given)
+and whose description starts ``edited (duration=0.5):``. Into a folder holding a report it
+adds that row and leaves the shipped scenario's row as it is; the edited run declares no
+``experiment`` or ``variant``, so no claim reads it and no side-by-side group shows it.
+
 ``sweep SCENARIO --param NAME=VALUES ... [--jobs N] [--scheduler ADDRESS] [--out FILE]
 [--map PNG]`` runs the cartesian product of parameter values (:mod:`diagrams.sweep`), one
 row per variant in a CSV (or Parquet) file, with a progress bar on stderr; exit status 0
@@ -42,6 +53,7 @@ claim that holds as shipped flipped it, 1 otherwise.
 from __future__ import annotations
 
 import argparse
+import dataclasses as dc
 import sys
 import tempfile
 import time
@@ -51,9 +63,11 @@ from diagrams import falsify, sweep
 from diagrams.errors import ScenarioError, one_line
 from diagrams.execution import NOT_ACHIEVED
 from diagrams.experiments import register_module
-from diagrams.files import check_output_dir, check_output_file, refuse_foreign, remove_stale
+from diagrams.files import (check_name, check_output_dir, check_output_file, refuse_foreign,
+                            remove_stale)
 from diagrams.runner import reproduce, run_scenario
-from diagrams.scenario import load_scenario, shipped_scenarios, written_at
+from diagrams.scenario import (Scenario, load_scenario, parse_scenario, shipped_scenarios,
+                               written_at)
 from diagrams.workers import Console, configure_console
 
 #: Wall-clock seconds between two progress lines of a long ``run`` (the first comes after
@@ -62,6 +76,8 @@ PROGRESS_INTERVAL_S = 5.0
 #: Exit status of ``run`` and ``reproduce`` when every run ended ``ok`` but the task of one
 #: was not achieved (1 when a run is not ``ok``, which wins).
 EXIT_NOT_ACHIEVED = 3
+#: Appended to the name (and result folder) of a scenario run with ``--set`` edits.
+EDITED_SUFFIX = "-edited"
 #: What ``falsify`` writes in its output folder.
 _FALSIFY_FILES = ("falsify.json", "falsify.csv")
 _VERBOSE = ("show Drake's and Meshcat's INFO lines (e.g. where Meshcat listens), off by "
@@ -89,6 +105,11 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("scenario")
     run.add_argument("--out", default="results", help="output folder (default: results)")
     run.add_argument("--force", action="store_true", help=_FORCE)
+    run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                     dest="edits",
+                     help="a one-off edit in the sweep's syntax, e.g. duration=0.5 or "
+                          "'initial.q[1]=-80' (repeatable; the run is written as "
+                          f"<name>{EDITED_SUFFIX}, its edits in metrics.json)")
     rep = sub.add_parser("reproduce", parents=[verbose],
                          help="run every shipped scenario and write the report")
     rep.add_argument("--out", default="results", help="output folder (default: results)")
@@ -143,8 +164,42 @@ def _cmd_list(args) -> int:
     return 0
 
 
+def edited_scenario(source: str, edits) -> Scenario:
+    """The scenario ``source`` (a shipped name or a YAML file) with ``edits``
+    (``NAME=VALUE`` strings, the sweep's syntax, one value each) applied through the
+    sweep's editor and read by the loader's checks; named ``<name>-edited``, its
+    description prefixed with the edits, its ``experiment`` and ``variant`` cleared (no
+    claim reads it). A bad edit is a :class:`ScenarioError` naming ``--set NAME``."""
+    for edit in edits:
+        if "=" not in edit:
+            raise ScenarioError(f"--set {edit}", "expected NAME=VALUE, e.g. duration=0.5 or "
+                                                 "initial.q[1]=-80")
+    try:
+        params = [sweep.parse_param(e) for e in edits]
+        for param, text in zip(params, edits):
+            if len(param.values) != 1:
+                raise ScenarioError(f"--set {param.name}", f"expected one value, got "
+                                    f"{len(param.values)} ({text.partition('=')[2].strip()});"
+                                    " a list is written in brackets, [a,b]; to run several "
+                                    "values use sweep")
+        plan = sweep.plan_sweep(source, params)
+    except ScenarioError as exc:
+        if exc.field.startswith("--param"):
+            raise ScenarioError("--set" + exc.field[len("--param"):], exc.detail) from None
+        raise
+    variant = plan.variants[0]
+    if variant.error:  # (plan_sweep refuses a lone variant's error already)
+        raise ScenarioError("--set", variant.error)
+    scenario = parse_scenario(variant.text, name=plan.name, base_dir=plan.base_dir)
+    shown = ", ".join(edits)
+    return dc.replace(scenario, name=check_name(scenario.name + EDITED_SUFFIX, "--set"),
+                      experiment="", variant="",
+                      description=f"edited ({shown}): {scenario.description}")
+
+
 def _cmd_run(args) -> int:
-    scenario = load_scenario(args.scenario)
+    edits = list(args.edits)
+    scenario = edited_scenario(args.scenario, edits) if edits else load_scenario(args.scenario)
     out = check_output_dir(Path(args.out))
     shipped = shipped_scenarios()
     path = shipped[args.scenario] if args.scenario in shipped else Path(args.scenario)
@@ -160,7 +215,7 @@ def _cmd_run(args) -> int:
         # whichever command wrote it, so a report's row rewritten by run keeps its link
         outcome = run_scenario(scenario, out, animate=True, progress=progress,
                                progress_interval_s=PROGRESS_INTERVAL_S, force=args.force,
-                               scenario_path=str(path.resolve()))
+                               scenario_path=str(path.resolve()), edits=edits)
     except ScenarioError:
         raise
     except Exception as exc:  # noqa: BLE001 (a run that failed, not bad input)

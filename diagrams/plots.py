@@ -117,12 +117,52 @@ def figure(nrows: int = 1, ncols: int = 1, width: float = 6.4, height: float = 3
     return fig, axes
 
 
-def joint_traces(t, values, ylabel: str, title: str, labels=None, scale: float = 1.0,
-                 target=None) -> Figure:
-    """Each column of ``values`` against time, optionally with dashed target lines."""
+def joint_traces(t, values=None, ylabel: str = "", title: str = "", labels=None,
+                 scale: float = 1.0, target=None) -> Figure:
+    """Each column of ``values`` against time ``t``, optionally with dashed target lines.
+
+    ``t`` and ``values`` are arrays (``values``: one row per time, one column per joint),
+    or one :class:`diagrams.simulation.Signal`: ``joint_traces(signal, ylabel, title)``
+    plots its ``data`` against its ``t`` (``values`` left out), and
+    ``joint_traces(t, signal, ...)`` plots ``signal.data`` (its ``t`` must have as many
+    samples; ``t=None`` takes the signal's). Anything else is a ``TypeError``, values of
+    the wrong shape a ``ValueError``, each naming the argument.
+    """
+    from diagrams.simulation import Signal  # here: importing plots does not load Drake
+
+    if isinstance(t, Signal):
+        if isinstance(values, str):  # joint_traces(signal, ylabel, title): no values
+            if ylabel and title:
+                raise TypeError("joint_traces(signal, ylabel, title): a Signal carries its "
+                                f"values; got three labels {values!r}, {ylabel!r}, {title!r}")
+            values, ylabel, title = None, values, title or ylabel
+        if values is not None:
+            raise TypeError("values: t is a Signal, which carries its values; leave values "
+                            "out, or pass t=signal.t and values=signal.data")
+        t, values = t.t, t.data
+    elif isinstance(values, Signal):
+        if t is None:
+            t = values.t
+        elif np.shape(t) != np.shape(values.t):
+            raise ValueError(f"t: {np.shape(t)[0] if np.ndim(t) else 'a scalar'} times for a "
+                             f"Signal of {len(values.t)} samples; pass t=None to use the "
+                             "signal's own times")
+        values = values.data
+    elif values is None:
+        raise TypeError("values: expected the values to plot against t (one column per "
+                        "joint), or a diagrams.simulation.Signal as t")
+    t = np.asarray(t, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if t.ndim != 1:
+        raise ValueError(f"t: expected a 1-D array of times, got shape {t.shape}")
+    if values.ndim == 1:
+        values = values[:, None]
+    if values.ndim != 2 or values.shape[0] != t.shape[0]:
+        raise ValueError(f"values: expected one row per time ({t.shape[0]} rows), got "
+                         f"shape {values.shape}")
+    values = values * scale
     fig, axes = figure()
     ax = axes[0, 0]
-    values = np.atleast_2d(values) * scale
     for j in range(values.shape[1]):
         name = labels[j] if labels else f"$q_{j + 1}$"
         line, = ax.plot(t, values[:, j], label=name)

@@ -14,6 +14,13 @@ Published URDFs load as they are: ``package://`` URIs resolve (the project's own
 a floating base is welded to the world at a named frame, and Drake's warning about an
 invalid inertia is an error here, naming the file.
 
+Joints a catalogue entry lists in ``welded_joints`` (the Panda's fingers, which its file
+couples with a URDF ``<mimic>``: a coupler constraint to Drake, which a continuous-time
+plant cannot simulate) are made fixed at their zero position in the parsed description
+(:func:`_weld_joints`), for the simulated plant and every controller model alike; Drake
+then reads the edited text, as for converted meshes below, with the same file checks. A
+file given as ``robot.file`` loads its joints as written.
+
 Meshes Drake cannot use (STL anywhere; COLLADA for collision: see :mod:`diagrams.meshes`)
 are converted once to cached OBJ files when the plant has a ``SceneGraph``, so published
 arms are drawn in Meshcat and collide. The description is parsed as an XML tree
@@ -152,6 +159,13 @@ class NamedRobot:
     ``configurations`` are named joint vectors in degrees (revolute) / metres (prismatic).
     ``strict`` models are parsed with every Drake warning treated as an error (the project's
     own files); published files are only held to the inertia check.
+    ``joints`` says how many joint values the model takes (initial ``q``, joint gains,
+    commands) and what they are, starting with the count: ``"7 revolute (arm); fingers
+    welded"``. ``welded_joints`` names joints of the file that the loader turns into fixed
+    joints at their zero position (:func:`add_robot`), in the simulated plant and the
+    controller model alike: the Panda's two finger joints, one of which the file couples to
+    the other with a URDF ``<mimic>``, which Drake parses into a coupler constraint that a
+    continuous-time plant cannot simulate (every dynamics family integrates one).
     """
 
     name: str
@@ -169,6 +183,10 @@ class NamedRobot:
     boundaries: Sequence[ReachBoundary] = ()
     #: other joint-angle conventions by name (:class:`JointConvention`), e.g. a paper's
     conventions: Dict[str, JointConvention] = dc.field(default_factory=dict)
+    #: the joint values the model takes: their count first, then what they are
+    joints: str = ""
+    #: joints of the file made fixed at their zero position when the model is loaded
+    welded_joints: Sequence[str] = ()
 
     def boundary_for(self, frame: str, position_task: bool) -> Optional[ReachBoundary]:
         """The boundary of ``frame`` that applies to this task, if the catalogue has one."""
@@ -198,6 +216,7 @@ ROBOTS: Dict[str, NamedRobot] = {
             "project",
             "puma560.urdf",
             "wrist_center",
+            joints="6 revolute",
             strict=True,
             reflected_inertia=False,
             configurations={"ready": (0, -90, 90, 0, 0, 0), "zero": (0,) * 6},
@@ -211,6 +230,7 @@ ROBOTS: Dict[str, NamedRobot] = {
             "project",
             "planar_2link.urdf",
             "tip",
+            joints="2 revolute (planar)",
             strict=True,
             planar=True,
             boundaries=(ReachBoundary("tip", 1.0, "outer", "workspace boundary $r = l_1 + l_2$"),),
@@ -221,6 +241,7 @@ ROBOTS: Dict[str, NamedRobot] = {
             "project",
             "planar_4link.urdf",
             "tip",
+            joints="4 revolute (planar)",
             strict=True,
             planar=True,
             # Sciavicco & Siciliano measure relative angles from the y axis:
@@ -235,6 +256,7 @@ ROBOTS: Dict[str, NamedRobot] = {
             "project",
             "t3_776.urdf",
             "hand",
+            joints="6 revolute",
             strict=True,
             reflected_inertia=True,
             configurations={"initial": (0, 50, 10, 50, 0, -40), "home": (0, 90, 0, 0, 0, 0)},
@@ -245,6 +267,7 @@ ROBOTS: Dict[str, NamedRobot] = {
             "project",
             "three_link.urdf",
             "tip",
+            joints="3 revolute",
             strict=True,
             reflected_inertia=True,
             configurations={"initial": (0, 50, 10), "home": (0, 90, 0)},
@@ -255,6 +278,7 @@ ROBOTS: Dict[str, NamedRobot] = {
             "example-robot-data",
             "robots/xarm_description/urdf/xarm7.urdf",
             "link_eef",
+            joints="7 revolute (no gripper in the file)",
             configurations={"home": (0, -30, 0, 30, 0, 60, 0)},
         ),
         NamedRobot(
@@ -263,14 +287,26 @@ ROBOTS: Dict[str, NamedRobot] = {
             "example-robot-data",
             "robots/ur_description/urdf/ur5_robot.urdf",
             "tool0",
+            joints="6 revolute (no gripper in the file)",
         ),
         NamedRobot(
             "panda",
-            "Franka Emika Panda arm, as published in example-robot-data",
+            "Franka Emika Panda arm and hand, as published in example-robot-data, fingers "
+            "welded closed",
             "example-robot-data",
             "robots/panda_description/urdf/panda.urdf",
             "panda_link8",
             weld_frame="panda_link0",
+            joints="7 revolute (arm); the hand's 2 prismatic finger joints welded closed",
+            # The file couples panda_finger_joint2 to panda_finger_joint1 (<mimic>): Drake
+            # makes that a coupler constraint, which no continuous-time plant simulates.
+            # Welded at q = 0 (closed, their lower limit), the fingers' 2 x 0.015 kg ride on
+            # the hand: the arm's dynamics are those of the arm holding a closed hand.
+            welded_joints=("panda_finger_joint1", "panda_finger_joint2"),
+            # 'ready': (0, -pi/4, 0, -3 pi/4, 0, pi/2, pi/4) rad, the start pose of
+            # libfranka's examples (q_goal in examples/*.cpp) and franka_ros's 'ready' state.
+            # q = 0 is outside panda_joint4's limits (-3.0718, -0.0698) rad.
+            configurations={"ready": (0, -45, 0, -135, 0, 90, 45)},
         ),
     )
 }
@@ -285,7 +321,16 @@ class RobotSource:
     name
         A key of :data:`ROBOTS`, or empty when ``file`` is given.
     file
-        Path of a URDF or SDFormat file (``.urdf``, ``.sdf``, ``.xml``).
+        Path of a URDF or SDFormat file (``.urdf``, ``.sdf``, ``.xml``); or the file inside
+        an installed package: ``package://<package>/<path>``, or the ``<path>`` with
+        ``package`` given.
+    package
+        The package ``file`` is inside (``file`` is then a path relative to its folder):
+        one the loader's package map knows, the same map the robot file's own
+        ``package://`` references are resolved through (:func:`package_folders`): the
+        project's, ``example-robot-data`` when installed, and ``packages``. The file so
+        found is loaded as if given by its path: the confinement rules
+        (``allow_outside_paths``) are those of any file.
     weld_frame
         Frame of the model welded to the world when the model has a floating base
         (default: the named robot's, else the root body's frame).
@@ -313,6 +358,7 @@ class RobotSource:
     packages: Dict[str, str] = dc.field(default_factory=dict)
     reflected_inertia: Optional[bool] = None
     allow_outside_paths: bool = False
+    package: str = ""
     #: name of the scenario the robot belongs to, named in the model's warnings
     #: (:class:`ScenarioWarning`); set by the scenario loader, not part of the model
     scenario: str = dc.field(default="", compare=False)
@@ -320,6 +366,9 @@ class RobotSource:
     def resolve(self) -> tuple[Path, Optional[NamedRobot]]:
         if bool(self.name) == bool(self.file):
             raise RobotModelError("robot", "give exactly one of 'name' or 'file'")
+        if self.package and not self.file:
+            raise RobotModelError("robot.package", "names the package robot.file is in; "
+                                                   "give robot.file, not robot.name")
         if self.name:
             if self.name not in ROBOTS:
                 raise RobotModelError(
@@ -327,7 +376,10 @@ class RobotSource:
                 )
             info = ROBOTS[self.name]
             return info.path(), info
-        path = Path(self.file).expanduser()
+        if self.package or self.file.startswith("package://"):
+            path = self.package_file()
+        else:
+            path = Path(self.file).expanduser()
         if not path.is_file():
             raise RobotModelError("robot.file", f"no such file {str(path)!r}")
         if path.suffix.lower() not in (".urdf", ".sdf", ".xml"):
@@ -336,6 +388,49 @@ class RobotSource:
                 "(expected .urdf, .sdf or .xml)"
             )
         return path.resolve(), None
+
+    def package_file(self) -> Path:
+        """The path of ``file`` in its package (``package`` given, or a ``package://``
+        URI), lexically normal, not checked to exist; :class:`RobotModelError` naming
+        ``robot.package`` (or ``robot.file`` for a URI) for a package the loader does not
+        know, and ``robot.file`` for a path that is empty, absolute or leaves the
+        package's folder."""
+        package, rest, field = self.package, self.file, "robot.package"
+        if rest.startswith("package://"):
+            named, _, rest = rest[len("package://"):].partition("/")
+            if package and named != package:
+                raise RobotModelError("robot.file", f"names the package {named!r}, "
+                                                    f"robot.package {package!r}")
+            package, field = named, "robot.file"
+        folders = package_folders(self.packages)
+        if package not in folders:
+            hint = ("; install it with: pip install example-robot-data"
+                    if package == "example-robot-data" else "")
+            raise RobotModelError(field, f"unknown package {package!r}; known: "
+                                         f"{sorted(folders)}{hint}")
+        root = folders[package]
+        if not rest or Path(rest).is_absolute():
+            raise RobotModelError("robot.file", f"expected a path inside the package "
+                                                f"{package!r}, got {rest!r}")
+        path = Path(os.path.normpath(root / rest))
+        if path != root and root not in path.parents:
+            raise RobotModelError("robot.file", f"{rest!r} leaves the folder of the package "
+                                                f"{package!r}")
+        if not path.is_file():
+            raise RobotModelError("robot.file", f"no such file {rest!r} in the package "
+                                                f"{package!r} ({root})")
+        return path
+
+
+def package_folders(packages: Optional[Dict[str, str]] = None) -> Dict[str, Path]:
+    """The packages the loader's package map has for every robot file (name → folder):
+    the project's (:data:`PROJECT_PACKAGE`), ``example-robot-data`` when installed, and
+    ``packages`` (a scenario's ``robot.packages``; checked as the loader checks them).
+    Drake's own packages and a ``package.xml`` beside a robot file are added by the
+    parser only (:func:`_make_parser`)."""
+    _, folders = _make_parser(MultibodyPlant(0.0), RobotSource(packages=dict(packages or {})),
+                              None)
+    return folders
 
 
 class ScenarioWarning(RuntimeWarning):
@@ -770,15 +865,61 @@ def _check_named_files(path: Path, document, confinement: _Confinement) -> None:
         raise RobotModelError(f"{path}: {exc}") from None
 
 
-def _with_usable_meshes(path: Path, document, parser: Parser) -> Optional[tuple[str, str]]:
+#: Children of a URDF joint that mean nothing for a fixed joint (its origin, parent and
+#: child stay).
+_MOVING_JOINT_ELEMENTS = ("axis", "limit", "dynamics", "mimic", "safety_controller",
+                          "calibration")
+
+
+def _weld_joints(document, names: Sequence[str], path: Path) -> bool:
+    """Turn the URDF joints ``names`` of ``document`` (its tree, edited in place) into
+    fixed joints at their zero position: ``type="fixed"``, their axis, limits, dynamics
+    and ``<mimic>`` removed, and every ``<transmission>`` naming one of them dropped.
+    Returns whether anything was welded.
+
+    Raises :class:`RobotModelError` naming the file for a description that is no URDF, a
+    joint the file does not have, and a joint left free that mimics a welded one (it
+    would then follow a joint that is gone: weld it too).
+    """
+    if not names:
+        return False
+    if document is None or document[0].tag != "robot":
+        raise RobotModelError(f"{path}: welding joints ({', '.join(names)}) needs a URDF "
+                              "description")
+    root = document[0]
+    joints = {joint.get("name"): joint for joint in root.iter("joint")}
+    missing = [name for name in names if name not in joints]
+    if missing:
+        raise RobotModelError(f"{path}: no joint {missing[0]!r} to weld; joints: "
+                              f"{sorted(n for n in joints if n)}")
+    for name, joint in joints.items():
+        mimic = joint.find("mimic")
+        if name not in names and mimic is not None and mimic.get("joint") in names:
+            raise RobotModelError(f"{path}: joint {name!r} mimics the welded joint "
+                                  f"{mimic.get('joint')!r}: weld it too")
+    for name in names:
+        joint = joints[name]
+        joint.set("type", "fixed")
+        for child in [c for c in joint if c.tag in _MOVING_JOINT_ELEMENTS]:
+            joint.remove(child)
+    for transmission in [t for t in root.iter("transmission")
+                         if any(j.get("name") in names for j in t.iter("joint"))]:
+        root.remove(transmission)
+    return True
+
+
+def _with_usable_meshes(path: Path, document, parser: Parser, convert: bool = True,
+                        edited: bool = False) -> Optional[tuple[str, str]]:
     """The description ``path`` (its tree ``document``: :func:`_read_description`) with
-    every mesh Drake cannot use replaced by its OBJ.
+    every mesh Drake cannot use replaced by its OBJ (``convert``: meshes are read, a
+    ``SceneGraph``).
 
     Returns ``(text, file_type)`` for ``Parser.AddModelsFromString``, with every reference
     to another file that resolves (meshes, textures, includes: :func:`_file_references`)
     written as an absolute ``file://`` URI, since Drake resolves no relative or plain path
     in a string; or ``None`` when the file needs no change (every mesh usable as it is, or
-    not a URDF/SDFormat document).
+    not converted, and the tree not ``edited`` otherwise, e.g. joints welded by
+    :func:`_weld_joints`; or not a URDF/SDFormat document).
 
     Raises
     ------
@@ -791,9 +932,9 @@ def _with_usable_meshes(path: Path, document, parser: Parser) -> Optional[tuple[
     root, root_line = document
     file_type = {"robot": "urdf", "sdf": "sdf"}[root.tag]
     references = _mesh_references(root)
-    unusable = [r for r in references
-                if not meshes.usable(r.uri, r.role) and meshes.convertible(r.uri)]
-    if not unusable:
+    unusable = [r for r in references if convert
+                and not meshes.usable(r.uri, r.role) and meshes.convertible(r.uri)]
+    if not unusable and not edited:
         return None
     converted: Dict[Path, Path] = {}
     for reference in unusable:
@@ -823,10 +964,10 @@ def _with_usable_meshes(path: Path, document, parser: Parser) -> Optional[tuple[
 
 
 def _make_parser(plant: MultibodyPlant, source: RobotSource,
-                 path: Path) -> tuple[Parser, Dict[str, Path]]:
+                 path: Optional[Path]) -> tuple[Parser, Dict[str, Path]]:
     """A parser for ``path`` into ``plant`` whose package map knows the project's package,
     ``example-robot-data``, the user's ``robot.packages`` and a ``package.xml`` beside the
-    file; and those packages (name → root folder).
+    file (none when ``path`` is ``None``); and those packages (name → root folder).
 
     Raises :class:`RobotModelError` for a ``robot.packages`` entry that is no folder or
     is the filesystem root (through which every file could be named).
@@ -852,7 +993,7 @@ def _make_parser(plant: MultibodyPlant, source: RobotSource,
                                          "folder")
         package_map.Add(pkg_name, str(resolved))
         names.append(pkg_name)
-    if (path.parent / "package.xml").is_file():
+    if path is not None and (path.parent / "package.xml").is_file():
         before = set(package_map.GetPackageNames())
         try:
             package_map.AddPackageXml(str(path.parent / "package.xml"))
@@ -893,12 +1034,15 @@ def _add_robot(plant: MultibodyPlant, source: RobotSource) -> "LoadedRobot":
     document = _read_description(path)
     if document is not None:
         _check_joint_limits(document[0], path)
+    # The catalogue's welded joints (the Panda's fingers), in every plant made from it.
+    welded = _weld_joints(document, tuple(info.welded_joints) if info else (), path)
     # Only a plant with a SceneGraph registers geometry: only then are meshes read (and
     # converted), and only then are the files a mesh names checked.
     scene = plant.geometry_source_is_registered()
     roots = None if source.allow_outside_paths else _allowed_roots(path, packages)
     _check_named_files(path, document, _Confinement(roots, packages, scene, parser))
-    edited = _with_usable_meshes(path, document, parser) if scene else None
+    edited = _with_usable_meshes(path, document, parser, convert=scene, edited=welded) \
+        if scene or welded else None
     if edited is not None:  # what Drake reads now: the converted meshes, file:// URIs
         _check_named_files(path, document, _Confinement(roots, packages, scene, parser))
     capture = _DrakeLogCapture()
@@ -923,6 +1067,7 @@ def _add_robot(plant: MultibodyPlant, source: RobotSource) -> "LoadedRobot":
     _check_inertias(plant, model, path)
     weld = source.weld_frame or (info.weld_frame if info else "")
     _weld_floating_base(plant, model, weld, path)
+    _actuate_joints(plant, model)
     reflected = source.reflected_inertia
     if reflected is None and info is not None:
         reflected = info.reflected_inertia
@@ -934,6 +1079,23 @@ def _add_robot(plant: MultibodyPlant, source: RobotSource) -> "LoadedRobot":
                 actuator.set_default_rotor_inertia(0.0)
     ee = info.end_effector if info else ""
     return LoadedRobot(plant=plant, model=model, path=path, info=info, end_effector=ee)
+
+
+def _actuate_joints(plant: MultibodyPlant, model) -> None:
+    """A model whose file declares no actuator at all (a URDF without ``<transmission>``,
+    e.g. the published Panda) gets one per joint of one degree of freedom, in joint order,
+    named ``<joint>_actuator``, with no effort limit, gear ratio 1 and no rotor inertia: a
+    family that drives actuators (the adaptive family's motors, which set the reflected
+    rotor inertia on them) then works on it. Torques applied as generalized forces (the
+    other families) are unchanged. A file with actuators keeps them as written."""
+    # (GetJointActuatorIndices(model) is empty before Finalize: filter all of them)
+    if any(plant.get_joint_actuator(i).model_instance() == model
+           for i in plant.GetJointActuatorIndices()):
+        return
+    for index in plant.GetJointIndices(model):
+        joint = plant.get_joint(index)
+        if joint.num_velocities() == 1:
+            plant.AddJointActuator(f"{joint.name()}_actuator", joint)
 
 
 def _check_inertias(plant: MultibodyPlant, model, path: Path) -> None:

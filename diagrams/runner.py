@@ -76,25 +76,30 @@ class RunOutcome:
     #: whether the controller did its job (:func:`diagrams.execution.task`): ``achieved``,
     #: ``not achieved: …`` or ``not judged: …``; ``""`` for a row not run (yet)
     task: str = ""
+    #: the one-off edits of ``run --set`` (``["duration=0.5"]``); empty for a scenario as
+    #: its file says
+    edits: List[str] = dc.field(default_factory=list)
 
     def record(self) -> dict:
         out = {"scenario": self.scenario, "experiment": self.experiment,
                "variant": self.variant, "source": self.source, "status": self.status,
                "task": self.task or NOT_JUDGED, "duration_s": self.duration_s,
                "wall_time_s": self.wall_time_s}
+        if self.edits:
+            out["edits"] = list(self.edits)
         out.update(self.metrics)
         return out
 
 
 #: The keys of ``metrics.json`` that are not the scenario's metrics (:meth:`RunOutcome.record`).
 RECORD_KEYS = ("scenario", "experiment", "variant", "source", "status", "task", "duration_s",
-               "wall_time_s")
+               "wall_time_s", "edits")
 
 
 def run_scenario(scenario: Scenario, out_dir: Optional[Path] = None,
                  figures: bool = True, animate: bool = False, progress=None,
                  progress_interval_s: float = 5.0, *, force: bool = False,
-                 report: bool = True, scenario_path: str = "") -> RunOutcome:
+                 report: bool = True, scenario_path: str = "", edits=()) -> RunOutcome:
     """Run one scenario; with ``out_dir``, write ``out_dir/<name>/`` atomically.
 
     ``animate``: also record a Meshcat animation (``animation.html``, self-contained) for a
@@ -108,7 +113,8 @@ def run_scenario(scenario: Scenario, out_dir: Optional[Path] = None,
     :class:`ScenarioError` naming it. ``report``: when ``out_dir`` holds a report of
     ``reproduce``, rewrite it with this run's row (:func:`update_report`; its
     ``index.html`` must then be the project's too). ``scenario_path``: the file it came
-    from, recorded for the claims' probes.
+    from, recorded for the claims' probes. ``edits``: the one-off edits the scenario was
+    made with (``run --set``), recorded in ``metrics.json``.
     """
     start = time.perf_counter()
     check_name(scenario.name, "name")
@@ -135,6 +141,7 @@ def run_scenario(scenario: Scenario, out_dir: Optional[Path] = None,
                 record_animation(scenario, tmp / "animation.html", built=built, result=result)
                 animation = "animation.html"
             outcome = _outcome(scenario, result, metrics, fig_names, start)
+            outcome.edits = list(edits)
             outcome.animation = animation
             outcome.folder = scenario.name
             outcome.scenario_path = scenario_path
@@ -150,6 +157,7 @@ def run_scenario(scenario: Scenario, out_dir: Optional[Path] = None,
         return outcome
     outcome = _outcome(scenario, result, metrics, fig_names, start)
     outcome.scenario_path = scenario_path
+    outcome.edits = list(edits)
     return outcome
 
 
@@ -310,7 +318,9 @@ def _read_back(out_dir: Path, name: str, entry: dict, row: dict,
         scenario_file=str(row.get("scenario_file") or name),
         experiment=str(record.get("experiment", "")), variant=str(record.get("variant", "")),
         folder=name, scenario_path=scenario_path, ran_at=str(ran_at), kept=True,
-        task=str(record.get("task") or ""))
+        task=str(record.get("task") or ""),
+        edits=[str(e) for e in record.get("edits") or [] if isinstance(e, str)]
+        if isinstance(record.get("edits"), list) else [])
 
 
 def kept_outcomes(out_dir, exclude=(), folder: Optional[Path] = None) -> List[RunOutcome]:

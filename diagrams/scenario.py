@@ -49,10 +49,16 @@ class RobotConfig:
     positions outside the model's limits, ``warn`` runs them with a warning.
     ``allow_outside_paths: true`` lets the model name files outside its folder, its
     packages and the mesh cache (:class:`diagrams.robots.RobotSource`: any file the user
-    can read may then end up in a shared report)."""
+    can read may then end up in a shared report).
+    A file inside an installed package: ``file: package://example-robot-data/robots/...``,
+    or ``package: example-robot-data`` with ``file`` the path in its folder (a package of
+    the loader's package map: the project's, ``example-robot-data``, ``packages``;
+    :attr:`diagrams.robots.RobotSource.package`); the loaded scenario holds the file's
+    resolved path (``package`` then empty)."""
 
     name: str = ""
     file: str = ""
+    package: str = ""
     end_effector: str = ""
     weld_frame: str = ""
     packages: Dict[str, str] = dc.field(default_factory=dict)
@@ -69,7 +75,7 @@ class RobotConfig:
                            packages=dict(self.packages),
                            reflected_inertia=self.reflected_inertia,
                            allow_outside_paths=self.allow_outside_paths,
-                           scenario=self.scenario)
+                           package=self.package, scenario=self.scenario)
 
 
 @dc.dataclass
@@ -564,6 +570,9 @@ def validate(s: Scenario) -> None:
         raise ScenarioError("duration", f"{s.duration:g} s is over the budget of "
                                         f"{budget.max_duration_s:g} s (raise "
                                         "simulation.budget.max_duration_s to run it)")
+    if s.robot.package and not s.robot.file:
+        raise ScenarioError("robot.package", "names the package robot.file is in; give "
+                                             "robot.file (its path in the package)")
     if not experiments.uses_robot(s):
         if s.robot.name or s.robot.file:
             raise ScenarioError("robot", "this experiment family builds its own arm "
@@ -573,7 +582,8 @@ def validate(s: Scenario) -> None:
     if s.robot.name and s.robot.name not in ROBOTS:
         raise ScenarioError("robot.name",
                             f"unknown robot {excerpt(s.robot.name)}; known: {sorted(ROBOTS)}")
-    if s.robot.file:
+    in_package = bool(s.robot.package) or s.robot.file.startswith("package://")
+    if s.robot.file and not in_package:
         path = _resolve(s.robot.file, s.base_dir)
         if not path.is_file():
             raise ScenarioError("robot.file", f"no such file {excerpt(str(path))}")
@@ -586,6 +596,9 @@ def validate(s: Scenario) -> None:
         if not path.is_dir():
             raise ScenarioError(where, f"no such folder {excerpt(str(path))}")
         s.robot.packages[package] = str(path.resolve())
+    if s.robot.file and in_package:  # through the loader's package map (robot.packages too)
+        s.robot.file = str(s.robot.source().resolve()[0])
+        s.robot.package = ""
     if len(s.robot.gravity) != 3:
         raise ScenarioError("robot.gravity", "expected 3 values (m/s^2)")
     if max(abs(g) for g in s.robot.gravity) > 1000:

@@ -112,7 +112,9 @@ def _family_scenarios():
     out = {}
     for name in shipped_scenarios():
         scenario = load_scenario(name)
-        if isinstance(scenario.controller, ModelReferenceAdaptive):
+        # the thesis's experiments (ur5_mrac: motor data inline on a published arm, no twin)
+        if isinstance(scenario.controller, ModelReferenceAdaptive) \
+                and scenario.experiment in {"three_link_mrac", "t3_776_mrac"}:
             out[name] = scenario
     return out
 

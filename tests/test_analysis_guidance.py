@@ -85,6 +85,26 @@ def test_the_continuous_variant_of_a_sampled_scenario_linearises():
     assert lin.is_stable  # a well-damped PD about the ready pose
 
 
+def test_drrac_has_no_continuous_form_and_says_why(tmp_path):
+    """DRRAC's law holds the sample period (its rate damping is a step over δt): a
+    ``period: 0`` DRRAC is refused naming the field, the reason and the loop to linearise
+    instead, which does linearise (DARAC with period 0)."""
+    from diagrams.errors import ScenarioError
+    from diagrams.scenario import parse_scenario, shipped_scenarios
+
+    text = shipped_scenarios()["wu_lin_ex1_drrac"].read_text()
+    assert text.count("  period: 0.003\n") == 1
+    zero = text.replace("  period: 0.003\n", "  period: 0\n")
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(zero, name="drrac_zero")
+    assert info.value.field == "controller.period"
+    assert "eq. 21" in str(info.value) and "method: darac" in str(info.value)
+    darac = parse_scenario(zero.replace("method: drrac", "method: darac"), name="darac_zero")
+    built = family(darac).build(darac)
+    lin = linearize(built.diagram, built.context(), equilibrium="ignore")
+    assert lin.time == "continuous" and lin.A.shape == (12, 12)
+
+
 CLIK_K, CLIK_T = 20.0, 0.01
 Q_STAR = np.deg2rad([10, -60, 120, 20, 40, 10])  # σ_min(J) ≈ 0.08: full rank
 

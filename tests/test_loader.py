@@ -91,12 +91,12 @@ needs_erd = pytest.mark.skipif(example_robot_data_dir() is None,
 
 
 @needs_erd
-@pytest.mark.parametrize("name,dofs", [("xarm7", 7), ("ur5", 6), ("panda", 9)])
+@pytest.mark.parametrize("name,dofs", [("xarm7", 7), ("ur5", 6), ("panda", 7)])
 def test_published_arms_load_as_they_are(name, dofs):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         plant, scene_graph, robot = add_robot_plant(DiagramBuilder(), RobotSource(name=name))
-    assert plant.num_positions() == dofs  # the published Panda includes its two fingers
+    assert plant.num_positions() == dofs  # the catalogue's Panda: fingers welded (ROBOTS['panda'].welded_joints)
     assert plant.num_velocities() == dofs
     robot.frame(robot.end_effector)
     # STL collision meshes are converted (tests/test_meshes.py), not dropped: no warning

@@ -307,9 +307,14 @@ def _run_diagrams(cmd: Command, folder: Path):
     elif args.command == "run":
         source = args.scenario if args.scenario in shipped_scenarios() \
             else str(folder / args.scenario)
-        metrics = json.loads((out / load_scenario(source).name / "metrics.json").read_text())
+        from diagrams.cli import EDITED_SUFFIX
+
+        edits = list(getattr(args, "edits", None) or [])
+        name = load_scenario(source).name + (EDITED_SUFFIX if edits else "")
+        metrics = json.loads((out / name / "metrics.json").read_text())
         assert metrics["status"] == "ok", f"{cmd.text}: status {metrics['status']}"
-        pngs = list((out / load_scenario(source).name).glob("*.png"))
+        assert metrics.get("edits", []) == edits, f"{cmd.text}: edits {metrics.get('edits')}"
+        pngs = list((out / name).glob("*.png"))
         assert pngs and all(min(_png_size(p)) > 100 for p in pngs), \
             f"{cmd.text}: no figure drawn (DISPLAY unset)"
     elif args.command == "reproduce":

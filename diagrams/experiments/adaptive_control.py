@@ -50,6 +50,7 @@ metrics move by at most 2e-4 of themselves and the Lyapunov counts not at all.
 
 
 import dataclasses as dc
+import warnings
 from typing import Callable, List, Optional, Sequence
 
 import numpy as np
@@ -58,7 +59,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import DiscreteTimeDelay, Saturation
 
 from diagrams import plots
-from diagrams.actuator_data import MOTOR_TABLES
+from diagrams.actuator_data import (
+    CONSTANT_MISMATCH_FACTOR, MOTOR_TABLES, Motors, preset_motors)
 from diagrams.builders import Built, LoopStart, add_constant, begin_loop, check_state, finish_loop
 from diagrams.errors import fields_of
 from diagrams.claims import (
@@ -83,7 +85,8 @@ from diagrams.experiments.common import (
     joint_target,
     verdict,
 )
-from diagrams.robots import ModelPerturbation, RobotSource, make_controller_model
+from diagrams.robots import (
+    ModelPerturbation, RobotSource, ScenarioWarning, make_controller_model)
 from systems.adaptive_control import error_system_design, per_unit_gains
 from systems.adaptive_controller import (
     ADAPTATIONS,
@@ -157,7 +160,18 @@ class ModelReferenceAdaptive:
     ``refresh_rate_hz``: rate of the model-based terms (null = continuous; > 0).
     ``measurement_delay_s``, ``implementation_delay_s``: one-sample delays (0 = none).
     ``plant_actuator``: ``third_order`` or ``second_order`` motors on the plant.
-    ``motors``: the motor tables (``t3_776`` or ``three_link``, tables 6.8/6.9).
+    Motors, per joint (:class:`diagrams.actuator_data.Motors`: motor-side SI values, gear
+    ratio, rating): ``motors`` names a preset (``t3_776`` or ``three_link``: tables
+    6.8/6.9, plant and reference model; empty = ``three_link``), or the scenario gives
+    them inline: ``plant_motors`` (the arm's motors) and ``reference_motors`` (the
+    reference robot's and the controller's model of them; default: ``plant_motors``), one
+    value per joint each, not together with ``motors``. The plant's reflected rotor
+    inertia is the motor data's ``J N²``: the builder writes ``J`` and ``N`` into the
+    plant's joint actuators (Drake ``drake:rotor_inertia``, ``drake:gear_ratio``) wherever
+    the robot file's ``rotor_inertia · gear_ratio²`` differs from it by more than 1e-9
+    (relative), so a preset on its own robot runs on the file's values; the reference
+    robot and the controller's model get ``J N²`` as their rotor inertias.
+    ``voltage_limit`` (empty = the motors' ``rating``) overrides the ratings.
     ``coordinates``: ``joint`` or ``hand`` (chapter 4: the error in the end-effector
     frame's ``task`` rows, as many as joints; emergency stop when ``σ_min(J)`` falls below
     ``min_singular_value`` or the hand error exceeds ``stop_tolerance`` after
@@ -175,14 +189,16 @@ class ModelReferenceAdaptive:
     measurement_delay_s: float = 0.0
     implementation_delay_s: float = 0.0
     plant_actuator: str = "third_order"
-    motors: str = "three_link"
+    motors: str = ""
+    plant_motors: Optional[Motors] = None
+    reference_motors: Optional[Motors] = None
     reference: ReferenceRobot = dc.field(default_factory=ReferenceRobot)
     coordinates: str = "joint"
     task: str = "position"
     min_singular_value: float = 1e-3
     stop_after_s: float = 0.0
     stop_tolerance: float = 1e-2
-    voltage_limit: List[float] = dc.field(default_factory=lambda: [DEFAULT_VOLTAGE_LIMIT_V])
+    voltage_limit: List[float] = dc.field(default_factory=list)
     implemented_gain_scale: float = 1.0
 
     def validate(self) -> None:
@@ -203,7 +219,7 @@ class ModelReferenceAdaptive:
             if len(values) != 3 or not all(v > 0 for v in values):
                 fail(field, "three gains > 0", values)
         limits = self.voltage_limit
-        if (len(limits) not in (1, len(self.K1))
+        if limits and (len(limits) not in (1, len(self.K1))
                 or not all(np.isfinite(v) and v > 0 for v in limits)):
             fail("voltage_limit", f"one rating > 0 V or one per motor ({len(self.K1)})",
                  limits)
@@ -218,7 +234,20 @@ class ModelReferenceAdaptive:
             if not getattr(self, field) >= 0:
                 fail(field, "a delay >= 0 s", getattr(self, field))
         check_choice("plant_actuator", self.plant_actuator, ACTUATOR_MODELS)
-        check_choice("motors", self.motors, MOTOR_TABLES)
+        if self.motors:
+            check_choice("motors", self.motors, MOTOR_TABLES)
+        if self.plant_motors is not None and self.motors:
+            fail("motors", "a preset or inline plant_motors, not both (leave motors out "
+                 "with plant_motors)", self.motors)
+        if self.reference_motors is not None and self.plant_motors is None:
+            fail("plant_motors", "the plant's motors whenever reference_motors are given "
+                 "(reference_motors alone would pair a preset with other motors)", None)
+        for field in ("plant_motors", "reference_motors"):
+            data = getattr(self, field)
+            if data is not None:
+                data.check(f"controller.{field}", len(self.K1),
+                           rating_required=field == "plant_motors" and not limits,
+                           count="one per joint, as many as K1")
         ref = self.reference
         for field in ("payload_kg", "payload_step_kg", "payload_step_time_s"):
             if not getattr(ref, field) >= 0:
@@ -272,7 +301,7 @@ class ReferenceModel:
 
 
 def build_reference_model(robot: RobotSource, reference: ReferenceModel,
-                          gravity=(0.0, 0.0, -9.81)):
+                          gravity=(0.0, 0.0, -9.81), *, export_command: bool = False):
     """The reference-model robot: the *ideal* manipulator as one sub-diagram.
 
     Its own nonlinear, coupled ``MultibodyPlant`` (nominal parameters, the reference motors'
@@ -287,7 +316,9 @@ def build_reference_model(robot: RobotSource, reference: ReferenceModel,
     ``generalized_force`` (e.g. a computed-torque law along a planned trajectory).
 
     Exported ports: output ``state`` (``x_r``), ``acceleration`` (``θ̈_r``) and
-    ``reference_input`` (``u_r``, V). Returns ``(diagram, plant)``.
+    ``reference_input`` (``u_r``, V). Returns ``(diagram, plant)``. ``export_command=True``:
+    no ``command`` constant inside; the law's ``desired_state`` input (``[q_command; 0]``)
+    is the sub-diagram's input port ``desired_state``.
     """
     ref, motors = reference, reference.motors
     perturbation = ModelPerturbation(payload_kg=ref.payload_kg, payload_frame=ref.payload_frame)
@@ -316,11 +347,14 @@ def build_reference_model(robot: RobotSource, reference: ReferenceModel,
         u_r = saturation.get_output_port()
     motor = builder.AddSystem(DcMotorSimplified(motors))
     motor.set_name("reference_motors")
-    command = add_constant(builder, np.concatenate([np.asarray(ref.q_command, float),
-                                                    np.zeros(n)]), "command")
     state = plant.get_state_output_port()
     builder.Connect(state, law.GetInputPort("estimated_state"))
-    builder.Connect(command.get_output_port(), law.GetInputPort("desired_state"))
+    if export_command:
+        builder.ExportInput(law.GetInputPort("desired_state"), "desired_state")
+    else:
+        command = add_constant(builder, np.concatenate([np.asarray(ref.q_command, float),
+                                                        np.zeros(n)]), "command")
+        builder.Connect(command.get_output_port(), law.GetInputPort("desired_state"))
     builder.Connect(law.GetOutputPort("generalized_force"), to_voltage.GetInputPort("desired_force"))
     builder.Connect(state, to_voltage.GetInputPort("estimated_state"))
     builder.Connect(u_r, motor.GetInputPort("voltage"))
@@ -381,8 +415,9 @@ def build_adaptive_loop(
 ) -> AdaptiveBuilt:
     """Model-reference adaptive control with DC-motor actuators (Tosunoglu 1986).
 
-    Blocks: the arm plant (rotor inertias from its file = ``plant_motors.J``) driven by its
-    motors (``plant_actuator``, one of :data:`systems.dc_motor.ACTUATOR_MODELS`); the
+    Blocks: the arm plant (its reflected rotor inertias ``rotor_inertia · gear_ratio²``
+    must be ``plant_motors.J``: :func:`fit_rotor_inertia`) driven by its motors
+    (``plant_actuator``, one of :data:`systems.dc_motor.ACTUATOR_MODELS`); the
     reference-model robot (:func:`build_reference_model` of ``reference``); the adaptive
     controller (:class:`systems.adaptive_controller.ModelReferenceAdaptiveController`,
     keyword ``controller_options``: ``adaptation``, ``R_gains``, ``S_gains``,
@@ -409,16 +444,22 @@ def build_adaptive_loop(
     if reference_motors.n != n or plant_motors.n != n:
         raise ParameterError("motors", f"expected parameters for {n} joints, got "
                              f"{plant_motors.n} (plant) and {reference_motors.n} (reference)")
-    J_plant = [plant.get_joint_actuator(i).default_rotor_inertia()
-               for i in plant.GetJointActuatorIndices()]
+    J_plant = [a.default_rotor_inertia() * a.default_gear_ratio() ** 2
+               for a in map(plant.get_joint_actuator, plant.GetJointActuatorIndices())]
     if len(J_plant) != n or not np.allclose(J_plant, plant_motors.J, rtol=1e-9):
-        raise ParameterError("plant_motors.J", "expected the plant's rotor inertias "
-                             f"{np.round(J_plant, 6).tolist()} (kg m^2), got "
+        raise ParameterError("plant_motors.J", "expected the plant's reflected rotor "
+                             f"inertias {np.round(J_plant, 6).tolist()} (kg m^2), got "
                              f"{np.round(plant_motors.J, 6).tolist()}")
     motor = builder.AddSystem(motor_block(plant_motors, plant_actuator))
     motor.set_name("plant_motors")
-    reference_diagram, reference_plant = build_reference_model(robot, reference, gravity)
+    reference_diagram, reference_plant = build_reference_model(
+        robot, reference, gravity, export_command=start.export_command)
     builder.AddSystem(reference_diagram)
+    commands = {}
+    if start.export_command:  # the reference model's command, re-exported from the loop
+        builder.ExportInput(reference_diagram.GetInputPort("desired_state"), "desired_state")
+        commands["desired_state"] = np.concatenate([np.asarray(reference.q_command, float),
+                                                    np.zeros(n)])
     model = make_controller_model(
         robot, ModelPerturbation(payload_kg=reference.payload_kg,
                                  payload_frame=reference.payload_frame),
@@ -489,7 +530,7 @@ def build_adaptive_loop(
     x0 = check_state("initial", x0, plant)
     return finish_loop(
         start, controller, x0, loggers=loggers, log_period=log_period, meshcat=meshcat,
-        name="adaptive_loop", built_type=AdaptiveBuilt,
+        name="adaptive_loop", built_type=AdaptiveBuilt, commands=commands,
         other_initial_states=[(reference_plant, xr0)]
         + [(d, np.concatenate([x0, x0])) for d in delays],
         design=design, reference=reference_diagram, reference_plant=reference_plant,
@@ -522,10 +563,57 @@ def adaptation_gains(c, design, voltage_limit):
         return per_unit_gains(c.R_gains, c.S_gains, v_unit=v_unit, u_unit=voltage_limit)
 
 
-def build(scenario, meshcat=None) -> AdaptiveBuilt:
+def motor_data(c, n: int):
+    """``(plant, reference)`` :class:`~diagrams.actuator_data.Motors` of config ``c``
+    for an arm of ``n`` joints: the preset ``c.motors`` (empty: ``three_link``) or the
+    inline ``c.plant_motors`` and ``c.reference_motors`` (default: the plant's), checked
+    (:class:`~diagrams.errors.ScenarioError` naming the field, e.g.
+    ``controller.plant_motors.R[2]``)."""
+    if c.plant_motors is None:
+        name = c.motors or "three_link"
+        plant, reference = preset_motors(name)
+        if len(plant.J) != n:
+            fail("motors", f"motors for the arm's {n} joints (the preset {name!r} has "
+                 f"{len(plant.J)}; give the arm's own as plant_motors: {{J: [...], D: [...], "
+                 "K_T: [...], R: [...], K_b: [...], L: [...], gear_ratio: [...], rating: "
+                 "[...]})", name)
+        return plant, reference
+    rated = bool(c.voltage_limit)
+    c.plant_motors.check("controller.plant_motors", n, rating_required=not rated)
+    if c.reference_motors is None:
+        return c.plant_motors, c.plant_motors
+    c.reference_motors.check("controller.reference_motors", n, rating_required=False)
+    return c.plant_motors, c.reference_motors
+
+
+def fit_rotor_inertia(plant, motors: Motors, field: str) -> None:
+    """Make ``plant``'s reflected rotor inertias (``rotor_inertia · gear_ratio²`` of its
+    joint actuators, in actuator order) those of ``motors`` (``J N²``): where the robot
+    file's value differs by more than 1e-9 (relative), the actuator gets the motor's ``J``
+    and ``N`` (Drake ``set_default_rotor_inertia``, ``set_default_gear_ratio``); a file
+    that agrees keeps its values (a preset on its own robot). The controller's and the
+    reference robot's models set rotor inertias only
+    (:func:`diagrams.robots.make_controller_model`), so the file's gear ratios must be 1."""
+    actuators = [plant.get_mutable_joint_actuator(i) for i in plant.GetJointActuatorIndices()]
+    ratios = [a.default_gear_ratio() for a in actuators]
+    if any(r != 1.0 for r in ratios):
+        fail(field, "a robot file whose actuators have gear ratio 1 (the controller's model "
+             f"takes the motors' reflected inertia as its rotor inertia), got {ratios}", field)
+    reflected = np.asarray(motors.J, float) * np.asarray(motors.gear_ratio, float) ** 2
+    for actuator, J, N, target in zip(actuators, motors.J, motors.gear_ratio, reflected):
+        if not np.isclose(actuator.default_rotor_inertia(), target, rtol=1e-9, atol=0.0):
+            actuator.set_default_rotor_inertia(float(J))
+            actuator.set_default_gear_ratio(float(N))
+
+
+def build(scenario, meshcat=None, *, export_command: bool = False) -> AdaptiveBuilt:
+    """The adaptive loop of the scenario; ``export_command=True``: the reference model's
+    command ``[q_command; 0]`` is the loop's input port ``desired_state``
+    (:func:`build_adaptive_loop`), fixed at the scenario's by ``built.context()``."""
     c = scenario.controller
     source = scenario.robot.source()
-    start = begin_loop(source, gravity=scenario.robot.gravity, with_model=False)
+    start = begin_loop(source, gravity=scenario.robot.gravity, with_model=False,
+                       export_command=export_command)
     plant, robot = start.plant, start.robot
     x0 = initial_state(scenario, plant, robot)
     n = plant.num_velocities()
@@ -533,7 +621,28 @@ def build(scenario, meshcat=None) -> AdaptiveBuilt:
     design = c.design()
     if design.n_joints != n:
         fail("K1", f"{n} gains (one per joint)", list(c.K1))
-    plant_motors, reference_motors = (f() for f in MOTOR_TABLES[c.motors])
+    plant_data, reference_data = motor_data(c, n)
+    plant_motors, reference_motors = (d.joint_parameters() for d in (plant_data, reference_data))
+    if c.plant_actuator == "third_order":
+        for i, L in enumerate(plant_data.L):
+            if not L > 0:
+                fail(f"plant_motors.L[{i}]" if c.plant_motors is not None else "plant_actuator",
+                     "an inductance > 0 H for plant_actuator third_order (second_order is "
+                     "the L = 0 motor)", L)
+    if c.plant_motors is not None:
+        for field, data in (("plant_motors", c.plant_motors),
+                            ("reference_motors", c.reference_motors)):
+            bad = [] if data is None else data.constant_mismatch()
+            if bad:
+                i = bad[0]
+                warnings.warn(ScenarioWarning(
+                    scenario.name, f"controller.{field}.K_T[{i}]",
+                    f"K_T = {data.K_T[i]:.4g} N m/A and K_b = {data.K_b[i]:.4g} V s/rad differ "
+                    f"by more than x{CONSTANT_MISMATCH_FACTOR:g}; for an ideal DC motor they "
+                    "are the same number in SI units (check the data sheet's conventions)"),
+                    stacklevel=2)
+    fit_rotor_inertia(plant, plant_data, "plant_motors" if c.plant_motors is not None
+                      else "motors")
     ref = c.reference
     reference_q0 = None
     if ref.q0:
@@ -546,13 +655,18 @@ def build(scenario, meshcat=None) -> AdaptiveBuilt:
         hand = HandCoordinates(frame=end_effector_name(scenario, robot), rows=c.task,
                                min_singular_value=c.min_singular_value,
                                stop_after_s=c.stop_after_s, stop_tolerance=c.stop_tolerance)
-    limit = _per_joint(c.voltage_limit, n, "voltage_limit")
+    if c.voltage_limit:
+        limit = reference_limit = _per_joint(c.voltage_limit, n, "voltage_limit")
+    else:
+        limit = np.asarray(plant_data.rating, float)
+        reference_limit = (np.asarray(reference_data.rating, float) if reference_data.rating
+                           else limit)
     reference = ReferenceModel(
         motors=reference_motors, q_command=q_command, q0=reference_q0,
         K_P=_per_joint(ref.K_P, n, "reference.K_P"), K_D=_per_joint(ref.K_D, n, "reference.K_D"),
         payload_kg=ref.payload_kg, payload_frame=ref.payload_frame,
         payload_step_kg=ref.payload_step_kg, payload_step_time_s=ref.payload_step_time_s,
-        voltage_limit=limit)
+        voltage_limit=reference_limit)
     R_si, S_si = adaptation_gains(c, design, limit)
     with fields_of("controller", _FIELDS):
         return build_adaptive_loop(
@@ -814,7 +928,12 @@ def discrepancy(c) -> str:
     if ref.payload_step_kg > 0:
         parts.append(f"+{ref.payload_step_kg:.4g} kg on the reference robot from "
                      f"t = {ref.payload_step_time_s:g} s")
-    parts.append("motors table 6.9 (model) vs 6.8 (plant)")
+    if c.plant_motors is None:
+        parts.append("motors table 6.9 (model) vs 6.8 (plant)")  # the presets (thesis)
+    elif c.reference_motors is not None and c.reference_motors != c.plant_motors:
+        parts.append("inline motors: reference_motors (model) vs plant_motors (plant)")
+    else:
+        parts.append("inline motors, the same in the model and the plant")
     return "; ".join(parts)
 
 

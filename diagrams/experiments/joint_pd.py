@@ -116,10 +116,12 @@ def _gain(value, nq: int, field: str):
     return value[0] if value.size == 1 else value
 
 
-def build(scenario, meshcat=None) -> JointPdBuilt:
+def build(scenario, meshcat=None, *, export_command: bool = False) -> JointPdBuilt:
+    """The PD loop of the scenario; ``export_command=True``: the command ``[q_d; 0]`` is
+    the loop's input port ``desired_state`` (:func:`diagrams.builders.close_loop`)."""
     c = scenario.controller
     source = scenario.robot.source()
-    start = begin_loop(source, c.model, scenario.robot.gravity)
+    start = begin_loop(source, c.model, scenario.robot.gravity, export_command=export_command)
     plant, robot = start.plant, start.robot
     x0 = initial_state(scenario, plant, robot)
     q_d = joint_target(scenario, plant, robot)

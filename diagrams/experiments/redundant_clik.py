@@ -63,7 +63,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import DiagramBuilder
 
 from diagrams import plots
-from diagrams.builders import KinematicBuilt, add_kinematic_view, add_logger
+from diagrams.builders import KinematicBuilt, add_command_inputs, add_kinematic_view, add_logger
 from diagrams.claims import Claim, Condition, Falsifier, Quantity, document, physical
 from diagrams.errors import ScenarioError, fields_of
 from diagrams.experiments.common import (
@@ -323,8 +323,16 @@ def _constraint(c, index, proximity, robot, n):
                           name=c.label())
 
 
-def build_constrained_clik(scenario, meshcat=None) -> ConstrainedClikBuilt:
-    """The loop of a ``!ConstrainedClik`` scenario (see the module docstring)."""
+def build_constrained_clik(scenario, meshcat=None, *,
+                           export_command: bool = False) -> ConstrainedClikBuilt:
+    """The loop of a ``!ConstrainedClik`` scenario (see the module docstring).
+
+    ``export_command=True``: the reference line is left out of the diagram, which takes
+    it on the input ports ``desired_pose`` (the 12-vector of
+    :func:`systems.resolved_acceleration_control.pose_vector`) and ``desired_twist``
+    (``[ω; v]``, 6); the line (a trajectory: no fixed value reproduces the run) is kept as
+    ``built.command_source``, whose ports of the same names wired to them give the same
+    run."""
     c = scenario.controller
     source = scenario.robot.source()
     model = make_controller_model(source)
@@ -353,9 +361,10 @@ def build_constrained_clik(scenario, meshcat=None) -> ConstrainedClikBuilt:
                                                   "duration": "duration"}):
             extra["accel_fraction"] = trapezoid_accel_fraction(length, t.duration, t.peak_speed)
     builder = DiagramBuilder()
-    line = builder.AddSystem(CartesianLine(X_0, X_1, t.duration, t.start_time, t.time_law,
-                                           **extra))
+    line = CartesianLine(X_0, X_1, t.duration, t.start_time, t.time_law, **extra)
     line.set_name("reference")
+    reference = add_command_inputs(builder, line, ("desired_pose", "desired_twist"),
+                                   export_command)
     priority = list(c.priority) or None
     with fields_of("controller", {"rows": "task"}):
         clik = builder.AddSystem(RedundantClik(
@@ -363,8 +372,8 @@ def build_constrained_clik(scenario, meshcat=None) -> ConstrainedClikBuilt:
             K=c.K, orientation_error=c.orientation_error, period=c.period, q0=q0,
             priority=priority))
     clik.set_name("controller")
-    builder.Connect(line.GetOutputPort("desired_pose"), clik.GetInputPort("desired_pose"))
-    builder.Connect(line.GetOutputPort("desired_twist"), clik.GetInputPort("desired_twist"))
+    builder.Connect(reference["desired_pose"], clik.GetInputPort("desired_pose"))
+    builder.Connect(reference["desired_twist"], clik.GetInputPort("desired_twist"))
     for port in ("q", "qdot", "task_error", "constraint_error", "constraint_quantity",
                  "active", "p_WE", "status"):
         add_logger(builder, clik.GetOutputPort(port), port, c.period)
@@ -385,11 +394,12 @@ def build_constrained_clik(scenario, meshcat=None) -> ConstrainedClikBuilt:
         X_0=X_0, X_1=X_1, end_effector=ee, task=c.task, constraints=enabled,
         monitored=monitored, labels=[m.name for m in enabled], proximity=proximity,
         watch_joint=c.watch_joint, convention=convention, period=c.period, source=source,
-        scene_extras=[(o.name, o.drake_shape(), o.pose()) for o in c.obstacles])
+        scene_extras=[(o.name, o.drake_shape(), o.pose()) for o in c.obstacles],
+        command_source=line if export_command else None)
 
 
-def build(scenario, meshcat=None) -> ConstrainedClikBuilt:
-    return build_constrained_clik(scenario, meshcat)
+def build(scenario, meshcat=None, *, export_command: bool = False) -> ConstrainedClikBuilt:
+    return build_constrained_clik(scenario, meshcat, export_command=export_command)
 
 
 # --------------------------------------------------------------------------- metrics

@@ -21,9 +21,11 @@ Metrics
     with ``σ_min`` below the threshold, no merging), ``min_sigma_min``, ``final_sigma_min``, the generic joint metrics
     (``max_joint_speed``, ``residual_joint_speed`` and ``residual_joint_speed_max``: mean
     and largest ‖q̇‖ over the last 0.5 s, ``max_torque``)
-    and, for six-joint arms with an angular task, ``q4_q6_counter_rotation``: the mean
-    over the last second of ``(q̇4 − q̇6)/2`` (rad/s), i.e. the rate at which joints 4
-    and 6 spin in opposite directions.
+    and, for six-joint arms with an angular task whose wrist has the counter-rotation
+    singularity (axes 4 and 6 on one line at some ``q5``: the PUMA 560, the T3-776, not the
+    UR5; :func:`counter_rotating_wrist`), ``q4_q6_counter_rotation``: the mean over the
+    last second of ``(q̇4 − q̇6)/2`` (rad/s), i.e. the rate at which joints 4 and 6 spin in
+    opposite directions.
 
 Task (:func:`task`): the end effector within 1 cm of its goal (the target, or the nearest
 reachable point of an unreachable one) over the final second, and within 0.01 rad of the
@@ -69,6 +71,14 @@ SOURCE = SourceDocument(
 PAPER_TOUCHES_EX1 = {"darac": 3, "drrac": 1}
 #: Window (s) of the q4/q6 counter-rotation mean.
 COUNTER_ROTATION_WINDOW_S = 1.0
+#: How close the axes of joints 4 and 6 must come to one line for
+#: :func:`counter_rotating_wrist` (angle between them, rad; distance of joint 6's axis
+#: point from joint 4's axis, m). Guesses, to be raised for a file with coarsely rounded
+#: numbers: a published file's rounded angles (``1.5708`` for π/2 is 3.7e-6 rad off)
+#: pass, the UR5's 94.65 mm offset between its wrist axes (example-robot-data's
+#: ``ur5_robot.urdf``, ``wrist_3_joint``) does not.
+WRIST_COLLINEAR_RAD = 1e-4
+WRIST_COLLINEAR_M = 1e-4
 #: Window (s) at the end of a run over which end-state claims are evaluated
 #: (``end_position_error_m``, ``end_boundary_error_m``: the largest values there).
 END_STATE_WINDOW_S = 1.0
@@ -131,6 +141,11 @@ class ResolvedAcceleration:
         for field in ("K_P", "K_D"):
             if not getattr(self, field) > 0:
                 fail(field, "a gain > 0", getattr(self, field))
+        if self.method == "drrac" and self.period == 0:
+            # the law itself holds δt: no continuous form to linearise (and none offered)
+            fail("period", "a period > 0 s for DRRAC: its rate damping is a step over the "
+                 "sample period δt (Wu & Lin 1996, eq. 21), so the law has no continuous "
+                 "form; a loop to linearise: method: darac (or rac) with period: 0", 0.0)
         check_period("period", self.period, allow_zero=self.method != "drrac")
         check_choice("damping", self.damping, DAMPING_SCHEDULES)
         for field in ("rho_max", "sigma_0"):
@@ -239,11 +254,14 @@ def target_pose(scenario) -> RigidTransform:
     return RigidTransform(R, np.asarray(cmd.position, float))
 
 
-def build(scenario, meshcat=None) -> ResolvedAccelerationBuilt:
+def build(scenario, meshcat=None, *,
+          export_command: bool = False) -> ResolvedAccelerationBuilt:
+    """The loop of the scenario; ``export_command=True``: the target pose is the loop's
+    input port ``desired_pose`` (the 12-vector of ``pose_vector``)."""
     c = scenario.controller
     source = scenario.robot.source()
     start = begin_loop(source, c.model, scenario.robot.gravity,
-                       scenario.robot.end_effector)
+                       scenario.robot.end_effector, export_command=export_command)
     plant, robot = start.plant, start.robot
     x0 = initial_state(scenario, plant, robot)
     nq = plant.num_positions()
@@ -294,6 +312,63 @@ def _positions(built, qs) -> np.ndarray:
     return out
 
 
+def counter_rotating_wrist(plant) -> Optional[float]:
+    """The angle of joint 5 (rad, within its limits) at which the axes of joints 4 and 6
+    of the finalized ``plant`` (its 4th to 6th velocities, all revolute) lie on one line
+    and point the same way, or ``None`` when there is none (another joint type, fewer
+    than six joints, or a wrist whose axes never meet in one line: the UR5's).
+
+    There, and only there, the wrist has the singularity ``q4_q6_counter_rotation``
+    measures (Wu & Lin 1996, ex. 3: the PUMA 560 at ``q5 = 0``): a rotation about the
+    common axis is made by ``q̇4 + q̇6`` alone, so ``q̇4 = −q̇6`` moves nothing (the
+    null motion the damped rate stops and the undamped one lets run). On a wrist whose
+    axes 4 and 6 only become parallel (the UR5's, offset by 94.65 mm) the null motion
+    involves other joints and ``(q̇4 − q̇6)/2`` means nothing in particular. A geometric
+    test of the model rather than a catalogue flag, so that a user's file is judged too.
+
+    Only ``q5`` changes the relation of the two axes (joints 1–4 move both rigidly,
+    joint 6 turns about its own axis): with ``a4``, ``a5``, ``a6`` the axis directions at
+    ``q = 0``, ``a4 · a6(q5) = A cos q5 + B sin q5 + C`` (Rodrigues' formula) is largest
+    at ``q5 = atan2(B, A)``, where the lines are then compared, within
+    :data:`WRIST_COLLINEAR_RAD` and :data:`WRIST_COLLINEAR_M`.
+    """
+    from pydrake.multibody.tree import RevoluteJoint
+
+    joints = {}
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        if joint.num_velocities() > 0:
+            joints[joint.velocity_start()] = joint
+    if plant.num_velocities() < 6 or not all(
+            isinstance(joints.get(k), RevoluteJoint) for k in (3, 4, 5)):
+        return None
+    j4, j5, j6 = joints[3], joints[4], joints[5]
+    context = plant.CreateDefaultContext()
+
+    def axis(joint):
+        X = joint.frame_on_child().CalcPoseInWorld(context)
+        return X.rotation().multiply(joint.revolute_axis()), X.translation()
+
+    plant.SetPositions(context, np.zeros(plant.num_positions()))
+    (a4, _), (a5, _), (a6, _) = axis(j4), axis(j5), axis(j6)
+    A = a4 @ a6 - (a4 @ a5) * (a5 @ a6)
+    B = a4 @ np.cross(a5, a6)
+    q5 = float(np.arctan2(B, A))
+    lower, upper = j5.position_lower_limits()[0], j5.position_upper_limits()[0]
+    inside = [x for x in (q5, q5 - 2 * np.pi, q5 + 2 * np.pi) if lower <= x <= upper]
+    if not inside:
+        return None
+    q = np.zeros(plant.num_positions())
+    q[j5.position_start()] = inside[0]
+    plant.SetPositions(context, q)
+    (a4, p4), (a6, p6) = axis(j4), axis(j6)
+    angle = float(np.arctan2(np.linalg.norm(np.cross(a4, a6)), a4 @ a6))
+    offset = float(np.linalg.norm(np.cross(p6 - p4, a4)))
+    if angle <= WRIST_COLLINEAR_RAD and offset <= WRIST_COLLINEAR_M:
+        return inside[0]
+    return None
+
+
 def metrics(scenario, built, result) -> dict:
     nq = built.plant.num_positions()
     t, q, v = m.split_state(result["state"], nq)
@@ -322,7 +397,7 @@ def metrics(scenario, built, result) -> dict:
     out["min_sigma_min"] = float(np.min(sigma.data[:, 0]))
     out["final_sigma_min"] = float(sigma.data[-1, 0])
     out.update(joint_metrics(result, nq))
-    if nq == 6 and any(r < 3 for r in rows):
+    if nq == 6 and any(r < 3 for r in rows) and counter_rotating_wrist(built.plant) is not None:
         keep = t >= t[-1] - COUNTER_ROTATION_WINDOW_S
         out["q4_q6_counter_rotation"] = float(np.mean((v[keep, 3] - v[keep, 5]) / 2.0))
     return out

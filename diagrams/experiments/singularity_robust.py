@@ -39,7 +39,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import DiagramBuilder
 
 from diagrams import plots
-from diagrams.builders import KinematicBuilt, add_kinematic_view, add_logger
+from diagrams.builders import KinematicBuilt, add_command_inputs, add_kinematic_view, add_logger
 from diagrams.claims import Claim, Condition, Falsifier, Quantity, Tuning, noise, physical
 from diagrams.errors import ScenarioError, fields_of
 from diagrams.experiments.common import (
@@ -258,6 +258,7 @@ def build_differential_ik_comparison(
     singular_joint: int = -1,
     meshcat=None,
     show: int = 0,
+    export_command: bool = False,
 ) -> DifferentialIkBuilt:
     """One straight-line reference from the pose at ``q0`` to ``X_1``, tracked by one CLIK
     integrator per strategy (``strategies``: :mod:`systems.inverses` objects; ``labels``:
@@ -266,6 +267,13 @@ def build_differential_ik_comparison(
     Loggers per label ``L``: ``L.q``, ``L.qdot``, ``L.task_error``, ``L.damping``,
     ``L.sigma_min`` (sampled every ``period``, or every step when continuous); and
     ``desired_pose``. With ``meshcat``, the arm is drawn at the joints of strategy ``show``.
+
+    ``export_command=True``: the line is left out of the diagram, which takes the reference
+    on two input ports instead, ``desired_pose`` (the 12-vector of
+    :func:`systems.resolved_acceleration_control.pose_vector`) and ``desired_twist``
+    (``[ω; v]``, 6), each feeding every strategy's integrator; the line (a trajectory, so
+    no fixed value reproduces the run) is kept as ``built.command_source``, whose ports of
+    the same names wired to those inputs give the same run.
     """
     model = make_controller_model(robot, end_effector=end_effector)
     plant, ctx = model.plant, model.plant.CreateDefaultContext()
@@ -274,20 +282,22 @@ def build_differential_ik_comparison(
     X_0 = plant.GetFrameByName(end_effector).CalcPoseInWorld(ctx)
     labels = list(labels) if labels is not None else [s.name for s in strategies]
     builder = DiagramBuilder()
-    line = builder.AddSystem(CartesianLine(X_0, X_1, duration, start_time, time_law))
+    line = CartesianLine(X_0, X_1, duration, start_time, time_law)
     line.set_name("reference")
+    reference = add_command_inputs(builder, line, ("desired_pose", "desired_twist"),
+                                   export_command)
     integrators = {}
     for label, strategy in zip(labels, strategies):
         clik = builder.AddSystem(ClosedLoopInverseKinematics(
             model.plant, model.context, end_effector, strategy, task=task, K=K,
             orientation_error=orientation_error, period=period, q0=q0))
         clik.set_name(f"clik_{label}")
-        builder.Connect(line.GetOutputPort("desired_pose"), clik.GetInputPort("desired_pose"))
-        builder.Connect(line.GetOutputPort("desired_twist"), clik.GetInputPort("desired_twist"))
+        builder.Connect(reference["desired_pose"], clik.GetInputPort("desired_pose"))
+        builder.Connect(reference["desired_twist"], clik.GetInputPort("desired_twist"))
         for port in ("q", "qdot", "task_error", "damping", "sigma_min"):
             add_logger(builder, clik.GetOutputPort(port), f"{label}.{port}", period)
         integrators[label] = clik
-    add_logger(builder, line.GetOutputPort("desired_pose"), "desired_pose", period)
+    add_logger(builder, reference["desired_pose"], "desired_pose", period)
     scene_graph = None
     if meshcat is not None:
         scene_graph = add_kinematic_view(
@@ -300,10 +310,13 @@ def build_differential_ik_comparison(
         X_0=X_0, X_1=X_1, end_effector=end_effector, task=task, labels=labels,
         strategies=list(strategies), integrators=integrators, period=period,
         singular_joint=singular_joint, shown=labels[show], source=robot,
-        K=symmetric_positive_definite("K", K, len(task_rows(task))))
+        K=symmetric_positive_definite("K", K, len(task_rows(task))),
+        command_source=line if export_command else None)
 
 
-def build(scenario, meshcat=None) -> DifferentialIkBuilt:
+def build(scenario, meshcat=None, *, export_command: bool = False) -> DifferentialIkBuilt:
+    """The comparison loop of a ``!DifferentialIk`` scenario; ``export_command``: see
+    :func:`build_differential_ik_comparison` (inputs ``desired_pose``, ``desired_twist``)."""
     c = scenario.controller
     source = scenario.robot.source()
     model = make_controller_model(source)
@@ -321,7 +334,8 @@ def build(scenario, meshcat=None) -> DifferentialIkBuilt:
             orientation_error=c.orientation_error, period=c.period,
             duration=c.trajectory.duration, start_time=c.trajectory.start_time,
             time_law=c.trajectory.time_law, singular_joint=c.singular_joint,
-            meshcat=meshcat, show=labels.index(c.show) if c.show else 0)
+            meshcat=meshcat, show=labels.index(c.show) if c.show else 0,
+            export_command=export_command)
 
 
 # --------------------------------------------------------------------------- metrics

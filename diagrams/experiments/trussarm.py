@@ -45,7 +45,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from diagrams import plots
-from diagrams.builders import Built, add_logger
+from diagrams.builders import Built, add_command_inputs, add_logger
 from diagrams.errors import ScenarioError, fields_of
 from diagrams.claims import Claim, Condition, Falsifier, Quantity, document, noise, physical
 from diagrams.experiments.common import SourceDocument, check_choice, fail, verdict
@@ -252,10 +252,13 @@ class TrussarmBuilt(Built):
     #: the performance measures, computed once (:func:`performance_analysis`)
     analysis: Optional[dict] = None
 
-    def context(self, x0=None):
+    def context(self, x0=None, *, fix_commands: bool = True):
         if x0 is not None:
             raise ValueError("x0: the arm starts at the configuration it was built with")
-        return self.diagram.CreateDefaultContext()
+        context = self.diagram.CreateDefaultContext()
+        if fix_commands:
+            self.fix_commands(context)
+        return context
 
     def shown_positions(self, result):
         signal = result["configuration"]
@@ -303,28 +306,38 @@ def build_tracking_loop(times, points, modules: int = 2, module_geometry=geometr
                         fine: bool = False, fine_period: float = 0.1, fine_gain: float = 1.0,
                         sensor_period: float = 0.1, sensor_noise: float = 0.0,
                         servo_gain: float = 50.0, cost=None, log_period: float = 0.05,
-                        meshcat=None, path_start: float = 0.0) -> TrussarmBuilt:
+                        meshcat=None, path_start: float = 0.0,
+                        export_command: bool = False) -> TrussarmBuilt:
     """The two-layer tracking loop (module docstring) for control points ``(times,
     points)``; coarse positioning only unless ``fine``. Loggers: ``desired``, ``tip``
     (the real arm), ``model_tip``, ``lengths``, ``command``, ``configuration``,
-    ``coarse_status`` and, with fine positioning, ``measured`` and ``correction``."""
+    ``coarse_status`` and, with fine positioning, ``measured`` and ``correction``.
+
+    ``export_command=True``: the coarse positioning (the path, resolved into actuator
+    commands open loop: it reads nothing from the arm) is left out of the diagram, which
+    takes its outputs on the input ports ``command`` (actuator lengths, m, 3n),
+    ``command_rate`` (m/s, 3n) and ``desired_position`` (the path, m); the block is kept
+    as ``built.command_source`` (and ``built.coarse``), whose ports of the same names wired
+    to them give the same run; the loop then has no ``coarse_status`` output."""
     builder = DiagramBuilder()
-    coarse = builder.AddSystem(CoarsePositioning(times, points, modules, module_geometry,
-                                                 tool, cost))
+    coarse = CoarsePositioning(times, points, modules, module_geometry, tool, cost)
     coarse.set_name("coarse_positioning")
+    path = add_command_inputs(builder, coarse, ("command", "command_rate", "desired_position"),
+                              export_command)
     limits = actuator_speed_limits(modules)
     servos = builder.AddSystem(ActuatorServos(coarse.initial_lengths(), limits, servo_gain))
     servos.set_name("actuator_servos")
     arm = builder.AddSystem(TrussarmArm(modules, module_geometry, tool, error_model))
     arm.set_name("trussarm")
     builder.Connect(servos.GetOutputPort("lengths"), arm.GetInputPort("actuator_lengths"))
-    builder.Connect(coarse.GetOutputPort("command_rate"), servos.GetInputPort("command_rate"))
-    loggers = {"desired": coarse.GetOutputPort("desired_position"),
+    builder.Connect(path["command_rate"], servos.GetInputPort("command_rate"))
+    loggers = {"desired": path["desired_position"],
                "tip": arm.GetOutputPort("tip_position"),
                "model_tip": arm.GetOutputPort("model_tip_position"),
                "lengths": servos.GetOutputPort("lengths"),
-               "configuration": arm.GetOutputPort("configuration"),
-               "coarse_status": coarse.GetOutputPort("status")}
+               "configuration": arm.GetOutputPort("configuration")}
+    if not export_command:
+        loggers["coarse_status"] = coarse.GetOutputPort("status")
     controller = coarse
     if fine:
         sensor = builder.AddSystem(PositionSensor(sensor_period, sensor_noise))
@@ -333,9 +346,8 @@ def build_tracking_loop(times, points, modules: int = 2, module_geometry=geometr
                                                   fine_gain, cost))
         layer.set_name("fine_positioning")
         builder.Connect(arm.GetOutputPort("tip_position"), sensor.get_input_port())
-        builder.Connect(coarse.GetOutputPort("command"), layer.GetInputPort("coarse_command"))
-        builder.Connect(coarse.GetOutputPort("desired_position"),
-                        layer.GetInputPort("desired_position"))
+        builder.Connect(path["command"], layer.GetInputPort("coarse_command"))
+        builder.Connect(path["desired_position"], layer.GetInputPort("desired_position"))
         builder.Connect(sensor.GetOutputPort("measured"), layer.GetInputPort("measured_position"))
         builder.Connect(arm.GetOutputPort("configuration"), layer.GetInputPort("configuration"))
         builder.Connect(layer.GetOutputPort("command"), servos.GetInputPort("command"))
@@ -344,13 +356,14 @@ def build_tracking_loop(times, points, modules: int = 2, module_geometry=geometr
         loggers["correction"] = layer.GetOutputPort("correction_norm")
         controller = layer
     else:
-        builder.Connect(coarse.GetOutputPort("command"), servos.GetInputPort("command"))
-        loggers["command"] = coarse.GetOutputPort("command")
+        builder.Connect(path["command"], servos.GetInputPort("command"))
+        loggers["command"] = path["command"]
     for name, port in loggers.items():
         add_logger(builder, port, name, log_period)
     built_fields = dict(study="tracking", modules=modules, geometry=module_geometry,
                         tool=np.asarray(tool, float), coarse=coarse, path_start=path_start,
-                        fine=fine, speed_limits=limits)
+                        fine=fine, speed_limits=limits,
+                        command_source=coarse if export_command else None)
     return _finish(builder, arm, controller, coarse.initial_configuration(), meshcat,
                    arm.GetOutputPort("configuration"), "trussarm_tracking", built_fields)
 
@@ -371,12 +384,15 @@ def _finish(builder, plant, controller, q0, meshcat, q_port, name, fields) -> Tr
 
 def build_velocity_loop(centre, radius: float, rate: float, points: int, modules: int = 4,
                         module_geometry=geometry.TRUSSARM_II, tool=(0.0, 0.0, 0.0), cost=None,
-                        log_period: float = 0.01, meshcat=None) -> TrussarmBuilt:
+                        log_period: float = 0.01, meshcat=None,
+                        export_command: bool = False) -> TrussarmBuilt:
     """The velocity-tracking study (module docstring): a :class:`CircularReference`
     whose held velocity drives a :class:`RateResolution` integrator started at the
     optimal configuration at the circle's first point. Loggers ``desired``, ``tip``,
     ``configuration``. Raises :class:`~systems.validation.ParameterError` (``centre``)
-    when the first point cannot be reached."""
+    when the first point cannot be reached. ``export_command=True``: the circle is left
+    out of the diagram, which takes its ``held_velocity`` (m/s) and ``position`` (m) on
+    input ports of those names; it is kept as ``built.command_source``."""
     reference = CircularReference(centre, radius, rate, points)
     task = chain.Task(modules=modules, tool=tuple(np.asarray(tool, float)))
     cost = cost if cost is not None else redundancy.QuadraticCost.home(modules, module_geometry)
@@ -387,29 +403,32 @@ def build_velocity_loop(centre, radius: float, rate: float, points: int, modules
             "centre", f"the circle's first point {start.tolist()} is not reachable "
                       f"({solution.status}: {solution.message})")
     builder = DiagramBuilder()
-    builder.AddSystem(reference)
     reference.set_name("circle")
+    circle = add_command_inputs(builder, reference, ("held_velocity", "position"),
+                                export_command)
     rmrc = builder.AddSystem(RateResolution(solution.q, modules, module_geometry, tool, cost))
     rmrc.set_name("rate_resolution")
-    builder.Connect(reference.GetOutputPort("held_velocity"),
-                    rmrc.GetInputPort("desired_velocity"))
-    for logger, port in (("desired", reference.GetOutputPort("position")),
+    builder.Connect(circle["held_velocity"], rmrc.GetInputPort("desired_velocity"))
+    for logger, port in (("desired", circle["position"]),
                          ("tip", rmrc.GetOutputPort("tip_position")),
                          ("configuration", rmrc.GetOutputPort("configuration"))):
         add_logger(builder, port, logger, log_period)
     fields = dict(study="velocity", modules=modules, geometry=module_geometry,
                   tool=np.asarray(tool, float), reference=reference,
-                  trajectory_points=int(points))
+                  trajectory_points=int(points),
+                  command_source=reference if export_command else None)
     return _finish(builder, rmrc, rmrc, solution.q, meshcat,
                    rmrc.GetOutputPort("configuration"), "trussarm_velocity", fields)
 
 
 def build_performance(modules: int = 4, module_geometry=geometry.TRUSSARM_II,
                       tool=(0.0, 0.0, 0.0), log_period: float = 0.05,
-                      meshcat=None) -> TrussarmBuilt:
+                      meshcat=None, export_command: bool = False) -> TrussarmBuilt:
     """The arm of the performance study held at its home posture: servos commanded to
     the home actuator lengths (every extension 0) and the kinematic arm. The measures
-    are computed on the same model by :func:`performance_metrics`."""
+    are computed on the same model by :func:`performance_metrics`. ``export_command=True``:
+    the servos' ``command`` (actuator lengths, m) is an input port of that name, fixed at
+    the home lengths by ``built.context()`` (``built.commands``)."""
     home = np.tile(geometry.home_configuration(module_geometry), modules)
     builder = DiagramBuilder()
     lengths = geometry.actuator_lengths(home.reshape(modules, 3), module_geometry).reshape(-1)
@@ -418,18 +437,29 @@ def build_performance(modules: int = 4, module_geometry=geometry.TRUSSARM_II,
     servos = builder.AddSystem(ActuatorServos(lengths, actuator_speed_limits(modules)))
     arm = builder.AddSystem(TrussarmArm(modules, module_geometry, tool))
     arm.set_name("trussarm")
-    builder.Connect(command.get_output_port(), servos.GetInputPort("command"))
+    commands = {}
+    if export_command:
+        commands["command"] = np.array(lengths, float)
+        builder.RemoveSystem(command)
+        builder.ExportInput(servos.GetInputPort("command"), "command")
+    else:
+        builder.Connect(command.get_output_port(), servos.GetInputPort("command"))
     builder.Connect(servos.GetOutputPort("lengths"), arm.GetInputPort("actuator_lengths"))
     for logger, port in (("tip", arm.GetOutputPort("tip_position")),
                          ("configuration", arm.GetOutputPort("configuration"))):
         add_logger(builder, port, logger, log_period)
     fields = dict(study="performance", modules=modules, geometry=module_geometry,
-                  tool=np.asarray(tool, float))
+                  tool=np.asarray(tool, float), commands=commands)
     return _finish(builder, arm, command, home, meshcat, arm.GetOutputPort("configuration"),
                    "trussarm_performance", fields)
 
 
-def build(scenario, meshcat=None) -> TrussarmBuilt:
+def build(scenario, meshcat=None, *, export_command: bool = False) -> TrussarmBuilt:
+    """The loop of the scenario's study; ``export_command``: the path (tracking: inputs
+    ``command``, ``command_rate``, ``desired_position``), the circle (velocity:
+    ``held_velocity``, ``position``) or the home command (performance: ``command``) on
+    input ports (:func:`build_tracking_loop`, :func:`build_velocity_loop`,
+    :func:`build_performance`)."""
     c = scenario.controller
     log_period = scenario.simulation.log_period
     if c.study == "tracking":
@@ -442,15 +472,16 @@ def build(scenario, meshcat=None) -> TrussarmBuilt:
                 fine=c.fine, fine_period=c.fine_period, fine_gain=c.fine_gain,
                 sensor_period=c.sensor_period, sensor_noise=c.sensor_noise,
                 servo_gain=c.servo_gain, cost=_cost(c), log_period=log_period,
-                meshcat=meshcat, path_start=start)
+                meshcat=meshcat, path_start=start, export_command=export_command)
     if c.study == "velocity":
         v = c.velocity
         with fields_of("controller.velocity", {"centre": "centre", "radius": "radius",
                                                "rate": "rate", "points": "points"}):
             return build_velocity_loop(v.centre, v.radius, v.rate, v.points, c.modules,
                                        tool=c.tool, cost=_cost(c), log_period=log_period,
-                                       meshcat=meshcat)
-    return build_performance(c.modules, tool=c.tool, log_period=log_period, meshcat=meshcat)
+                                       meshcat=meshcat, export_command=export_command)
+    return build_performance(c.modules, tool=c.tool, log_period=log_period, meshcat=meshcat,
+                             export_command=export_command)
 
 
 # --------------------------------------------------------------------------- metrics
