@@ -54,8 +54,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses as dc
+import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -68,7 +68,7 @@ from diagrams.files import (check_name, check_output_dir, check_output_file, ref
 from diagrams.runner import reproduce, run_scenario
 from diagrams.scenario import (Scenario, load_scenario, parse_scenario, shipped_scenarios,
                                written_at)
-from diagrams.workers import Console, configure_console
+from diagrams.workers import Console, configure_console, warning_records
 
 #: Wall-clock seconds between two progress lines of a long ``run`` (the first comes after
 #: as long: a short run prints none).
@@ -359,7 +359,7 @@ def _os_error(exc: OSError) -> str:
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
-    with tempfile.TemporaryDirectory(prefix="diagrams-warnings-") as seen:
+    with warning_records() as seen:
         configure_console(Console(verbose=args.verbose, seen=seen))
         return _main(args)
 
@@ -385,6 +385,12 @@ def _main(args) -> int:
         print(f"error: {where + ': ' if where else ''}{str(exc).splitlines()[0]}",
               file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # the reader of stdout left (``list | head``): nothing more to say, and nothing to
+        # say it to; stdout goes to /dev/null so that the interpreter's flush at exit is
+        # quiet too
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0 if args.command == "list" else 1
     except OSError as exc:  # writing failed after the checks (a full disk, a folder removed)
         print(f"error: cannot write the results: {_os_error(exc)}", file=sys.stderr)
         return 1

@@ -17,18 +17,21 @@ command reads as the command's own output.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import ctypes
 import dataclasses as dc
 import hashlib
 import logging
 import multiprocessing
 import os
+import re
 import signal
 import sys
+import tempfile
 import threading
 import time
 import warnings
-from typing import Optional
+from typing import List, Optional
 
 from diagrams.robots import ScenarioWarning
 
@@ -119,6 +122,61 @@ def _first_time(key) -> bool:
     except OSError:  # no record can be kept (the folder is gone): print rather than lose it
         return True
     return True
+
+
+#: Prefix of the folder of a command's warning records (:func:`warning_records`), followed
+#: by the command's process id and ``-``.
+RECORDS_PREFIX = "diagrams-warnings-"
+_RECORD_NAME = re.compile(r"^[0-9a-f]{40}$")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: alive
+        return True
+    return True
+
+
+def remove_dead_records(folder: Optional[str] = None) -> List[str]:
+    """Remove the warning-record folders of commands that died without cleaning up (killed
+    with SIGKILL): ``<tmp>/diagrams-warnings-<pid>-*`` whose process is gone and that hold
+    only empty 40-hex-digit record files (what :func:`_first_time` writes); anything else
+    is left alone. Returns the folders removed."""
+    base = folder or tempfile.gettempdir()
+    removed = []
+    try:
+        entries = list(os.scandir(base))
+    except OSError:
+        return removed
+    for entry in entries:
+        match = re.match(rf"^{RECORDS_PREFIX}(\d+)-", entry.name)
+        if not match or not entry.is_dir(follow_symlinks=False) or _alive(int(match[1])):
+            continue
+        try:
+            records = list(os.scandir(entry.path))
+            if not all(_RECORD_NAME.match(r.name) and r.is_file(follow_symlinks=False)
+                       and r.stat(follow_symlinks=False).st_size == 0 for r in records):
+                continue
+            for r in records:
+                os.unlink(r.path)
+            os.rmdir(entry.path)
+            removed.append(entry.path)
+        except OSError:
+            continue
+    return removed
+
+
+@contextlib.contextmanager
+def warning_records():
+    """The folder of one command's warning records (``seen`` of :class:`Console`), named
+    by the command's process id and removed when it ends; the folders of commands that
+    were killed are removed first (:func:`remove_dead_records`)."""
+    remove_dead_records()
+    with tempfile.TemporaryDirectory(prefix=f"{RECORDS_PREFIX}{os.getpid()}-") as seen:
+        yield seen
 
 
 def _is_terminal(stream) -> bool:

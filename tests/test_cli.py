@@ -1,6 +1,7 @@
 """Scenario files and the command line: list, run, bad input (exit 2), atomic outputs."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -48,6 +49,21 @@ def re_search(pattern, text):
     import re
 
     return re.search(pattern, text) is not None
+
+
+def test_list_into_a_closed_pipe_ends_quietly():
+    """``python -m diagrams list | head -1``: the reader has left (here before the first
+    line: the pipe's read end is closed, so the first write fails); the command stops
+    without an error message and exits 0 (the reader did not want the rest)."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        lister = subprocess.run([sys.executable, "-m", "diagrams", "list"], stdout=write_end,
+                                stderr=subprocess.PIPE, text=True, timeout=120)
+    finally:
+        os.close(write_end)
+    assert lister.returncode == 0, lister.stderr
+    assert lister.stderr == ""
 
 
 def test_malformed_yaml_is_a_scenario_error():

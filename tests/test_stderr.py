@@ -159,3 +159,27 @@ def test_library_users_filter_the_warnings_with_their_category():
         warnings.simplefilter("ignore", ScenarioWarning)
         family(scenario).build(scenario)
     assert not [w for w in caught if issubclass(w.category, ScenarioWarning)]
+
+
+def test_the_warning_records_of_a_killed_command_are_removed_by_the_next(tmp_path):
+    """A command killed with SIGKILL cannot remove its folder of warning records; the next
+    command removes it (its process is gone, it holds only empty 40-hex-digit records),
+    and leaves alone a live command's folder and a folder holding anything else."""
+    import os
+    import subprocess
+    import sys
+
+    from diagrams.workers import RECORDS_PREFIX, remove_dead_records
+
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()
+    dead = tmp_path / f"{RECORDS_PREFIX}{gone.pid}-abc"
+    dead.mkdir()
+    (dead / ("0" * 40)).touch()
+    mine = tmp_path / f"{RECORDS_PREFIX}{os.getpid()}-abc"  # a live command's
+    mine.mkdir()
+    other = tmp_path / f"{RECORDS_PREFIX}{gone.pid}-xyz"  # holds a file of someone else
+    other.mkdir()
+    (other / "notes.txt").write_text("keep")
+    assert remove_dead_records(str(tmp_path)) == [str(dead)]
+    assert not dead.exists() and mine.is_dir() and (other / "notes.txt").is_file()
