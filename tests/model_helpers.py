@@ -95,3 +95,26 @@ def shipped(name, *edits):
         assert old in text, old
         text = text.replace(old, new)
     return text
+
+
+#: The PUMA 560 joint PD of the analysis tests: an equilibrium and per-joint gains.
+PD_Q_EQ = np.deg2rad([15, -75, 80, 10, 25, 30])
+PD_K_P = np.diag([300.0, 300.0, 150.0, 15.0, 15.0, 8.0])
+PD_K_D = np.diag([60.0, 60.0, 30.0, 1.5, 1.5, 0.8])
+
+
+def pd_poles(plant, K_P=PD_K_P, K_D=PD_K_D, q=PD_Q_EQ):
+    """Roots of det(M s² + K_D s + K_P) = 0 at ``q``, from the plant's own mass matrix
+    (scipy: the quadratic eigenvalue problem in companion form, solved as a generalized
+    one), sorted by real then imaginary part: the reference a linearisation is checked
+    against."""
+    import scipy.linalg
+
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q)
+    M = plant.CalcMassMatrix(ctx)
+    n = len(M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-K_P, -K_D]])
+    B = np.block([[np.eye(n), np.zeros((n, n))], [np.zeros((n, n)), M]])
+    ev = scipy.linalg.eigvals(A, B)
+    return ev[np.lexsort((ev.imag, ev.real))]

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-import scipy.linalg
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LinearSystem
 
@@ -10,10 +9,9 @@ from diagrams.analysis import linearize, lyapunov, lyapunov_along
 from diagrams.builders import add_logger
 from diagrams.experiments.joint_pd import build_joint_pd_loop
 from diagrams.simulation import simulate
+from model_helpers import PD_K_D, PD_K_P, PD_Q_EQ, pd_poles
 
-Q_EQ = np.deg2rad([15, -75, 80, 10, 25, 30])
-K_P = np.diag([300.0, 300.0, 150.0, 15.0, 15.0, 8.0])
-K_D = np.diag([60.0, 60.0, 30.0, 1.5, 1.5, 0.8])
+Q_EQ, K_P, K_D = PD_Q_EQ, PD_K_P, PD_K_D
 
 
 @pytest.fixture(scope="module")
@@ -23,23 +21,11 @@ def loop():
     return build_joint_pd_loop(RobotSource(name="puma560"), K_P, K_D, Q_EQ, Q_EQ, period=0.0)
 
 
-def expected_poles(plant):
-    """Roots of det(M s² + K_D s + K_P) = 0, from the plant's own mass matrix (scipy)."""
-    ctx = plant.CreateDefaultContext()
-    plant.SetPositions(ctx, Q_EQ)
-    M = plant.CalcMassMatrix(ctx)
-    n = len(M)
-    # Companion form of the quadratic eigenvalue problem, solved as a generalized one.
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-K_P, -K_D]])
-    B = np.block([[np.eye(n), np.zeros((n, n))], [np.zeros((n, n)), M]])
-    ev = scipy.linalg.eigvals(A, B)
-    return ev[np.lexsort((ev.imag, ev.real))]
-
 
 def test_linearised_poles_are_the_gains_poles(loop):
     lin = linearize(loop.diagram, loop.context(), method="autodiff")
     assert lin.method == "autodiff"
-    actual, expected = lin.eigenvalues, expected_poles(loop.plant)
+    actual, expected = lin.eigenvalues, pd_poles(loop.plant)
     assert len(actual) == len(expected) == 12
     # match each expected pole to the nearest linearised one (relative 1e-8)
     distance = np.abs(actual[:, None] - expected[None, :])

@@ -6,7 +6,6 @@ import warnings
 
 import numpy as np
 import pytest
-import scipy.linalg
 from pydrake.systems.analysis import InitializeParams, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import AffineSystem, ConstantVectorSource
@@ -31,10 +30,9 @@ from diagrams.testing import SimulationAssertionError, assert_stable_linearizati
 from systems.differential_ik import ClosedLoopInverseKinematics
 from systems.inverses import make_strategy
 from systems.kinematics import pose_vector
+from model_helpers import PD_K_D, PD_K_P, PD_Q_EQ, pd_poles
 
-Q_EQ = np.deg2rad([15, -75, 80, 10, 25, 30])
-K_P = np.diag([300.0, 300.0, 150.0, 15.0, 15.0, 8.0])
-K_D = np.diag([60.0, 60.0, 30.0, 1.5, 1.5, 0.8])
+Q_EQ, K_P, K_D = PD_Q_EQ, PD_K_P, PD_K_D
 OFFSET = np.deg2rad([4, -3, 3, 5, -5, 5])
 
 
@@ -44,17 +42,6 @@ def pd_loop():
     its equilibrium ``q = Q_EQ``, ``v = 0``."""
     return build_joint_pd_loop(RobotSource(name="puma560"), K_P, K_D, Q_EQ, Q_EQ + OFFSET)
 
-
-def pd_poles(plant):
-    """Roots of det(M s² + K_D s + K_P) at Q_EQ, from the plant's mass matrix (scipy)."""
-    ctx = plant.CreateDefaultContext()
-    plant.SetPositions(ctx, Q_EQ)
-    M = plant.CalcMassMatrix(ctx)
-    n = len(M)
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-K_P, -K_D]])
-    B = np.block([[np.eye(n), np.zeros((n, n))], [np.zeros((n, n)), M]])
-    ev = scipy.linalg.eigvals(A, B)
-    return ev[np.lexsort((ev.imag, ev.real))]
 
 
 # ------------------------------------------------------------------ sampled loops
