@@ -17,7 +17,7 @@ from diagrams.runner import RunOutcome
 from diagrams.scenario import load_scenario, parse_scenario
 
 TRACKING = ("trussarm_square_coarse", "trussarm_square_fine", "trussarm_circle_coarse",
-            "trussarm_circle_fine")
+            "trussarm_circle_fine", "trussarm_square_four_modules_coarse")
 VELOCITY = tuple(f"trussarm_velocity_nt{n}" for n in trussarm.VELOCITY_POINTS)
 
 
@@ -45,22 +45,44 @@ def test_fine_positioning_cuts_the_maximum_error_as_the_thesis_does(tracking_run
         # the thesis: 1.3 mm -> 0.2 mm, 6.5x (Lee 2000, section 6.2)
         assert (coarse["max_tracking_error_mm"]
                 >= trussarm.FINE_RATIO * fine["max_tracking_error_mm"]), shape
-        # the coarse error is the error model's size (the thesis: 1.3 mm), not a mistake
-        # of the coarse layer: the model's own tip passes through every control point
-        assert 0.5 < coarse["max_tracking_error_mm"] < 3.0
+        # the coarse error is the model's own (ramps between control points) plus the
+        # built arm's difference from the model: no more than their sum
+        assert coarse["max_tracking_error_mm"] <= (coarse["max_model_tracking_error_mm"]
+                                                   + coarse["max_arm_error_mm"] + 1e-9)
+        # the fine layer measures the real tip: it removes the arm's difference, so its
+        # error is far below the arm's difference it corrects
+        assert fine["max_tracking_error_mm"] < 0.2 * fine["max_arm_error_mm"]
         for m in (coarse, fine):
             assert m["within_limits"] and m["unreachable_point"] == 0
             assert m["max_actuator_speed_mm_s"] <= 26.4  # the fastest module's limit
 
 
-def test_the_coarse_error_is_the_error_model_at_the_control_points(tracking_runs):
+def test_the_coarse_error_is_the_built_arm_at_the_control_points(tracking_runs):
+    """At each control point the model's tip is on the path (the coarse layer is exact
+    there) and the real tip misses it by what the arm's actuator errors (zero offsets,
+    encoder rounding) predict to first order, ``J_x (∂L/∂q)⁻¹ δL``: an independent
+    formula; what is left is the module dimensions' part, whose tolerance is a tenth of
+    the zeros' (0.05 vs 0.5 mm), so well under a fifth of the miss."""
+    from systems.trussarm import chain, geometry
+    from systems.trussarm.imperfections import realise
+
     scenario, built, result, _ = tracking_runs["trussarm_square_coarse"]
-    model = trussarm._error_model(scenario.controller)
+    assert built.imperfections is not None and built.imperfections.zero_tolerance == 5e-4
+    arm = realise(built.imperfections, built.modules, built.geometry)
     times, points, _ = trussarm.control_points(scenario.controller)
-    tip = result["tip"]
+    tip, model_tip = result["tip"], result["model_tip"]
     for t_j, x_j in zip(times[1:], points[1:]):
-        expected = model.apply(x_j) - x_j   # G (x − x_ref) + b at the point
-        assert np.allclose(tip.at(t_j) - x_j, expected, atol=2e-5)
+        assert np.linalg.norm(model_tip.at(t_j) - x_j) < 2e-5
+        q = result["configuration"].at(t_j)
+        L = result["lengths"].at(t_j)
+        dL_dq = np.zeros((6, 6))
+        for i, block in enumerate(geometry.actuator_jacobian(q.reshape(2, 3), built.geometry)):
+            dL_dq[3 * i:3 * i + 3, 3 * i:3 * i + 3] = block
+        predicted = (chain.position_jacobian(q, tool=(0.0, 0.0, 0.0))
+                     @ np.linalg.solve(dL_dq, arm.lengths(L) - L))
+        miss = tip.at(t_j) - x_j
+        assert np.linalg.norm(miss) > 1e-3  # the arm misses the point by millimetres
+        assert np.linalg.norm(miss - predicted) < 0.2 * np.linalg.norm(miss)
 
 
 def test_tracking_claims_hold_and_a_weak_fine_layer_makes_them_fail(tracking_runs):
@@ -204,8 +226,8 @@ def test_the_report_draws_the_error_against_the_trajectory_points(tmp_path):
 def test_the_thesis_numbers_against_ours(tracking_runs):
     """The report's thesis-vs-ours rows on the shipped runs (the performance run is the
     session's, which the falsifier tests reuse): each verdict is the ratio to the thesis's
-    number judged with its factor; the coarse error, which the error model was sized to,
-    is ``fitted``, not evidence."""
+    number judged with its factor; the coarse error comes from the built arm, so it is
+    judged like the others (no ``fitted`` row is left)."""
     from diagrams.claims import Runs, evaluate_comparisons
 
     perf = shipped_run("trussarm_performance")
@@ -218,9 +240,34 @@ def test_the_thesis_numbers_against_ours(tracking_runs):
     ratio = perf[2]["controllable_fraction"] / 0.69
     assert fraction["ratio"] == pytest.approx(ratio)
     assert (fraction["verdict"] == "reproduced") == (1 / 1.1 <= ratio <= 1.1)
-    assert rows["trussarm.square.coarse_error"]["verdict"] == "fitted"
+    assert not any(r["fitted"] for r in rows.values())
+    coarse = tracking_runs["trussarm_square_coarse"][3]
+    for key, ours in (("coarse_error", coarse["max_tracking_error_mm"]),
+                      ("model_coarse_error", coarse["max_model_tracking_error_mm"]),
+                      ("coarse_error_other_arms",
+                       coarse["max_tracking_error_other_arms_mm"]["median"])):
+        ratio = ours / 1.3
+        assert rows[f"trussarm.square.{key}"]["ratio"] == pytest.approx(ratio)
+        assert (rows[f"trussarm.square.{key}"]["verdict"] == "reproduced") == \
+            (1 / 1.5 <= ratio <= 1.5)
+    spread = coarse["max_tracking_error_other_arms_mm"]
+    assert spread["arms"] == 10 and spread["min"] <= spread["median"] <= spread["max"]
     fine = tracking_runs["trussarm_square_fine"][3]["max_tracking_error_mm"]
     assert (rows["trussarm.square.fine_error"]["verdict"] == "reproduced") == (fine <= 0.2 * 1.5)
     square = tracking_runs["trussarm_square_coarse"][3]["max_tracking_error_mm"]
     # percent of the 10 cm side
     assert rows["trussarm.square.tracking_percent"]["ours"] == pytest.approx(100 * square / 100.0)
+    # the two-module square is compared with the thesis's two-module experiment (2 %)
+    assert rows["trussarm.square.tracking_percent"]["document"] == 2.0
+
+
+def test_posture_ranks_count_strictly_better_postures_and_share_ties():
+    """The posture-ranking rows: rank = 1 + postures strictly better, ties shared, with
+    the direction of each measure (η, σ_min larger; condition, joint range smaller)."""
+    values = {1: (8.0, 1.0, 1.2, 0.7), 2: (8.0, 1.0, 1.2, 0.7), 3: (9.0, 2.0, 1.0, 0.2),
+              4: (7.0, 0.5, 1.5, 0.9)}
+    keys = [key for key, _, _ in trussarm.POSTURE_MEASURES]
+    m = {"perf": {f"dexterity_posture_{k}": dict(zip(keys, v)) for k, v in values.items()}}
+    for key in keys:
+        ranks = [trussarm.posture_rank(m, k, key) for k in range(1, 5)]
+        assert ranks == [2, 2, 1, 4], (key, ranks)

@@ -7,8 +7,10 @@ Config ``!Trussarm``. The arm is built from its truss modules
 ``tracking`` (thesis chapter 6) — :func:`build_tracking_loop`
     The two-layer loop of Figure 6.1: coarse positioning (configuration optimisation with
     actuator limits at control points, actuators ramped at ``Δk/ΔT``) drives rate-limited
-    actuator servos of a kinematic arm whose tip differs from its model by a linear error
-    model; with ``fine: true`` a Cartesian position sensor feeds fine positioning
+    actuator servos of a kinematic arm built with imperfections (``imperfections``: module
+    dimensions, actuator zeros, encoder counts, :mod:`systems.trussarm.imperfections`;
+    optionally a linear ``error_model`` on top) that the model does not know; with
+    ``fine: true`` a Cartesian position sensor feeds fine positioning
     (``δq = W_e⁻¹[v − v̂; 0]`` every ``fine_period``, 0.1 s by default). The path is the thesis's square or
     circle in the xz-plane (10 cm, 1.25 cm/s), after a dwell at its first point.
 ``velocity`` (thesis section 5.6) — :func:`build_velocity_loop`
@@ -24,14 +26,18 @@ Config ``!Trussarm``. The arm is built from its truss modules
 
 Metrics
     tracking: ``max_tracking_error_mm`` (and ``max_tracking_error_coarse_mm`` or
-    ``max_tracking_error_fine_mm``), ``rms_tracking_error_mm``, ``max_actuator_speed_mm_s``,
+    ``max_tracking_error_fine_mm``), ``rms_tracking_error_mm``,
+    ``max_model_tracking_error_mm`` (the model's tip: the coarse layer's own error, from
+    ramping the actuators between control points), ``max_arm_error_mm`` (the built arm's tip
+    minus the model's), ``max_actuator_speed_mm_s``,
     ``max_actuator_extension_mm``, ``within_limits``, ``unreachable_point`` (0: none);
     velocity: ``velocity_tracking_error_norm`` (m, RMS of the tip error over the lap),
     ``final_position_error_m``, ``max_position_error_m``, ``max_actuator_extension_m``,
     ``trajectory_points``; performance: see :func:`performance_metrics`.
 
 Task (:func:`task`): tracking, every point reachable, the actuators within their stroke
-and the error within twice the thesis's of the layer (1.3 mm coarse, 0.2 mm fine);
+and the error the layer answers for within twice the thesis's (coarse: the model's tip,
+1.3 mm; fine: the real tip, 0.2 mm);
 velocity, the tip within 1.25 arcs of one trajectory interval; performance, the tip held
 at home.
 """
@@ -61,6 +67,7 @@ from systems.trussarm.blocks import (
     RateResolution,
     TrussarmArm,
 )
+from systems.trussarm.imperfections import Imperfections, realise
 from systems.trussarm.paths import (
     CircularReference,
     circle_control_points,
@@ -97,6 +104,24 @@ class ErrorModelConfig:
     gain: List[float] = dc.field(default_factory=lambda: [0.0] * 9)
     offset: List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
     reference: List[float] = dc.field(default_factory=list)
+
+
+@dc.dataclass
+class ImperfectionConfig:
+    """The real arm's imperfections (:mod:`systems.trussarm.imperfections`): with
+    ``enabled``, each module's dimensions ``h1``, ``lm``, ``δ1``, ``δ2`` drawn within
+    ``±dimension_tolerance`` (m), each actuator's zero length within ``±zero_tolerance``
+    (m), the extensions rounded to the encoder count (``counts_per_metre``, one per module;
+    empty: the thesis's ratios of the last ``modules`` modules), all from ``seed``. The
+    defaults read the precision the thesis gives the constants in as their tolerance
+    (0.1 mm → ±0.05 mm, the actuator length's 1 mm → ±0.5 mm): a reading, since no
+    tolerance is stated [G]. Off by default (the model's own arm)."""
+
+    enabled: bool = False
+    dimension_tolerance: float = 5e-5
+    zero_tolerance: float = 5e-4
+    counts_per_metre: List[float] = dc.field(default_factory=list)
+    seed: int = 0
 
 
 @dc.dataclass
@@ -160,6 +185,7 @@ class Trussarm:
     cost_weights: List[float] = dc.field(default_factory=list)
     path: PathConfig = dc.field(default_factory=PathConfig)
     error_model: ErrorModelConfig = dc.field(default_factory=ErrorModelConfig)
+    imperfections: ImperfectionConfig = dc.field(default_factory=ImperfectionConfig)
     servo_gain: float = 50.0
     sensor_period: float = 0.1
     sensor_noise: float = 0.0
@@ -208,6 +234,7 @@ class Trussarm:
             value = _get(self, name)
             if int(value) != value or value < low or value > high:
                 fail(name, f"a whole number in {low}..{high}", value)
+        _imperfections(self)  # the built arm's record, validated by its fields
         if self.path.shape == "square" and self.path.points % 4:
             fail("path.points", "a multiple of 4 for a square (points per side)",
                  self.path.points)
@@ -250,6 +277,8 @@ class TrussarmBuilt(Built):
     fine: bool = False
     speed_limits: Optional[np.ndarray] = None
     trajectory_points: int = 0
+    #: the built arm's imperfections (tracking with ``imperfections.enabled``), or None
+    imperfections: Optional[Imperfections] = None
     #: the performance measures, computed once (:func:`performance_analysis`)
     analysis: Optional[dict] = None
 
@@ -289,6 +318,20 @@ def _error_model(c: Trussarm) -> LinearErrorModel:
                                 reference=tuple(reference))
 
 
+def _imperfections(c: Trussarm) -> Optional[Imperfections]:
+    """The imperfections of ``c``'s built arm (:class:`ImperfectionConfig`), or None (the
+    model's own arm)."""
+    i = c.imperfections
+    names = {name: name for name in ("dimension_tolerance", "zero_tolerance",
+                                     "counts_per_metre", "seed")}
+    with fields_of("controller.imperfections", names):
+        record = Imperfections(i.dimension_tolerance, i.zero_tolerance,
+                               tuple(i.counts_per_metre), i.seed)
+        if i.enabled:
+            record.counts_for(c.modules)
+    return record if i.enabled else None
+
+
 def control_points(c: Trussarm):
     """``(times, points, path_start)`` of the tracking path of ``c``."""
     p = c.path
@@ -304,7 +347,7 @@ def control_points(c: Trussarm):
 
 def build_tracking_loop(times, points, modules: int = 2, module_geometry=geometry.TRUSSARM_II,
                         tool=(0.0, 0.0, 0.0), error_model: Optional[LinearErrorModel] = None,
-                        fine: bool = False, fine_period: float = 0.1, fine_gain: float = 1.0,
+                        imperfections: Optional[Imperfections] = None, fine: bool = False, fine_period: float = 0.1, fine_gain: float = 1.0,
                         sensor_period: float = 0.1, sensor_noise: float = 0.0,
                         servo_gain: float = 50.0, cost=None, log_period: float = 0.05,
                         meshcat=None, path_start: float = 0.0,
@@ -328,7 +371,10 @@ def build_tracking_loop(times, points, modules: int = 2, module_geometry=geometr
     limits = actuator_speed_limits(modules)
     servos = builder.AddSystem(ActuatorServos(coarse.initial_lengths(), limits, servo_gain))
     servos.set_name("actuator_servos")
-    arm = builder.AddSystem(TrussarmArm(modules, module_geometry, tool, error_model))
+    real_arm = None if imperfections is None else realise(imperfections, modules,
+                                                          module_geometry)
+    arm = builder.AddSystem(TrussarmArm(modules, module_geometry, tool, error_model,
+                                        real_arm))
     arm.set_name("trussarm")
     builder.Connect(servos.GetOutputPort("lengths"), arm.GetInputPort("actuator_lengths"))
     builder.Connect(path["command_rate"], servos.GetInputPort("command_rate"))
@@ -363,7 +409,7 @@ def build_tracking_loop(times, points, modules: int = 2, module_geometry=geometr
         add_logger(builder, port, name, log_period)
     built_fields = dict(study="tracking", modules=modules, geometry=module_geometry,
                         tool=np.asarray(tool, float), coarse=coarse, path_start=path_start,
-                        fine=fine, speed_limits=limits,
+                        fine=fine, speed_limits=limits, imperfections=imperfections,
                         command_source=coarse if export_command else None)
     return _finish(builder, arm, controller, coarse.initial_configuration(), meshcat,
                    arm.GetOutputPort("configuration"), "trussarm_tracking", built_fields)
@@ -470,7 +516,7 @@ def build(scenario, meshcat=None, *, export_command: bool = False) -> TrussarmBu
                                       "gain": "fine_gain", "noise": "sensor_noise"}):
             return build_tracking_loop(
                 times, points, c.modules, tool=c.tool, error_model=_error_model(c),
-                fine=c.fine, fine_period=c.fine_period, fine_gain=c.fine_gain,
+                imperfections=_imperfections(c), fine=c.fine, fine_period=c.fine_period, fine_gain=c.fine_gain,
                 sensor_period=c.sensor_period, sensor_noise=c.sensor_noise,
                 servo_gain=c.servo_gain, cost=_cost(c), log_period=log_period,
                 meshcat=meshcat, path_start=start, export_command=export_command)
@@ -505,6 +551,9 @@ def tracking_metrics(built: TrussarmBuilt, result) -> dict:
     desired, tip = result["desired"], result["tip"]
     on_path = desired.t >= built.path_start - 1e-9
     error = np.linalg.norm(tip.data - desired.data, axis=1)[on_path]
+    model_tip = result["model_tip"].data[on_path]
+    model_error = np.linalg.norm(model_tip - desired.data[on_path], axis=1)
+    arm_error = np.linalg.norm(tip.data[on_path] - model_tip, axis=1)
     lengths = result["lengths"]
     speed = np.abs(np.diff(lengths.data, axis=0)) / np.diff(lengths.t)[:, None]
     ext = lengths.data - built.geometry.actuator_base
@@ -513,6 +562,8 @@ def tracking_metrics(built: TrussarmBuilt, result) -> dict:
         "max_tracking_error_mm": 1e3 * float(np.max(error)),
         f"max_tracking_error_{layer}_mm": 1e3 * float(np.max(error)),
         "rms_tracking_error_mm": 1e3 * float(np.sqrt(np.mean(error ** 2))),
+        "max_model_tracking_error_mm": 1e3 * float(np.max(model_error)),
+        "max_arm_error_mm": 1e3 * float(np.max(arm_error)),
         "error_at_path_start_mm": 1e3 * float(error[0]),
         "max_actuator_speed_mm_s": 1e3 * float(np.max(speed)) if len(speed) else 0.0,
         "max_actuator_extension_mm": 1e3 * float(np.max(np.abs(ext))),
@@ -521,7 +572,35 @@ def tracking_metrics(built: TrussarmBuilt, result) -> dict:
     }
     if built.fine:
         out["final_correction_mm"] = 1e3 * float(result["correction"].data[-1, 0])
+    elif built.imperfections is not None:
+        out["max_tracking_error_other_arms_mm"] = other_arms(built, result)
     return out
+
+
+#: Coarse runs on a built arm also measure :data:`OTHER_ARMS` further arms of the same
+#: tolerances (the next seeds), at every :data:`OTHER_ARMS_STRIDE`-th logged sample: coarse
+#: positioning reads nothing from the tip, so each arm's error follows from the same servo
+#: lengths.
+OTHER_ARMS = 10
+OTHER_ARMS_STRIDE = 4
+
+
+def other_arms(built: TrussarmBuilt, result) -> dict:
+    """The largest coarse tracking error (mm) of :data:`OTHER_ARMS` further built arms
+    (seeds ``seed + 1 …``) for the run's servo lengths: ``min``, ``median``, ``max`` over
+    the arms."""
+    desired, lengths = result["desired"], result["lengths"]
+    keep = np.flatnonzero(desired.t >= built.path_start - 1e-9)[::OTHER_ARMS_STRIDE]
+    worst = []
+    for k in range(1, OTHER_ARMS + 1):
+        record = dc.replace(built.imperfections, seed=built.imperfections.seed + k)
+        arm = realise(record, built.modules, built.geometry)
+        q_model = result["configuration"].data
+        errors = [np.linalg.norm(arm.tip(lengths.data[j], built.tool, q_model[j])[0]
+                                 - desired.data[j]) for j in keep]
+        worst.append(1e3 * float(np.nanmax(errors)))
+    return {"min": float(np.min(worst)), "median": float(np.median(worst)),
+            "max": float(np.max(worst)), "arms": OTHER_ARMS}
 
 
 def velocity_metrics(built: TrussarmBuilt, result) -> dict:
@@ -550,8 +629,11 @@ def task(scenario, built: TrussarmBuilt, result, metrics) -> str:
     """Whether the study's controller did its job.
 
     ``tracking``: every path point reachable, every actuator within its stroke and the
-    largest tracking error within :data:`COARSE_SIZE_FACTOR` times the thesis's error of
-    the layer used (1.3 mm coarse, 0.2 mm fine; section 6.2). ``velocity``: the tip within
+    largest error the layer answers for within :data:`TASK_FACTOR` times the thesis's
+    (section 6.2): coarse positioning knows only the model, so its error is the model's
+    tip against the path (1.3 mm; the built arm's imperfections are no failure of the
+    layer); fine positioning measures the real tip, so its error is the real tip's
+    (0.2 mm). ``velocity``: the tip within
     :data:`VELOCITY_ARC_FACTOR` arcs of one trajectory interval of the circle (the error
     the held velocity makes by itself). ``performance``: the tip held at home (within
     :data:`HOME_DRIFT_M`)."""
@@ -563,11 +645,13 @@ def task(scenario, built: TrussarmBuilt, result, metrics) -> str:
             failures.append(f"an actuator extends {metrics['max_actuator_extension_mm']:.4g} mm"
                             f", beyond its ±{STROKE_MM:g} mm stroke")
         thesis = THESIS_FINE_ERROR_MM if built.fine else THESIS_COARSE_ERROR_MM
-        bound = COARSE_SIZE_FACTOR * thesis
-        if not metrics["max_tracking_error_mm"] <= bound:
-            failures.append(f"largest tracking error {metrics['max_tracking_error_mm']:.3g} mm "
-                            f"> {bound:g} mm ({COARSE_SIZE_FACTOR:g} × the thesis's "
-                            f"{thesis:g} mm, {'fine' if built.fine else 'coarse'})")
+        key, what = (("max_tracking_error_mm", "tracking error") if built.fine else
+                     ("max_model_tracking_error_mm", "tracking error of the model's tip"))
+        bound = TASK_FACTOR * thesis
+        if not metrics[key] <= bound:
+            failures.append(f"largest {what} {metrics[key]:.3g} mm > {bound:g} mm "
+                            f"({TASK_FACTOR:g} × the thesis's {thesis:g} mm, "
+                            f"{'fine' if built.fine else 'coarse'})")
     elif built.study == "velocity":
         v = scenario.controller.velocity
         arc = 2 * np.pi * v.radius / v.points
@@ -651,7 +735,7 @@ def performance_analysis(config: Trussarm, built: TrussarmBuilt) -> dict:
     section = measures.extension_workspace(n, (0.0, 0.0, 0.0), g, 3, "xz")
     reach = measures.section_reach(config.performance.section_samples, n, g)
     named = measures.postures(g) if n == 4 else ()
-    posture_dex = [measures.dexterity(p.q, geometry=g) for p in named]
+    posture_dex = [measures.dexterity(p.q, tool=config.tool, geometry=g) for p in named]
     samples = config.performance.dexterity_samples
     curve = measures.curve_trajectory(samples, n, g)
     line = measures.line_trajectory(samples, n, g)
@@ -733,6 +817,8 @@ METRIC_UNITS = {
     "velocity_tracking_error_norm": "m",
     "within_limits": "true/false",
     "unreachable_point": "index (0: none)",
+    "max_tracking_error_other_arms_mm": "per field",
+    "max_tracking_error_other_arms_mm.arms": "count",
 }
 for _k in range(1, 5):
     METRIC_UNITS.update({f"dexterity_posture_{_k}": "per measure",
@@ -918,10 +1004,9 @@ THESIS_COARSE_ERROR_MM = 1.3
 THESIS_FINE_ERROR_MM = 0.2
 #: The thesis's fine-positioning improvement, 1.3 mm / 0.2 mm = 6.5×.
 FINE_RATIO = THESIS_COARSE_ERROR_MM / THESIS_FINE_ERROR_MM
-#: The shipped error model is a guess (the thesis's fitted model is not in its text) sized
-#: to the thesis's coarse error: within this factor of 1.3 mm the comparison of the
-#: improvement is at the thesis's scale.
-COARSE_SIZE_FACTOR = 2.0
+#: The task of a tracking run (:func:`task`): the error its layer answers for within this
+#: factor of the thesis's (1.3 mm coarse, 0.2 mm fine).
+TASK_FACTOR = 2.0
 #: Actuator stroke (mm): ±0.0762 m about the base length (thesis chapter 3, the exterior
 #: penalty's limit g_j = |k_j| − 0.0762).
 STROKE_MM = 76.2
@@ -942,8 +1027,6 @@ _LEE = "Lee 2000"
 
 def _tracking_claim(shape: str) -> Claim:
     err = lambda alias: (lambda m: m[alias]["max_tracking_error_mm"])  # noqa: E731
-    size = Quantity("max error coarse / the thesis's 1.3 mm", "",
-                    lambda m: err("coarse")(m) / THESIS_COARSE_ERROR_MM)
     return Claim(
         key=f"{SOURCE.key}.{shape}.fine_cuts_error", section=SOURCE.key,
         source=f"{_LEE}, section 6.2, {shape} path (Figures 6.3-6.4)",
@@ -960,12 +1043,6 @@ def _tracking_claim(shape: str) -> Claim:
             Condition(Quantity("max error with fine positioning", "mm", err("fine")), "<=",
                       THESIS_FINE_ERROR_MM,
                       document(f"{_LEE}, section 6.2: 0.2 mm with fine control")),
-            Condition(size, ">=", 1.0 / COARSE_SIZE_FACTOR,
-                      physical("the error model (a guess) is sized to the thesis's 1.3 mm: "
-                               "at least half of it, or the improvement is not at the "
-                               "thesis's scale (COARSE_SIZE_FACTOR)")),
-            Condition(size, "<=", COARSE_SIZE_FACTOR,
-                      physical("at most twice the thesis's 1.3 mm (COARSE_SIZE_FACTOR)")),
             Condition(Quantity("largest actuator extension, fine", "mm",
                                lambda m: m["fine"]["max_actuator_extension_mm"]),
                       "<=", STROKE_MM, physical("the actuator stroke ±76.2 mm (thesis "
@@ -975,7 +1052,11 @@ def _tracking_claim(shape: str) -> Claim:
                       "<=", STROKE_MM, physical("the actuator stroke ±76.2 mm (thesis "
                                                 "chapter 3)"))),
         detail=lambda m: (f"RMS error {m['coarse']['rms_tracking_error_mm']:.3g} mm coarse, "
-                          f"{m['fine']['rms_tracking_error_mm']:.3g} mm fine"),
+                          f"{m['fine']['rms_tracking_error_mm']:.3g} mm fine; of the coarse "
+                          f"error, the model's own tip misses by up to "
+                          f"{m['coarse']['max_model_tracking_error_mm']:.3g} mm and the built "
+                          f"arm's imperfections move the tip by up to "
+                          f"{m['coarse']['max_arm_error_mm']:.3g} mm"),
         falsifiers=(
             Falsifier("the fine layer and its sensor removed from the fine run",
                       {"fine": ("controller.fine=false",)}),
@@ -1132,13 +1213,73 @@ _PERFORMANCE_CLAIMS = (
                                         _SMALL_SECTION)}),)),
 )
 
+#: The four dexterity measures of thesis 5.2 and which way is better: manipulability η and
+#: σ_min larger, the condition number and the joint-range availability (Liégeois: the
+#: "naturalness" of a posture) smaller.
+POSTURE_MEASURES = (("manipulability", "η", max), ("sigma_min", "σ_min", max),
+                    ("condition", "condition number", min),
+                    ("joint_range", "joint-range availability", min))
+#: The posture the thesis names (section 5.2.2: "the second posture is the most natural
+#: posture with highest dexterity").
+THESIS_BEST_POSTURE = 2
+
+
+def _posture(m, number: int, measure: str) -> float:
+    return m["perf"][f"dexterity_posture_{number}"][measure]
+
+
+def posture_rank(m, number: int, measure: str) -> int:
+    """Rank of posture ``number`` among the four by ``measure`` (:data:`POSTURE_MEASURES`):
+    1 + the number of postures strictly better (ties share a rank)."""
+    better = dict((key, best) for key, _, best in POSTURE_MEASURES)[measure]
+    own = _posture(m, number, measure)
+    others = [_posture(m, k, measure) for k in range(1, 5) if k != number]
+    if better is max:
+        return 1 + sum(o > own for o in others)
+    return 1 + sum(o < own for o in others)
+
+
+def _versus_best(measure: str, best):
+    """Posture 2's measure over the best of the other three (≥ 1 for max-is-better,
+    ≤ 1 for min-is-better when posture 2 is the best or tied)."""
+    def value(m):
+        others = [_posture(m, k, measure) for k in range(1, 5) if k != THESIS_BEST_POSTURE]
+        return _posture(m, THESIS_BEST_POSTURE, measure) / best(others)
+    return value
+
+
+_POSTURE_CLAIM = Claim(
+    key=f"{SOURCE.key}.performance.posture_2_most_dexterous", section=SOURCE.key,
+    source=f"{_LEE}, section 5.2.2, Figures 5.22-5.26 (the four postures with the tip at "
+           "(0, 0, 1.85) m)",
+    statement=("of the four postures that put the tip at (0, 0, 1.85) m, the second is the "
+               "most natural (lowest joint-range availability) with the highest dexterity "
+               "(largest η and σ_min, smallest condition number)"),
+    runs=_PERFORMANCE,
+    conditions=tuple(
+        Condition(Quantity(f"{label} of posture 2 / {'largest' if best is max else 'smallest'}"
+                           " of postures 1, 3, 4", "", _versus_best(key, best)),
+                  ">=" if best is max else "<=", 1.0,
+                  document(f"{_LEE}, section 5.2.2: posture 2 \"most natural with highest "
+                           "dexterity\" (ties with its mirror image, posture 1, count as "
+                           "highest)"))
+        for key, label, best in POSTURE_MEASURES),
+    detail=lambda m: "; ".join(
+        f"{label}: " + ", ".join(f"{k}: {_posture(m, k, key):.4g}" for k in range(1, 5))
+        for key, label, _ in POSTURE_MEASURES),
+    falsifiers=(Falsifier("the postures measured with the thesis's pen as the tool "
+                          "(t = (−0.15, 0.28, 0) m), which breaks the mirror symmetry of "
+                          "postures 1 and 2", {"perf": ("controller.tool=[-0.15,0.28,0.0]",
+                                                        _SMALL_SECTION)}),))
+
 #: The claims of Lee 2000 (:mod:`diagrams.claims`), found by ``experiment``/``variant``:
 #: ``trussarm_square``/``trussarm_circle`` (``coarse``, ``fine``), ``trussarm_velocity``
-#: (``nt20`` … ``nt1000``) and ``trussarm_performance``. The error model of the tracking
-#: runs is a guess sized to the thesis's 1.3 mm (its fitted model is not in the text); the
-#: claims compare against the thesis's numbers, so no tuning range is declared.
+#: (``nt20`` … ``nt1000``) and ``trussarm_performance``. The tracking runs' arm carries
+#: imperfections read from the precision of the thesis's stated dimensions
+#: (:mod:`systems.trussarm.imperfections`), not sized to its 1.3 mm; the claims compare
+#: against the thesis's numbers, so no tuning range is declared.
 CLAIMS = (_tracking_claim("square"), _tracking_claim("circle"), _VELOCITY_CLAIM) \
-    + _PERFORMANCE_CLAIMS
+    + _PERFORMANCE_CLAIMS + (_POSTURE_CLAIM,)
 
 
 #: Agreement asked of a workspace fraction the thesis gives as "approximately" a whole
@@ -1148,6 +1289,17 @@ FRACTION_FACTOR = 1.1
 #: The side of the thesis's tracking square (cm) its percentages are of ("a 2 mm
 #: discrepancy in x" on the 10 cm square is its 2 %).
 SQUARE_SIDE_MM = 100.0
+
+def _percent_row(experiment: str, arm: str, thesis: float, source: str, note: str):
+    """The coarse square's largest error as a percentage of its 10 cm side against a
+    tracking percentage of the thesis's experiments on the real arm (section 5.5.3)."""
+    return Comparison(
+        f"{SOURCE.key}.{experiment.removeprefix('trussarm_')}.tracking_percent", SOURCE.key,
+        f"{_LEE}, section 5.5.3 ({source} (the real arm)",
+        f"largest coarse tracking error over the 10 cm side, square, {arm}", "%", thesis,
+        {"run": (experiment, "coarse")},
+        lambda m: 100.0 * m["run"]["max_tracking_error_mm"] / SQUARE_SIDE_MM, note=note)
+
 
 #: The thesis's numbers next to ours (:class:`diagrams.claims.Comparison`).
 COMPARISONS = (
@@ -1172,12 +1324,39 @@ COMPARISONS = (
               "ours reaches every sampled goal.")),
     Comparison(
         f"{SOURCE.key}.square.coarse_error", SOURCE.key,
+        f"{_LEE}, section 6.2: \"1.3 mm for coarse control only\" (its simulation, with a "
+        "linear error model fitted to earlier experiments)",
+        "largest tracking error, coarse positioning, square, the built arm", "mm",
+        THESIS_COARSE_ERROR_MM, {"run": ("trussarm_square", "coarse")},
+        lambda m: m["run"]["max_tracking_error_mm"],
+        note=("Ours: the two-module arm with the imperfections read from the precision of "
+              "the thesis's dimensions (module constants ±0.05 mm, actuator zeros ±0.5 mm, "
+              "encoder counts; systems.trussarm.imperfections), one draw (seed 0), not "
+              "sized to this number. The actuator zeros dominate (the dimensions alone "
+              "give about a tenth of it). The thesis's fitted model is not in its text, so "
+              "its size cannot be checked.")),
+    Comparison(
+        f"{SOURCE.key}.square.coarse_error_other_arms", SOURCE.key,
         f"{_LEE}, section 6.2: \"1.3 mm for coarse control only\"",
-        "largest tracking error, coarse positioning, square", "mm", THESIS_COARSE_ERROR_MM,
+        f"median over {OTHER_ARMS} further built arms (the next seeds, same tolerances) of "
+        "the largest coarse tracking error, square", "mm", THESIS_COARSE_ERROR_MM,
         {"run": ("trussarm_square", "coarse")},
-        lambda m: m["run"]["max_tracking_error_mm"], fitted=True,
-        note=("The error model (a guess: the thesis's fitted model is not in its text) was "
-              "sized to this number, so the agreement is by construction.")),
+        lambda m: m["run"]["max_tracking_error_other_arms_mm"]["median"],
+        note=("The row above is one arm; this is the population its tolerances describe "
+              "(the run's metric max_tracking_error_other_arms_mm gives min and max too), so "
+              "the verdict does not rest on one draw.")),
+    Comparison(
+        f"{SOURCE.key}.square.model_coarse_error", SOURCE.key,
+        f"{_LEE}, section 6.2: \"1.3 mm for coarse control only\"",
+        "largest error of the model's own tip, coarse positioning, square (the actuators "
+        "ramped between the control points; no imperfection)", "mm", THESIS_COARSE_ERROR_MM,
+        {"run": ("trussarm_square", "coarse")},
+        lambda m: m["run"]["max_model_tracking_error_mm"],
+        note=("The same run's model tip: ramping the actuator lengths linearly between the "
+              "8 control points bends the tip's path off the square's sides by itself. "
+              "That the thesis's number is close to it suggests its simulation's error was "
+              "mostly this, with a small fitted error on top; a suggestion, since the "
+              "thesis does not split its 1.3 mm.")),
     *(Comparison(
         f"{SOURCE.key}.{shape}.fine_error", SOURCE.key,
         f"{_LEE}, section 6.2: \"reduced to 0.2 mm\"",
@@ -1185,17 +1364,38 @@ COMPARISONS = (
         {"run": (f"trussarm_{shape}", "fine")},
         lambda m: m["run"]["max_tracking_error_mm"], relation="<=",
         note=("An upper bound in our reading (\"reduced to\"); the fine layer iterates the "
-              "sensor correction, so ours is set by the sensor and the iteration, not by the "
-              "error model's size.")) for shape in ("square", "circle")),
-    Comparison(
-        f"{SOURCE.key}.square.tracking_percent", SOURCE.key,
-        f"{_LEE}, section 5.6 (Fig. 5.36): \"the tracking error increased from 2% to 2.7%\" "
-        "(all four modules, the real arm)",
-        "largest coarse tracking error over the 10 cm side, square, four modules", "%", 2.7,
-        {"run": ("trussarm_square", "coarse")},
-        lambda m: 100.0 * m["run"]["max_tracking_error_mm"] / SQUARE_SIDE_MM,
-        note=("The thesis's percentages are of experiments on the arm (2 % with modules 3 "
-              "and 4, 2.7 % with all four, up to 11 % on the horizontal xy-plane); ours is "
-              "the simulated coarse layer with the guessed error model, which the coarse "
-              "error above was sized to.")),
+              "sensor correction every 0.1 s while the path moves 1.25 mm, so ours is set "
+              "by the correction period, not by the arm's imperfections (the same with "
+              "and without them).")) for shape in ("square", "circle")),
+    _percent_row("trussarm_square", "two modules (modules 3 and 4's encoder counts)", 2.0,
+                 "Fig. 5.34): \"a 2 mm discrepancy in x\", the tracking error of 2 % with "
+                 "modules 3 and 4 only",
+                 "The thesis's percentages are of experiments on the arm (2 % with two "
+                 "modules, 2.7 % with all four, up to 11 % on the horizontal xy-plane, its "
+                 "pen as the tool); ours is the simulated coarse layer on the built arm with "
+                 "the tip as the tool. The real arm also had the backlash and structural "
+                 "load the thesis names but does not quantify, which ours leaves out."),
+    _percent_row("trussarm_square_four_modules", "four modules (their encoder counts)", 2.7,
+                 "Fig. 5.36): \"the tracking error increased from 2% to 2.7%\" with all "
+                 "four modules",
+                 "The same tolerances on all four modules: the longer chain turns each "
+                 "actuator's zero error into a larger tip error, and ramping the actuators "
+                 "between control points bends the model's own tip off the vertical sides "
+                 "by several mm (the optimal configurations of neighbouring points differ "
+                 "more with four modules). With the two-module row this tests the "
+                 "tolerance reading twice; see max_tracking_error_other_arms_mm for other "
+                 "arms."),
+    *(Comparison(
+        f"{SOURCE.key}.performance.posture_2_rank_{key}", SOURCE.key,
+        f"{_LEE}, section 5.2.2 (Fig. 5.26, lost): posture 2 \"the most natural posture with "
+        "highest dexterity\"",
+        f"rank of posture 2 among the four by {label} (1 = best; ties share a rank)", "rank",
+        1.0, _PERFORMANCE, lambda m, key=key: posture_rank(m, THESIS_BEST_POSTURE, key),
+        note=("Ours: the four postures of measures.postures (the thesis's descriptions read "
+              "as S-bends for 1 and 2, straight for 3 and 4; its figures are lost) with the "
+              "tip as the tool. Postures 1 and 2 are mirror images in the discrete model, so "
+              "they tie on every measure; the straight postures are better conditioned and "
+              "posture 3, with the smallest actuator changes, the most natural."))
+      for key, label in (("manipulability", "η"),
+                         ("joint_range", "joint-range availability"))),
 )

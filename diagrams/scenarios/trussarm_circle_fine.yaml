@@ -1,5 +1,5 @@
 # Lee 2000, section 6.2: the circle of trussarm_circle_coarse (radius 5 cm, 16 control
-# points, 1.25 cm/s, two modules, the same error model) with fine positioning: an exact
+# points, 1.25 cm/s, two modules, the same built arm) with fine positioning: an exact
 # position sensor read at 10 Hz and dq = W_e^-1 [v - v_hat; 0] every 0.1 s.
 name: trussarm_circle_fine
 description: "Trussarm (2 modules), 5 cm circle, coarse + fine positioning"
@@ -10,9 +10,12 @@ controller: !Trussarm
   modules: 2
   path: {shape: circle, centre: [0.0, 0.0, 0.93], size: 0.05, speed: 0.0125, points: 16,
          dwell: 4.0}
-  error_model:
-    gain: [0.008, 0.0, 0.004,  0.0, 0.0, 0.0,  0.003, 0.0, -0.010]  # G, row by row
-    offset: [0.0006, 0.0, -0.0008]
+  # the built arm (systems/trussarm/imperfections.py): module constants within +-0.05 mm
+  # and actuator zero lengths within +-0.5 mm (half the last digit the thesis gives them
+  # in: a reading, no tolerance is stated), extensions at whole encoder counts (modules
+  # 3 and 4's counts per metre, the pair of the thesis's two-module tests); one arm, seed 0
+  imperfections: {enabled: true, dimension_tolerance: 5.0e-5, zero_tolerance: 5.0e-4,
+                  seed: 0}
   fine: true
   fine_period: 0.1
 duration: 30.0

@@ -34,6 +34,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
 
 from systems.trussarm import chain, geometry, redundancy
+from systems.trussarm.imperfections import RealArm
 from systems.validation import (
     ParameterError,
     as_finite_matrix,
@@ -135,21 +136,30 @@ class TrussarmArm(LeafSystem):
     ``configuration`` (3n) is the equivalent discrete model's joint vector from the module
     forward kinematics of the lengths (numerical, :func:`geometry.module_from_actuators`):
     what the arm's encoders give a controller. ``model_tip_position`` (3) is the model's
-    tip at that configuration, ``tip_position`` (3) the real arm's (``error_model`` applied;
-    equal to the model's when ``None``). ``assembled`` is 1 when every module's lengths
-    could be assembled (the Newton solve converged), 0 otherwise (the other outputs then
-    hold the last assembled configuration: never NaN). All outputs are direct
+    tip at that configuration, ``tip_position`` (3) the real arm's: the tip of
+    ``real_arm`` (a :class:`~systems.trussarm.imperfections.RealArm`: its own module
+    dimensions, actuator zeros and encoder rounding) for the same servo lengths, then
+    ``error_model`` applied; equal to the model's when both are ``None``. ``assembled`` is
+    1 when every module's lengths could be assembled (the Newton solves, the model's and
+    the real arm's, converged), 0 otherwise (the other outputs then hold the last
+    assembled configuration, or the model's tip: never NaN). All outputs are direct
     feedthrough of the lengths, evaluated once per context (one cache entry).
     """
 
     def __init__(self, modules: int = 4, module_geometry=geometry.TRUSSARM_II,
-                 tool=(0.0, 0.0, 0.0), error_model: Optional[LinearErrorModel] = None):
+                 tool=(0.0, 0.0, 0.0), error_model: Optional[LinearErrorModel] = None,
+                 real_arm: Optional[RealArm] = None):
         super().__init__()
         self._model = _ChainModel(modules, module_geometry, tool)
         if error_model is not None and not isinstance(error_model, LinearErrorModel):
             raise ParameterError("error_model", f"expected a LinearErrorModel or None, "
                                                 f"got {error_model!r}")
+        if real_arm is not None and (not isinstance(real_arm, RealArm)
+                                     or real_arm.modules != self._model.modules):
+            raise ParameterError("real_arm", f"expected a RealArm of {self._model.modules} "
+                                             f"modules or None, got {real_arm!r}")
         self._error = error_model
+        self._real = real_arm
         p = self._model.p
         self._lengths = self.DeclareVectorInputPort("actuator_lengths", p)
         home = np.tile(geometry.home_configuration(module_geometry), self._model.modules)
@@ -163,7 +173,14 @@ class TrussarmArm(LeafSystem):
             else:  # lengths no module can take: report it, keep the last assembled pose
                 q = self._guess
             x = self._model.tip(q)
-            real = self._error.apply(x) if self._error is not None else x
+            real = x
+            if self._real is not None:
+                x_real, assembled = self._real.tip(L, self._model.tool, guess=q)
+                if assembled:
+                    real = x_real
+                ok = ok and assembled
+            if self._error is not None:
+                real = self._error.apply(real)
             value.set_value(np.concatenate([q, real, x, [1.0 if ok else 0.0]]))
 
         entry = self.DeclareCacheEntry(
