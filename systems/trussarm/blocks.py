@@ -141,9 +141,11 @@ class TrussarmArm(LeafSystem):
     dimensions, actuator zeros and encoder rounding) for the same servo lengths, then
     ``error_model`` applied; equal to the model's when both are ``None``. ``assembled`` is
     1 when every module's lengths could be assembled (the Newton solves, the model's and
-    the real arm's, converged), 0 otherwise (the other outputs then hold the last
-    assembled configuration, or the model's tip: never NaN). All outputs are direct
-    feedthrough of the lengths, evaluated once per context (one cache entry).
+    the real arm's, converged), 0 otherwise (the other outputs then hold the home
+    configuration, or the model's tip: never NaN). All outputs are direct feedthrough of
+    the lengths, evaluated once per context (one cache entry) and a function of the
+    lengths alone: each Newton solve starts from the untilted module of the mean length,
+    not from an earlier evaluation, so no result depends on what was evaluated before.
     """
 
     def __init__(self, modules: int = 4, module_geometry=geometry.TRUSSARM_II,
@@ -163,15 +165,12 @@ class TrussarmArm(LeafSystem):
         p = self._model.p
         self._lengths = self.DeclareVectorInputPort("actuator_lengths", p)
         home = np.tile(geometry.home_configuration(module_geometry), self._model.modules)
-        self._guess = home
 
         def calc(context, value):
             L = self._lengths.Eval(context)
-            q, ok = self._model.configuration(L, self._guess)
-            if ok:
-                self._guess = q  # a warm start for the next evaluation (not state)
-            else:  # lengths no module can take: report it, keep the last assembled pose
-                q = self._guess
+            q, ok = self._model.configuration(L)  # from the untilted module: no history
+            if not ok:  # lengths no module can take: report it, hold the home pose
+                q = home
             x = self._model.tip(q)
             real = x
             if self._real is not None:
@@ -305,12 +304,14 @@ class CoarsePositioning(LeafSystem):
         - desired_position
         - status
 
-    At every control point ``t_j`` (``times``, uniformly ``ΔT`` apart) the block solves the
-    configuration optimisation with actuator limits for the *next* point
-    (:func:`redundancy.solve_within_limits`, warm-started from the last solution) and
-    ramps each actuator from its current to its next length at the constant speed
-    ``Δk/ΔT`` (the thesis's DMC velocity commands): ``command`` (3n lengths, m) and
-    ``command_rate`` (m/s). ``desired_position`` is the path between control points
+    The configuration optimisation with actuator limits
+    (:func:`redundancy.solve_within_limits`) is solved for every control point at
+    construction, in order, each warm-started from the solution before it (the first from
+    the cost's home), up to the first point that cannot be reached: the plan is a function
+    of the parameters alone, shared by every Context. At every control point ``t_j``
+    (``times``, uniformly ``ΔT`` apart) the block ramps each actuator from its current to
+    the next point's length at the constant speed ``Δk/ΔT`` (the thesis's DMC velocity
+    commands): ``command`` (3n lengths, m) and ``command_rate`` (m/s). ``desired_position`` is the path between control points
     (straight segments at constant speed), the reference a tip sensor is compared with.
     ``status`` is 0 while every solve succeeded, else the index+1 of the first control
     point that could not be reached within the limits (the command then holds the last
@@ -336,12 +337,11 @@ class CoarsePositioning(LeafSystem):
         self._task = chain.Task(modules=self._model.modules, tool=tuple(self._model.tool))
         self._cost = cost if cost is not None else redundancy.QuadraticCost.home(
             self._model.modules, module_geometry)
-        self._solutions = {}
-        q0 = self._solve(0, self._cost.home)
-        if q0 is None:
+        self._solutions = self._plan()
+        if self._solutions[0] is None:
             raise ParameterError("points", f"the first control point {pts[0].tolist()} cannot "
                                            "be reached within the actuator limits")
-        self._q0 = q0
+        self._q0 = self._solutions[0]
         p = self._model.p
         # discrete state: [k_from (p), k_to (p), t_from, status]
         self._state = self.DeclareDiscreteState(2 * p + 2)
@@ -370,20 +370,23 @@ class CoarsePositioning(LeafSystem):
         t = np.clip(np.asarray(t, float), self._t[0], self._t[-1])
         return np.stack([np.interp(t, self._t, self._pts[:, i]) for i in range(3)], -1)
 
-    def _solve(self, j: int, guess) -> Optional[np.ndarray]:
-        """The configuration at control point ``j`` (memoised: every simulation of the
-        block sees the same solutions), or ``None`` when it is not reachable within the
-        actuator limits."""
-        if j not in self._solutions:
-            solution = redundancy.solve_within_limits(self._pts[j], self._task, self._cost,
-                                                      guess, self._model.geometry)
-            self._solutions[j] = solution.q if solution.status == "ok" else None
-        return self._solutions[j]
+    def _plan(self) -> tuple:
+        """The configuration of every control point (class docstring), ``None`` from the
+        first point that is not reachable within the actuator limits on."""
+        out, guess = [], self._cost.home
+        for x in self._pts:
+            solution = redundancy.solve_within_limits(x, self._task, self._cost, guess,
+                                                      self._model.geometry)
+            if solution.status != "ok":
+                break
+            out.append(solution.q)
+            guess = solution.q
+        return tuple(out) + (None,) * (len(self._pts) - len(out))
 
     def solution(self, j: int) -> Optional[np.ndarray]:
-        """The configuration solved for control point ``j`` (``None``: not yet solved or
-        not reachable)."""
-        return self._solutions.get(j)
+        """The configuration solved for control point ``j`` (``None``: not reachable, or
+        after a point that is not)."""
+        return None if self._solutions[j] is None else self._solutions[j].copy()
 
     def _index(self, time: float) -> int:
         return int(np.clip(np.floor((time - self._t[0]) / self._dt + 1e-9), 0,
@@ -399,8 +402,7 @@ class CoarsePositioning(LeafSystem):
         k_from = self._model.lengths(self._q0) if j == 0 else x[p:2 * p]
         k_to = k_from
         if status == 0 and j + 1 < self._t.size:
-            q_here = self._q0 if j == 0 else self._solutions.get(j)
-            q_next = self._solve(j + 1, q_here if q_here is not None else self._q0)
+            q_next = self._solutions[j + 1]
             if q_next is None:
                 status = j + 2  # the index + 1 of the unreachable point
             else:
