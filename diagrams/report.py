@@ -38,8 +38,12 @@ listed as ``earlier_runs``. Only what the project wrote is replaced or deleted
 holding someone else's file is neither written nor linked (``figures_not_written``,
 ``pages_not_written``), and the figures and pages the project wrote before and no longer
 draws are removed. ``summary.json`` lists the pages written (``pages``: ``{section: file}``),
-the figures (``figures``: the families' figures across runs and the claims' scan figures)
-and the comparison rows (``comparisons``, counted by verdict in ``comparison_counts``).
+the figures (``figures``: the families' figures across runs and the claims' scan figures),
+the comparison rows (``comparisons``, counted by verdict in ``comparison_counts``) and the
+families' tables across runs (``summary_tables``: ``{section: {name: record}}``,
+:func:`summary_tables`), which each page prints under "Tables across runs" (before the
+figures across runs), every cell escaped and its number written by
+:func:`diagrams.tables.cell_text`.
 """
 
 from __future__ import annotations
@@ -59,6 +63,7 @@ from diagrams.errors import ScenarioError
 from diagrams.execution import intended
 from diagrams.files import (owned, remove_owned, write_figure, write_json, write_owned,
                             write_text)
+from diagrams.tables import SummaryTable, cell_text
 
 #: The status of a row of ``reproduce`` not run (yet).
 PENDING = "pending"
@@ -285,9 +290,16 @@ def metrics_without_unit(outcomes) -> List[str]:
 
 
 def summary(outcomes, out_dir=None, interrupted: bool = False, probes=None,
-            rows=None, comparisons=None) -> dict:
+            rows=None, comparisons=None, tables=None) -> dict:
+    """The data of ``summary.json`` (module docstring); ``tables``: the families' tables
+    across runs, ``(section, name, SummaryTable)`` (default: :func:`summary_tables` of
+    ``outcomes``)."""
     rows = claims(outcomes, probes) if rows is None else rows
     comparisons = document_comparisons(outcomes) if comparisons is None else comparisons
+    tables = summary_tables(outcomes) if tables is None else tables
+    by_section: Dict[str, dict] = {}
+    for section, name, table in tables:
+        by_section.setdefault(section, {})[name] = table.record()
     return {
         "scenarios": [dict(o.record(), source=o.source, figures=o.figures,
                            animation=o.animation, folder=o.folder or None,
@@ -317,6 +329,7 @@ def summary(outcomes, out_dir=None, interrupted: bool = False, probes=None,
         "comparisons": comparisons,
         "comparison_counts": {v: sum(r["verdict"] == v for r in comparisons)
                               for v in COMPARISON_VERDICTS},
+        "summary_tables": by_section,
     }
 
 
@@ -601,6 +614,27 @@ def _metrics_tables(section: str, metrics: dict) -> str:
     return "".join(out)
 
 
+def _summary_table(table: SummaryTable, anchor: str) -> str:
+    """One table across runs: its caption, a heading per column with its unit, one row per
+    run (numbers right-aligned, :func:`diagrams.tables.cell_text`), its note below."""
+    out = [f"<div class='wide'><table class='metrics' id='{anchor}'>"
+           f"<caption>{_e(table.caption)}</caption><tr>"
+           + "".join(f"<th>{_e(c.name)}" + (f" <span class='unit'>({_e(c.unit)})</span>"
+                                             if c.unit else "") + "</th>"
+                     for c in table.columns) + "</tr>"]
+    for row in table.rows:
+        cells = []
+        for c, v in zip(table.columns, row):
+            number = isinstance(v, (int, float)) and not isinstance(v, bool)
+            cls = " class='num'" if number else ""
+            cells.append(f"<td{cls}>{_e(cell_text(v, c.digits))}</td>")
+        out.append("<tr>" + "".join(cells) + "</tr>")
+    out.append("</table></div>")
+    if table.note:
+        out.append(f"<p class='cite'>{_e(table.note)}</p>")
+    return "".join(out)
+
+
 #: A figure at least this wide (px, as drawn) takes a whole row of a grid of single
 #: runs' figures; in a comparison, a row holds two of them (one above twice as wide).
 WIDE_FIGURE_PX = 800
@@ -677,14 +711,17 @@ def _docs_nav(pages: Dict[str, str], current: str = "") -> str:
 
 
 def render_document(section: str, items, rows, figures=(), pages=None,
-                    interrupted: bool = False, sizes=None, comparisons=()) -> str:
+                    interrupted: bool = False, sizes=None, comparisons=(),
+                    tables=()) -> str:
     """The page of document ``section``: its runs ``items``, its claim ``rows`` and its
     figures across runs ``figures`` (``(section, file name)``; others' are ignored; the
     scan figures of its claims, :func:`tuning_figure_name`, are shown under the claims);
     ``pages``: ``{section: page file}`` of the pages written (the links between them);
     ``sizes``: ``{figure path: (width, height)}`` in pixels (a wide figure takes a whole
     row, :data:`WIDE_FIGURE_PX`); ``comparisons``: its rows of the document's numbers next
-    to ours (:func:`document_comparisons`), a table after the claims."""
+    to ours (:func:`document_comparisons`), a table after the claims; ``tables``:
+    ``(section, name, SummaryTable)`` of the tables across runs (others' are ignored),
+    under "Tables across runs" before the figures across runs."""
     pages = dict(pages or {})
     ids = _Ids()
     document = experiments.sources().get(section)
@@ -737,6 +774,15 @@ def render_document(section: str, items, rows, figures=(), pages=None,
         file = f"{section}.{name}.png" if name else ""
         if file in drawn:
             in_groups[members[0].experiment] = file
+    mine = [(name, table) for s, name, table in tables if s == section]
+    if mine:
+        anchor = ids("sec", "tables")
+        table_ids = _anchors("table", [name for name, _ in mine])
+        toc.append(f"<li><a href='#{anchor}'>Tables across runs</a><ul>" + "".join(
+            f"<li><a href='#{a}'>{_e(t.caption)}</a></li>" for a, (_, t) in
+            zip(table_ids, mine)) + "</ul></li>")
+        body.append(f"<h2 id='{anchor}'>Tables across runs</h2>")
+        body += [_summary_table(t, a) for a, (_, t) in zip(table_ids, mine)]
     across = [name for s, name in figures if s == section and name not in in_groups.values()
               and name not in scan_figures]
     if across:
@@ -947,16 +993,20 @@ def _run_anchor(outcomes, section: str, outcome) -> str:
 
 
 def render_pages(outcomes, rows, earlier=(), interrupted: bool = False, figures=(),
-                 pages=None, not_written=(), sizes=None, comparisons=None) -> Dict[str, str]:
+                 pages=None, not_written=(), sizes=None, comparisons=None,
+                 tables=None) -> Dict[str, str]:
     """Every page of the report, ``{file name: HTML}``: ``index.html``
     (:func:`render_index`) and one page per document (:func:`render_document`, named by
     :func:`page_name`); ``pages``: ``{section: file}`` of the pages to render (default:
     every document's), ``figures``: ``(section, file name)`` of the figures across runs
     and the claims' scan figures, ``sizes``: ``{figure path: (width, height)}``
     (:func:`render_document`), ``comparisons``: the comparison rows (default: those of
-    :func:`document_comparisons` on ``outcomes``)."""
+    :func:`document_comparisons` on ``outcomes``), ``tables``: the tables across runs
+    (default: :func:`summary_tables` of ``outcomes``)."""
     if comparisons is None:
         comparisons = document_comparisons(outcomes)
+    if tables is None:
+        tables = summary_tables(outcomes)
     if pages is None:
         pages = {s: page_name(s) for s in _documents(outcomes, [*rows, *comparisons])}
     out = {}
@@ -964,7 +1014,8 @@ def render_pages(outcomes, rows, earlier=(), interrupted: bool = False, figures=
         out[name] = render_document(section, [o for o in outcomes if _section(o) == section],
                                     [r for r in rows if r.get("section") == section],
                                     figures, pages, interrupted, sizes,
-                                    [r for r in comparisons if r.get("section") == section])
+                                    [r for r in comparisons if r.get("section") == section],
+                                    tables)
     out["index.html"] = render_index(outcomes, rows, earlier, interrupted, pages, not_written,
                                      comparisons)
     return out
@@ -981,6 +1032,23 @@ def summary_figures(outcomes) -> List[tuple]:
         if hasattr(module, "summary_figures"):
             for name, fig in module.summary_figures(runs).items():
                 out.append((module.SOURCE.key, f"{module.SOURCE.key}.{name}.png", fig))
+    return out
+
+
+def summary_tables(outcomes) -> List[tuple]:
+    """``(section, name, SummaryTable)`` of every family's tables across runs
+    (``summary_tables(runs) -> {name: SummaryTable}``, optional in a family module,
+    :mod:`diagrams.tables`), in the registry's order; a value that is not a
+    :class:`~diagrams.tables.SummaryTable` is a :class:`TypeError` naming the family."""
+    runs = Runs(outcomes)
+    out = []
+    for module in experiments.families():
+        if hasattr(module, "summary_tables"):
+            for name, table in module.summary_tables(runs).items():
+                if not isinstance(table, SummaryTable):
+                    raise TypeError(f"{module.__name__}.summary_tables: {name!r} is a "
+                                    f"{type(table).__name__}, expected a SummaryTable")
+                out.append((module.SOURCE.key, str(name), table))
     return out
 
 
@@ -1001,7 +1069,8 @@ def write_report(out_dir: Path, outcomes, interrupted: bool = False, probes=None
     first: their runs are the ones the claims read; then the rows kept from earlier runs),
     and the project's result folders no row describes: the families' figures across runs
     (:func:`summary_figures`) and the claims' scan figures (:func:`tuning_figures`), the
-    document pages (:func:`page_name`), ``summary.json``
+    document pages (:func:`page_name`, with the families' tables across runs,
+    :func:`summary_tables`), ``summary.json``
     and ``index.html``, removing the figures and pages the project wrote before and no
     longer draws. Only the project's files are replaced (:func:`diagrams.files.owning`):
     ``index.html`` or ``summary.json`` of someone else is a :class:`ScenarioError`
@@ -1010,7 +1079,9 @@ def write_report(out_dir: Path, outcomes, interrupted: bool = False, probes=None
     out_dir = Path(out_dir)
     rows = claims(outcomes, probes)
     compared = document_comparisons(outcomes)
-    data = summary(outcomes, out_dir, interrupted, rows=rows, comparisons=compared)
+    tables = summary_tables(outcomes)
+    data = summary(outcomes, out_dir, interrupted, rows=rows, comparisons=compared,
+                   tables=tables)
     drawn, not_written = [], []
     for section, name, fig in [*summary_figures(outcomes), *tuning_figures(rows)]:
         try:
@@ -1039,7 +1110,7 @@ def write_report(out_dir: Path, outcomes, interrupted: bool = False, probes=None
         if size:
             sizes[path] = size
     html_pages = render_pages(outcomes, rows, data["earlier_runs"], interrupted, drawn,
-                              pages, pages_not_written, sizes, compared)
+                              pages, pages_not_written, sizes, compared, tables)
     written = {}
     for section, name in pages.items():
         try:

@@ -67,7 +67,16 @@ quadratic form's row ``s ∂s/∂q`` changes sign with ``s`` and is meaningless 
 Activation (:class:`ConstraintManager`)
 ---------------------------------------
 An inactive constraint becomes active when its error becomes ``> 0``; an active one is
-released when its error becomes ``< 0`` (``e == 0`` keeps the current state). Releases are
+released when its error becomes ``< 0`` (``e == 0`` keeps the current state): the paper's
+rule. An optional *release margin* ``r ≥ 0`` per constraint (``release_margins``, in the
+unit of the constraint's error) delays the release to ``e < −r``: a hysteresis band
+``−r ≤ e ≤ 0`` in which an active constraint stays active (and an inactive one stays
+inactive). ``r = 0`` is the paper's rule exactly (``e < −0.0`` is ``e < 0``). The
+constraints take the margin in the unit of their quantity (``release_margin``: m of
+distance, rad of joint margin: the constraint is released once the quantity is more than
+``r`` above the threshold) and give it in the unit of their error as
+``release_error_margin`` (the same number for the linear forms; ``½((s_o + r)² − s_o²)``
+for the quadratic obstacle form). Releases are
 applied first, then activations in priority order while fewer than ``max_active`` (the
 redundancy ``n − m``) are active; an active constraint is never pre-empted by a
 higher-priority one. A constraint that wants activation but finds no free slot is listed
@@ -318,13 +327,15 @@ class ObstacleAvoidance:
     """Keep ``body`` at least ``threshold`` (m) from ``obstacle`` (module docstring).
 
     ``ObstacleAvoidance(proximity, body, obstacle, threshold, form="linear", gain=1.0,
-    margin=0.0, name=None)``; the quantity is ``signed distance + margin``. ``name``
-    defaults to ``"obstacle:<body>:<obstacle>"``.
+    margin=0.0, name=None, release_margin=0.0)``; the quantity is ``signed distance +
+    margin``. ``name`` defaults to ``"obstacle:<body>:<obstacle>"``. ``release_margin``
+    (m, ``>= 0``): an active constraint is released only once the distance exceeds
+    ``threshold + release_margin`` (module docstring, "Activation"; 0: the paper's rule).
     """
 
     def __init__(self, proximity: ProximityModel, body: str, obstacle: str, threshold: float,
                  form: str = "linear", gain: float = 1.0, margin: float = 0.0,
-                 name: str | None = None):
+                 name: str | None = None, release_margin: float = 0.0):
         self.proximity = proximity
         self.body = proximity.check_body(body, "body")
         self.obstacle = proximity.check_obstacle(obstacle, "obstacle")
@@ -332,6 +343,7 @@ class ObstacleAvoidance:
         self.form = one_of("form", form, OBSTACLE_FORMS)
         self.gain = positive("gain", gain)
         self.margin = positive("margin", margin, allow_zero=True)
+        self.release_margin = positive("release_margin", release_margin, allow_zero=True)
         self.name = _name("name", name, f"obstacle:{body}:{obstacle}")
         self._key, self._last = None, None
 
@@ -345,6 +357,15 @@ class ObstacleAvoidance:
             self._key, self._last = key, (distance, grad)
         distance, grad = self._last
         return distance + self.margin, grad.copy()
+
+    @property
+    def release_error_margin(self) -> float:
+        """The release margin in the unit of the error: the error is ``< −`` this exactly
+        when the distance is above ``threshold + release_margin`` (linear: the margin
+        itself, m; quadratic: ``½((s_o + r)² − s_o²)``, m²)."""
+        if self.form == "linear":
+            return self.release_margin
+        return 0.5 * ((self.threshold + self.release_margin) ** 2 - self.threshold ** 2)
 
     def closest(self, q) -> Closest:
         """The nearest points at ``q`` (for plots and logs)."""
@@ -372,14 +393,17 @@ class JointLimit:
     ``limit`` (rad) on ``side`` (``"upper"`` or ``"lower"``; module docstring).
 
     ``JointLimit(joint_index, limit, side="upper", threshold=..., gain=1.0, name=None,
-    num_positions=None)``: ``evaluate``/``gradient`` rows have ``len(q)`` entries
-    (checked against ``num_positions`` when given). ``name`` defaults to
-    ``"limit:q<i>:<side>"``.
+    num_positions=None, release_margin=0.0)``: ``evaluate``/``gradient`` rows have
+    ``len(q)`` entries (checked against ``num_positions`` when given). ``name`` defaults to
+    ``"limit:q<i>:<side>"``. ``release_margin`` (rad, ``>= 0``): an active constraint is
+    released only once the joint is more than ``threshold + release_margin`` inside its
+    limit (module docstring, "Activation"; 0: the paper's rule); the error is linear in
+    the margin, so ``release_error_margin`` is the same number.
     """
 
     def __init__(self, joint_index: int, limit: float, side: str = "upper",
                  threshold: float | None = None, gain: float = 1.0, name: str | None = None,
-                 num_positions: int | None = None):
+                 num_positions: int | None = None, release_margin: float = 0.0):
         if isinstance(joint_index, bool) or not isinstance(joint_index, (int, np.integer)) \
                 or joint_index < 0:
             raise ParameterError("joint_index", f"expected an integer >= 0, got {joint_index!r}")
@@ -399,6 +423,7 @@ class JointLimit:
             raise ParameterError("threshold", "required (rad, > 0)")
         self.threshold = positive("threshold", threshold)
         self.gain = positive("gain", gain)
+        self.release_margin = positive("release_margin", release_margin, allow_zero=True)
         self.name = _name("name", name, f"limit:q{self.joint_index}:{side}")
         self._sign = 1.0 if self.side == "lower" else -1.0
 
@@ -410,6 +435,11 @@ class JointLimit:
             raise ParameterError("q", f"expected more than {self.joint_index} values, "
                                       f"got {q.size}")
         return q
+
+    @property
+    def release_error_margin(self) -> float:
+        """The release margin in the unit of the error (rad): ``release_margin``."""
+        return self.release_margin
 
     def margin(self, q) -> float:
         """``d = q_i − limit`` (lower) or ``limit − q_i`` (upper)."""
@@ -443,10 +473,13 @@ def _name(parameter: str, name, default: str) -> str:
 class ConstraintManager:
     """Which constraints are active (module docstring, "Activation").
 
-    ``ConstraintManager(constraints, max_active, priority=None)``: ``constraints`` are
-    objects with a unique ``name``; ``max_active`` (the redundancy ``n − m``) an integer
-    ``>= 0``; ``priority`` a list of constraint names, highest first — names not listed
-    follow in the order given; default: the order given. ``update(errors, quantities=None)``
+    ``ConstraintManager(constraints, max_active, priority=None, release_margins=None)``:
+    ``constraints`` are objects with a unique ``name``; ``max_active`` (the redundancy
+    ``n − m``) an integer ``>= 0``; ``priority`` a list of constraint names, highest first —
+    names not listed follow in the order given; default: the order given;
+    ``release_margins`` one finite value ``>= 0`` per constraint in the unit of its error
+    (an active constraint is released when its error is ``< −margin``; default: all 0, the
+    paper's rule). ``update(errors, quantities=None)``
     takes one error per constraint (in the order of ``constraints``) and returns the new
     active flags, also kept in ``active``; ``saturated`` names the constraints that wanted
     activation at the last update but found no free slot, ``violated`` those whose
@@ -456,7 +489,8 @@ class ConstraintManager:
     SATURATED = "more active constraints than redundancy allows"
     VIOLATED = "constraint already violated"
 
-    def __init__(self, constraints: Sequence, max_active: int, priority=None):
+    def __init__(self, constraints: Sequence, max_active: int, priority=None,
+                 release_margins=None):
         self.constraints = tuple(constraints)
         self.names = tuple(getattr(c, "name", None) for c in self.constraints)
         if any(not isinstance(n, str) for n in self.names):
@@ -478,6 +512,13 @@ class ConstraintManager:
         order = given + [n for n in self.names if n not in given]
         self.priority = tuple(order)
         self._order = [self.names.index(n) for n in order]
+        if release_margins is None:
+            release_margins = np.zeros(len(self.constraints))
+        margins = as_finite_vector("release_margins", release_margins, len(self.constraints))
+        if np.any(margins < 0.0):
+            raise ParameterError("release_margins", f"expected margins >= 0 (the unit of "
+                                 f"each constraint's error), got {margins.tolist()}")
+        self.release_margins = tuple(float(r) for r in margins)
         self.reset()
 
     def reset(self) -> None:
@@ -504,8 +545,9 @@ class ConstraintManager:
         return tuple(n for n, a in zip(self.names, self._active) if a)
 
     def update(self, errors, quantities=None) -> tuple:
-        """Release active constraints with ``error < 0``, then activate inactive ones with
-        ``error > 0`` in priority order while fewer than ``max_active`` are active."""
+        """Release active constraints with ``error < −release_margin`` (``< 0`` with no
+        margin), then activate inactive ones with ``error > 0`` in priority order while
+        fewer than ``max_active`` are active."""
         e = as_finite_vector("errors", errors, len(self.constraints))
         if quantities is not None:
             s = as_finite_vector("quantities", quantities, len(self.constraints))
@@ -513,7 +555,7 @@ class ConstraintManager:
         else:
             self.violated = ()
         for i, ei in enumerate(e):
-            if self._active[i] and ei < 0.0:
+            if self._active[i] and ei < -self.release_margins[i]:
                 self._active[i] = False
         count = sum(self._active)
         saturated = []

@@ -6,7 +6,8 @@ Sciavicco & Siciliano (1987).  The task error of frame E of a *model* plant is
 :mod:`systems.constraints` (obstacle avoidance, joint limit, or any object with the same
 interface) is evaluated at ``q``: ``ConstraintRow(error e_c, row j_c, quantity s_c)``;
 the :class:`~systems.constraints.ConstraintManager` updates the active flags (activate
-when ``e_c > 0``, release when ``e_c < 0``, at most ``max_active = n − m`` by default) and
+when ``e_c > 0``, release when ``e_c < 0``, or ``e_c < −r_c`` with the constraint's
+optional ``release_error_margin`` ``r_c``; at most ``max_active = n − m`` by default) and
 :func:`~systems.constraints.extended_system` stacks the task and the active rows,
 
 .. math::
@@ -139,7 +140,8 @@ class RedundantClik(LeafSystem):
         k constraint objects (:class:`systems.constraints.ObstacleAvoidance`,
         :class:`~systems.constraints.JointLimit`, or the same interface): ``name``,
         ``gain`` (> 0), ``threshold``, ``evaluate(q) -> ConstraintRow``, ``gradient(q)``
-        (needed by ``"null_space"``).  May be empty.
+        (needed by ``"null_space"``), optionally ``release_error_margin`` (``>= 0``, the
+        unit of its error; absent: 0, the paper's release rule).  May be empty.
     law : str
         :data:`LAWS` (module docstring).
     alpha : float
@@ -208,7 +210,15 @@ class RedundantClik(LeafSystem):
             raise ParameterError(
                 "max_active", f"expected an integer in [0, n − m = {n - m}], got {max_active!r}")
         constraints = _check_constraints(constraints, law)
-        self._manager = ConstraintManager(constraints, int(max_active), priority)
+        margins = []
+        for i, c in enumerate(constraints):
+            r = getattr(c, "release_error_margin", 0.0)
+            try:
+                margins.append(positive("release_error_margin", r, allow_zero=True))
+            except ParameterError:
+                raise ParameterError("constraints", f"constraints[{i}] ({c.name!r}): expected "
+                                     f"a release_error_margin >= 0, got {r!r}") from None
+        self._manager = ConstraintManager(constraints, int(max_active), priority, margins)
         self._deadlock_speed = positive("deadlock_speed", deadlock_speed)
         self._deadlock_error = positive("deadlock_error", deadlock_error, allow_zero=True)
         self._deadlock_time = positive("deadlock_time", deadlock_time, allow_zero=True)
@@ -379,6 +389,32 @@ class RedundantClik(LeafSystem):
     @property
     def alpha(self) -> float:
         return self._alpha
+
+    def step_gain(self, q, active) -> float:
+        """The largest eigenvalue of ``T α W^½ J_e J_eᵀ W^½`` at ``q`` with the constraints
+        flagged in ``active`` (one truth value per constraint; none: the task rows alone),
+        for the ``"transpose"`` law (a ``ParameterError`` for the others).
+
+        With the reference held over one sample, the law ``q⁺ = q + T α J_eᵀ W e_e`` maps
+        the extended error to ``e_e⁺ ≈ (I − T α J_e J_eᵀ W) e_e`` (first order in the
+        step; ``ė_c = −j_c q̇`` for every row, module :mod:`systems.constraints`). Its
+        eigenvalues are ``1 − T α λ`` with ``λ`` those of the symmetric ``W^½ J_e J_eᵀ
+        W^½``: the map contracts every direction while this gain is below 2 (dead-beat on
+        a direction at 1) and flips one with growing amplitude above 2."""
+        if self._law_name != "transpose":
+            raise ParameterError("law", f"step_gain is that of law 'transpose', this block "
+                                        f"runs {self._law_name!r}")
+        q = as_finite_vector("q", q, self._n)
+        flags = [bool(a) for a in np.asarray(active, dtype=float).reshape(-1) > 0.5]
+        if len(flags) != self._k:
+            raise ParameterError("active", f"expected {self._k} flags, got {len(flags)}")
+        J = self._kin._jacobian_at(q)
+        rows = [np.asarray(c.evaluate(q).row, float) for c, a in zip(self._constraints, flags)
+                if a]
+        w = np.concatenate([np.ones(self._m), self._gains[np.array(flags, dtype=bool)]])
+        J_e = np.vstack([J, *rows]) if rows else J
+        M = np.sqrt(w)[:, None] * (J_e @ J_e.T) * np.sqrt(w)[None, :]
+        return float(self._period * self._alpha * np.linalg.eigvalsh(M)[-1])
 
     def set_q(self, context, q) -> None:
         """Set the joints of this block's ``context`` before ``Simulator.Initialize``

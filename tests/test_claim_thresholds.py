@@ -134,6 +134,11 @@ PINNED = {
         ('obstacle-constraint flag changes (T0p25_a1000)', '<=', 2.0, 'document'),
         ('obstacle-constraint flag changes (T0p5_a1000)', '<=', 2.0, 'document'),
     ],
+    'sciavicco87.sampling.release_margin_keeps_switching': [
+        ('obstacle-constraint switches per sample from its activation (rm)', '>=', 0.5, 'physical'),
+        ("step gain at the obstacle constraint's activation (rm)", '>', 2.0, 'physical'),
+        ('closest approach of link 4 to c (rm)', '>', 6.0, 'physical'),
+    ],
     'trussarm.square.fine_cuts_error': [
         ('max error coarse / fine', '>=', 6.5, 'document'),
         ('max error with fine positioning', '<=', 0.2, 'document'),

@@ -311,6 +311,66 @@ def test_manager_bad_arguments():
     assert e.value.parameter == "errors"
 
 
+def test_manager_release_margin_holds_inside_the_band_and_releases_below_it():
+    """A hand-made error sequence through a release margin r = 0.003: activation above 0
+    (as without a margin), held while −r ≤ e ≤ 0, released below −r; an inactive
+    constraint inside the band stays inactive; the second constraint (r = 0) keeps the
+    paper's rule on the same sequence."""
+    r = 0.003
+    m = ConstraintManager([Named("a"), Named("b")], max_active=2, release_margins=[r, 0.0])
+    assert m.release_margins == (r, 0.0)
+    errors = [-0.001, 1e-4, -1e-4, -r, -0.0029, 0.002, -0.0031, -0.002, 1e-9]
+    want_a = [False, True, True, True, True, True, False, False, True]
+    want_b = [False, True, False, False, False, True, False, False, True]
+    got = [m.update([e, e]) for e in errors]
+    assert [g[0] for g in got] == want_a
+    assert [g[1] for g in got] == want_b
+    # an independent statement of the rule, sample by sample
+    state = [False, False]
+    for e, g in zip(errors, got):
+        for i, margin in enumerate((r, 0.0)):
+            state[i] = (e > 0) if not state[i] else not (e < -margin)
+        assert tuple(state) == g
+
+
+def test_manager_without_margins_is_the_paper_rule_and_margins_are_checked():
+    rng = np.random.default_rng(3)
+    errors = rng.normal(0.0, 1e-3, size=(200, 2))
+    plain = ConstraintManager([Named("a"), Named("b")], max_active=2)
+    zero = ConstraintManager([Named("a"), Named("b")], max_active=2, release_margins=[0, 0])
+    assert plain.release_margins == (0.0, 0.0)
+    for e in errors:
+        assert plain.update(e) == zero.update(e)
+    for bad in ([-1e-3, 0.0], [np.inf, 0.0], [0.0]):
+        with pytest.raises(ParameterError) as err:
+            ConstraintManager([Named("a"), Named("b")], max_active=2, release_margins=bad)
+        assert err.value.parameter == "release_margins"
+
+
+def test_constraint_release_margins_in_the_unit_of_their_error():
+    """Each constraint takes its margin in the unit of its quantity and gives it in the
+    unit of its error: the error at ``s = threshold + margin`` is ``−release_error_margin``
+    for the linear and the quadratic obstacle forms and for the joint limit."""
+    model = planar([("c", Sphere(R_OBS), C)])
+    s_o, r = 0.03, 0.004
+    for form, error_at in (("linear", lambda s: s_o - s),
+                           ("quadratic", lambda s: 0.5 * (s_o ** 2 - s ** 2))):
+        c = ObstacleAvoidance(model, "link4", "c", s_o, form=form, release_margin=r)
+        assert c.release_margin == r
+        assert c.release_error_margin == pytest.approx(-error_at(s_o + r), rel=1e-12)
+    limit = JointLimit(2, 1.0, "upper", threshold=0.05, release_margin=0.01)
+    q = np.array([0.0, 0.0, 1.0 - 0.05 - 0.01, 0.0])        # threshold + margin inside
+    assert limit.evaluate(q).error == pytest.approx(-limit.release_error_margin, abs=1e-15)
+    assert ObstacleAvoidance(model, "link4", "c", s_o).release_error_margin == 0.0
+    for bad in (-1e-3, np.nan, "x"):
+        with pytest.raises(ParameterError) as err:
+            ObstacleAvoidance(model, "link4", "c", s_o, release_margin=bad)
+        assert err.value.parameter == "release_margin"
+        with pytest.raises(ParameterError) as err:
+            JointLimit(2, 1.0, "upper", threshold=0.05, release_margin=bad)
+        assert err.value.parameter == "release_margin"
+
+
 def test_extended_system_stacks_active_rows_with_their_gains():
     J = np.arange(8.0).reshape(2, 4)
     e = np.array([0.1, -0.2])

@@ -8,10 +8,13 @@ import itertools
 import numpy as np
 import pytest
 
+import systems.redundant_clik as block
+
 from diagrams.claims import Runs, evaluate, judge
+from diagrams.errors import ScenarioError
 from diagrams.experiments import redundant_clik as fam
 from diagrams.runner import RunOutcome, execute
-from diagrams.scenario import parse_scenario, scenarios_dir
+from diagrams.scenario import load_scenario, parse_scenario, scenarios_dir
 
 T = 0.001
 
@@ -200,3 +203,186 @@ def test_every_claim_is_not_tested_without_its_runs():
     rows = evaluate(fam.CLAIMS, Runs([]))
     assert rows and all(r["verdict"] == "not tested" for r in rows)
     assert all(r["key"].startswith("sciavicco87.") for r in rows)
+
+
+# ------------------------------------------------------------------------ release margin
+
+
+class _PaperRule:
+    """The paper's activation rule written out on its own (activate at e > 0, release at
+    e < 0, releases first, activations in priority order while fewer than max_active are
+    active), in place of the block's manager."""
+
+    def __init__(self, constraints, max_active, priority=None, release_margins=None):
+        self.names = tuple(c.name for c in constraints)
+        self.max_active = max_active
+        order = list(priority or []) + [n for n in self.names if n not in (priority or [])]
+        self._order = [self.names.index(n) for n in order]
+        self.saturated, self.violated, self._active = (), (), [False] * len(self.names)
+
+    def set_active(self, flags):
+        self._active = [bool(f) for f in flags]
+
+    @property
+    def active_names(self):
+        return tuple(n for n, a in zip(self.names, self._active) if a)
+
+    def update(self, errors, quantities=None):
+        self.violated = () if quantities is None else tuple(
+            n for n, s in zip(self.names, quantities) if s <= 0)
+        self._active = [a and not e < 0 for a, e in zip(self._active, errors)]
+        saturated = []
+        for i in self._order:
+            if not self._active[i] and errors[i] > 0:
+                if sum(self._active) < self.max_active:
+                    self._active[i] = True
+                else:
+                    saturated.append(self.names[i])
+        self.saturated = tuple(saturated)
+        return tuple(self._active)
+
+
+def _logs(result):
+    return {name: (s.t.copy(), s.data.copy()) for name, s in result.signals.items()}
+
+
+def test_a_zero_release_margin_logs_bit_for_bit_what_the_paper_rule_logs(monkeypatch):
+    """Run 4 (T = 1 ms, α = 1000) to 2.4 s, through the obstacle constraint's first
+    switching: written with ``release_margin: 0`` it logs, bit for bit, what the block
+    logs with the paper's rule written out independently as its manager."""
+    text = (scenarios_dir() / "planar_4link_clik_both_T1ms.yaml").read_text()
+    head, _, _ = text.rpartition("\nduration: ")
+    zero = head.replace("gain: 1.0, enabled: true}", "gain: 1.0, enabled: true, "
+                        "release_margin: 0}")
+    assert zero.count("release_margin: 0}") == 2
+    _, result, m = execute(parse_scenario(f"{zero}\nduration: 2.4\n", "zero_margin"))
+    assert result.status == "ok" and m["obstacle_release_margin_m"] == 0.0
+    assert m["constraint_events"]["obstacle_link4"]["switches"] > 10   # it switches
+    monkeypatch.setattr(block, "ConstraintManager", _PaperRule)
+    _, paper, _ = execute(parse_scenario(f"{head}\nduration: 2.4\n", "paper_rule"))
+    ours, theirs = _logs(result), _logs(paper)
+    assert ours.keys() == theirs.keys()
+    for name in ours:
+        for a, b in zip(ours[name], theirs[name]):
+            assert a.shape == b.shape and np.array_equal(a, b), name
+
+
+def _margin_run(alpha):
+    scenario = load_scenario("planar_4link_clik_both_release_margin")  # 4 s, about 1 s
+    scenario.controller.alpha = alpha
+    return execute(scenario)
+
+
+def _independent_step_gain(built, q, active, alpha, T):
+    """λ_max(T α J_e J_eᵀ) (unit gains) with J_e from central differences: the tip's xy
+    on the model plant, the distance for the obstacle row (linear form: j = ∂s/∂q), and
+    the margin for the joint limit."""
+    plant, frame = built.plant, built.plant.GetFrameByName(built.end_effector)
+    ctx = plant.CreateDefaultContext()
+
+    def tip(x):
+        plant.SetPositions(ctx, x)
+        return frame.CalcPoseInWorld(ctx).translation()[:2]
+
+    def diff(f, h=1e-6):
+        return np.column_stack([(np.atleast_1d(f(q + h * e)) - np.atleast_1d(f(q - h * e)))
+                                / (2 * h) for e in np.eye(q.size)])
+
+    rows = [diff(tip)]
+    for c, a in zip(built.constraints, active):
+        if a > 0.5:
+            rows.append(diff(lambda x, c=c: c.evaluate(x).quantity))
+    J_e = np.vstack(rows)
+    return T * alpha * np.max(np.linalg.eigvalsh(J_e @ J_e.T))
+
+
+def test_a_release_margin_does_not_stop_the_switching_at_alpha_T_1():
+    """Run 4 at the paper's T = 1 ms, α = 1000 with a 3 mm release margin on the obstacle
+    constraint (25× the tip's motion in one sample, v_max T): the block releases it only
+    at errors below −3 mm and holds it inside the band, yet it still switches at the
+    sampling rate, because with its row active the step gain (largest eigenvalue of
+    T α J_e J_eᵀ, checked against central differences) is above 2: the active loop
+    flips. The link stays clear of contact and the tracking error bounded. With α = 500
+    (αT = 0.5) and the same margin the gain is below 2 and it is activated once."""
+    r = 0.003
+    assert r > 20 * fam.V_MAX_M_S * T
+    built, result, m = _margin_run(1000.0)
+    assert result.status == "ok" and m["obstacle_release_margin_m"] == r
+    flag = result["active"].data[:, 0] > 0.5
+    error = result["constraint_error"].data[:, 0]
+    released = np.nonzero(flag[:-1] & ~flag[1:])[0] + 1
+    held = flag[:-1] & flag[1:] & (error[1:] < 0) & (error[1:] >= -r)
+    assert released.size > 10 and np.all(error[released] < -r)
+    assert np.count_nonzero(held) > 10          # samples the paper's rule would release
+    ev = m["constraint_events"]["obstacle_link4"]
+    assert ev["switch_fraction"] >= fam.CHATTER_FRACTION
+    k = int(np.argmax(flag))
+    active = result["active"].data[k]
+    q = result["q"].data[k]
+    gain = _independent_step_gain(built, q, active, 1000.0, T)
+    assert m["step_gain_at_activation"] == pytest.approx(gain, rel=1e-5)
+    assert gain > 2.0
+    task_gain = _independent_step_gain(built, q, np.zeros_like(active), 1000.0, T)
+    assert m["task_step_gain_at_activation"] == pytest.approx(task_gain, rel=1e-5)
+    assert task_gain < 2.0
+    assert m["min_obstacle_distance_m"] > fam.CONTACT_M
+    assert m["max_tracking_error_m"] < fam._line_to_obstacle_m()
+    _, result, m = _margin_run(500.0)
+    assert result.status == "ok"
+    assert m["constraint_events"]["obstacle_link4"]["switches"] <= 2
+    assert m["step_gain_at_activation"] < 2.0
+    assert m["step_gain_at_activation"] == pytest.approx(0.5 * gain, rel=0.05)
+
+
+def test_the_release_margin_is_validated_with_its_field():
+    text = (scenarios_dir() / "planar_4link_clik_both_release_margin.yaml").read_text()
+    assert "release_margin: 0.003" in text and "BEYOND THE PAPER" in text
+    for bad in ("-0.001", ".nan"):
+        with pytest.raises(ScenarioError) as err:
+            parse_scenario(text.replace("release_margin: 0.003", f"release_margin: {bad}"),
+                           "bad.yaml")
+        assert err.value.field == "controller.constraints[0].release_margin"
+
+
+# ----------------------------------------------------------------------- the period table
+
+
+def _synthetic(T_ms, alpha, switches, fraction, error_m, released=2.4):
+    return {"period_s": 1e-3 * T_ms, "alpha_per_s": alpha, "alpha_T": 1e-3 * T_ms * alpha,
+            "min_obstacle_distance_m": 0.02, "final_obstacle_distance_m": 0.03,
+            "max_tracking_error_m": error_m, "max_q3_deg": -82.0, "final_q3_deg": -85.0,
+            "constraint_events": {
+                "obstacle_link4": {"switches": switches, "switch_fraction": fraction},
+                "joint_limit_q3": {"switches": 3, "last_released_s": released}}}
+
+
+def test_the_period_table_names_each_regime_from_its_numbers():
+    # the bound of 'task loop unstable': the distance from c to the tip's line, computed
+    # here from the shipped scenario's numbers by a projection
+    s = load_scenario("planar_4link_clik_both_T1ms")
+    c = np.array(s.controller.obstacles[0].position[:2])
+    p0, p1 = np.array([0.5598, -0.15]), np.array(s.command.position[:2])
+    foot = p0 + np.dot(c - p0, p1 - p0) / np.dot(p1 - p0, p1 - p0) * (p1 - p0)
+    bound = float(np.linalg.norm(c - foot))
+    assert fam._line_to_obstacle_m() == pytest.approx(bound, rel=1e-12)
+    cases = {"T0p25ms_aT1": (_synthetic(0.25, 4000, 6000, 0.95, 0.009), 1),
+             "T0p5ms_a1000": (_synthetic(0.5, 1000, 1, 0.0, 0.006), 2),
+             "T0p25ms_a1000": (_synthetic(0.25, 1000, 2, 1e-4, 0.006, None), 2),
+             "T2ms_a1000": (_synthetic(2.0, 1000, 298, 0.23, bound * 1.001), 0),
+             "T2ms_aT1": (_synthetic(2.0, 500, 900, 0.5, bound * 0.999), 1),
+             "T0p5ms_aT1": (_synthetic(0.5, 2000, 3, 0.49, 0.01), 3)}
+    outcomes = [RunOutcome(v, fam.SOURCE.key, "ok", 4.0, 0.0, m, [],
+                           experiment="planar_4link_clik_sampling", variant=v)
+                for v, (m, _) in cases.items()]
+    table = fam.summary_tables(Runs(outcomes))["sampling_periods"]
+    order = [v for v in dict.fromkeys(v for v, _, _ in fam.SAMPLING_RUNS) if v in cases]
+    assert table.column("run") == order
+    regimes = dict(zip(table.column("run"), table.column("regime")))
+    assert regimes == {v: fam.REGIMES[i] for v, (_, i) in cases.items()}
+    rows = dict(zip(table.column("run"), table.rows))
+    assert dict(zip([c.name for c in table.columns], rows["T2ms_aT1"]))["αT"] == 1.0
+    assert table.column("q3 release")[order.index("T0p25ms_a1000")] is None
+    assert table.column("T")[order.index("T0p25ms_aT1")] == pytest.approx(0.25)
+    units = {c.name: c.unit for c in table.columns}
+    assert units["T"] == "ms" and units["closest link-4 distance"] == "mm"
+    assert fam.summary_tables(Runs([])) == {}

@@ -366,3 +366,80 @@ def test_a_wide_figure_takes_a_whole_row(tmp_path):
     # 1000 px wide runs side by side: two a row, not three
     page = pages[summary["pages"][WU_LIN]]
     assert {f["grid"] for f in page.figures if f["img"]} == {"grid cols-2"}
+
+
+def test_a_family_table_across_runs_is_on_its_page_and_in_the_summary(tmp_path, monkeypatch):
+    """A family with ``summary_tables`` gets its table (caption, headings with units,
+    numbers as :func:`diagrams.tables.cell_text` writes them, every text escaped, a
+    contents link) on its page and as a record in ``summary.json``; a family without the
+    hook gets neither."""
+    from diagrams.tables import Column, SummaryTable
+
+    def tables(runs):
+        rows = []
+        for i in range(3):
+            m = runs.metrics("pd_sweep", f"k{i}")
+            if m:
+                rows.append((f"k{i} <b>", m["final_joint_error_deg"], i, i == 1, None))
+        table = SummaryTable("PD gain sweep & <its> error",
+                             (Column("run"), Column("error", "deg", 3), Column("n", "count"),
+                              Column("middle"), Column("missing", "s")),
+                             tuple(rows), note="regime <derived>")
+        return {"pd_table": table} if rows else {}
+
+    monkeypatch.setattr(joint_pd, "summary_tables", tables, raising=False)
+    outcomes = [_outcome(tmp_path, f"pd_{i}", FOUNDATION, "pd_sweep", f"k{i}",
+                         metrics={"final_joint_error_deg": 0.123456 * (i + 1)})
+                for i in range(3)]
+    outcomes.append(_outcome(tmp_path, "ex3_darac", WU_LIN, "wu_lin_ex3", "darac",
+                             metrics={"q4_q6_counter_rotation": 0.2}))
+    report.write_report(tmp_path, outcomes)
+    summary, pages = _pages(tmp_path)
+    record = summary["summary_tables"][FOUNDATION]["pd_table"]
+    assert set(summary["summary_tables"]) == {FOUNDATION}     # the other family: none
+    assert record["caption"] == "PD gain sweep & <its> error"
+    assert record["columns"][1] == {"name": "error", "unit": "deg"}
+    assert record["rows"][1] == ["k1 <b>", pytest.approx(0.246912), 1, True, None]
+    assert record["note"] == "regime <derived>"
+    text = (tmp_path / summary["pages"][FOUNDATION]).read_text()
+    section = text.split("Tables across runs</h2>")[1].split("<h2")[0]
+    assert escape("PD gain sweep & <its> error") in section and "<its>" not in section
+    assert "<td>k1 &lt;b&gt;</td>" in section and "<b>" not in section.split("</caption>")[1]
+    assert "<td class='num'>0.247</td>" in section                # 3 significant digits
+    assert "<td class='num'>2</td>" in section and "<td>yes</td>" in section
+    assert section.count("<td>—</td>") == 3                        # None: a dash
+    assert "error <span class='unit'>(deg)</span>" in section
+    assert escape("regime <derived>") in section
+    assert section.index("k0") < section.index("k1") < section.index("k2")
+    page = pages[summary["pages"][FOUNDATION]]
+    assert any(link.startswith("#sec-tables") for link in page.toc_links)
+    assert page.tables_outside_box == 0
+    other = (tmp_path / summary["pages"][WU_LIN]).read_text()
+    assert "Tables across runs" not in other
+    _check_links(tmp_path, pages)
+    monkeypatch.delattr(joint_pd, "summary_tables")
+    report.write_report(tmp_path, outcomes)
+    summary, _ = _pages(tmp_path)
+    assert summary["summary_tables"] == {}
+    assert "Tables across runs" not in (tmp_path / summary["pages"][FOUNDATION]).read_text()
+
+
+def test_a_table_across_runs_refuses_malformed_rows():
+    from diagrams.tables import Column, SummaryTable, cell_text
+    from systems.validation import ParameterError
+
+    with pytest.raises(ParameterError) as err:
+        SummaryTable("t", (Column("a"), Column("b")), ((1, 2, 3),))
+    assert err.value.parameter == "rows"
+    with pytest.raises(ParameterError) as err:
+        SummaryTable("t", (Column("a"),), (([1],),))
+    assert err.value.parameter == "rows"
+    with pytest.raises(ParameterError) as err:
+        SummaryTable("t", (Column("a"), Column("a")), ())
+    assert err.value.parameter == "columns"
+    table = SummaryTable("t", (Column("a", "m"),), ((np.float64(1.5),), (float("nan"),)))
+    assert type(table.rows[0][0]) is float                # numpy scalars stored as floats
+    assert table.record()["rows"] == [[1.5], [None]]
+    assert [cell_text(v) for v in (None, float("nan"), True, 7, 1234.5678, "x")] == \
+        ["—", "—", "yes", "7", "1235", "x"]
+    assert cell_text(float("inf")) == "inf"

@@ -18,6 +18,10 @@ A family module holds everything about one kind of experiment:
     each with its falsifiers (``docs/claims.md``);
 ``summary_figures(runs) -> {name: Figure}`` (optional)
     figures across the runs of a report (:class:`diagrams.claims.Runs`);
+``summary_tables(runs) -> {name: SummaryTable}`` (optional)
+    tables across the runs of a report (:class:`diagrams.tables.SummaryTable`: a caption,
+    columns with their units, one row of values per run, a note), printed on the
+    section's page and written to ``summary.json`` (``summary_tables``);
 ``USES_ROBOT`` (optional, default ``True``)
     ``False`` for a family that builds its own arm (the Trussarm's truss modules): its
     scenarios give no ``robot``;

@@ -27,7 +27,14 @@ Metrics
     ``joint_limit_release_excess_deg`` (:func:`release_summary`: the order of the
     activation of the obstacle constraint and the release of the joint limit, and how far
     the joint moved inside its threshold once released), ``period_s``, ``alpha_per_s``,
-    ``alpha_T`` and ``max_joint_speed``.
+    ``alpha_T`` and ``max_joint_speed``; ``obstacle_release_margin_m`` and
+    ``joint_limit_release_margin_deg`` (the first enabled constraint of each kind, 0 in
+    the paper's runs); with law (23) and an obstacle constraint that is activated,
+    ``step_gain_at_activation`` and ``task_step_gain_at_activation``: the largest
+    eigenvalue of ``T α W^½ J_e J_eᵀ W^½`` at the sample of its first activation, with
+    the rows active there and with the task rows alone
+    (:meth:`systems.redundant_clik.RedundantClik.step_gain`: above 2 the one-sample error
+    map flips a direction with growing amplitude).
 
 Task (:func:`task`): the end point within 1 cm of the line's end at the end of the run,
 every enabled obstacle constraint kept clear of contact and every enabled joint limit not
@@ -52,6 +59,33 @@ Sampling (the regime of the paper's figures)
     braked, the joint limit released) hold in both regimes, which is why the claims are
     judged on the shipped αT = 1 runs and the switching is a claim of its own
     (``sciavicco87.sampling.chattering_is_alpha_T``, :func:`summary_figures`).
+
+    Why (measured, ``step_gain_at_activation``): with the reference held over a sample the
+    law maps the extended error to ``e_e⁺ ≈ (I − Tα J_e J_eᵀ W) e_e``; at the obstacle
+    constraint's first activation in run 4 the largest eigenvalue of ``Tα W^½ J_e J_eᵀ
+    W^½`` is 2.36 with both rows active at αT = 1 (1.35 for the task rows alone), so the
+    active loop flips the row's error with growing amplitude and only the release bounds
+    it: the switching is a limit cycle of an active loop that is unstable, not a want of
+    hysteresis. At αT = 0.5 the same gain is 1.18 (every direction contracts: activated
+    once); at αT = 2 (T = 2 ms, α = 1000) the task rows alone are at 2.23 (the task loop
+    itself unstable).
+
+    Release margin (beyond the paper; ``ConstraintConfig.release_margin``, 0 in every
+    paper run): an active constraint is released only once its quantity is more than the
+    margin beyond its threshold (m for an obstacle, deg for a joint limit). Run 4 at the
+    paper's T and α with 3 mm on the obstacle constraint (25× the tip's motion in one
+    sample, v_max T = 0.12 mm; scenario ``planar_4link_clik_both_release_margin``) still
+    switches at the sample rate (1,237 flag changes against 1,779 without, the closest
+    approach 12.0 mm against 13.0 mm): a wider band lets the flip grow further before the
+    release (with 12 mm, 771 changes and a closest approach of 0.7 mm, in contact);
+    with α = 500 (αT = 0.5) and the margin it is activated once
+    (``sciavicco87.sampling.release_margin_keeps_switching``).
+
+    The report prints the study as one table, a row per run (:func:`summary_tables`,
+    ``sampling_periods``): T, α, αT, the release margin, both constraints' switches,
+    the closest and final link-4 distances, the largest tracking error, the largest and
+    final q3, the joint limit's release, both step gains and the regime, named from the
+    row's numbers by :func:`regime`.
 """
 
 import dataclasses as dc
@@ -77,6 +111,7 @@ from diagrams.experiments.common import (
     verdict,
 )
 from diagrams.robots import RobotSource, add_robot_plant, make_controller_model
+from diagrams.tables import Column, SummaryTable
 from systems.constraints import (
     JointLimit,
     ObstacleAvoidance,
@@ -139,7 +174,12 @@ class ConstraintConfig:
     axis to the obstacle's centre). ``kind: joint_limit``: joint ``joint`` (0-based) stays
     ``threshold`` deg inside its ``limit_deg`` on ``side`` (``upper``/``lower``), both in
     the robot convention ``convention`` (empty: the model's angles), eqs. 17–19.
-    ``gain`` weighs the constraint's row; ``enabled: false`` only monitors it (metrics)."""
+    ``gain`` weighs the constraint's row; ``enabled: false`` only monitors it (metrics).
+    ``release_margin`` (beyond the paper; 0, the paper's rule, in every run of the case
+    study): an active constraint is released only once its quantity is more than
+    ``release_margin`` above its threshold, in the threshold's unit (m of distance for an
+    obstacle, deg of joint angle for a joint limit), instead of as soon as its error is
+    negative (:mod:`systems.constraints`, "Activation")."""
 
     kind: str = "obstacle"
     name: str = ""
@@ -154,6 +194,7 @@ class ConstraintConfig:
     convention: str = ""
     gain: float = 1.0
     enabled: bool = True
+    release_margin: float = 0.0
 
     def label(self) -> str:
         if self.name:
@@ -243,6 +284,9 @@ class ConstrainedClik:
                 fail(f"{where}.threshold", "a threshold > 0", c.threshold)
             if not (np.isfinite(c.gain) and c.gain > 0):
                 fail(f"{where}.gain", "a gain > 0", c.gain)
+            if not (np.isfinite(c.release_margin) and c.release_margin >= 0):
+                fail(f"{where}.release_margin", "a finite margin >= 0 (m for an obstacle, "
+                     "deg for a joint limit; 0: the paper's release rule)", c.release_margin)
             if c.kind == "obstacle":
                 if c.obstacle not in names:
                     fail(f"{where}.obstacle", f"one of the obstacles {names}", c.obstacle)
@@ -309,7 +353,8 @@ def _constraint(c, index, proximity, robot, n):
     with fields_of(where):
         if c.kind == "obstacle":
             return ObstacleAvoidance(proximity, c.link, c.obstacle, c.threshold, form=c.form,
-                                     gain=c.gain, margin=c.margin, name=c.label())
+                                     gain=c.gain, margin=c.margin, name=c.label(),
+                                     release_margin=c.release_margin)
         if c.joint >= n:
             raise ScenarioError(f"{where}.joint", f"expected a joint index < {n}, got {c.joint}")
         limit, side, threshold = np.deg2rad(c.limit_deg), c.side, np.deg2rad(c.threshold)
@@ -320,7 +365,7 @@ def _constraint(c, index, proximity, robot, n):
             if convention.sign[c.joint] < 0:
                 side = "lower" if side == "upper" else "upper"
         return JointLimit(c.joint, limit, side=side, threshold=threshold, gain=c.gain,
-                          name=c.label())
+                          name=c.label(), release_margin=np.deg2rad(c.release_margin))
 
 
 def build_constrained_clik(scenario, meshcat=None, *,
@@ -529,6 +574,18 @@ def metrics(scenario, built: ConstrainedClikBuilt, result) -> dict:
                     None)
     limit = next((c.name for c in built.constraints if isinstance(c, JointLimit)), None)
     out.update(release_summary(events, obstacle, limit, float(t[-1])))
+    first = {c.name: c for c in reversed(built.constraints)}
+    if obstacle is not None:
+        out["obstacle_release_margin_m"] = float(first[obstacle].release_margin)
+    if limit is not None:
+        out["joint_limit_release_margin_deg"] = float(np.rad2deg(first[limit].release_margin))
+    start = events.get(obstacle, {}).get("first_activated_s") if obstacle else None
+    if built.controller.law == "transpose" and start is not None:
+        k = int(np.argmin(np.abs(t - start)))
+        active = result["active"].data[k]
+        out["step_gain_at_activation"] = built.controller.step_gain(q[k], active)
+        out["task_step_gain_at_activation"] = built.controller.step_gain(
+            q[k], np.zeros_like(active))
     return out
 
 
@@ -586,6 +643,8 @@ METRIC_UNITS = {
     "constraint_events.active_at_end": "true/false",
     "constraint_events.excess_after_release": "m (obstacle) or rad (joint limit)",
     "obstacle_distances": "per obstacle constraint",
+    "step_gain_at_activation": "1",
+    "task_step_gain_at_activation": "1",
 }
 
 #: The captions of :func:`figures` and :func:`summary_figures`.
@@ -686,6 +745,10 @@ def _distance_panels(runs, experiment: str, variants) -> Optional[object]:
 
 #: The runs of the sampling study (experiment ``planar_4link_clik_sampling``): the variant
 #: of each (T in ms, series); T = 1 ms belongs to both series (alpha = 1000 = 1/T).
+#: The runs of the sampling study beyond the paper (a release margin, module docstring,
+#: "Sampling"): their variants.
+RELEASE_MARGIN_RUNS = ("T1ms_release_margin",)
+
 SAMPLING_RUNS = (("T0p25ms_aT1", 0.25, "aT1"), ("T0p5ms_aT1", 0.5, "aT1"),
                  ("T1ms", 1.0, "aT1"), ("T2ms_aT1", 2.0, "aT1"),
                  ("T0p25ms_a1000", 0.25, "a1000"), ("T0p5ms_a1000", 0.5, "a1000"),
@@ -766,6 +829,93 @@ def summary_figures(runs) -> dict:
     return out
 
 
+def _line_to_obstacle_m() -> float:
+    """The distance (m) from the case study's obstacle point c to the tip's straight line
+    (the scenarios' line from (0.5598, −0.15) to (0.8, −0.2) m, c = (0.7, −0.28) m)."""
+    p0, p1, c = np.array(LINE_START_M), np.array(LINE_END_M), np.array(OBSTACLE_C_M)
+    u = (p1 - p0) / np.linalg.norm(p1 - p0)
+    d = c - p0
+    return float(abs(u[0] * d[1] - u[1] * d[0]))
+
+
+#: The regimes of the period table (:func:`regime`), in the order they are tested.
+REGIMES = ("task loop unstable", "switching at the sample rate", "activated once",
+           "switching at the motion's rate")
+
+
+def regime(m: dict) -> str:
+    """The regime of a run of the sampling study, from its metrics: ``task loop
+    unstable`` when the largest tracking error exceeds :func:`_line_to_obstacle_m` (the
+    end point may be where the obstacle is: the line is no longer tracked); ``switching
+    at the sample rate`` when the obstacle constraint's ``switch_fraction`` is at least
+    :data:`CHATTER_FRACTION`; ``activated once`` when its flag changes at most twice (one
+    activation, at most one release: the paper's rule); else ``switching at the
+    motion's rate``."""
+    events = m.get("constraint_events", {}).get("obstacle_link4", {})
+    if m["max_tracking_error_m"] > _line_to_obstacle_m():
+        return REGIMES[0]
+    if events.get("switch_fraction", 0.0) >= CHATTER_FRACTION:
+        return REGIMES[1]
+    if events.get("switches", 0) <= 2:
+        return REGIMES[2]
+    return REGIMES[3]
+
+
+#: The columns of the period table (:func:`summary_tables`).
+PERIOD_COLUMNS = (
+    Column("run"), Column("T", "ms"), Column("α", "1/s"), Column("αT", "1"),
+    Column("release margin", "mm"),
+    Column("obstacle switches", "count"), Column("switch fraction", "1", 3),
+    Column("joint-limit switches", "count"),
+    Column("closest link-4 distance", "mm"), Column("final link-4 distance", "mm"),
+    Column("largest tracking error", "mm"), Column("largest q3", "deg"),
+    Column("final q3", "deg"), Column("q3 release", "s"),
+    Column("step gain, rows active", "1", 3), Column("step gain, task rows", "1", 3),
+    Column("regime"))
+
+
+def _period_row(variant: str, m: dict) -> tuple:
+    events = m.get("constraint_events", {})
+    obstacle, limit = events.get("obstacle_link4", {}), events.get("joint_limit_q3", {})
+    return (variant, 1e3 * m["period_s"], m["alpha_per_s"], m["alpha_T"],
+            1e3 * m.get("obstacle_release_margin_m", 0.0),
+            obstacle.get("switches"), obstacle.get("switch_fraction"), limit.get("switches"),
+            1e3 * m["min_obstacle_distance_m"], 1e3 * m["final_obstacle_distance_m"],
+            1e3 * m["max_tracking_error_m"], m["max_q3_deg"], m["final_q3_deg"],
+            limit.get("last_released_s"), m.get("step_gain_at_activation"),
+            m.get("task_step_gain_at_activation"), regime(m))
+
+
+def summary_tables(runs) -> dict:
+    """The sampling study as one table (``sampling_periods``): a row per run of
+    :data:`SAMPLING_RUNS` found (T = 1 ms once) and of :data:`RELEASE_MARGIN_RUNS`, with
+    the run's numbers and its :func:`regime`, derived from them."""
+    rows = []
+    variants = [*dict.fromkeys(v for v, _, _ in SAMPLING_RUNS), *RELEASE_MARGIN_RUNS]
+    for variant in variants:
+        m = runs.metrics(_SAMPLING, variant)
+        if m:
+            rows.append(_period_row(variant, m))
+    if not rows:
+        return {}
+    caption = ("Run 4 (both constraints, law (23)) against the sample period T and the "
+               "gain α (experiment planar_4link_clik_sampling)")
+    note = (f"Regime, from the row's numbers: 'task loop unstable' when the largest "
+            f"tracking error exceeds {1e3 * _line_to_obstacle_m():.1f} mm (the distance "
+            f"from the obstacle c to the line: the end point may be where c is); else "
+            f"'switching at the sample rate' when the obstacle constraint's flag changes "
+            f"at a fraction >= {CHATTER_FRACTION:g} of the samples from its activation; "
+            f"'activated once' when it changes at most twice; else 'switching at the "
+            f"motion's rate'. Step gain: the largest eigenvalue of T α J_e W J_eᵀ at the "
+            f"obstacle constraint's first activation (with the rows active there, and "
+            f"with the task rows alone); above 2 the sampled law flips that direction "
+            f"with growing amplitude, and only the release of the row bounds it. Release "
+            f"margin: the obstacle constraint is released only once the distance exceeds "
+            f"d_o by it (0: the paper's rule). q3 release: the last release of the "
+            f"joint-limit constraint ('—': never released or active at the end).")
+    return {"sampling_periods": SummaryTable(caption, PERIOD_COLUMNS, tuple(rows), note)}
+
+
 # ---------------------------------------------------------------------------- claims
 
 _SS = "Sciavicco & Siciliano 1987"
@@ -777,6 +927,11 @@ Q3_LIMIT_DEG = -80.0
 Q3_THRESHOLD_DEG = -82.0
 V_MAX_M_S = 0.12
 ALPHA_PAPER = 1000.0
+#: The case study's line (the tip from LINE_START_M to LINE_END_M, m) and obstacle point c
+#: (m), as the scenarios give them.
+LINE_START_M = (0.5598, -0.15)
+LINE_END_M = (0.8, -0.2)
+OBSTACLE_C_M = (0.7, -0.28)
 #: Contact of link 4 with the obstacle: the modelled link is a 5 mm capsule and the
 #: obstacle a 1 mm sphere (the scenarios' ``margin: 0.006``), so their surfaces touch when
 #: the link's axis is 6 mm from c.
@@ -1100,4 +1255,34 @@ CLAIMS = (
                       {"T0p5_aT1": ("controller.alpha=1000",)}),
             Falsifier("αT = 0.5 → 1 at T = 0.5 ms (α = 1000 → 2000)",
                       {"T0p5_a1000": ("controller.alpha=2000",)}))),
+    Claim(
+        key="sciavicco87.sampling.release_margin_keeps_switching", section=SOURCE.key,
+        source=(f"{_SS}, activation rule (\"overall solution\") and case study (T = 1 ms, "
+                "α = 1000); beyond the paper: a release margin the paper does not have, "
+                "measured here"),
+        statement=("the switching at αT = 1 is not a want of hysteresis: with the obstacle "
+                   "constraint released only 3 mm beyond d_o (25× the tip's motion in one "
+                   "sample, v_max T = 0.12 mm) it still switches at the sampling rate, "
+                   "because with its row active the sampled law's step gain (largest "
+                   "eigenvalue of T α J_e W J_eᵀ) exceeds 2: the row's error flips sign "
+                   "with growing amplitude until it leaves the band; link 4 stays clear of "
+                   "the obstacle"),
+        runs={"rm": (_SAMPLING, "T1ms_release_margin")},
+        conditions=(
+            Condition(_switch_fraction("rm"), ">=", CHATTER_FRACTION,
+                      physical("0.5: the flag changes at least every other sample (as the "
+                               "sampling claim)")),
+            Condition(Quantity("step gain at the obstacle constraint's activation (rm)", "",
+                               lambda m: m["rm"]["step_gain_at_activation"]), ">", 2.0,
+                      physical("2: the one-sample error map I − T α J_e J_eᵀ W then has an "
+                               "eigenvalue below −1 (a flip that grows); below 2 every "
+                               "direction contracts")),
+            Condition(_min_distance("rm"), ">", 1e3 * CONTACT_M, _CONTACT)),
+        detail=lambda m: (f"{m['rm']['constraint_events']['obstacle_link4']['switches']} "
+                          f"switches with a {1e3 * m['rm']['obstacle_release_margin_m']:g} mm "
+                          f"release margin; step gain {m['rm']['step_gain_at_activation']:.3g}"
+                          f" (task rows alone {m['rm']['task_step_gain_at_activation']:.3g})"),
+        falsifiers=(
+            Falsifier("αT = 1 → 0.5 with the margin kept (α = 1000 → 500): step gain below 2",
+                      {"rm": ("controller.alpha=500",)}),)),
 )
