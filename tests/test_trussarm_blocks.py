@@ -328,3 +328,65 @@ def test_truss_members_are_the_module_struts_carried_through_the_chain():
 def test_a_shorter_chain_takes_the_first_modules_speed_limits():
     # the two-module tracking arm: modules 1 and 2 of Trussarm II (1.35 and 2.63 cm/s)
     assert np.allclose(actuator_speed_limits(2), actuator_speed_limits(4)[:6])
+
+
+def test_two_contexts_of_one_tracking_loop_simulate_interleaved_as_each_alone():
+    """Every piece of state in the Context: two Contexts of one two-layer loop (fine
+    positioning on a built arm, a noisy sensor), the second started from a different
+    servo state, advanced alternately in 0.1 s steps give the same logs as each simulated
+    alone; evaluating the arm's outputs again, in another order, changes nothing."""
+    import dataclasses as dc
+
+    from pydrake.systems.analysis import Simulator
+
+    from diagrams.experiments import trussarm as family
+    from diagrams.scenario import load_scenario
+    from diagrams.simulation import loggers
+
+    scenario = load_scenario("trussarm_square_fine")
+    c = dc.replace(scenario.controller, sensor_noise=2e-5)
+    times, points, start = family.control_points(c)
+    built = family.build_tracking_loop(times, points, c.modules, tool=c.tool,
+                                       imperfections=family._imperfections(c), fine=True,
+                                       sensor_noise=c.sensor_noise, cost=family._cost(c),
+                                       path_start=start)
+    diagram = built.diagram
+    sinks = loggers(diagram)
+    servos = diagram.GetSubsystemByName("actuator_servos")
+
+    def fresh(offset):
+        context = built.context()
+        sub = servos.GetMyMutableContextFromRoot(context)
+        x = sub.get_continuous_state_vector().CopyToVector()
+        sub.get_mutable_continuous_state_vector().SetFromVector(x + offset)
+        return context
+
+    def logs(context):
+        return {name: (s.GetLog(s.GetMyContextFromRoot(context)).sample_times().copy(),
+                       s.GetLog(s.GetMyContextFromRoot(context)).data().copy())
+                for name, s in sinks.items()}
+
+    end, offsets = 6.0, (0.0, 2e-3)
+    alone = []
+    for offset in offsets:
+        sim = Simulator(diagram, fresh(offset))
+        sim.AdvanceTo(end)
+        alone.append(logs(sim.get_context()))
+    sims = [Simulator(diagram, fresh(offset)) for offset in offsets]
+    for t in np.arange(0.1, end + 1e-9, 0.1):
+        for sim in sims:
+            sim.AdvanceTo(min(t, end))
+    for sim, expected in zip(sims, alone):
+        got = logs(sim.get_context())
+        for name, (t, data) in expected.items():
+            assert np.array_equal(got[name][0], t), name
+            assert np.allclose(got[name][1], data, rtol=0, atol=1e-12), name
+    assert not np.allclose(alone[0]["lengths"][1][:, 0], alone[1]["lengths"][1][:, 0])
+    arm = diagram.GetSubsystemByName("trussarm")
+    context = sims[0].get_context()
+    sub = arm.GetMyContextFromRoot(context)
+    names = ("tip_position", "configuration", "model_tip_position")
+    first = [arm.GetOutputPort(n).Eval(sub).copy() for n in names]
+    again = [arm.GetOutputPort(n).Eval(sub).copy() for n in reversed(names)][::-1]
+    for a, b in zip(first, again):
+        assert np.array_equal(a, b)
