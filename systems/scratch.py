@@ -1,0 +1,46 @@
+"""Per-Context scratch Contexts: where a block evaluates its model plant.
+
+A block that computes with a model of the robot (a ``MultibodyPlant`` of its own, or a
+small diagram with a ``SceneGraph`` for distance queries) needs a Context of that model to
+set positions in. Kept as a member of the block, one such Context would be shared by every
+Context of the block's diagram: two simulations side by side, a sweep worker and an
+analysis evaluating the block at many states would write into the same object. Drake's
+own controllers keep it in a cache entry instead (``InverseDynamics`` allocates its plant
+Context there); :func:`declare_scratch` does the same from Python: each Context of the
+block allocates its own copy of a prototype, ``Context.Clone()`` of the diagram copies it,
+and nothing is shared.
+
+The entry has no prerequisites and is never evaluated: it is storage, not a computed
+value, so a block must set every quantity it reads (positions, velocities) before reading
+(which the blocks here do: each evaluation sets the state it computes at).
+"""
+
+from __future__ import annotations
+
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import ValueProducer
+
+__all__ = ["declare_scratch"]
+
+
+def _storage_only(context, value):
+    """The entry is storage: evaluating it leaves it as it is."""
+
+
+def declare_scratch(system, prototype, description: str = "scratch model context"):
+    """Declare on ``system`` a cache entry holding a copy of ``prototype`` (a Context of the
+    block's model: a plant's or a diagram's) per Context of ``system``; returns
+    ``scratch(context)``, which gives the copy belonging to ``context`` (the block's own
+    Context) to set and read."""
+    if not hasattr(prototype, "Clone"):
+        raise TypeError(f"prototype: expected a Drake Context, got {prototype!r}")
+    entry = system.DeclareCacheEntry(
+        description=description,
+        value_producer=ValueProducer(allocate=lambda: AbstractValue.Make(prototype.Clone()),
+                                     calc=_storage_only),
+        prerequisites_of_calc={system.nothing_ticket()})
+
+    def scratch(context):
+        return entry.get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
+
+    return scratch

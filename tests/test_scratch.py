@@ -1,0 +1,73 @@
+"""Per-Context scratch Contexts (systems.scratch): each Context of a block, and each
+clone of one, holds its own copy, for float and AutoDiffXd models."""
+
+import numpy as np
+import pytest
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import RevoluteJoint, SpatialInertia, UnitInertia
+from pydrake.systems.framework import LeafSystem
+
+from systems.scratch import declare_scratch
+
+
+def _pendulum():
+    plant = MultibodyPlant(0.0)
+    body = plant.AddRigidBody("b", SpatialInertia(1.0, np.zeros(3),
+                                                  UnitInertia(0.1, 0.1, 0.1)))
+    plant.AddJoint(RevoluteJoint("j", plant.world_frame(), body.body_frame(), [0, 0, 1]))
+    plant.Finalize()
+    return plant
+
+
+class _Echo(LeafSystem):
+    """Writes the time into its scratch plant Context and reads it back."""
+
+    def __init__(self, plant):
+        super().__init__()
+        self.plant = plant
+        self.scratch = declare_scratch(self, plant.CreateDefaultContext())
+        self.DeclareVectorOutputPort("q", 1, self._calc, {self.time_ticket()})
+
+    def _calc(self, context, output):
+        pc = self.scratch(context)
+        self.plant.SetPositions(pc, [context.get_time()])
+        output.SetAtIndex(0, self.plant.GetPositions(pc)[0])
+
+
+@pytest.mark.parametrize("convert", [False, True])
+def test_every_context_and_clone_has_its_own_scratch(convert):
+    plant = _pendulum()
+    if convert:
+        plant = plant.ToScalarType[AutoDiffXd]()
+    block = _Echo(plant) if not convert else None
+    if convert:  # an AutoDiff prototype in a float block: storage only, any Context type
+        block = LeafSystem()
+        scratch = declare_scratch(block, plant.CreateDefaultContext())
+    else:
+        scratch = block.scratch
+    a, b = block.CreateDefaultContext(), block.CreateDefaultContext()
+    assert scratch(a) is not scratch(b)
+    assert scratch(a) is scratch(a)  # the same copy on every call
+    plant.SetPositions(scratch(a), [0.5] if not convert else [AutoDiffXd(0.5)])
+    c = a.Clone()
+    assert scratch(c) is not scratch(a)
+    value = plant.GetPositions(scratch(c))[0]
+    assert (value if not convert else value.value()) == 0.5  # the clone copied it
+    plant.SetPositions(scratch(c), [0.25] if not convert else [AutoDiffXd(0.25)])
+    value = plant.GetPositions(scratch(a))[0]
+    assert (value if not convert else value.value()) == 0.5  # and does not share it
+
+
+def test_outputs_of_two_contexts_do_not_interfere():
+    block = _Echo(_pendulum())
+    a, b = block.CreateDefaultContext(), block.CreateDefaultContext()
+    a.SetTime(1.0)
+    b.SetTime(2.0)
+    port = block.get_output_port()
+    assert port.Eval(a)[0] == 1.0 and port.Eval(b)[0] == 2.0 and port.Eval(a)[0] == 1.0
+
+
+def test_a_prototype_must_be_a_context():
+    with pytest.raises(TypeError, match="prototype"):
+        declare_scratch(LeafSystem(), object())
