@@ -11,11 +11,16 @@ Contents
 - :func:`add_obstacle` registers an anchored obstacle (``Sphere``, ``Box``, ``Capsule``,
   ``Cylinder``) with a proximity role, before or after the plant is finalized.
 - :class:`ProximityModel` wraps a built diagram holding a ``MultibodyPlant`` registered
-  with a ``SceneGraph``: ``set_positions(q)``, ``closest(body, obstacle) -> Closest`` (the
-  minimum signed distance over the body's collision geometries), ``point_jacobian``.
-- :class:`ObstacleAvoidance` and :class:`JointLimit`: ``evaluate(q) -> ConstraintRow``
-  and ``gradient(q)``; attributes ``name``, ``gain``, ``threshold``.
-- :class:`ConstraintManager`: the activation logic (at most ``n − m`` active rows).
+  with a ``SceneGraph``: ``set_positions(q, context)``, ``closest(body, obstacle, context)
+  -> Closest`` (the minimum signed distance over the body's collision geometries),
+  ``point_jacobian``.
+- :class:`ObstacleAvoidance` and :class:`JointLimit`: ``evaluate(q, context=None) ->
+  ConstraintRow`` and ``gradient(q, context=None)`` (``context``: the proximity model's
+  Context to query in, which a block keeps per Context; a joint limit needs none);
+  attributes ``name``, ``gain``, ``threshold``.
+- :class:`ConstraintManager`: the activation rule (at most ``n − m`` active rows), a pure
+  function of the current flags and errors (:class:`Activation`); the flags are the
+  caller's state.
 - :func:`extended_system`: stacks the task and the active rows with their weights.
 
 Sign conventions (one for every constraint)
@@ -60,7 +65,7 @@ agree with the point-to-segment distance to ~1e-15 m.
 
 A constraint whose quantity is already ``≤ 0`` (the obstacle inside the link, a joint
 beyond its limit) still evaluates: ``quantity`` is then ``≤ 0`` (Drake's penetration depth
-for overlapping geometry) and :meth:`ConstraintManager.update` with ``quantities`` lists
+for overlapping geometry) and :meth:`ConstraintManager.step` with ``quantities`` lists
 it in ``violated``; :meth:`ConstraintManager.status` turns it into a status string. The
 quadratic form's row ``s ∂s/∂q`` changes sign with ``s`` and is meaningless there.
 
@@ -88,6 +93,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 from collections.abc import Mapping, Sequence
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.geometry import (
@@ -109,6 +115,7 @@ __all__ = [
     "LIMIT_SIDES",
     "OBSTACLE_FORMS",
     "OBSTACLE_SHAPES",
+    "Activation",
     "Closest",
     "ConstraintManager",
     "ConstraintRow",
@@ -210,10 +217,15 @@ class ProximityModel:
 
     ``ProximityModel(diagram, plant, scene_graph, obstacles=None)``: ``diagram`` is built
     and holds ``plant`` (finalized, registered with ``scene_graph``); the model creates
-    and owns its own context. Obstacles are the proximity geometries anchored to the world
-    frame, by geometry name (``obstacles`` maps extra names to ``GeometryId`` s, e.g. the
-    values :func:`add_obstacle` returned). Jacobians are with respect to ``q̇``
-    (``JacobianWrtVariable.kQDot``), ``3 × plant.num_positions()``.
+    and creates a context of it, ``context``. Every query takes the ``context`` to work
+    in (a root Context of ``diagram``; default ``None``: the model's own, for direct use
+    outside a diagram): a block gives its per-Context copy
+    (:func:`systems.scratch.declare_scratch` with ``context`` as the prototype), so the
+    model holds nothing that one simulation writes and another reads. Obstacles are the
+    proximity geometries anchored to the world frame, by geometry name (``obstacles`` maps
+    extra names to ``GeometryId`` s, e.g. the values :func:`add_obstacle` returned).
+    Jacobians are with respect to ``q̇`` (``JacobianWrtVariable.kQDot``),
+    ``3 × plant.num_positions()``.
     """
 
     def __init__(self, diagram, plant, scene_graph, obstacles: Mapping | None = None):
@@ -223,11 +235,8 @@ class ProximityModel:
             raise ParameterError("plant", "the plant is not registered with a SceneGraph")
         self.diagram, self.plant, self.scene_graph = diagram, plant, scene_graph
         self.context = diagram.CreateDefaultContext()
-        self._plant_context = plant.GetMyContextFromRoot(self.context)
-        self._sg_context = scene_graph.GetMyContextFromRoot(self.context)
         self._query_port = scene_graph.get_query_output_port()
         self.num_positions = plant.num_positions()
-        self._q = np.full(self.num_positions, np.nan)
         inspector = scene_graph.model_inspector()
         self._world = plant.world_frame()
         world_geometries = inspector.GetGeometries(inspector.world_frame_id(), Role.kProximity)
@@ -266,19 +275,24 @@ class ProximityModel:
         return name
 
     # -- queries -------------------------------------------------------------------------
-    def set_positions(self, q) -> None:
-        """Set the plant's positions (no-op when ``q`` is unchanged, so Drake's caches
-        stay valid between ``closest`` and ``point_jacobian`` calls)."""
+    def _plant_context(self, context):
+        return self.plant.GetMyContextFromRoot(self.context if context is None else context)
+
+    def set_positions(self, q, context=None) -> None:
+        """Set the plant's positions in ``context`` (class docstring; a no-op when they are
+        already ``q``, so Drake's caches stay valid between ``closest`` and
+        ``point_jacobian`` calls)."""
         q = np.asarray(q, dtype=float).reshape(-1)
         if q.size != self.num_positions:
             raise ParameterError("q", f"expected {self.num_positions} values, got {q.size}")
-        if not np.array_equal(q, self._q):
-            self.plant.SetPositions(self._plant_context, q)
-            self._q = q.copy()
+        pc = self._plant_context(context)
+        if not np.array_equal(q, self.plant.GetPositions(pc)):
+            self.plant.SetPositions(pc, q)
 
-    def _nearest(self, geometries, obstacle):
+    def _nearest(self, geometries, obstacle, context):
         """``(pair, X_BG, p_GCa, p_OCb, nhat_W)`` of the body geometry nearest ``obstacle``."""
-        query = self._query_port.Eval(self._sg_context)
+        root = self.context if context is None else context
+        query = self._query_port.Eval(self.scene_graph.GetMyContextFromRoot(root))
         best, best_X_BG = None, None
         for geometry, X_BG in geometries:
             # the link first: for a mesh against a sphere, Drake's witness on the mesh is
@@ -290,34 +304,35 @@ class ProximityModel:
             return query, best, best_X_BG, best.p_BCb, best.p_ACa, -best.nhat_BA_W
         return query, best, best_X_BG, best.p_ACa, best.p_BCb, best.nhat_BA_W
 
-    def closest(self, body_name: str, obstacle_name: str) -> Closest:
+    def closest(self, body_name: str, obstacle_name: str, context=None) -> Closest:
         """The nearest points between ``body_name``'s collision geometries (the one at
-        minimum signed distance) and the obstacle, at the current positions."""
+        minimum signed distance) and the obstacle, at the positions of ``context``."""
         body, geometries = self._bodies[self.check_body(body_name)]
         obstacle = self._obstacles[self.check_obstacle(obstacle_name)]
-        query, best, X_BG, p_GCa, p_OCb, nhat_W = self._nearest(geometries, obstacle)
+        query, best, X_BG, p_GCa, p_OCb, nhat_W = self._nearest(geometries, obstacle, context)
         p_BCa = X_BG.multiply(p_GCa)
-        X_WB = self.plant.EvalBodyPoseInWorld(self._plant_context, body)
+        X_WB = self.plant.EvalBodyPoseInWorld(self._plant_context(context), body)
         return Closest(distance=float(best.distance), p_WCa=X_WB.multiply(p_BCa),
                        p_WCb=query.GetPoseInWorld(obstacle).multiply(p_OCb),
                        body=body_name, p_BCa=p_BCa, nhat_W=np.array(nhat_W, dtype=float))
 
-    def distance_and_gradient(self, body_name: str, obstacle_name: str):
-        """``(signed distance, n̂ᵀ J_po)`` at the current positions: :meth:`closest` and
-        :meth:`point_jacobian` in one call, without building a :class:`Closest`."""
+    def distance_and_gradient(self, body_name: str, obstacle_name: str, context=None):
+        """``(signed distance, n̂ᵀ J_po)`` at the positions of ``context``: :meth:`closest`
+        and :meth:`point_jacobian` in one call, without building a :class:`Closest`."""
         body, geometries = self._bodies[self.check_body(body_name)]
         obstacle = self._obstacles[self.check_obstacle(obstacle_name)]
-        _, best, X_BG, p_GCa, _, nhat_W = self._nearest(geometries, obstacle)
+        _, best, X_BG, p_GCa, _, nhat_W = self._nearest(geometries, obstacle, context)
         J = self.plant.CalcJacobianTranslationalVelocity(
-            self._plant_context, JacobianWrtVariable.kQDot, body.body_frame(),
+            self._plant_context(context), JacobianWrtVariable.kQDot, body.body_frame(),
             X_BG.multiply(p_GCa), self._world, self._world)
         return float(best.distance), nhat_W @ J
 
-    def point_jacobian(self, body_name: str, p_BCa) -> np.ndarray:
-        """``∂p/∂q`` (3 × n) of the point ``p_BCa`` fixed in ``body_name``, in world."""
+    def point_jacobian(self, body_name: str, p_BCa, context=None) -> np.ndarray:
+        """``∂p/∂q`` (3 × n) of the point ``p_BCa`` fixed in ``body_name``, in world, at the
+        positions of ``context``."""
         body, _ = self._bodies[self.check_body(body_name)]
         return self.plant.CalcJacobianTranslationalVelocity(
-            self._plant_context, JacobianWrtVariable.kQDot, body.body_frame(),
+            self._plant_context(context), JacobianWrtVariable.kQDot, body.body_frame(),
             np.asarray(p_BCa, dtype=float).reshape(3, 1), self._world, self._world)
 
 
@@ -345,18 +360,13 @@ class ObstacleAvoidance:
         self.margin = positive("margin", margin, allow_zero=True)
         self.release_margin = positive("release_margin", release_margin, allow_zero=True)
         self.name = _name("name", name, f"obstacle:{body}:{obstacle}")
-        self._key, self._last = None, None
 
-    def _distance_and_gradient(self, q):
-        """``(s, ∂s/∂q)``; the last result is kept, so ``evaluate(q)`` then ``gradient(q)``
-        queries once."""
-        key = np.asarray(q, dtype=float).tobytes()
-        if key != self._key:
-            self.proximity.set_positions(q)
-            distance, grad = self.proximity.distance_and_gradient(self.body, self.obstacle)
-            self._key, self._last = key, (distance, grad)
-        distance, grad = self._last
-        return distance + self.margin, grad.copy()
+    def _distance_and_gradient(self, q, context):
+        """``(s, ∂s/∂q)`` at ``q`` in the proximity model's ``context``."""
+        self.proximity.set_positions(q, context)
+        distance, grad = self.proximity.distance_and_gradient(self.body, self.obstacle,
+                                                              context)
+        return distance + self.margin, grad
 
     @property
     def release_error_margin(self) -> float:
@@ -367,21 +377,23 @@ class ObstacleAvoidance:
             return self.release_margin
         return 0.5 * ((self.threshold + self.release_margin) ** 2 - self.threshold ** 2)
 
-    def closest(self, q) -> Closest:
+    def closest(self, q, context=None) -> Closest:
         """The nearest points at ``q`` (for plots and logs)."""
-        self.proximity.set_positions(q)
-        return self.proximity.closest(self.body, self.obstacle)
+        self.proximity.set_positions(q, context)
+        return self.proximity.closest(self.body, self.obstacle, context)
 
-    def evaluate(self, q) -> ConstraintRow:
-        s, grad = self._distance_and_gradient(q)
+    def evaluate(self, q, context=None) -> ConstraintRow:
+        """The row at ``q``; ``context``: the proximity model's Context to work in
+        (:class:`ProximityModel`; default its own)."""
+        s, grad = self._distance_and_gradient(q, context)
         if self.form == "linear":
             return ConstraintRow(error=self.threshold - s, row=grad, quantity=s)
         return ConstraintRow(error=0.5 * (self.threshold ** 2 - s * s), row=s * grad,
                              quantity=s)
 
-    def gradient(self, q) -> np.ndarray:
+    def gradient(self, q, context=None) -> np.ndarray:
         """``∂s/∂q = n̂ᵀ J_po`` (``d̂ᵀ J_po`` for a positive distance), ``(n,)``."""
-        return self._distance_and_gradient(q)[1]
+        return self._distance_and_gradient(q, context)[1]
 
     def __repr__(self):
         return (f"ObstacleAvoidance({self.name!r}, threshold={self.threshold}, "
@@ -445,11 +457,11 @@ class JointLimit:
         """``d = q_i − limit`` (lower) or ``limit − q_i`` (upper)."""
         return self._sign * (float(self._q(q)[self.joint_index]) - self.limit)
 
-    def evaluate(self, q) -> ConstraintRow:
+    def evaluate(self, q, context=None) -> ConstraintRow:
         d = self.margin(q)
         return ConstraintRow(error=self.threshold - d, row=self.gradient(q), quantity=d)
 
-    def gradient(self, q) -> np.ndarray:
+    def gradient(self, q, context=None) -> np.ndarray:
         """``∂d/∂q = +e_i`` (lower) or ``−e_i`` (upper)."""
         row = np.zeros(self._q(q).size)
         row[self.joint_index] = self._sign
@@ -470,8 +482,21 @@ def _name(parameter: str, name, default: str) -> str:
 
 # -- activation ----------------------------------------------------------------------------
 
+class Activation(NamedTuple):
+    """One application of the activation rule (:meth:`ConstraintManager.step`): the new
+    ``active`` flags (one per constraint, in the order given), the constraints that wanted
+    activation but found no free slot (``saturated``) and those whose quantities were
+    ``≤ 0`` (``violated``), by name."""
+
+    active: tuple
+    saturated: tuple = ()
+    violated: tuple = ()
+
+
 class ConstraintManager:
-    """Which constraints are active (module docstring, "Activation").
+    """Which constraints are active (module docstring, "Activation"): the rule, not the
+    flags. The flags are the caller's state (a block keeps them in its Context), so one
+    manager serves any number of Contexts.
 
     ``ConstraintManager(constraints, max_active, priority=None, release_margins=None)``:
     ``constraints`` are objects with a unique ``name``; ``max_active`` (the redundancy
@@ -479,11 +504,8 @@ class ConstraintManager:
     names not listed follow in the order given; default: the order given;
     ``release_margins`` one finite value ``>= 0`` per constraint in the unit of its error
     (an active constraint is released when its error is ``< −margin``; default: all 0, the
-    paper's rule). ``update(errors, quantities=None)``
-    takes one error per constraint (in the order of ``constraints``) and returns the new
-    active flags, also kept in ``active``; ``saturated`` names the constraints that wanted
-    activation at the last update but found no free slot, ``violated`` those whose
-    ``quantities`` (when given) were ``≤ 0``.
+    paper's rule). ``step(active, errors, quantities=None)`` applies the rule to the
+    current flags and returns an :class:`Activation`; ``status(activation)`` words it.
     """
 
     SATURATED = "more active constraints than redundancy allows"
@@ -511,7 +533,7 @@ class ConstraintManager:
             raise ParameterError("priority", f"duplicate names in {given}")
         order = given + [n for n in self.names if n not in given]
         self.priority = tuple(order)
-        self._order = [self.names.index(n) for n in order]
+        self._order = tuple(self.names.index(n) for n in order)
         if release_margins is None:
             release_margins = np.zeros(len(self.constraints))
         margins = as_finite_vector("release_margins", release_margins, len(self.constraints))
@@ -519,64 +541,54 @@ class ConstraintManager:
             raise ParameterError("release_margins", f"expected margins >= 0 (the unit of "
                                  f"each constraint's error), got {margins.tolist()}")
         self.release_margins = tuple(float(r) for r in margins)
-        self.reset()
 
-    def reset(self) -> None:
-        """Every constraint inactive."""
-        self._active = [False] * len(self.constraints)
-        self.saturated: tuple = ()
-        self.violated: tuple = ()
+    @property
+    def inactive(self) -> tuple:
+        """Every constraint inactive: the flags to start from."""
+        return (False,) * len(self.constraints)
 
-    def set_active(self, flags) -> None:
-        """Restore the active set (e.g. from a block's discrete state) before
-        :meth:`update`; ``flags`` has one truth value per constraint."""
-        flags = [bool(f) for f in flags]
+    def names_of(self, active) -> tuple:
+        """The names of the constraints flagged in ``active``."""
+        return tuple(n for n, a in zip(self.names, active) if a)
+
+    def step(self, active, errors, quantities=None) -> Activation:
+        """From the flags ``active`` (one truth value per constraint): release active
+        constraints with ``error < −release_margin`` (``< 0`` with no margin), then
+        activate inactive ones with ``error > 0`` in priority order while fewer than
+        ``max_active`` are active. ``quantities`` (when given) mark the constraints whose
+        quantity is ``≤ 0`` as ``violated``."""
+        flags = [bool(f) for f in np.asarray(active).reshape(-1)]
         if len(flags) != len(self.constraints):
-            raise ParameterError("flags", f"expected {len(self.constraints)} flags, "
-                                          f"got {len(flags)}")
-        self._active = flags
-
-    @property
-    def active(self) -> tuple:
-        return tuple(self._active)
-
-    @property
-    def active_names(self) -> tuple:
-        return tuple(n for n, a in zip(self.names, self._active) if a)
-
-    def update(self, errors, quantities=None) -> tuple:
-        """Release active constraints with ``error < −release_margin`` (``< 0`` with no
-        margin), then activate inactive ones with ``error > 0`` in priority order while
-        fewer than ``max_active`` are active."""
+            raise ParameterError("active", f"expected {len(self.constraints)} flags, "
+                                           f"got {len(flags)}")
         e = as_finite_vector("errors", errors, len(self.constraints))
+        violated = ()
         if quantities is not None:
             s = as_finite_vector("quantities", quantities, len(self.constraints))
-            self.violated = tuple(n for n, v in zip(self.names, s) if v <= 0.0)
-        else:
-            self.violated = ()
+            violated = tuple(n for n, v in zip(self.names, s) if v <= 0.0)
         for i, ei in enumerate(e):
-            if self._active[i] and ei < -self.release_margins[i]:
-                self._active[i] = False
-        count = sum(self._active)
+            if flags[i] and ei < -self.release_margins[i]:
+                flags[i] = False
+        count = sum(flags)
         saturated = []
         for i in self._order:
-            if not self._active[i] and e[i] > 0.0:
+            if not flags[i] and e[i] > 0.0:
                 if count < self.max_active:
-                    self._active[i] = True
+                    flags[i] = True
                     count += 1
                 else:
                     saturated.append(self.names[i])
-        self.saturated = tuple(saturated)
-        return self.active
+        return Activation(tuple(flags), tuple(saturated), violated)
 
-    def status(self) -> str:
-        """``"ok"`` or a message naming the violated / saturated constraints."""
+    def status(self, activation: Activation) -> str:
+        """``"ok"`` or a message naming the violated / saturated constraints of
+        ``activation``."""
         parts = []
-        if self.violated:
-            parts.append(f"{self.VIOLATED}: {', '.join(self.violated)}")
-        if self.saturated:
+        if activation.violated:
+            parts.append(f"{self.VIOLATED}: {', '.join(activation.violated)}")
+        if activation.saturated:
             parts.append(f"{self.SATURATED} (max_active={self.max_active}): "
-                         f"{', '.join(self.saturated)}")
+                         f"{', '.join(activation.saturated)}")
         return "; ".join(parts) if parts else "ok"
 
 

@@ -59,6 +59,7 @@ import numpy as np
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from systems.constraints import ConstraintManager, extended_system
+from systems.scratch import declare_scratch
 from systems.differential_ik import TaskRateLaw
 from systems.inverses import make_strategy, pseudoinverse, pseudoinverse_matrix
 from systems.kinematics import POSE_VECTOR_SIZE
@@ -141,7 +142,11 @@ class RedundantClik(LeafSystem):
         :class:`~systems.constraints.JointLimit`, or the same interface): ``name``,
         ``gain`` (> 0), ``threshold``, ``evaluate(q) -> ConstraintRow``, ``gradient(q)``
         (needed by ``"null_space"``), optionally ``release_error_margin`` (``>= 0``, the
-        unit of its error; absent: 0, the paper's release rule).  May be empty.
+        unit of its error; absent: 0, the paper's release rule) and ``proximity`` (a
+        model with a ``context`` prototype, :class:`~systems.constraints.ProximityModel`:
+        the block keeps a copy of it per Context, :func:`systems.scratch.declare_scratch`,
+        and calls ``evaluate(q, context)`` / ``gradient(q, context)`` with that copy, so
+        no query state is shared between Contexts).  May be empty.
     law : str
         :data:`LAWS` (module docstring).
     alpha : float
@@ -242,6 +247,15 @@ class RedundantClik(LeafSystem):
                                      f"row of {row.size} entries, the model has {n} positions")
         self._kin = kin
         self._constraints = constraints
+        # a per-Context copy of every proximity model's Context the constraints query in
+        models = {}
+        for c in constraints:
+            model = getattr(c, "proximity", None)
+            if model is not None and id(model) not in models:
+                models[id(model)] = declare_scratch(self, model.context,
+                                                    f"proximity context {len(models)}")
+        self._scratch_of = tuple(models.get(id(getattr(c, "proximity", None))) for c in
+                                 constraints)
         self._gains = np.array([float(c.gain) for c in constraints])
         self._n, self._m, self._k = n, m, k
         self._rows_d = list(kin.rows)
@@ -289,24 +303,27 @@ class RedundantClik(LeafSystem):
         n, m, t = self._n, self._m, context.get_time()
         twist = self.desired_twist.Eval(context) if self.desired_twist.HasValue(context) else None
         e, J, p = self._kin.error_and_jacobian(q, self.desired_pose.Eval(context))
-        rows = [c.evaluate(q) for c in self._constraints]
+        scratch = [None if s is None else s(context) for s in self._scratch_of]
+        rows = [c.evaluate(q, *(() if ctx is None else (ctx,)))
+                for c, ctx in zip(self._constraints, scratch)]
         errors = np.array([r.error for r in rows])
         quantities = np.array([r.quantity for r in rows])
 
         manager = self._manager
         # The flags live in the context; the manager only applies the switching rule.
-        manager.set_active(context.get_discrete_state(self._active_index).value())
-        active = manager.update(errors, quantities if start else None)
-        if start and manager.violated:
-            i = manager.names.index(manager.violated[0])
+        step = manager.step(context.get_discrete_state(self._active_index).value(), errors,
+                            quantities if start else None)
+        active = step.active
+        if start and step.violated:
+            i = manager.names.index(step.violated[0])
             raise RuntimeError(_start_violation(self._constraints[i], quantities[i]))
         status = STATUS["ok"]
-        if manager.saturated:
+        if step.saturated:
             if self._raise:
                 raise RuntimeError(
-                    f"over-constrained: {', '.join(manager.saturated)} want(s) activation "
+                    f"over-constrained: {', '.join(step.saturated)} want(s) activation "
                     f"but max_active = {manager.max_active} constraint(s) are active "
-                    f"({', '.join(manager.active_names) or 'none'}) at t = {t:.4f} s")
+                    f"({', '.join(manager.names_of(active)) or 'none'}) at t = {t:.4f} s")
             status = STATUS["saturated"]
         chosen = [i for i, a in enumerate(active) if a]
         if chosen:
@@ -332,7 +349,9 @@ class RedundantClik(LeafSystem):
             if chosen:
                 z = np.zeros(n)
                 for i in chosen:
-                    z += self._gains[i] * np.asarray(self._constraints[i].gradient(q), float)
+                    ctx = () if scratch[i] is None else (scratch[i],)
+                    z += self._gains[i] * np.asarray(self._constraints[i].gradient(q, *ctx),
+                                                     float)
                 qdot = qdot + (self._eye - J_pinv @ J) @ (self._null_gain * z)
 
         clock = context.get_discrete_state(self._clock_index).value()
@@ -374,7 +393,7 @@ class RedundantClik(LeafSystem):
 
     @property
     def manager(self) -> ConstraintManager:
-        """The activation rule (its flags are overwritten from the context each sample)."""
+        """The activation rule (the flags are the ``active`` state of the Context)."""
         return self._manager
 
     @property

@@ -165,9 +165,9 @@ def test_penetration_reports_a_negative_quantity_and_a_status():
     assert row.quantity == pytest.approx(-(R_LINK + R_OBS), abs=1e-9)
     assert row.error > 0
     manager = ConstraintManager([constraint], max_active=2)
-    manager.update([row.error], quantities=[row.quantity])
-    assert manager.violated == (constraint.name,)
-    assert manager.status().startswith("constraint already violated: obstacle:link4:inside")
+    step = manager.step(manager.inactive, [row.error], quantities=[row.quantity])
+    assert step.violated == (constraint.name,)
+    assert manager.status(step).startswith("constraint already violated: obstacle:link4:inside")
 
 
 # -- (b) rows against finite differences ------------------------------------------------------
@@ -258,38 +258,66 @@ class Named:
         self.name = name
 
 
+class _Flags:
+    """A manager's flags carried by the caller, as a block carries them in its Context."""
+
+    def __init__(self, manager):
+        self.manager, self.active, self.last = manager, manager.inactive, None
+
+    def update(self, errors, quantities=None):
+        self.last = self.manager.step(self.active, errors, quantities)
+        self.active = self.last.active
+        return self.active
+
+
 def test_manager_activates_above_zero_and_releases_below_zero():
     m = ConstraintManager([Named("a"), Named("b")], max_active=2)
-    assert m.active == (False, False) and m.priority == ("a", "b")
-    assert m.update([0.0, -1.0]) == (False, False)        # e == 0: not yet
-    assert m.update([1e-9, -1.0]) == (True, False)
-    assert m.update([0.0, 0.5]) == (True, True)           # e == 0 keeps it active
-    assert m.active_names == ("a", "b")
-    assert m.update([-1e-9, 0.1]) == (False, True)
-    assert m.update([-1.0, -0.1]) == (False, False)
-    assert m.saturated == () and m.status() == "ok"
+    f = _Flags(m)
+    assert f.active == (False, False) and m.priority == ("a", "b")
+    assert f.update([0.0, -1.0]) == (False, False)        # e == 0: not yet
+    assert f.update([1e-9, -1.0]) == (True, False)
+    assert f.update([0.0, 0.5]) == (True, True)           # e == 0 keeps it active
+    assert m.names_of(f.active) == ("a", "b")
+    assert f.update([-1e-9, 0.1]) == (False, True)
+    assert f.update([-1.0, -0.1]) == (False, False)
+    assert f.last.saturated == () and m.status(f.last) == "ok"
 
 
 def test_manager_priority_and_saturation():
     cs = [Named("a"), Named("b"), Named("c")]
     m = ConstraintManager(cs, max_active=1, priority=["c", "a"])
+    f = _Flags(m)
     assert m.priority == ("c", "a", "b")
-    assert m.update([1.0, 1.0, 1.0]) == (False, False, True)
-    assert m.saturated == ("a", "b")
-    assert m.status() == ("more active constraints than redundancy allows (max_active=1): a, b")
+    assert f.update([1.0, 1.0, 1.0]) == (False, False, True)
+    assert f.last.saturated == ("a", "b")
+    assert m.status(f.last) == ("more active constraints than redundancy allows "
+                                "(max_active=1): a, b")
     # an active constraint is not pre-empted; a released slot is taken in the same update
-    assert m.update([1.0, 1.0, -1.0]) == (True, False, False)
-    assert m.saturated == ("b",)
+    assert f.update([1.0, 1.0, -1.0]) == (True, False, False)
+    assert f.last.saturated == ("b",)
     # default priority: the order given
     m = ConstraintManager(cs, max_active=2)
-    assert m.update([1.0, 1.0, 1.0]) == (True, True, False) and m.saturated == ("c",)
-    m.reset()
-    assert m.active == (False, False, False) and m.saturated == ()
+    step = m.step(m.inactive, [1.0, 1.0, 1.0])
+    assert step.active == (True, True, False) and step.saturated == ("c",)
+
+
+def test_the_manager_is_a_pure_rule():
+    """One manager, any number of callers: the same flags and errors give the same step,
+    whatever was stepped before (no flags kept on the manager)."""
+    m = ConstraintManager([Named("a"), Named("b")], max_active=1)
+    first = m.step((False, True), [1.0, -0.5])
+    m.step((True, False), [5.0, 5.0])
+    m.step(m.inactive, [1.0, 1.0])
+    assert m.step((False, True), [1.0, -0.5]) == first == ((True, False), (), ())
+    with pytest.raises(ParameterError) as e:
+        m.step((True,), [1.0, 1.0])
+    assert e.value.parameter == "active"
 
 
 def test_manager_with_no_redundancy_activates_nothing():
     m = ConstraintManager([Named("a")], max_active=0)
-    assert m.update([5.0]) == (False,) and m.saturated == ("a",)
+    step = m.step(m.inactive, [5.0])
+    assert step.active == (False,) and step.saturated == ("a",)
 
 
 def test_manager_bad_arguments():
@@ -304,10 +332,10 @@ def test_manager_bad_arguments():
     assert e.value.parameter == "constraints"
     m = ConstraintManager([Named("a")], max_active=1)
     with pytest.raises(ParameterError) as e:
-        m.update([1.0, 2.0])
+        m.step(m.inactive, [1.0, 2.0])
     assert e.value.parameter == "errors"
     with pytest.raises(ParameterError) as e:
-        m.update([np.nan])
+        m.step(m.inactive, [np.nan])
     assert e.value.parameter == "errors"
 
 
@@ -322,7 +350,8 @@ def test_manager_release_margin_holds_inside_the_band_and_releases_below_it():
     errors = [-0.001, 1e-4, -1e-4, -r, -0.0029, 0.002, -0.0031, -0.002, 1e-9]
     want_a = [False, True, True, True, True, True, False, False, True]
     want_b = [False, True, False, False, False, True, False, False, True]
-    got = [m.update([e, e]) for e in errors]
+    f = _Flags(m)
+    got = [f.update([e, e]) for e in errors]
     assert [g[0] for g in got] == want_a
     assert [g[1] for g in got] == want_b
     # an independent statement of the rule, sample by sample
@@ -339,8 +368,9 @@ def test_manager_without_margins_is_the_paper_rule_and_margins_are_checked():
     plain = ConstraintManager([Named("a"), Named("b")], max_active=2)
     zero = ConstraintManager([Named("a"), Named("b")], max_active=2, release_margins=[0, 0])
     assert plain.release_margins == (0.0, 0.0)
+    a, b = _Flags(plain), _Flags(zero)
     for e in errors:
-        assert plain.update(e) == zero.update(e)
+        assert a.update(e) == b.update(e)
     for bad in ([-1e-3, 0.0], [np.inf, 0.0], [0.0]):
         with pytest.raises(ParameterError) as err:
             ConstraintManager([Named("a"), Named("b")], max_active=2, release_margins=bad)

@@ -464,3 +464,40 @@ def test_bad_parameters_raise(model, kwargs, parameter):
     with pytest.raises(ParameterError) as info:
         RedundantClik(**args)
     assert info.value.parameter == parameter
+
+
+def test_two_contexts_simulate_interleaved_as_each_alone(model):
+    """All state in the Context: the active flags in the discrete state, the proximity
+    queries in a per-Context copy of the model's Context (systems.scratch). Two Contexts
+    of one diagram with an obstacle and a joint-limit constraint, the second started from
+    other joints, advanced alternately in 0.05 s steps, log what each logs alone; the
+    first run switches its obstacle constraint, so the flags matter."""
+    diagram, clik = build(model, [obstacle(at=(0.45, -0.45), threshold=0.12),
+                                  limit(2, -80.0, "lower")])
+    sinks = {name: diagram.GetSubsystemByName(name) for name in OUTPUTS}
+
+    def start(offset):
+        context = diagram.CreateDefaultContext()
+        clik.set_q(clik.GetMyMutableContextFromRoot(context), Q0 + offset)
+        return context
+
+    def logs(context):
+        return {name: s.GetLog(s.GetMyContextFromRoot(context)).data().copy()
+                for name, s in sinks.items()}
+
+    offsets, end = (np.zeros(4), np.array([0.02, -0.01, 0.0, 0.01])), 1.0
+    alone = []
+    for offset in offsets:
+        sim = Simulator(diagram, start(offset))
+        sim.AdvanceTo(end)
+        alone.append(logs(sim.get_context()))
+    assert np.any(alone[0]["active"][:, 0] > 0.5)
+    assert not np.allclose(alone[0]["q"], alone[1]["q"])
+    sims = [Simulator(diagram, start(offset)) for offset in offsets]
+    for t in np.arange(0.05, end + 1e-9, 0.05):
+        for sim in sims:
+            sim.AdvanceTo(min(t, end))
+    for sim, expected in zip(sims, alone):
+        got = logs(sim.get_context())
+        for name in OUTPUTS:
+            assert np.array_equal(got[name], expected[name]), name

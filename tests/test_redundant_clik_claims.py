@@ -15,6 +15,7 @@ from diagrams.errors import ScenarioError
 from diagrams.experiments import redundant_clik as fam
 from diagrams.runner import RunOutcome, execute
 from diagrams.scenario import load_scenario, parse_scenario, scenarios_dir
+from systems.constraints import Activation
 
 T = 0.001
 
@@ -218,28 +219,22 @@ class _PaperRule:
         self.max_active = max_active
         order = list(priority or []) + [n for n in self.names if n not in (priority or [])]
         self._order = [self.names.index(n) for n in order]
-        self.saturated, self.violated, self._active = (), (), [False] * len(self.names)
 
-    def set_active(self, flags):
-        self._active = [bool(f) for f in flags]
+    def names_of(self, active):
+        return tuple(n for n, a in zip(self.names, active) if a)
 
-    @property
-    def active_names(self):
-        return tuple(n for n, a in zip(self.names, self._active) if a)
-
-    def update(self, errors, quantities=None):
-        self.violated = () if quantities is None else tuple(
+    def step(self, active, errors, quantities=None):
+        violated = () if quantities is None else tuple(
             n for n, s in zip(self.names, quantities) if s <= 0)
-        self._active = [a and not e < 0 for a, e in zip(self._active, errors)]
+        flags = [bool(a) and not e < 0 for a, e in zip(active, errors)]
         saturated = []
         for i in self._order:
-            if not self._active[i] and errors[i] > 0:
-                if sum(self._active) < self.max_active:
-                    self._active[i] = True
+            if not flags[i] and errors[i] > 0:
+                if sum(flags) < self.max_active:
+                    flags[i] = True
                 else:
                     saturated.append(self.names[i])
-        self.saturated = tuple(saturated)
-        return tuple(self._active)
+        return Activation(tuple(flags), tuple(saturated), violated)
 
 
 def _logs(result):
