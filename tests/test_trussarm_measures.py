@@ -392,3 +392,199 @@ def test_posture_dexterity_from_an_independent_jacobian():
         assert d.manipulability[i] == pytest.approx(np.sqrt(np.linalg.det(J @ J.T)), rel=1e-6)
         assert d.sigma_min[i] == pytest.approx(sv[-1], rel=1e-6)
         assert d.condition[i] == pytest.approx(sv[0] / sv[-1], rel=1e-6)
+
+
+# ----------------------------------------------------------------- workspace-fraction readings
+
+def test_two_module_section_counted_by_brute_force():
+    """The 9² = 81 in-plane settings of two modules, one at a time: the actuator lengths
+    ``(a, b, b)``, each module's forward kinematics, then the chain's; the same point set
+    as the broadcast composition of :func:`extension_workspace`."""
+    s = TRUSSARM_II.stroke
+    levels = (-s, 0.0, s)
+    brute = []
+    for a1 in levels:
+        for b1 in levels:
+            for a2 in levels:
+                for b2 in levels:
+                    q = []
+                    for a, b in ((a1, b1), (a2, b2)):
+                        qm, ok = geo.module_from_actuators(
+                            np.array([a, b, b]) + TRUSSARM_II.actuator_base)
+                        assert ok
+                        q.append(qm)
+                    x, _ = chain.forward_kinematics(np.concatenate(q), ZERO)
+                    brute.append(x)
+    brute = np.array(brute)
+    vec = extension_workspace(2, ZERO, plane="xz").points
+    assert brute.shape == vec.shape == (81, 3)
+    assert np.abs(brute[:, 1]).max() < 1e-12
+    key = lambda p: p[np.lexsort((p[:, 2], p[:, 0]))]   # noqa: E731
+    np.testing.assert_allclose(key(brute), key(vec), atol=1e-12)
+
+
+def _module_two_excess(goals_local, limit):
+    """Largest actuator excess beyond ``limit`` (m) of the module-2 solution putting its
+    tip (t = 0) at each of ``goals_local (N, 3)`` (module 1's top frame); ``inf`` where no
+    module solution exists.  The tip of a module is ``(l/2)(k + n₂)``: its direction
+    bisects ``k`` and ``n₂``, so the goal fixes ``n₂ = 2(ĝ·k)ĝ − k`` and
+    ``l = ‖g‖/(ĝ·k)``, a unique solution (each checked by the chain's forward kinematics)."""
+    norm = np.linalg.norm(goals_local, axis=1)
+    n1 = goals_local / norm[:, None]
+    n2 = 2.0 * n1[:, 2:3] * n1 - np.array([0.0, 0.0, 1.0])
+    q2 = np.stack([np.arctan2(-n2[:, 1], n2[:, 2]), np.arcsin(np.clip(n2[:, 0], -1, 1)),
+                   norm / np.where(n1[:, 2] > 0, n1[:, 2], 1.0)], -1)
+    valid = (n1[:, 2] > 0) & (n2[:, 2] > 0) \
+        & np.all(np.abs(q2[:, :2]) < 0.5 * np.pi - 1e-9, axis=1)
+    x2, _ = chain.forward_kinematics(q2[valid], ZERO)
+    np.testing.assert_allclose(x2, goals_local[valid], atol=1e-10)
+    excess = np.full(len(q2), np.inf)
+    with np.errstate(invalid="ignore"):
+        excess[valid] = np.max(np.abs(geo.actuator_extensions(q2[valid])), axis=1) - limit
+    return np.where(np.isfinite(excess), excess, np.inf)
+
+
+def _module_one(k1):
+    q1, ok = geo.module_from_actuators(k1 + TRUSSARM_II.actuator_base)
+    assert ok.all()
+    return chain.forward_kinematics(q1, ZERO)
+
+
+def _brute_force_reach(goals, limit, levels=21, refine=9, best=6, unreachable_margin=2e-3):
+    """Per goal, by a dense scan of module 1's three actuators within ``limit`` (all of its
+    settings, in and out of the plane): True when a scanned setting puts the goal where
+    module 2 reaches it within ``limit``; False (unreachable) when the smallest module-2
+    excess over the ``levels³`` grid, and over a ``refine³`` grid spanning the two cells
+    around each of its ``best`` nodes, stays above ``unreachable_margin``; None otherwise."""
+    v = np.linspace(-limit, limit, levels)
+    k1 = np.stack(np.meshgrid(v, v, v, indexing="ij"), -1).reshape(-1, 3)
+    r1, Q1 = _module_one(k1)
+    h = v[1] - v[0]
+    u = np.linspace(-h, h, refine)
+    local_grid = np.stack(np.meshgrid(u, u, u, indexing="ij"), -1).reshape(-1, 3)
+    out = []
+    for goal in np.asarray(goals, float):
+        excess = _module_two_excess(np.einsum("aji,aj->ai", Q1, goal - r1), limit)
+        if excess.min() <= 1e-9:
+            out.append(True)
+            continue
+        if not np.isfinite(excess).any():
+            out.append(False)                  # module 2 reaches it from no scanned setting
+            continue
+        fine = np.clip((k1[np.argsort(excess)[:best]][:, None] + local_grid).reshape(-1, 3),
+                       -limit, limit)
+        r1f, Q1f = _module_one(fine)
+        low = min(excess.min(), _module_two_excess(np.einsum("aji,aj->ai", Q1f, goal - r1f),
+                                                   limit).min())
+        out.append(True if low <= 1e-9 else (False if low > unreachable_margin else None))
+    return out
+
+
+@pytest.fixture(scope="module")
+def two_module_reach():
+    """Two modules, 14 spread goals of the full-stroke extension section; both fractions at
+    the stroke and at a 0.05 m limit, with the brute-force answer at each limit."""
+    out = {}
+    for limit in (TRUSSARM_II.stroke, 0.05):
+        r = measures.section_reach(14, 2, limit=limit, branching=1, last_levels=3,
+                                   with_extension=False)
+        out[limit] = (r, _brute_force_reach(r.goals.points, limit))
+    return out
+
+
+def test_two_module_fractions_never_claim_a_goal_brute_force_rules_out(two_module_reach):
+    proven_out = 0
+    for limit, (r, brute) in two_module_reach.items():
+        assert len(brute) == r.controllable.samples == r.hierarchy.samples == 14
+        for method in (r.controllable, r.hierarchy):
+            for j in np.flatnonzero(method.success):
+                assert brute[j] is not False, (limit, j, method.status[j])
+            q = method.q[method.success]
+            x, _ = chain.forward_kinematics(q, ZERO)
+            np.testing.assert_allclose(x, method.points[method.success], atol=1e-8)
+            k = geo.actuator_extensions(q.reshape(-1, 2, 3))
+            assert np.all(np.abs(k) <= limit + 1e-9)
+        proven_out += sum(b is False for b in brute)
+        # the extension goals were generated within the full stroke
+        if limit == TRUSSARM_II.stroke:
+            assert all(b is True for b in brute)
+    assert proven_out > 0          # the 0.05 m limit rules some goals out: not vacuous
+
+
+def test_a_tighter_limit_lowers_the_controllable_fraction(two_module_reach):
+    full, _ = two_module_reach[TRUSSARM_II.stroke]
+    tight, brute = two_module_reach[0.05]
+    np.testing.assert_array_equal(full.goals.points, tight.goals.points)
+    assert (full.limit, tight.limit) == (TRUSSARM_II.stroke, 0.05)
+    assert tight.controllable.fraction < full.controllable.fraction
+    # at most the goals brute force leaves open can count at the tighter limit
+    assert tight.controllable.successes <= sum(b is not False for b in brute)
+    assert tight.hierarchy.fraction < full.hierarchy.fraction
+
+
+def test_the_coarse_single_pass_hierarchy_reaches_fewer_goals_than_the_fine_one():
+    """The thesis's coarse workspace model (3 extension settings of the last module, no
+    added extension points) leaves out part of each sub-chain's workspace (its boundary
+    is that of fewer points), so the single pass discards settings that would have led
+    to a solution: a parameter that must change the hierarchy's fraction does."""
+    goals = measures.section_goals(3, samples=30).points
+    fine = measures.reach_hierarchy_workspace(goals, sweep_workspace(3, ZERO), 21, 4)
+    coarse = measures.reach_hierarchy_workspace(
+        goals, sweep_workspace(3, ZERO, last_levels=3, with_extension=False), 21, 1)
+    assert coarse.successes < fine.successes
+    assert np.all(fine.success[coarse.success])     # what the coarse pass reaches, so does the fine
+
+
+def test_grid_goals_lie_inside_the_swept_section():
+    sg = measures.section_goals(2, samples=10, goals="grid", grid_step=0.05)
+    sw = sweep_workspace(2, ZERO)
+    assert sw.boundary(2).contains(sg.candidates).all()
+    spacing = np.diff(np.unique(np.round(sg.candidates[:, 0], 9)))
+    np.testing.assert_allclose(spacing, 0.05, atol=1e-9)
+    assert len(sg.points) == 10 and np.all(sg.points[:, 1] == 0.0)
+    rnd = measures.section_goals(2, samples=10, goals="grid", grid_step=0.05,
+                                 sampling="random", seed=3)
+    again = measures.section_goals(2, samples=10, goals="grid", grid_step=0.05,
+                                   sampling="random", seed=3)
+    np.testing.assert_array_equal(rnd.indices, again.indices)
+    assert len(np.unique(rnd.indices)) == 10
+
+
+def test_previous_start_chains_the_solutions():
+    """With ``start="previous"`` the solver starts each goal from the last solution: a goal
+    repeated is then solved at once, from its own optimum (no penalty stage)."""
+    task = chain.Task(modules=2, tool=ZERO)
+    goal = extension_workspace(2, ZERO, plane="xz").points[40]
+    r = measures.controllable_workspace([goal, goal], task, start="previous")
+    assert r.successes == 2
+    np.testing.assert_allclose(r.q[0], r.q[1], atol=1e-9)
+
+
+@pytest.mark.parametrize("call, parameter", [
+    (lambda: measures.section_goals(2, goals="lattice"), "goals"),
+    (lambda: measures.section_goals(2, sampling="sobol"), "sampling"),
+    (lambda: measures.section_goals(2, goals="grid", grid_step=0.0), "grid_step"),
+    (lambda: measures.section_goals(2, goals="grid", grid_step=1e-5), "grid_step"),
+    (lambda: measures.section_goals(2, seed=-1), "seed"),
+    (lambda: measures.section_goals(2, samples=0), "samples"),
+    (lambda: measures.limited_geometry(TRUSSARM_II, 0.08), "limit"),
+    (lambda: measures.limited_geometry(TRUSSARM_II, -0.01), "limit"),
+    (lambda: measures.section_reach(4, 2, limit=0.1), "limit"),
+    (lambda: measures.section_reach(4, 2, start="nearest"), "start"),
+    (lambda: measures.section_reach(4, 2, with_extension="yes"), "with_extension"),
+    (lambda: measures.section_reach(4, 2, last_levels=1), "levels"),
+    (lambda: measures.section_reach(4, 2, sweep_levels=1), "levels"),
+    (lambda: measures.section_reach(4, 2, bins=0), "bins"),
+    (lambda: measures.section_reach(4, 2, search_levels=1), "search_levels"),
+    (lambda: measures.section_reach(4, 2, branching=0), "branching"),
+    (lambda: measures.section_reach(4, 2, options={"max_stages": 0}), "max_stages"),
+    (lambda: measures.section_reach(4, 2, options={"tol": -1.0}), "tol"),
+    (lambda: measures.section_reach(4, 2, options={"gamma": 1.0}), "gamma"),
+    (lambda: measures.section_reach(4, 2, options={"r_p": 0.0}), "r_p"),
+    (lambda: measures.section_reach(4, 2, options={"r_p_max": 0.0}), "r_p_max"),
+    (lambda: measures.section_reach(4, 2, options={"max_iterations": 0}), "max_iterations"),
+])
+def test_workspace_reading_parameters_are_validated(call, parameter):
+    with pytest.raises(ParameterError) as info:
+        call()
+    assert info.value.parameter == parameter

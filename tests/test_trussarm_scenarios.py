@@ -133,6 +133,14 @@ robot: {name: puma560}
     ("{error_model: {gain: [1, 0, 0, 1]}}", "controller.error_model.gain"),
     ("{velocity: {radius: -0.4}}", "controller.velocity.radius"),
     ("{performance: {section_samples: 100000}}", "controller.performance.section_samples"),
+    *((f"{{performance: {{workspace: {{{k}: {v}}}}}}}", f"controller.performance.workspace.{k}")
+      for k, v in (("goals", "lattice"), ("sampling", "sobol"), ("start", "nearest"),
+                   ("limit", 0.08), ("limit", 0.0), ("grid_step", 0.0001), ("tol", 0.0),
+                   ("r_p", -1.0), ("gamma", 1.0), ("r_p_max", 0.0), ("seed", -1),
+                   ("max_iterations", 0), ("max_stages", 0), ("search_levels", 1),
+                   ("branching", 0), ("last_levels", 1), ("sweep_levels", 1), ("bins", 0),
+                   ("accurate_last_levels", 1), ("accurate_branching", 0),
+                   ("with_extension", "maybe"))),
 ])
 def test_bad_trussarm_values_name_their_field(body, field):
     with pytest.raises(ScenarioError) as info:
@@ -170,7 +178,12 @@ def test_performance_study_measures_the_arm_of_its_diagram():
     # no tip beyond four fully extended modules (the longest module: all actuators short)
     longest = trussarm.stack_height(-trussarm.geometry.TRUSSARM_II.stroke, 1)
     assert metrics["max_reach_m"] <= 4 * longest + 1e-9
-    assert metrics["reach_hierarchy_fraction"] > metrics["controllable_fraction"]
+    # the shipped reading: the thesis's single pass on its coarse workspace model, and
+    # beside it the accurate model (larger sub-chain workspaces, four branches)
+    assert metrics["reach_hierarchy_accurate_fraction"] > metrics["controllable_fraction"]
+    assert metrics["reach_hierarchy_accurate_fraction"] >= metrics["reach_hierarchy_fraction"]
+    assert metrics["actuator_limit_m"] == trussarm.geometry.TRUSSARM_II.stroke
+    assert metrics["section_candidates"] == 9 ** 4
     o = metrics["optimisation"]
     assert o["goals"] == o["broyden_ok"] == o["scipy_ok"] == 4
     assert o["max_cost_difference"] < 1e-6

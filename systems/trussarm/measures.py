@@ -50,13 +50,40 @@ Controllable workspace and reach hierarchy (sections 5.1.4–5.1.5)
 ------------------------------------------------------------------
 :func:`controllable_workspace`: the fraction of a set of reachable section points where
 :func:`redundancy.solve_within_limits` (configuration optimisation with the exterior
-actuator-limit penalty, from the home configuration) returns status ``"ok"``, i.e. the
-kinematic constraints hold to 1e-8 m and every actuator is within its stroke (+1e-9 m).
-The points are an evenly spread deterministic subsample (:func:`spread_subsample`,
-farthest-point sampling in space) of the section's reachable points; the fraction comes
+actuator-limit penalty, from the home configuration or the previous solution) returns
+status ``"ok"``, i.e. the kinematic constraints hold to 1e-8 m and every actuator is
+within the limit (+1e-9 m).  The goals (:func:`section_goals`) are the 9ⁿ extension
+section points or a regular grid over the swept section's interior, subsampled evenly in
+space (:func:`spread_subsample`, farthest-point) or uniformly at random; the actuator
+limit is the stroke or a smaller one (:func:`limited_geometry`); the fraction comes
 with its binomial standard error ``√(f(1 − f)/N)`` (and a Wilson interval, which does
-not collapse at 0 or 100 %).  :func:`section_reach` runs both methods on one subsample
-and gives the paired difference with its standard error.
+not collapse at 0 or 100 %).  :func:`section_reach` runs both methods on one subsample,
+every choice a keyword, and gives the paired difference with its standard error.
+
+*Which reading.*  The text fixes the method, not the sample: it marks O's and X's over
+"the reachable workspace on the xz-plane", the 6,561 extension points of its Fig. 5.2,
+and puts the IK's failures at "points near the edge".  Here the limited IK fails almost
+only on goals at the edge of the extension set (actuators at their limits, where the
+exterior penalty must approach a feasible set of one point): a uniform random subsample
+of the 9⁴ points (their share per point) is ≈ 98 % controllable, an even spread in space
+(their share by area, the reading of a fraction "of the workspace") 73–89 % for 30–240
+goals (fewer goals, lower: farthest-point sampling starts at the edge); a grid over the
+swept interior 91–99 %, but that grid takes in points the swept boundary wrongly
+encloses (the accurate hierarchy reaches only 79–100 % of it), so it is not the
+reachable set.  A limit below the stroke (the ±4–6 cm margin of Table 5.1, chosen for
+the experiments on the arm, not for the model of section 5.1) loses the goals only the
+full stroke reaches and lowers both fractions alike (random goals: 0.06 m ≈ 90 %,
+0.05 m ≈ 77 %, 0.04 m ≈ 51 %), so it cannot give the thesis's 23-point gap; cutting the
+penalty's stage budget lowers the IK's share alone (15 stages: 63 %, 10: 35 %, of 60
+spread goals; 25 or more change nothing) but the thesis gives no budget.  No reading
+tried gives 69 % without such an arbitrary choice.  The hierarchy the text describes is
+a single pass on its approximate sweep model ("the workspace model is only an
+approximation"): 3 extension settings of the last module, no added points,
+``branching=1``; it reaches 89–95 % of the spread goals (the thesis's 92 %), where the
+accurate model (31 settings, the extension points added, 4 branches) reaches all of
+them.  The shipped scenario takes 120 spread extension goals at the full stroke, the
+solver's defaults from home, and that single pass, and measures the accurate-model
+hierarchy beside it (diagrams.experiments.trussarm, ``performance.workspace``).
 
 :func:`reach_hierarchy` (Korein's reach hierarchy as the thesis modifies it): with ``W_i``
 the workspace of the chain of modules ``i..n`` (its :class:`Boundary`, in the frame of
@@ -112,6 +139,7 @@ tip along a base axis (the manoeuvre goes 6 inches either side of the home posit
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -147,6 +175,12 @@ __all__ = [
     "SweptWorkspace",
     "sweep_workspace",
     "spread_subsample",
+    "GOAL_SETS",
+    "SAMPLINGS",
+    "STARTS",
+    "limited_geometry",
+    "SectionGoals",
+    "section_goals",
     "ReachFraction",
     "controllable_workspace",
     "HierarchyResult",
@@ -622,6 +656,97 @@ def spread_subsample(points, samples: int) -> np.ndarray:
     return first[np.array(chosen)]
 
 
+GOAL_SETS = ("extension", "grid")
+"""Goal sets of :func:`section_goals`: ``"extension"``, the ``9ⁿ`` xz-section points of the
+3-setting extension method (thesis Fig. 5.2); ``"grid"``, a regular square grid over the
+interior of the swept section (:func:`sweep_workspace` at its defaults, its
+:meth:`Boundary.contains`), whose points weight the section by area."""
+
+SAMPLINGS = ("spread", "random")
+"""Subsample designs of :func:`section_goals`: ``"spread"``, farthest-point sampling
+(:func:`spread_subsample`; even in space, so it weights the section by area, and at small
+sizes it over-weights the edge, where it starts); ``"random"``, a seeded uniform draw
+without replacement from the distinct candidates (an unbiased estimate of the fraction
+over the candidate set)."""
+
+STARTS = ("home", "previous")
+"""Starting guesses of the limited inverse kinematics (:func:`controllable_workspace`)."""
+
+
+def limited_geometry(geometry: geo.ModuleGeometry = geo.TRUSSARM_II, limit=None
+                     ) -> geo.ModuleGeometry:
+    """``geometry`` with its stroke cut to ``limit`` (m, ``0 < limit <= geometry.stroke``;
+    ``None``: unchanged): the actuator limit the limited inverse kinematics and the
+    reach hierarchy enforce.  The thesis's actuators travel ±0.0762 m; its workspace
+    experiments (Table 5.1) used ±4 to 6 cm "to allow for a safety margin"."""
+    g = geo.check_geometry(geometry)
+    if limit is None:
+        return g
+    limit = positive("limit", limit)
+    if limit > g.stroke:
+        raise ParameterError("limit", f"expected an actuator limit within the stroke "
+                                      f"{g.stroke:g} m, got {limit!r}")
+    return dataclasses.replace(g, stroke=limit)
+
+
+@dataclass(frozen=True)
+class SectionGoals:
+    """The goals of a section study: ``candidates (M, 3)`` (the goal set before
+    subsampling), ``indices`` of the chosen ones and ``points = candidates[indices]``;
+    ``kind`` and ``sampling`` as given to :func:`section_goals`."""
+
+    candidates: np.ndarray
+    indices: np.ndarray
+    points: np.ndarray
+    kind: str
+    sampling: str
+
+
+def section_goals(modules: int = chain.N_MODULES, geometry: geo.ModuleGeometry = geo.TRUSSARM_II,
+                  samples: int = 80, goals: str = "extension", sampling: str = "spread",
+                  grid_step: float = 0.02, seed: int = 0) -> SectionGoals:
+    """Goals on the xz-section (tool ``t = 0``) of the arm of ``modules`` modules at the
+    full stroke of ``geometry``: the goal set ``goals`` (:data:`GOAL_SETS`; ``grid_step``
+    the grid's spacing, m, for ``"grid"``), subsampled to ``samples`` by ``sampling``
+    (:data:`SAMPLINGS`; ``seed`` for ``"random"``).  Never more than the distinct
+    candidates."""
+    modules = whole_number("modules", modules)
+    g = geo.check_geometry(geometry)
+    samples = whole_number("samples", samples)
+    if goals not in GOAL_SETS:
+        raise ParameterError("goals", f"expected one of {GOAL_SETS}, got {goals!r}")
+    if sampling not in SAMPLINGS:
+        raise ParameterError("sampling", f"expected one of {SAMPLINGS}, got {sampling!r}")
+    grid_step = positive("grid_step", grid_step)
+    seed = whole_number("seed", seed, 0)
+    if goals == "extension":
+        cand = extension_workspace(modules, (0.0, 0.0, 0.0), g, 3, "xz").points
+    else:
+        swept = sweep_workspace(modules, (0.0, 0.0, 0.0), g)
+        pts = swept.points[modules - 1]
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        nx = int(math.floor((hi[0] - lo[0]) / grid_step)) + 1
+        nz = int(math.floor((hi[2] - lo[2]) / grid_step)) + 1
+        if nx * nz > 4_000_000:
+            raise ParameterError("grid_step", f"a {grid_step:g} m grid has {nx * nz} points "
+                                              "(limit 4e6)")
+        X, Z = np.meshgrid(lo[0] + grid_step * np.arange(nx), lo[2] + grid_step * np.arange(nz),
+                           indexing="ij")
+        grid = np.stack([X.ravel(), np.zeros(X.size), Z.ravel()], axis=-1)
+        cand = grid[swept.boundary(modules).contains(grid)]
+        if len(cand) == 0:
+            raise ParameterError("grid_step", f"no point of a {grid_step:g} m grid lies in "
+                                              "the section")
+    if sampling == "spread":
+        idx = spread_subsample(cand, samples)
+    else:
+        _, first = np.unique(np.round(cand / 1e-9).astype(np.int64), axis=0, return_index=True)
+        first = np.sort(first)
+        take = min(samples, len(first))
+        idx = np.sort(np.random.default_rng(seed).choice(first, take, replace=False))
+    return SectionGoals(cand, idx, cand[idx], goals, sampling)
+
+
 @dataclass(frozen=True)
 class ReachFraction:
     """Which goals a method reached: ``points (N, 3)``, ``success (N,)``, ``status (N,)``
@@ -665,17 +790,25 @@ class ReachFraction:
 
 def controllable_workspace(points, task: Task, cost=None,
                            geometry: geo.ModuleGeometry = geo.TRUSSARM_II,
-                           q0=None, options=None) -> ReachFraction:
+                           q0=None, options=None, start: str = "home") -> ReachFraction:
     """The controllable workspace (thesis 5.1.4): for each goal of ``points (N, 3)``,
-    :func:`redundancy.solve_within_limits` from ``q0`` (default the cost's home), with
-    the keyword arguments ``options`` (a dict, default none: the solver's defaults);
-    success where its status is ``"ok"``.  ``cost`` defaults to
-    :class:`redundancy.QuadraticCost` for the task's modules."""
+    :func:`redundancy.solve_within_limits` with the keyword arguments ``options`` (a
+    dict, default none: the solver's defaults); success where its status is ``"ok"``.
+    The actuator limit is ``geometry.stroke`` (:func:`limited_geometry` makes a geometry
+    with a smaller one).  ``start`` (one of :data:`STARTS`): ``"home"`` starts every goal
+    from ``q0`` (default the cost's home); ``"previous"`` from the last successful
+    solution, in the order of ``points`` (``q0`` for the first; a reading of an arm
+    that moves from goal to goal, the thesis does not say where its solver started).
+    ``cost`` defaults to :class:`redundancy.QuadraticCost` for the task's modules."""
     task = _task(task)
     g = geo.check_geometry(geometry)
     p = as_finite_points("points", points).reshape(-1, 3)
+    if start not in STARTS:
+        raise ParameterError("start", f"expected one of {STARTS}, got {start!r}")
     if cost is None:
         cost = redundancy.QuadraticCost(modules=task.modules, geometry=g)
+    if q0 is not None:
+        q0 = as_finite_vector("q0", q0, task.p)
     if options is None:
         options = {}
     elif not isinstance(options, dict) or \
@@ -685,8 +818,11 @@ def controllable_workspace(points, task: Task, cost=None,
                                         f"got {options!r}")
     start = time.perf_counter()
     success, status, qs = [], [], []
+    q_start = q0
     for x in p:
-        sol = redundancy.solve_within_limits(x, task, cost, q0, geometry=g, **options)
+        sol = redundancy.solve_within_limits(x, task, cost, q_start, geometry=g, **options)
+        if start == "previous" and sol.status == "ok":
+            q_start = sol.q
         success.append(sol.status == "ok")
         status.append(sol.status)
         qs.append(sol.q if sol.status == "ok" else np.full(task.p, np.nan))
@@ -838,11 +974,15 @@ def reach_hierarchy_workspace(points, workspace: SweptWorkspace, search_levels: 
 @dataclass(frozen=True)
 class SectionReach:
     """The xz-section comparison of thesis 5.1.4–5.1.5 on one subsample: ``indices`` into
-    the section's points, ``controllable`` and ``hierarchy`` (:class:`ReachFraction`)."""
+    the goal set's ``candidates`` (:class:`SectionGoals`), ``controllable`` and
+    ``hierarchy`` (:class:`ReachFraction`), and ``limit``, the actuator limit both
+    enforced (m)."""
 
     indices: np.ndarray
     controllable: ReachFraction
     hierarchy: ReachFraction
+    goals: SectionGoals | None = None
+    limit: float = math.nan
 
     @property
     def difference(self) -> float:
@@ -863,31 +1003,45 @@ class SectionReach:
 def section_reach(samples: int = 80, modules: int = chain.N_MODULES,
                   geometry: geo.ModuleGeometry = geo.TRUSSARM_II, cost=None,
                   workspace: SweptWorkspace | None = None, search_levels: int = 21,
-                  branching: int = 4, options=None) -> SectionReach:
-    """Controllable workspace versus reach hierarchy on the xz-section (tool ``t = 0``):
-    the ``9ⁿ`` section points of the extension method, an evenly spread subsample of
-    ``samples`` (:func:`spread_subsample`), then :func:`controllable_workspace` and
-    :func:`reach_hierarchy_workspace` on the same goals (``options``: keyword arguments
-    of :func:`redundancy.solve_within_limits`).  ``workspace`` defaults to
-    :func:`sweep_workspace` for the same modules and geometry.  The default 80 goals
-    take about 25 s on a loaded 2-core machine (the limited inverse kinematics costs
-    0.01–3 s a goal, most near the edge of the workspace); the hierarchy about 0.2 s in
-    all."""
+                  branching: int = 4, options=None, *, goals: str = "extension",
+                  sampling: str = "spread", grid_step: float = 0.02, seed: int = 0,
+                  limit=None, start: str = "home", last_levels: int = 31,
+                  sweep_levels: int = 11, bins: int = 90,
+                  with_extension: bool = True) -> SectionReach:
+    """Controllable workspace versus reach hierarchy on the xz-section (tool ``t = 0``).
+
+    Goals: :func:`section_goals` (``samples``, ``goals``, ``sampling``, ``grid_step``,
+    ``seed``) at the full stroke of ``geometry``: the reachable workspace is the arm's.
+    Both methods then enforce the actuator limit ``limit`` (m, default the stroke;
+    :func:`limited_geometry`), so a limit below the stroke loses the goals only the full
+    stroke reaches.  :func:`controllable_workspace` with ``start`` and ``options``
+    (keyword arguments of :func:`redundancy.solve_within_limits`: ``tol``,
+    ``max_iterations``, ``max_stages``, ``r_p``, ``gamma``, ``r_p_max``, ``margin``);
+    :func:`reach_hierarchy_workspace` with ``search_levels`` and ``branching`` on
+    ``workspace``, by default :func:`sweep_workspace` of the limited geometry with
+    ``last_levels``, ``sweep_levels``, ``bins`` and ``with_extension``.  The default 80
+    spread goals take about 25 s on a loaded 2-core machine (the limited inverse
+    kinematics costs 0.01–3 s a goal, most near the edge of the workspace); the hierarchy
+    about 0.2 s in all."""
     modules = whole_number("modules", modules)
     g = geo.check_geometry(geometry)
-    section = extension_workspace(modules, (0.0, 0.0, 0.0), g, 3, "xz")
-    idx = spread_subsample(section.points, samples)
-    goals = section.points[idx]
+    lim = limited_geometry(g, limit)
+    if not isinstance(with_extension, bool):
+        raise ParameterError("with_extension", f"expected True or False, got {with_extension!r}")
+    chosen = section_goals(modules, g, samples, goals, sampling, grid_step, seed)
     task = Task(modules=modules, tool=(0.0, 0.0, 0.0))
     if workspace is None:
-        workspace = sweep_workspace(modules, (0.0, 0.0, 0.0), g)
+        workspace = sweep_workspace(modules, (0.0, 0.0, 0.0), lim, last_levels, sweep_levels,
+                                    bins, with_extension=with_extension)
     elif not isinstance(workspace, SweptWorkspace) or workspace.modules != modules \
             or np.any(workspace.tool != 0.0):
         raise ParameterError("workspace", f"expected a SweptWorkspace of {modules} modules "
                                           "with tool t = 0")
-    ctrl = controllable_workspace(goals, task, cost, g, options=options)
-    hier = reach_hierarchy_workspace(goals, workspace, search_levels, branching)
-    return SectionReach(idx, ctrl, hier)
+    if cost is None:
+        cost = redundancy.QuadraticCost(modules=modules, geometry=g)
+    ctrl = controllable_workspace(chosen.points, task, cost, lim, options=options, start=start)
+    hier = reach_hierarchy_workspace(chosen.points, workspace, search_levels, branching)
+    return SectionReach(chosen.indices, ctrl, hier, chosen, float(lim.stroke))
 
 
 # ----------------------------------------------------------------------------- dexterity
