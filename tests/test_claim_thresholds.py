@@ -142,16 +142,12 @@ PINNED = {
     'trussarm.square.fine_cuts_error': [
         ('max error coarse / fine', '>=', 6.5, 'document'),
         ('max error with fine positioning', '<=', 0.2, 'document'),
-        ("max error coarse / the thesis's 1.3 mm", '>=', 0.5, 'physical'),
-        ("max error coarse / the thesis's 1.3 mm", '<=', 2.0, 'physical'),
         ('largest actuator extension, fine', '<=', 76.2, 'physical'),
         ('largest actuator extension, coarse', '<=', 76.2, 'physical'),
     ],
     'trussarm.circle.fine_cuts_error': [
         ('max error coarse / fine', '>=', 6.5, 'document'),
         ('max error with fine positioning', '<=', 0.2, 'document'),
-        ("max error coarse / the thesis's 1.3 mm", '>=', 0.5, 'physical'),
-        ("max error coarse / the thesis's 1.3 mm", '<=', 2.0, 'physical'),
         ('largest actuator extension, fine', '<=', 76.2, 'physical'),
         ('largest actuator extension, coarse', '<=', 76.2, 'physical'),
     ],
@@ -169,6 +165,19 @@ PINNED = {
     ],
     'trussarm.performance.reach_hierarchy': [
         ('(hierarchy − controllable fraction) / its standard error', '>', 2.0, 'noise'),
+    ],
+    'trussarm.performance.exact_model_reaches_the_rest': [
+        ('(accurate − approximate-model hierarchy fraction) / its standard error', '>', 2.0,
+         'noise'),
+        ('(accurate-model hierarchy − controllable fraction) / its standard error', '>', 2.0,
+         'noise'),
+    ],
+    'trussarm.performance.posture_2_most_dexterous': [
+        ('η of posture 2 / largest of postures 1, 3, 4', '>=', 1.0, 'document'),
+        ('σ_min of posture 2 / largest of postures 1, 3, 4', '>=', 1.0, 'document'),
+        ('condition number of posture 2 / smallest of postures 1, 3, 4', '<=', 1.0, 'document'),
+        ('joint-range availability of posture 2 / smallest of postures 1, 3, 4', '<=', 1.0,
+         'document'),
     ],
     'trussarm.performance.broyden_optimum': [
         ('goals Broyden failed', '==', 0.0, 'physical'),

@@ -883,6 +883,9 @@ def performance_metrics(config: Trussarm, built: TrussarmBuilt) -> dict:
         "reach_hierarchy_accurate_fraction": float(a["accurate"].hierarchy.fraction),
         "reach_accurate_difference": float(a["accurate"].difference),
         "reach_accurate_difference_error": float(a["accurate"].difference_error),
+        **dict(zip(("reach_exact_model_gain", "reach_exact_model_gain_error"),
+                   map(float, measures.paired_difference(reach.hierarchy,
+                                                         a["accurate"].hierarchy)))),
         "section_candidates": int(len(reach.goals.candidates)),
         "actuator_limit_m": float(reach.limit),
         "optimisation": a["optimisers"],
@@ -916,6 +919,8 @@ METRIC_UNITS = {
     "reach_difference_error": "1",
     "reach_accurate_difference": "1",
     "reach_accurate_difference_error": "1",
+    "reach_exact_model_gain": "1",
+    "reach_exact_model_gain_error": "1",
     "section_candidates": "count",
     "optimisation": "per field",
     "optimisation.goals": "count",
@@ -1245,29 +1250,55 @@ _PERFORMANCE_CLAIMS = (
                               {"perf": _ONE_MODULE}),)),
     Claim(
         key=f"{SOURCE.key}.performance.reach_hierarchy", section=SOURCE.key,
-        source=f"{_LEE}, sections 5.1.4-5.1.5, xz-section",
-        statement=("the reach-hierarchy algorithm with an accurate workspace model reaches "
-                   "more of the reachable section than the plain inverse kinematics within "
-                   "the actuator limits (thesis ≈ 92 % with its approximate model vs 69 %; "
-                   "it expects the rest from an exact model)"),
+        source=f"{_LEE}, sections 5.1.4-5.1.5, xz-section (Figs. 5.17, 5.19)",
+        statement=("the reach-hierarchy algorithm as the thesis ran it (one pass, on its "
+                   "approximate workspace model) reaches more of the reachable section than "
+                   "the plain inverse kinematics within the actuator limits (thesis ≈ 92 % "
+                   "vs 69 %: \"23 percent increase\")"),
         runs=_PERFORMANCE,
         conditions=(Condition(
-            Quantity("(accurate-model hierarchy − controllable fraction) / its standard "
-                     "error", "",
-                     lambda m: m["perf"]["reach_accurate_difference"]
-                     / max(m["perf"]["reach_accurate_difference_error"], 1e-300)),
+            Quantity("(hierarchy − controllable fraction) / its standard error", "",
+                     lambda m: m["perf"]["reach_difference"]
+                     / max(m["perf"]["reach_difference_error"], 1e-300)),
             ">", 2.0,
             noise("two standard errors of the paired difference on the sampled goals "
                   "(≈ 95 % one-sided confidence that the hierarchy reaches more)")),),
-        detail=lambda m: (f"{100 * m['perf']['reach_hierarchy_accurate_fraction']:.0f} % "
-                          f"(accurate model), {100 * m['perf']['reach_hierarchy_fraction']:.0f}"
-                          f" % (the thesis's coarse single pass) vs "
+        detail=lambda m: (f"{100 * m['perf']['reach_hierarchy_fraction']:.0f} % (the "
+                          f"thesis's single pass on its approximate model) vs "
                           f"{100 * m['perf']['controllable_fraction']:.0f} % of "
                           f"{m['perf']['section_samples']} goals (thesis "
                           f"{100 * THESIS_REACH_HIERARCHY:.0f} % vs "
                           f"{100 * THESIS_CONTROLLABLE:.0f} %)"),
         falsifiers=(Falsifier("one module: no sub-chain for the hierarchy to adjust, the same "
                               "inverse kinematics as the plain one", {"perf": _ONE_MODULE}),)),
+    Claim(
+        key=f"{SOURCE.key}.performance.exact_model_reaches_the_rest", section=SOURCE.key,
+        source=f"{_LEE}, section 5.1.5: \"The 8 percent ... may be reached if an exact "
+               "model of workspace is available\"",
+        statement=("with an accurate workspace model the reach hierarchy reaches goals its "
+                   "approximate model misses, and more than the plain inverse kinematics"),
+        runs=_PERFORMANCE,
+        conditions=(
+            Condition(
+                Quantity("(accurate − approximate-model hierarchy fraction) / its standard "
+                         "error", "", lambda m: m["perf"]["reach_exact_model_gain"]
+                         / max(m["perf"]["reach_exact_model_gain_error"], 1e-300)),
+                ">", 2.0,
+                noise("two standard errors of the paired difference on the same goals")),
+            Condition(
+                Quantity("(accurate-model hierarchy − controllable fraction) / its standard "
+                         "error", "", lambda m: m["perf"]["reach_accurate_difference"]
+                         / max(m["perf"]["reach_accurate_difference_error"], 1e-300)),
+                ">", 2.0,
+                noise("two standard errors of the paired difference on the same goals"))),
+        detail=lambda m: (f"{100 * m['perf']['reach_hierarchy_accurate_fraction']:.0f} % "
+                          f"(accurate model) vs "
+                          f"{100 * m['perf']['reach_hierarchy_fraction']:.0f} % (approximate) "
+                          f"and {100 * m['perf']['controllable_fraction']:.0f} % (plain) of "
+                          f"{m['perf']['section_samples']} goals"),
+        falsifiers=(Falsifier("one module: no sub-chain to adjust, so both models solve the "
+                              "one module exactly and the plain inverse kinematics does the "
+                              "same", {"perf": _ONE_MODULE}),)),
     Claim(
         key=f"{SOURCE.key}.performance.broyden_optimum", section=SOURCE.key,
         source=f"{_LEE}, section 3.2, configuration optimisation",

@@ -186,6 +186,7 @@ __all__ = [
     "HierarchyResult",
     "reach_hierarchy",
     "reach_hierarchy_workspace",
+    "paired_difference",
     "SectionReach",
     "section_reach",
     "Dexterity",
@@ -971,6 +972,20 @@ def reach_hierarchy_workspace(points, workspace: SweptWorkspace, search_levels: 
                          time.perf_counter() - start)
 
 
+def paired_difference(first: ReachFraction, second: ReachFraction) -> tuple:
+    """``(second − first fraction, its standard error)`` for two methods' outcomes on the
+    same goals: ``√(((b + c) − (b − c)²/N)/N²)`` with ``b``, ``c`` the goals only one method
+    reached (McNemar's set-up)."""
+    a, b = first.success, second.success
+    if a.shape != b.shape:
+        raise ParameterError("second", f"expected outcomes on the same {a.size} goals, got "
+                                       f"{b.size}")
+    n = a.size
+    only_b, only_a = np.count_nonzero(b & ~a), np.count_nonzero(a & ~b)
+    error = math.sqrt(max(0.0, (only_b + only_a) - (only_b - only_a) ** 2 / n)) / n
+    return second.fraction - first.fraction, error
+
+
 @dataclass(frozen=True)
 class SectionReach:
     """The xz-section comparison of thesis 5.1.4–5.1.5 on one subsample: ``indices`` into
@@ -993,11 +1008,8 @@ class SectionReach:
     def difference_error(self) -> float:
         """Standard error of :attr:`difference` for paired outcomes on the same goals:
         ``√(((b + c) − (b − c)²/N)/N²)`` with ``b``, ``c`` the goals only one method
-        reached (McNemar's set-up)."""
-        h, c = self.hierarchy.success, self.controllable.success
-        n = h.size
-        only_h, only_c = np.count_nonzero(h & ~c), np.count_nonzero(c & ~h)
-        return math.sqrt(max(0.0, (only_h + only_c) - (only_h - only_c) ** 2 / n)) / n
+        reached (McNemar's set-up, :func:`paired_difference`)."""
+        return paired_difference(self.controllable, self.hierarchy)[1]
 
 
 def section_reach(samples: int = 80, modules: int = chain.N_MODULES,
