@@ -550,14 +550,31 @@ def test_grid_goals_lie_inside_the_swept_section():
     assert len(np.unique(rnd.indices)) == 10
 
 
-def test_previous_start_chains_the_solutions():
-    """With ``start="previous"`` the solver starts each goal from the last solution: a goal
-    repeated is then solved at once, from its own optimum (no penalty stage)."""
+def test_previous_start_chains_the_solutions(monkeypatch):
+    """With ``start="previous"`` the solver starts each goal from the last successful
+    solution (``"home"``: always from ``q0``): the starts passed to the solver, recorded."""
+    from systems.trussarm import redundancy
+
     task = chain.Task(modules=2, tool=ZERO)
-    goal = extension_workspace(2, ZERO, plane="xz").points[40]
-    r = measures.controllable_workspace([goal, goal], task, start="previous")
-    assert r.successes == 2
-    np.testing.assert_allclose(r.q[0], r.q[1], atol=1e-9)
+    points = extension_workspace(2, ZERO, plane="xz").points
+    goals = [points[40], points[41], points[42]]
+    solve = redundancy.solve_within_limits
+    for start in ("previous", "home"):
+        seen = []
+
+        def recording(goal, task_, cost, q0, **kw):
+            seen.append(None if q0 is None else np.array(q0))
+            return solve(goal, task_, cost, q0, **kw)
+
+        monkeypatch.setattr(redundancy, "solve_within_limits", recording)
+        r = measures.controllable_workspace(goals, task, start=start)
+        monkeypatch.setattr(redundancy, "solve_within_limits", solve)
+        assert r.successes == 3 and seen[0] is None
+        for k in (1, 2):
+            if start == "previous":
+                np.testing.assert_array_equal(seen[k], r.q[k - 1])
+            else:
+                assert seen[k] is None
 
 
 @pytest.mark.parametrize("call, parameter", [

@@ -1466,9 +1466,12 @@ COMPARISONS = (
               "91-99 % on a grid over the swept interior (which the swept boundary "
               "over-encloses); a 0.06/0.05/0.04 m limit (the experiments' safety margin) "
               "gives about 90/77/51 % of random goals but lowers the hierarchy alike; "
-              "cutting the penalty budget to 15/10 stages 63/35 % of 60 spread goals.  No "
-              "reading tried gives 69 % without an arbitrary choice; the shipped one is "
-              "the one the text best supports, not a fit.")),
+              "cutting the penalty budget to 15/10 stages 63/35 % of 60 spread goals; "
+              "starting each solve from the previous goal's solution 93 % of a 0.1 m "
+              "grid in raster order (345 goals; 98 % from home) and 48-57 % of 60-120 "
+              "spread goals, whose order jumps across the section.  No reading tried "
+              "gives 69 % without an arbitrary choice; the shipped one is the one the "
+              "text best supports, not a fit.")),
     Comparison(
         f"{SOURCE.key}.performance.reach_hierarchy_fraction", SOURCE.key,
         f"{_LEE}, section 5.1.5 (Fig. 5.19): \"approximately 92 percent\"",

@@ -75,7 +75,10 @@ the experiments on the arm, not for the model of section 5.1) loses the goals on
 full stroke reaches and lowers both fractions alike (random goals: 0.06 m ≈ 90 %,
 0.05 m ≈ 77 %, 0.04 m ≈ 51 %), so it cannot give the thesis's 23-point gap; cutting the
 penalty's stage budget lowers the IK's share alone (15 stages: 63 %, 10: 35 %, of 60
-spread goals; 25 or more change nothing) but the thesis gives no budget.  No reading
+spread goals; 25 or more change nothing) but the thesis gives no budget; starting each
+solve from the previous solution (``start="previous"``) gives 93 % of a 0.1 m grid in
+raster order (98 % from home) and 48–57 % of spread goals, whose order jumps across the
+section, so that reading depends on an order the thesis does not give.  No reading
 tried gives 69 % without such an arbitrary choice.  The hierarchy the text describes is
 a single pass on its approximate sweep model ("the workspace model is only an
 approximation"): 3 extension settings of the last module, no added points,
@@ -817,7 +820,7 @@ def controllable_workspace(points, task: Task, cost=None,
         raise ParameterError("options", "expected a dict of solve_within_limits keyword "
                                         "arguments (not goal/task/cost/q0/geometry), "
                                         f"got {options!r}")
-    start = time.perf_counter()
+    began = time.perf_counter()
     success, status, qs = [], [], []
     q_start = q0
     for x in p:
@@ -828,7 +831,7 @@ def controllable_workspace(points, task: Task, cost=None,
         status.append(sol.status)
         qs.append(sol.q if sol.status == "ok" else np.full(task.p, np.nan))
     return ReachFraction(p, np.array(success, dtype=bool), tuple(status),
-                         np.array(qs).reshape(len(p), task.p), time.perf_counter() - start)
+                         np.array(qs).reshape(len(p), task.p), time.perf_counter() - began)
 
 
 # ----------------------------------------------------------------------------- reach hierarchy
