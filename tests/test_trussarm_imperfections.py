@@ -52,8 +52,8 @@ def test_zero_offsets_move_the_tip_by_the_chain_jacobian_over_the_actuator_jacob
 
 
 def test_the_encoder_holds_each_actuator_at_a_whole_count():
-    arm = realise(Imperfections(0.0, 0.0), 2)  # the thesis's modules 3 and 4
-    assert np.array_equal(arm.counts, np.repeat(ENCODER_COUNTS_PER_METRE[2:], 3))
+    arm = realise(Imperfections(0.0, 0.0), 2)  # the first two modules, as the speed limits
+    assert np.array_equal(arm.counts, np.repeat(ENCODER_COUNTS_PER_METRE[:2], 3))
     L = _lengths(Q)
     real = arm.lengths(L)
     counts = (real - G.actuator_base) * arm.counts

@@ -284,3 +284,22 @@ def test_posture_ranks_count_strictly_better_postures_and_share_ties():
     for key in keys:
         ranks = [trussarm.posture_rank(m, k, key) for k in range(1, 5)]
         assert ranks == [2, 2, 1, 4], (key, ranks)
+
+
+def test_the_coarse_task_is_the_model_tip_on_every_control_point():
+    """Coarse positioning answers for the model's tip at its control points (the built
+    arm's imperfections are outcomes): a path four times the thesis's speed needs the
+    actuators faster than their encoder-speed limits, the servos fall behind the ramps and
+    the task fails; at the thesis's speed it is achieved."""
+    scenario = load_scenario("trussarm_square_coarse")
+    c = scenario.controller
+    fast = dc.replace(scenario, duration=12.0,
+                      controller=dc.replace(c, path=dc.replace(c.path, speed=0.05)))
+    built, result, metrics = execute(fast)
+    assert result.status == "ok"
+    assert metrics["max_actuator_speed_mm_s"] == pytest.approx(26.3, abs=0.1)  # module 2's limit
+    verdict = trussarm.task(fast, built, result, metrics)
+    assert verdict.startswith("not achieved: the model's tip misses a control point")
+    # half the path one log period spans (the nearest logged sample) plus the servos' lag
+    bound = 1e3 * 0.05 * fast.simulation.log_period / 2 + trussarm.CONTROL_POINT_LAG_MM
+    assert metrics["max_model_error_at_control_points_mm"] > bound

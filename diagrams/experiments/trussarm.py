@@ -36,8 +36,9 @@ Metrics
     ``trajectory_points``; performance: see :func:`performance_metrics`.
 
 Task (:func:`task`): tracking, every point reachable, the actuators within their stroke
-and the error the layer answers for within twice the thesis's (coarse: the model's tip,
-1.3 mm; fine: the real tip, 0.2 mm);
+and the error the layer answers for within its bound (coarse: the model's tip on every
+control point, to the log's resolution and 0.1 mm; fine: the real tip within twice the
+thesis's 0.2 mm);
 velocity, the tip within 1.25 arcs of one trajectory interval; performance, the tip held
 at home.
 """
@@ -112,7 +113,8 @@ class ImperfectionConfig:
     ``enabled``, each module's dimensions ``h1``, ``lm``, ``δ1``, ``δ2`` drawn within
     ``±dimension_tolerance`` (m), each actuator's zero length within ``±zero_tolerance``
     (m), the extensions rounded to the encoder count (``counts_per_metre``, one per module;
-    empty: the thesis's ratios of the last ``modules`` modules), all from ``seed``. The
+    empty: the thesis's ratios of the first ``modules`` modules, as the actuator speed
+    limits), all from ``seed``. The
     defaults read the precision the thesis gives the constants in as their tolerance
     (0.1 mm → ±0.05 mm, the actuator length's 1 mm → ±0.5 mm): a reading, since no
     tolerance is stated [G]. Off by default (the model's own arm)."""
@@ -366,6 +368,9 @@ class TrussarmBuilt(Built):
     trajectory_points: int = 0
     #: the built arm's imperfections (tracking with ``imperfections.enabled``), or None
     imperfections: Optional[Imperfections] = None
+    #: the tracking path's control points and their times
+    control_times: np.ndarray = dc.field(default_factory=lambda: np.zeros(0))
+    control_points: np.ndarray = dc.field(default_factory=lambda: np.zeros((0, 3)))
     #: the performance measures, computed once (:func:`performance_analysis`)
     analysis: Optional[dict] = None
 
@@ -497,6 +502,8 @@ def build_tracking_loop(times, points, modules: int = 2, module_geometry=geometr
     built_fields = dict(study="tracking", modules=modules, geometry=module_geometry,
                         tool=np.asarray(tool, float), coarse=coarse, path_start=path_start,
                         fine=fine, speed_limits=limits, imperfections=imperfections,
+                        control_times=np.asarray(times, float),
+                        control_points=np.asarray(points, float),
                         command_source=coarse if export_command else None)
     return _finish(builder, arm, controller, coarse.initial_configuration(), meshcat,
                    arm.GetOutputPort("configuration"), "trussarm_tracking", built_fields)
@@ -639,6 +646,9 @@ def tracking_metrics(built: TrussarmBuilt, result) -> dict:
     on_path = desired.t >= built.path_start - 1e-9
     error = np.linalg.norm(tip.data - desired.data, axis=1)[on_path]
     model_tip = result["model_tip"].data[on_path]
+    # the logged sample nearest each control time (the task allows for the distance)
+    at_points = [result["model_tip"].at(t) - x for t, x in zip(built.control_times,
+                                                                built.control_points)]
     model_error = np.linalg.norm(model_tip - desired.data[on_path], axis=1)
     arm_error = np.linalg.norm(tip.data[on_path] - model_tip, axis=1)
     lengths = result["lengths"]
@@ -651,6 +661,8 @@ def tracking_metrics(built: TrussarmBuilt, result) -> dict:
         "rms_tracking_error_mm": 1e3 * float(np.sqrt(np.mean(error ** 2))),
         "max_model_tracking_error_mm": 1e3 * float(np.max(model_error)),
         "max_arm_error_mm": 1e3 * float(np.max(arm_error)),
+        "max_model_error_at_control_points_mm":
+            1e3 * float(np.max(np.linalg.norm(at_points, axis=1))),
         "error_at_path_start_mm": 1e3 * float(error[0]),
         "max_actuator_speed_mm_s": 1e3 * float(np.max(speed)) if len(speed) else 0.0,
         "max_actuator_extension_mm": 1e3 * float(np.max(np.abs(ext))),
@@ -716,11 +728,13 @@ def task(scenario, built: TrussarmBuilt, result, metrics) -> str:
     """Whether the study's controller did its job.
 
     ``tracking``: every path point reachable, every actuator within its stroke and the
-    largest error the layer answers for within :data:`TASK_FACTOR` times the thesis's
-    (section 6.2): coarse positioning knows only the model, so its error is the model's
-    tip against the path (1.3 mm; the built arm's imperfections are no failure of the
-    layer); fine positioning measures the real tip, so its error is the real tip's
-    (0.2 mm). ``velocity``: the tip within
+    error the layer answers for within its bound: coarse positioning knows only the model
+    and solves it at the control points, so the model's tip must pass through every
+    control point (its logged sample nearest the control time within half the path one
+    log period spans, plus :data:`CONTROL_POINT_LAG_MM` for the servos; between the points
+    the path is the actuators' ramps and the built arm's imperfections, outcomes the
+    comparisons judge); fine positioning measures the real tip, so its largest error must be within
+    :data:`TASK_FACTOR` times the thesis's 0.2 mm (section 6.2). ``velocity``: the tip within
     :data:`VELOCITY_ARC_FACTOR` arcs of one trajectory interval of the circle (the error
     the held velocity makes by itself). ``performance``: the tip held at home (within
     :data:`HOME_DRIFT_M`)."""
@@ -731,14 +745,20 @@ def task(scenario, built: TrussarmBuilt, result, metrics) -> str:
         if not metrics["within_limits"]:
             failures.append(f"an actuator extends {metrics['max_actuator_extension_mm']:.4g} mm"
                             f", beyond its ±{STROKE_MM:g} mm stroke")
-        thesis = THESIS_FINE_ERROR_MM if built.fine else THESIS_COARSE_ERROR_MM
-        key, what = (("max_tracking_error_mm", "tracking error") if built.fine else
-                     ("max_model_tracking_error_mm", "tracking error of the model's tip"))
-        bound = TASK_FACTOR * thesis
-        if not metrics[key] <= bound:
-            failures.append(f"largest {what} {metrics[key]:.3g} mm > {bound:g} mm "
-                            f"({TASK_FACTOR:g} × the thesis's {thesis:g} mm, "
-                            f"{'fine' if built.fine else 'coarse'})")
+        if built.fine:
+            bound = TASK_FACTOR * THESIS_FINE_ERROR_MM
+            if not metrics["max_tracking_error_mm"] <= bound:
+                failures.append(f"largest tracking error {metrics['max_tracking_error_mm']:.3g}"
+                                f" mm > {bound:g} mm ({TASK_FACTOR:g} × the thesis's "
+                                f"{THESIS_FINE_ERROR_MM:g} mm with fine positioning)")
+        else:
+            c = scenario.controller
+            bound = 1e3 * c.path.speed * scenario.simulation.log_period / 2 \
+                + CONTROL_POINT_LAG_MM
+            miss = metrics["max_model_error_at_control_points_mm"]
+            if not miss <= bound:
+                failures.append(f"the model's tip misses a control point by {miss:.3g} mm "
+                                f"(> {bound:.3g} mm)")
     elif built.study == "velocity":
         v = scenario.controller.velocity
         arc = 2 * np.pi * v.radius / v.points
@@ -1119,9 +1139,14 @@ THESIS_COARSE_ERROR_MM = 1.3
 THESIS_FINE_ERROR_MM = 0.2
 #: The thesis's fine-positioning improvement, 1.3 mm / 0.2 mm = 6.5×.
 FINE_RATIO = THESIS_COARSE_ERROR_MM / THESIS_FINE_ERROR_MM
-#: The task of a tracking run (:func:`task`): the error its layer answers for within this
-#: factor of the thesis's (1.3 mm coarse, 0.2 mm fine).
+#: The task of a fine-positioning run (:func:`task`): its largest error within this factor
+#: of the thesis's 0.2 mm.
 TASK_FACTOR = 2.0
+#: The task of a coarse-positioning run allows the servos this lag (mm) at a control point
+#: beyond the log's resolution: they follow the ramps with their rate as feed-forward and
+#: settle in a few 1/K = 0.02 s; a tenth of a millimetre is an order below the errors the
+#: comparisons judge between the points.
+CONTROL_POINT_LAG_MM = 0.1
 #: Actuator stroke (mm): ±0.0762 m about the base length (thesis chapter 3, the exterior
 #: penalty's limit g_j = |k_j| − 0.0762).
 STROKE_MM = 76.2
@@ -1533,7 +1558,7 @@ COMPARISONS = (
               "sensor correction every 0.1 s while the path moves 1.25 mm, so ours is set "
               "by the correction period, not by the arm's imperfections (the same with "
               "and without them).")) for shape in ("square", "circle")),
-    _percent_row("trussarm_square", "two modules (modules 3 and 4's encoder counts)", 2.0,
+    _percent_row("trussarm_square", "two modules", 2.0,
                  "Fig. 5.34): \"a 2 mm discrepancy in x\", the tracking error of 2 % with "
                  "modules 3 and 4 only",
                  "The thesis's percentages are of experiments on the arm (2 % with two "

@@ -12,8 +12,8 @@ controller: !Trussarm
          dwell: 4.0}
   # the built arm (systems/trussarm/imperfections.py): module constants within +-0.05 mm
   # and actuator zero lengths within +-0.5 mm (half the last digit the thesis gives them
-  # in: a reading, no tolerance is stated), extensions at whole encoder counts (modules
-  # 3 and 4's counts per metre, the pair of the thesis's two-module tests); one arm, seed 0
+  # in: a reading, no tolerance is stated), extensions at whole encoder counts (the
+  # first two modules' counts per metre, whose speed limits the servos have); one arm, seed 0
   imperfections: {enabled: true, dimension_tolerance: 5.0e-5, zero_tolerance: 5.0e-4,
                   seed: 0}
   fine: true

@@ -65,8 +65,9 @@ def _tolerance(name: str, value) -> float:
 class Imperfections:
     """The imperfections of a built arm (module docstring): ``dimension_tolerance`` and
     ``zero_tolerance`` (m, half-widths of uniform draws), ``counts_per_metre`` (one per
-    module, or empty: the thesis's ratios of the last ``n`` modules, so a two-module arm is
-    the thesis's modules 3 and 4, the pair of its two-module tracking tests; 0 for a module
+    module, or empty: the thesis's ratios of the first ``n`` modules, the convention of
+    the actuator speed limits (:func:`systems.trussarm.measures.actuator_speed_limits`),
+    so one arm has one set of encoders; 0 for a module
     switches its rounding off) and the ``seed`` of the draws."""
 
     dimension_tolerance: float = 5e-5
@@ -99,7 +100,7 @@ class Imperfections:
         if n > len(ENCODER_COUNTS_PER_METRE):
             raise ParameterError("counts_per_metre", f"the thesis states 4 modules' ratios; "
                                  f"give {n} values for a {n}-module arm")
-        return np.array(ENCODER_COUNTS_PER_METRE[-n:])
+        return np.array(ENCODER_COUNTS_PER_METRE[:n])
 
 
 @dc.dataclass(frozen=True)
