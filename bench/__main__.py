@@ -132,11 +132,12 @@ def scenarios(repeat, only=""):
 # --------------------------------------------------------------------------------- blocks
 
 
-def _raw_calls(block):
-    """The Drake calls one sample of ``block`` makes, as a function of nothing."""
+def _raw_calls(block, context):
+    """The Drake calls one sample of ``block`` makes, as a function of nothing, in the
+    block's scratch model Context of ``context`` (the block's own)."""
     from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 
-    plant, ctx = block._plant, block._context
+    plant, ctx = block._plant, block._scratch(context)[0]
     if type(block).__name__.startswith("ResolvedAcceleration"):
         frame, world = block._frame, plant.world_frame()
         forces = MultibodyForces(plant)
@@ -185,7 +186,7 @@ def blocks(repeat, samples=300):
                 continue
             ctx = system.GetMyContextFromRoot(root)
             system._law(ctx)
-            raw = _raw_calls(system)
+            raw = _raw_calls(system, ctx)
 
             def law_loop():
                 for _ in range(samples):

@@ -25,6 +25,7 @@ from systems.dynamics import model_for_scalar
 from systems.kinematics import jacobian, jdot_v, pose, task_error, task_rows
 from systems.linalg import solve_generic, values
 from systems.sampling import check_period
+from systems.scratch import declare_workspace
 from systems.validation import (
     ParameterError,
     as_finite_vector,
@@ -272,14 +273,21 @@ def ModelReferenceAdaptiveController_(T):
             self._motor = motor
             self._design = design
             self._float_model = (model_plant, model_context)
-            self._plant, self._context = model_for_scalar(model_plant, model_context, T)
+            # The model's Context (its parameters) is the prototype of per-Context scratch
+            # copies (one cache entry): each Context of this block sets the plant's (and,
+            # in hand coordinates, the reference robot's) state in its own copies,
+            # ``self._scratch(context)`` = (at x_p,) or (at x_p, at x_r).
+            self._plant, prototype = model_for_scalar(model_plant, model_context, T)
             self._n = n
+            copies = 1
             if self._hand is not None:
                 if not self._plant.HasFrameNamed(self._hand.frame):
                     raise ParameterError("hand.frame", f"unknown frame {self._hand.frame!r}")
                 self._frame = self._plant.GetFrameByName(self._hand.frame)
-                self._context_r = self._plant.CreateDefaultContext()
-                self._context_r.SetTimeStateAndParametersFrom(self._context)
+                copies = 2
+            self._scratch = declare_workspace(
+                self, lambda: tuple(prototype.Clone() for _ in range(copies)),
+                "model contexts at x_p (and x_r)")
             self._C = design.C
             self._P = design.P
             gain_scale = float(gain_scale)
@@ -403,18 +411,19 @@ def ModelReferenceAdaptiveController_(T):
             n, plant = self._n, self._plant
             x_p = self.estimated_state.Eval(context)
             x_r = self.reference_state.Eval(context)
-            plant.SetPositionsAndVelocities(self._context, x_p)
-            plant.SetPositionsAndVelocities(self._context_r, x_r)
-            X_p = pose(plant, self._context, self._frame)
-            X_r = pose(plant, self._context_r, self._frame)
+            pc, rc = self._scratch(context)
+            plant.SetPositionsAndVelocities(pc, x_p)
+            plant.SetPositionsAndVelocities(rc, x_r)
+            X_p = pose(plant, pc, self._frame)
+            X_r = pose(plant, rc, self._frame)
             rows = self._hand_rows
-            J_p = jacobian(plant, self._context, self._frame, rows, check=False)
-            J_r = jacobian(plant, self._context_r, self._frame, rows, check=False)
+            J_p = jacobian(plant, pc, self._frame, rows, check=False)
+            J_r = jacobian(plant, rc, self._frame, rows, check=False)
             e1 = task_error(X_r, X_p, rows, orientation="lwp", check=False)
             e2 = J_r @ x_r[n:] - J_p @ x_p[n:]
             xdd_r = (J_r @ self.reference_acceleration.Eval(context)
-                     + jdot_v(plant, self._context_r, self._frame, rows, check=False))
-            bias_p = jdot_v(plant, self._context, self._frame, rows, check=False)
+                     + jdot_v(plant, rc, self._frame, rows, check=False))
+            bias_p = jdot_v(plant, pc, self._frame, rows, check=False)
             value.set_value((np.concatenate([e1, e2]), J_p, bias_p, xdd_r))
 
         def _emergency_stop(self, context, e, J_p):
@@ -444,17 +453,18 @@ def ModelReferenceAdaptiveController_(T):
             if self._held is not None:
                 h = context.get_discrete_state(self._held).CopyToVector()
                 return h[:n * n].reshape(n, n), h[n * n:n * n + n], h[n * n + n:]
-            self._plant.SetPositionsAndVelocities(self._context, x_p)
-            return (self._plant.CalcMassMatrix(self._context),
-                    self._plant.CalcBiasTerm(self._context),
-                    self._plant.CalcGravityGeneralizedForces(self._context))
+            plant, pc = self._plant, self._scratch(context)[0]
+            plant.SetPositionsAndVelocities(pc, x_p)
+            return (plant.CalcMassMatrix(pc), plant.CalcBiasTerm(pc),
+                    plant.CalcGravityGeneralizedForces(pc))
 
         def _refresh_update(self, context, discrete_state):
             x_p = self.estimated_state.Eval(context)
-            self._plant.SetPositionsAndVelocities(self._context, x_p)
-            M = self._plant.CalcMassMatrix(self._context)
-            Cv = self._plant.CalcBiasTerm(self._context)
-            tau_g = self._plant.CalcGravityGeneralizedForces(self._context)
+            plant, pc = self._plant, self._scratch(context)[0]
+            plant.SetPositionsAndVelocities(pc, x_p)
+            M = plant.CalcMassMatrix(pc)
+            Cv = plant.CalcBiasTerm(pc)
+            tau_g = plant.CalcGravityGeneralizedForces(pc)
             discrete_state.get_mutable_vector(self._held).SetFromVector(
                 np.concatenate([np.asarray(M).reshape(-1), Cv, tau_g]))
             return EventStatus.Succeeded()

@@ -49,15 +49,19 @@ a lag ≤ ``sup|V_d| / k`` without it.
 Both blocks are float only (the strategies use an SVD), validate every argument at
 construction (:class:`~systems.validation.ParameterError` naming it), evaluate the law once
 per context (continuous) or once per sample (sampled, all outputs held), and evaluate the
-kinematics on their own model plant: one scratch context for the current ``q`` and a second
-one behind the strategy's ``jacobian_at(q) -> J`` (other configurations, e.g. for the
-modified pseudoinverse), so the current context is never disturbed.
+kinematics on their own model plant in two scratch Contexts of it, cache entries of the
+block (:func:`systems.scratch.declare_workspace`, one pair per Context of the block): one
+for the current ``q`` and a second one behind the strategy's ``jacobian_at(q) -> J``
+(other configurations, e.g. for the modified pseudoinverse), so the current one is never
+disturbed and two Contexts of one diagram share nothing.
 
 ``sigma_min`` is the strategy's ``σ_min(J)`` when it computed one, otherwise one SVD of
 ``J`` by the block.
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -78,6 +82,7 @@ from systems.kinematics import (
     task_rows,
 )
 from systems.sampling import check_period, declare_law_outputs
+from systems.scratch import declare_workspace
 from systems.validation import (
     ParameterError,
     as_finite_vector,
@@ -94,6 +99,13 @@ class TaskRateLaw:
     ``TaskRateLaw(model_plant, model_context, end_effector, strategy, task, K,
     orientation_error)`` validates its arguments (see :class:`ClosedLoopInverseKinematics`);
     :meth:`evaluate` returns ``[q̇ (n); e (m); damping; σ_min; p_WE (3)]``.
+
+    The kernel computes in Contexts of the model plant its caller passes (``context``,
+    ``context_at``): in a block, the block's per-Context scratch from
+    :meth:`declare_scratch`, so two Contexts of one diagram share nothing. Called without
+    them it computes in the kernel's own pair of model Contexts, which every such caller
+    shares: for analysis and tests at one state at a time, not for a block in a diagram
+    (a fresh copy per call would cost a Context clone, some 70 µs, per sample).
     """
 
     def __init__(self, model_plant, model_context, end_effector, strategy, task="full",
@@ -142,37 +154,56 @@ class TaskRateLaw:
         d = float(self.K[0, 0])
         self._k = d if np.array_equal(self.K, d * np.eye(m)) else self.K
         self._frame = model_plant.GetFrameByName(end_effector)
-        self._context = model_plant.CreateDefaultContext()
-        self._context.SetTimeStateAndParametersFrom(model_context)
-        self._context_at = model_plant.CreateDefaultContext()
-        self._context_at.SetTimeStateAndParametersFrom(model_context)
-        self.jacobian_at = self._jacobian_at  # bound once, handed to every solve
+        # The model's parameters; copied, never written after construction.
+        self.prototype = model_plant.CreateDefaultContext()
+        self.prototype.SetTimeStateAndParametersFrom(model_context)
+        # the pair of callers that pass none (shared by all of them; see the class doc)
+        self._unscoped = (self.prototype.Clone(), self.prototype.Clone())
         self.size = n + m + 5
 
-    def _jacobian_at(self, q) -> np.ndarray:
-        """``J(q)`` (task rows) on the second scratch context."""
-        self.plant.SetPositions(self._context_at, q)
-        return jacobian(self.plant, self._context_at, self._frame, self._rows, check=False)
+    def declare_scratch(self, system):
+        """Declare on ``system`` (the block using this kernel) the two per-Context scratch
+        Contexts of the model (one cache entry); returns ``scratch(context) -> (context,
+        context_at)`` for ``system``'s own Context, the pair to pass to :meth:`evaluate`."""
+        prototype = self.prototype
+        return declare_workspace(system, lambda: (prototype.Clone(), prototype.Clone()),
+                                 "model contexts at q and for jacobian_at")
 
-    def error_and_jacobian(self, q, pose_d):
-        """``(e, J, p_WE)`` at ``q`` for the desired 12-vector pose ``pose_d``."""
-        plant, pc, frame = self.plant, self._context, self._frame
+    def jacobian_at(self, q, context=None) -> np.ndarray:
+        """``J(q)`` (task rows) in ``context`` (a Context of the model plant; the kernel's
+        own second one when ``None``), whose positions it sets to ``q``."""
+        context = self._unscoped[1] if context is None else context
+        self.plant.SetPositions(context, q)
+        return jacobian(self.plant, context, self._frame, self._rows, check=False)
+
+    _jacobian_at = jacobian_at
+
+    def error_and_jacobian(self, q, pose_d, context=None):
+        """``(e, J, p_WE)`` at ``q`` for the desired 12-vector pose ``pose_d``, computed in
+        ``context`` (a Context of the model plant; the kernel's own first one when
+        ``None``), whose positions it sets to ``q``."""
+        plant, frame = self.plant, self._frame
+        pc = self._unscoped[0] if context is None else context
         plant.SetPositions(pc, q)
         X_WE = frame.CalcPoseInWorld(pc)
         e = desired_pose_error(pose_d, X_WE, self._rows, self.orientation_error)
         return e, jacobian(plant, pc, frame, self._rows, check=False), X_WE.translation()
 
-    def evaluate(self, q, pose_d, twist_d=None) -> np.ndarray:
+    def evaluate(self, q, pose_d, twist_d=None, context=None, context_at=None) -> np.ndarray:
         """``[q̇; e; damping; σ_min; p_WE]`` at ``q`` (``twist_d``: the full 6-vector
-        ``[ω; v]`` or ``None``)."""
-        e, J, p = self.error_and_jacobian(q, pose_d)
+        ``[ω; v]`` or ``None``), computed in the model Contexts ``context`` (at ``q``) and
+        ``context_at`` (behind the strategy's ``jacobian_at``); the kernel's own for
+        those not given."""
+        e, J, p = self.error_and_jacobian(q, pose_d, context)
         if self.uses_error_gain:
             xdot = e  # eq. (3): the strategy applies its own gain, no feedforward
         else:
             xdot = self._k * e if isinstance(self._k, float) else self._k @ e
             if twist_d is not None:
                 xdot = xdot + np.asarray(twist_d)[self._rows]
-        solution = self.strategy.solve(J, xdot, q, jacobian_at=self.jacobian_at)
+        jacobian_at = (self.jacobian_at if context_at is None
+                       else functools.partial(self.jacobian_at, context=context_at))
+        solution = self.strategy.solve(J, xdot, q, jacobian_at=jacobian_at)
         sigma_min = float(solution.sigma_min)
         if not np.isfinite(sigma_min):
             sigma_min = float(np.linalg.svd(J, compute_uv=False)[-1])
@@ -263,6 +294,7 @@ class ClosedLoopInverseKinematics(LeafSystem):
             q0 = model_plant.GetPositions(model_context)
         q0 = as_finite_vector("q0", q0, n)
         self._law = law
+        self._scratch = law.declare_scratch(self)
         self._n, self._m = n, m
         self.desired_pose = self.DeclareVectorInputPort("desired_pose", POSE_VECTOR_SIZE)
         self.desired_twist = self.DeclareVectorInputPort("desired_twist", 6)
@@ -338,7 +370,8 @@ class ClosedLoopInverseKinematics(LeafSystem):
 
     def _evaluate(self, context, q):
         twist = self.desired_twist.Eval(context) if self.desired_twist.HasValue(context) else None
-        return self._law.evaluate(q, self.desired_pose.Eval(context), twist)
+        return self._law.evaluate(q, self.desired_pose.Eval(context), twist,
+                                  *self._scratch(context))
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         derivatives.get_mutable_vector().SetFromVector(self._entry.Eval(context)[:self._n])
@@ -407,6 +440,7 @@ class ResolvedRateController(LeafSystem):
                           orientation_error)
         self._period = check_period(period)
         self._law = law
+        self._scratch = law.declare_scratch(self)
         n, m = law.n, law.m
         self._n = n
         self.estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
@@ -418,7 +452,8 @@ class ResolvedRateController(LeafSystem):
     def _evaluate(self, context):
         q = self.estimated_state.Eval(context)[:self._n]
         twist = self.desired_twist.Eval(context) if self.desired_twist.HasValue(context) else None
-        return self._law.evaluate(q, self.desired_pose.Eval(context), twist)
+        return self._law.evaluate(q, self.desired_pose.Eval(context), twist,
+                                  *self._scratch(context))
 
     @property
     def period(self) -> float:

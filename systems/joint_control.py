@@ -16,6 +16,7 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from systems.dynamics import model_for_scalar
+from systems.scratch import declare_workspace
 from systems.sampling import check_period, declare_law_outputs
 from systems.validation import ParameterError, symmetric_positive_definite
 
@@ -67,7 +68,11 @@ def PdGravityController_(T):
             self._period = check_period(period)
             self._gravity = bool(gravity_compensation)
             self._float_model = (model_plant, model_context)
-            self._plant, self._context = model_for_scalar(model_plant, model_context, T)
+            # a per-Context copy of the model's Context (a cache entry) to set the state in,
+            # ``self._scratch(context)`` = (context,)
+            self._plant, prototype = model_for_scalar(model_plant, model_context, T)
+            self._scratch = declare_workspace(self, lambda: (prototype.Clone(),),
+                                              "model context at x")
             self._n = n
             self.estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
             self.desired_state = self.DeclareVectorInputPort("desired_state", 2 * n)
@@ -85,8 +90,9 @@ def PdGravityController_(T):
             xd = self.desired_state.Eval(context)
             tau = self._K_P @ (xd[:n] - x[:n]) + self._K_D @ (xd[n:] - x[n:])
             if self._gravity:
-                self._plant.SetPositionsAndVelocities(self._context, x)
-                tau = tau - self._plant.CalcGravityGeneralizedForces(self._context)
+                plant, pc = self._plant, self._scratch(context)[0]
+                plant.SetPositionsAndVelocities(pc, x)
+                tau = tau - plant.CalcGravityGeneralizedForces(pc)
             return tau
 
     return Impl

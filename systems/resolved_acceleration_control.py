@@ -71,6 +71,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from systems.damping import GaussianShoulderDamping
 from systems.dynamics import computed_torque, model_for_scalar
+from systems.scratch import declare_workspace
 from systems.kinematics import (
     ORIENTATION_ERRORS,
     POSE_VECTOR_SIZE,
@@ -255,10 +256,16 @@ def ResolvedAccelerationController_(T):
                               held_joints=tuple(held), hold_positions=hold_q,
                               hold_K_P=hold_K_P, hold_K_D=hold_K_D)
             self._float_model = (model_plant, model_context)
-            self._plant, self._context = model_for_scalar(model_plant, model_context, T)
+            # Per-Context scratch (one cache entry): a copy of the model's Context to set
+            # the state in and the applied-forces workspace of the inverse dynamics,
+            # ``self._scratch(context)`` = (context, forces).
+            self._plant, prototype = model_for_scalar(model_plant, model_context, T)
+            plant = self._plant
+            self._scratch = declare_workspace(
+                self, lambda: (prototype.Clone(), MultibodyForces_[T](plant)),
+                "model context at x, applied forces")
             frame_index = model_plant.GetFrameByName(end_effector).index()
             self._frame = self._plant.get_frame(frame_index)
-            self._forces = MultibodyForces_[T](self._plant)
             self._method = method
             self._rows = rows
             self._rows_list = list(rows)
@@ -319,7 +326,8 @@ def ResolvedAccelerationController_(T):
             n = self._n
             x = self.estimated_state.Eval(context)
             pose_d = self.desired_pose.Eval(context)
-            plant, pc, frame = self._plant, self._context, self._frame
+            plant, frame = self._plant, self._frame
+            pc, forces = self._scratch(context)
             plant.SetPositionsAndVelocities(pc, x)
             qdot = x[n:]
             X_WE = frame.CalcPoseInWorld(pc)
@@ -367,7 +375,7 @@ def ResolvedAccelerationController_(T):
                 qdd = qdd_task
             # Computed torque (eq. 4): τ = M q̈* + C q̇ − τ_g by recursive Newton–Euler, with
             # the force elements (gravity) of the model as the applied forces.
-            tau = computed_torque(plant, pc, qdd, self._forces)
+            tau = computed_torque(plant, pc, qdd, forces)
             if T is float:
                 out = np.empty(2 * n + 5)
                 out[:n], out[n:2 * n] = tau, qdd

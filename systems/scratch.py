@@ -20,7 +20,7 @@ from __future__ import annotations
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import ValueProducer
 
-__all__ = ["declare_scratch"]
+__all__ = ["declare_scratch", "declare_workspace"]
 
 
 def _storage_only(context, value):
@@ -44,3 +44,24 @@ def declare_scratch(system, prototype, description: str = "scratch model context
         return entry.get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
 
     return scratch
+
+
+def declare_workspace(system, make, description: str = "scratch workspace"):
+    """Declare on ``system`` a cache entry holding an object ``make()`` allocates per
+    Context of ``system`` (a workspace the block overwrites before reading: a tuple of
+    Contexts of its model, a ``MultibodyForces``, ...); ``Context.Clone()`` deep-copies it
+    (a Drake Context deep-copies as its ``Clone()``). Returns ``workspace(context)`` giving
+    the object belonging to ``context``. One entry for several pieces costs one lookup
+    (about 2 µs from Python) per evaluation instead of one per piece."""
+    if not callable(make):
+        raise TypeError(f"make: expected a callable returning the workspace, got {make!r}")
+    entry = system.DeclareCacheEntry(
+        description=description,
+        value_producer=ValueProducer(allocate=lambda: AbstractValue.Make(make()),
+                                     calc=_storage_only),
+        prerequisites_of_calc={system.nothing_ticket()})
+
+    def workspace(context):
+        return entry.get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
+
+    return workspace

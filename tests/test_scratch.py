@@ -8,7 +8,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import RevoluteJoint, SpatialInertia, UnitInertia
 from pydrake.systems.framework import LeafSystem
 
-from systems.scratch import declare_scratch
+from systems.scratch import declare_scratch, declare_workspace
 
 
 def _pendulum():
@@ -71,3 +71,43 @@ def test_outputs_of_two_contexts_do_not_interfere():
 def test_a_prototype_must_be_a_context():
     with pytest.raises(TypeError, match="prototype"):
         declare_scratch(LeafSystem(), object())
+
+
+@pytest.mark.parametrize("convert", [False, True])
+def test_a_workspace_is_allocated_per_context_and_deep_copied_by_a_clone(convert):
+    """declare_workspace: a tuple of a model Context and a MultibodyForces, one per
+    Context; a clone of a Context holds copies (the value set before cloning, and
+    independent of the original afterwards)."""
+    from pydrake.multibody.tree import MultibodyForces_
+
+    plant = _pendulum()
+    T = float
+    if convert:
+        plant, T = plant.ToScalarType[AutoDiffXd](), AutoDiffXd
+    prototype = plant.CreateDefaultContext()
+    block = LeafSystem()
+    workspace = declare_workspace(
+        block, lambda: (prototype.Clone(), MultibodyForces_[T](plant)))
+    a, b = block.CreateDefaultContext(), block.CreateDefaultContext()
+    assert workspace(a) is workspace(a)
+    assert all(x is not y for x, y in zip(workspace(a), workspace(b)))
+    plant.SetPositions(workspace(a)[0], [T(0.5)])
+    if T is float:  # (an AutoDiff MultibodyForces gives its vectors by copy only)
+        workspace(a)[1].mutable_generalized_forces()[:] = [2.0]
+    c = a.Clone()
+    assert all(x is not y for x, y in zip(workspace(c), workspace(a)))
+
+    def value(x):
+        return x if T is float else x.value()
+
+    assert value(plant.GetPositions(workspace(c)[0])[0]) == 0.5
+    if T is float:
+        assert workspace(c)[1].generalized_forces()[0] == 2.0
+    plant.SetPositions(workspace(c)[0], [T(0.25)])
+    assert value(plant.GetPositions(workspace(a)[0])[0]) == 0.5
+    assert value(plant.GetPositions(workspace(b)[0])[0]) == 0.0  # the prototype's
+
+
+def test_a_workspace_needs_a_factory():
+    with pytest.raises(TypeError, match="make"):
+        declare_workspace(LeafSystem(), object())
