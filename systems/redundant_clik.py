@@ -246,6 +246,7 @@ class RedundantClik(LeafSystem):
                 raise ParameterError("constraints", f"constraints[{i}] ({c.name!r}) has a "
                                      f"row of {row.size} entries, the model has {n} positions")
         self._kin = kin
+        self._kin_scratch = kin.declare_scratch(self)  # the model's Contexts, per Context
         self._constraints = constraints
         # a per-Context copy of every proximity model's Context the constraints query in
         models = {}
@@ -302,7 +303,8 @@ class RedundantClik(LeafSystem):
         """Evaluate the law once at ``q`` and the inputs of ``context``; write the state."""
         n, m, t = self._n, self._m, context.get_time()
         twist = self.desired_twist.Eval(context) if self.desired_twist.HasValue(context) else None
-        e, J, p = self._kin.error_and_jacobian(q, self.desired_pose.Eval(context))
+        e, J, p = self._kin.error_and_jacobian(q, self.desired_pose.Eval(context),
+                                               self._kin_scratch(context)[0])
         scratch = [None if s is None else s(context) for s in self._scratch_of]
         rows = [c.evaluate(q, *(() if ctx is None else (ctx,)))
                 for c, ctx in zip(self._constraints, scratch)]
