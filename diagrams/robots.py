@@ -1211,14 +1211,6 @@ class ControllerModel:
     context: object
     payload_body: Optional[object] = None
 
-    def set_payload(self, context, mass_kg: float) -> None:
-        """Set the payload mass in ``context`` (a context of ``plant``)."""
-        if self.payload_body is None:
-            raise ValueError("payload_kg: this model was built without a payload body")
-        if mass_kg < 0 or not np.isfinite(mass_kg):
-            raise ValueError(f"payload_kg: expected a finite mass >= 0, got {mass_kg}")
-        self.payload_body.SetMass(context, max(float(mass_kg), 0.0))
-
 
 def make_controller_model(
     source: RobotSource,
@@ -1287,9 +1279,3 @@ def make_controller_model(
                 SpatialInertia(s * M.get_mass(), M.get_com(), M.get_unit_inertia()),
             )
     return ControllerModel(plant=plant, robot=robot, context=context, payload_body=payload_body)
-
-
-def pose_from_xyz_rpy(xyz: Sequence[float], rpy_deg: Sequence[float]) -> RigidTransform:
-    """``X`` from a position (m) and roll-pitch-yaw angles (degrees)."""
-    return RigidTransform(RollPitchYaw(np.deg2rad(np.asarray(rpy_deg, float))),
-                          np.asarray(xyz, float))

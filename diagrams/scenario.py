@@ -226,10 +226,6 @@ def shipped_scenarios(folder: Optional[Path] = None) -> Dict[str, Path]:
     return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
 
 
-def _type_name(t) -> str:
-    return getattr(t, "__name__", str(t))
-
-
 def _locate(data, schema, path: str, tagged: bool = False) -> Optional[tuple]:
     """Walk raw YAML ``data`` against dataclass ``schema``; the first problem as
     ``(field path, detail)`` (``(field path, detail, True)`` when the key itself is wrong:

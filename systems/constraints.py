@@ -265,7 +265,7 @@ class ProximityModel:
     def check_body(self, name: str, parameter: str = "body") -> str:
         if name not in self._bodies:
             raise ParameterError(parameter, f"unknown body {name!r} (or it has no collision "
-                                            f"geometry); known: {sorted(self._bodies)}")
+                                            f"geometry); known: {sorted(self.body_names)}")
         return name
 
     def check_obstacle(self, name: str, parameter: str = "obstacle") -> str:

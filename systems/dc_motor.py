@@ -117,10 +117,6 @@ class DcMotorParameters:
         idx = np.asarray(list(indices), dtype=int)
         return DcMotorParameters(**{name: getattr(self, name)[idx] for name in _FIELDS})
 
-    def as_dict(self) -> dict:
-        """The fields as plain lists (for reports and configuration files)."""
-        return {name: getattr(self, name).tolist() for name in _FIELDS}
-
     @classmethod
     def from_imperial(cls, J_lbm_ft2, D_lbf_ft_per_rad_s, K_T_lbf_ft_per_A, R_ohm,
                       K_b_V_per_rad_s, L_H) -> "DcMotorParameters":

@@ -237,7 +237,8 @@ def test_near_and_outside_claims_need_every_condition():
 def _tracking(coarse=1.5, fine=0.1, ext_coarse=59.0, ext_fine=59.0):
     def m(err, ext):
         return {"max_tracking_error_mm": err, "rms_tracking_error_mm": err / 2,
-                "max_actuator_extension_mm": ext}
+                "max_actuator_extension_mm": ext, "max_model_tracking_error_mm": err / 3,
+                "max_arm_error_mm": err}
     return {("trussarm_square", "coarse"): m(coarse, ext_coarse),
             ("trussarm_square", "fine"): m(fine, ext_fine)}
 
@@ -251,8 +252,10 @@ def test_fine_positioning_claim_needs_each_condition():
     assert _fine_verdict() == "holds"
     assert _fine_verdict(fine=0.3) == "does not hold"              # 5× only, and > 0.2 mm
     assert _fine_verdict(coarse=1.2, fine=0.19) == "does not hold"  # 6.3× < 6.5×
-    assert _fine_verdict(coarse=0.5, fine=0.05) == "does not hold"  # error model too small
-    assert _fine_verdict(coarse=3.0, fine=0.1) == "does not hold"   # too large
+    # the coarse error's size is the built arm's outcome, judged in the comparisons, not
+    # a condition of the claim: a small or a large one with the thesis's ratio holds
+    assert _fine_verdict(coarse=0.9, fine=0.1) == "holds"
+    assert _fine_verdict(coarse=3.0, fine=0.1) == "holds"
     # the actuator limit of either run, on its own
     assert _fine_verdict(ext_fine=80.0) == "does not hold"
     assert _fine_verdict(ext_coarse=80.0) == "does not hold"

@@ -292,11 +292,6 @@ class ModelReferenceAdaptive:
 CONFIG = ModelReferenceAdaptive
 
 
-def design_of(c):
-    """The :class:`~systems.adaptive_control.ErrorSystemDesign` of a config."""
-    return c.design()
-
-
 @dc.dataclass
 class ReferenceModel:
     """The reference-model robot of :func:`build_adaptive_loop`.

@@ -48,7 +48,9 @@ Sampling (the regime of the paper's figures)
     the rule releases it, the next sample the task drives link 4 back and it is
     activated again. So in the case study as shipped the obstacle constraint switches
     at every sample while it acts (2,384 flag changes in run 2,
-    2,779 in run 4; the joint limit 264 in run 4), at every T with α = 1/T (experiment
+    2,779 in run 4; the joint limit 264 in run 4; 1,779 in the sampling study's 4 s copy
+    of the 5 s run 4: the switching goes on at rest after the line's 3 s, one change a
+    sample), at every T with α = 1/T (experiment
     ``planar_4link_clik_sampling``: run 4 at T = 0.25, 0.5, 1 and 2 ms with α = 1/T and
     with α = 1000). With α = 1000 at T ≤ 0.5 ms (αT ≤ 0.5) it is activated once and
     stays active, the closest approach is 22.7 mm instead of 13.0 mm and the largest
@@ -113,6 +115,8 @@ from diagrams.experiments.common import (
 from diagrams.robots import RobotSource, add_robot_plant, make_controller_model
 from diagrams.tables import Column, SummaryTable
 from systems.constraints import (
+    LIMIT_SIDES,
+    OBSTACLE_FORMS,
     JointLimit,
     ObstacleAvoidance,
     ProximityModel,
@@ -132,7 +136,6 @@ SOURCE = SourceDocument(
 
 SHAPES = ("sphere", "box", "capsule", "cylinder")
 CONSTRAINT_KINDS = ("obstacle", "joint_limit")
-SIDES = ("upper", "lower")
 #: The most obstacles (and constraint tasks) one scenario has.
 MAX_TASKS = 32
 
@@ -292,13 +295,13 @@ class ConstrainedClik:
                     fail(f"{where}.obstacle", f"one of the obstacles {names}", c.obstacle)
                 if not c.link:
                     fail(f"{where}.link", "the name of a body of the robot", c.link)
-                check_choice(f"{where}.form", c.form, ("linear", "quadratic"))
+                check_choice(f"{where}.form", c.form, OBSTACLE_FORMS)
                 if not (np.isfinite(c.margin) and c.margin >= 0):
                     fail(f"{where}.margin", "a margin >= 0 (m)", c.margin)
             else:
                 if c.joint < 0:
                     fail(f"{where}.joint", "a joint index >= 0", c.joint)
-                check_choice(f"{where}.side", c.side, SIDES)
+                check_choice(f"{where}.side", c.side, LIMIT_SIDES)
         for i, name in enumerate(self.priority):
             if name not in labels:
                 fail(f"priority[{i}]", f"one of the constraint names {labels}", name)

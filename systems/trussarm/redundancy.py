@@ -315,7 +315,7 @@ def max_module_length(geometry: geo.ModuleGeometry = geo.TRUSSARM_II) -> float:
 
 def reach(task: Task, geometry: geo.ModuleGeometry = geo.TRUSSARM_II) -> float:
     """``n l_max + ‖t‖``: no tool position farther from the base can be reached."""
-    return task.modules * max_module_length(geometry) + float(np.linalg.norm(task._tool))
+    return task.modules * max_module_length(geometry) + float(np.linalg.norm(task.tool))
 
 
 # --------------------------------------------------------------------------- Broyden
