@@ -22,7 +22,7 @@ from pydrake.systems.primitives import ConstantVectorSource, Integrator, Multipl
 from diagrams.builders import add_logger
 from diagrams.experiments import family
 from diagrams.robots import RobotSource, make_controller_model
-from diagrams.scenario import load_scenario
+from diagrams.scenario import load_scenario, shipped_scenarios
 from diagrams.simulation import loggers
 from systems.differential_ik import ClosedLoopInverseKinematics, ResolvedRateController
 from systems.inverses import make_strategy
@@ -248,3 +248,82 @@ def test_evaluating_one_context_leaves_the_others_model_state_alone():
     for sub, x in zip(subs, states):
         np.testing.assert_array_equal(
             plant.GetPositionsAndVelocities(block._scratch(sub)[0]), x)
+
+
+# ------------------------------------------------------------ every shipped scenario
+
+
+def _fingerprint(obj, seen=None):
+    """What a block holds, as comparable data: numbers, strings and arrays by value,
+    containers and plain Python objects (dataclasses, kernels) member by member, Drake
+    objects (bound C++: no ``__dict__`` of their own to write) by identity."""
+    seen = set() if seen is None else seen
+    if isinstance(obj, (bool, int, float, complex, str, bytes, type(None))):
+        return obj
+    if isinstance(obj, np.ndarray):
+        return ("array", obj.dtype.str, obj.shape, obj.tobytes())
+    if id(obj) in seen:
+        return ("seen", id(obj))
+    seen.add(id(obj))
+    if isinstance(obj, dict):
+        return ("dict", tuple((repr(k), _fingerprint(v, seen)) for k, v in obj.items()))
+    if isinstance(obj, (list, tuple, set, frozenset)):
+        items = sorted(obj, key=repr) if isinstance(obj, (set, frozenset)) else obj
+        return (type(obj).__name__, tuple(_fingerprint(v, seen) for v in items))
+    if callable(obj) and not hasattr(obj, "__dict__"):
+        return ("callable", id(obj))
+    module = type(obj).__module__ or ""
+    state = getattr(obj, "__dict__", None)
+    if module.startswith("pydrake") or state is None:
+        return ("object", type(obj).__qualname__, id(obj))
+    return (type(obj).__qualname__, _fingerprint(state, seen))
+
+
+def _leaf_systems(diagram):
+    for system in diagram.GetSystems():
+        if hasattr(system, "GetSystems"):
+            yield from _leaf_systems(system)
+        else:
+            yield system
+
+
+SHIPPED = sorted(shipped_scenarios())
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_diagram_runs_two_contexts_interleaved_and_no_block_writes_itself(name):
+    """Every shipped scenario's Diagram, run for 0.1 s: two Contexts (the second with its
+    continuous state and its inverse-kinematics joints moved a little) advanced
+    alternately log what each logs alone, and no block's Python attributes (nor those of
+    the plain Python objects it holds) differ after the four simulations from what they
+    were after construction."""
+    scenario = load_scenario(name)
+    end = min(0.1, scenario.duration)
+    built = family(scenario).build(dc.replace(scenario, duration=end))
+    diagram = built.diagram
+    blocks = list(_leaf_systems(diagram))
+    before = {system.get_name(): _fingerprint(vars(system)) for system in blocks}
+
+    def fresh(k):
+        context = built.context()
+        if k:
+            xc = context.get_mutable_continuous_state_vector()
+            if xc.size():
+                x = xc.CopyToVector()
+                xc.SetFromVector(x + 1e-3 * (1.0 + np.abs(x)))
+            for system in blocks:
+                if hasattr(system, "set_q") and hasattr(system, "get_q"):
+                    sub = system.GetMyMutableContextFromRoot(context)
+                    system.set_q(sub, system.get_q(sub) + 0.01)
+        return context
+
+    accuracy = scenario.simulation.accuracy
+
+    def configure(sim):
+        if accuracy:
+            sim.get_mutable_integrator().set_target_accuracy(accuracy)
+
+    _interleaved_as_alone(diagram, fresh, end, end / 4, configure)
+    after = {system.get_name(): _fingerprint(vars(system)) for system in blocks}
+    changed = [n for n in before if before[n] != after[n]]
+    assert not changed, f"blocks that wrote their own attributes: {changed}"

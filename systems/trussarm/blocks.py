@@ -466,6 +466,7 @@ class FinePositioning(LeafSystem):
         self._task = chain.Task(modules=self._model.modules, tool=tuple(self._model.tool))
         self._cost = cost if cost is not None else redundancy.QuadraticCost.home(
             self._model.modules, module_geometry)
+        self._partition = redundancy.default_partition(self._task, self._cost)[0]
         p = self._model.p
         self._coarse = self.DeclareVectorInputPort("coarse_command", p)
         self._desired = self.DeclareVectorInputPort("desired_position", 3)
@@ -476,7 +477,7 @@ class FinePositioning(LeafSystem):
         def correct(context, discrete_state):
             q = self._q.Eval(context)
             dv = self._desired.Eval(context) - self._measured.Eval(context)
-            dq = redundancy.fine_correction(q, dv, self._task, self._cost)
+            dq = redundancy.fine_correction(q, dv, self._task, self._cost, self._partition)
             dk = self._model.actuator_jacobian(q) @ dq
             offset = context.get_discrete_state(self._offset).CopyToVector()
             discrete_state.get_mutable_vector(self._offset).SetFromVector(
@@ -526,6 +527,7 @@ class RateResolution(LeafSystem):
         self._task = chain.Task(modules=self._model.modules, tool=tuple(self._model.tool))
         self._cost = cost if cost is not None else redundancy.QuadraticCost.home(
             self._model.modules, module_geometry)
+        self._partition = redundancy.default_partition(self._task, self._cost)[0]
         self._v = self.DeclareVectorInputPort("desired_velocity", 3)
         self.DeclareContinuousState(BasicVector(q0))
         self.DeclareVectorOutputPort(
@@ -539,5 +541,6 @@ class RateResolution(LeafSystem):
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         q = context.get_continuous_state_vector().CopyToVector()
-        qdot = redundancy.resolve_rates(q, self._v.Eval(context), self._task, self._cost)
+        qdot = redundancy.resolve_rates(q, self._v.Eval(context), self._task, self._cost,
+                                        self._partition)
         derivatives.get_mutable_vector().SetFromVector(qdot)

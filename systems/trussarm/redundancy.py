@@ -118,7 +118,7 @@ which needs ``W₁`` invertible.  Differentiating ``[w − v; N] = 0`` in time:
 :func:`systems.trussarm.chain.constraint_hessian`, analytic).  The partition: by default the
 ``m`` joint variables whose columns of ``J`` a column-pivoted QR factorisation
 (:func:`scipy.linalg.qr`, ``pivoting=True``) picks first at the cost's home configuration
-(:func:`default_partition`, cached per task and cost) so that ``W₁`` is as well
+(:func:`default_partition`; a block computes it once, at construction) so that ``W₁`` is as well
 conditioned as a greedy choice can make it there; for a position task with the pen tool
 that is module 1's ``(θ₁, φ₁, l₁)``.  The optimal manifold ``N = 0`` does not depend on
 the partition (wherever ``W₁`` is invertible, ``N = 0`` ⇔ ``z ∈ range W``), only ``W_e``'s
@@ -228,7 +228,6 @@ class QuadraticCost:
                 raise ParameterError("weights", f"expected weights > 0, got {w.tolist()}")
         self._home = h
         self._weights = w
-        self._partitions = {}
 
     @classmethod
     def at_home(cls, modules: int = chain.N_MODULES,
@@ -955,19 +954,15 @@ def solve_within_limits(goal, task: Task, cost, q0=None,
 def default_partition(task: Task, cost) -> tuple:
     """``(rows₁, rows₂)``: the ``m`` joint indices of ``W₁`` and the other ``p − m``.
 
-    Chosen once per (task, cost) by column-pivoted QR of ``J`` at ``cost.home`` (the
-    columns a greedy Gram–Schmidt with the largest remaining norm picks first), sorted.
+    Chosen by column-pivoted QR of ``J`` at ``cost.home`` (the columns a greedy
+    Gram–Schmidt with the largest remaining norm picks first), sorted: a function of the
+    task and the cost alone (the blocks compute it once, at construction, and pass it).
     """
     task, cost = _check_problem(task, cost)
-    cache = getattr(cost, "_partitions", None)
-    if cache is not None and task in cache:
-        return cache[task]
     J = chain.constraint_jacobian(np.asarray(cost.home, float), task)
     _, _, piv = scipy.linalg.qr(J, pivoting=True, mode="economic")
     rows1 = tuple(sorted(int(i) for i in piv[:task.size]))
     rows2 = tuple(i for i in range(task.p) if i not in rows1)
-    if cache is not None:
-        cache[task] = (rows1, rows2)
     return rows1, rows2
 
 
