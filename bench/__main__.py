@@ -39,8 +39,14 @@ Sections (``--sections``, default all):
     per-block speed-ups when the law alone, or the rest alone, is slower than it.
 ``reproduce``
     ``python -m diagrams reproduce --jobs 2`` of every shipped scenario into a temporary
-    folder, in a subprocess, once: its wall time, the number of scenarios and a
-    calibration (a fixed pure-Python loop) that says how fast the machine was meanwhile.
+    folder, in a subprocess, once: its wall time, the number of scenarios, the peak
+    resident memory of its largest process (the main one or a worker) and a calibration
+    (a fixed pure-Python loop) that says how fast the machine was meanwhile.
+
+Targets (:data:`TARGETS`, :func:`judge_targets`): after the sections, each target of the
+speed issue is printed with its measured value and verdict (``holds``, ``does not hold``,
+or ``not measured`` when its section did not run), and ``results.json`` keeps them under
+``targets`` for comparison over time.
 
 Not part of the test suite: a slow or busy machine must never fail CI.
 """
@@ -441,19 +447,117 @@ def reproduce(repeat, jobs=2):
     before = _calibration_s()
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
-        done = subprocess.run([sys.executable, "-m", "diagrams", "reproduce", "--jobs",
-                               str(jobs), "--out", tmp], env=env, capture_output=True,
-                              text=True)
+        done = subprocess.run([sys.executable, "-c", _PEAK, sys.executable, "-m",
+                               "diagrams", "reproduce", "--jobs", str(jobs), "--out", tmp],
+                              env=env, capture_output=True, text=True)
         wall = time.perf_counter() - start
     after = _calibration_s()
     count = len(shipped_scenarios())
+    peak = _peak_line(done.stderr)
     out = {"jobs": jobs, "scenarios": count, "wall_s": wall, "per_scenario_s": wall / count,
-           "exit_code": done.returncode,
+           "exit_code": done.returncode, "peak_rss_mb": peak,
            "calibration_loop_s": [before, after]}
     print(f"  reproduce --jobs {jobs}: {count} scenarios in {wall:.1f} s "
-          f"({wall / count:.2f} s each; exit {done.returncode}); calibration loop "
-          f"{before:.3f} / {after:.3f} s", flush=True)
+          f"({wall / count:.2f} s each; exit {done.returncode}; largest process "
+          f"{peak:.0f} MB); calibration loop {before:.3f} / {after:.3f} s", flush=True)
     return out
+
+
+#: Runs a command and prints, last on stderr, the peak resident memory (MB) of the largest
+#: process of its tree (``RUSAGE_CHILDREN``: every waited-for descendant; Linux, KiB).
+_PEAK = ("import resource, subprocess, sys; r = subprocess.run(sys.argv[1:]); "
+         "print('peak_rss_kb', resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, "
+         "file=sys.stderr); sys.exit(r.returncode)")
+
+
+def _peak_line(stderr: str) -> float:
+    for line in reversed(stderr.splitlines()):
+        if line.startswith("peak_rss_kb "):
+            return float(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+# ------------------------------------------------------------------------------ targets
+
+#: The speed issue's targets: ``(name, section, what is measured, comparison, bound)``;
+#: the values come from :func:`_target_values`.
+TARGETS = (
+    ("PUMA DRRAC loop within 1.5x of the C++ floor", "floor", "ours / C++ wall time",
+     "<=", 1.5),
+    ("every controller block's overhead <= 2", "blocks", "largest overhead factor",
+     "<=", 2.0),
+    ("every puma_ik_* and ur5_ik_* scenario >= 5x real time", "scenarios",
+     "slowest simulation real-time factor", ">=", 5.0),
+    ("every CLIK and Trussarm scenario >= 10x real time", "scenarios",
+     "slowest simulation real-time factor", ">=", 10.0),
+    ("xarm7_drrac_pose >= 3x real time", "scenarios", "simulation real-time factor",
+     ">=", 3.0),
+    ("every adaptive scenario >= 10x real time", "scenarios",
+     "slowest simulation real-time factor", ">=", 10.0),
+    ("reproduce --jobs 2 of all shipped scenarios < 45 s", "reproduce", "wall time (s)",
+     "<", 45.0),
+    ("the peer ratio stays >= 10x", "peer", "RTB / Drake wall time", ">=", 10.0),
+    ("the peer's joint angles within 1e-3 rad", "peer", "max |dq| (rad)", "<", 1e-3),
+    ("peak memory of reproduce below 600 MB", "reproduce",
+     "largest process's peak resident memory (MB)", "<", 600.0),
+)
+
+
+def _kind(name: str) -> str:
+    if name.startswith(("puma_ik_", "ur5_ik_")):
+        return "ik"
+    if "_clik" in name or name.startswith("trussarm_"):
+        return "clik_trussarm"
+    if "mrac" in name or name.startswith("three_link_initial"):
+        return "adaptive"
+    return name
+
+
+def _target_values(results: dict) -> dict:
+    """The measured value of each target (:data:`TARGETS`) whose section is in
+    ``results``; a target with nothing measured is left out."""
+    out = {}
+    floor_ = results.get("floor")
+    if floor_:
+        out[TARGETS[0][0]] = floor_["ours_over_cpp"]
+    blocks_ = results.get("blocks")
+    if blocks_:
+        out[TARGETS[1][0]] = max(r["overhead_factor"] for r in blocks_.values())
+    rows = results.get("scenarios") or {}
+    by_kind = {}
+    for name, row in rows.items():
+        by_kind.setdefault(_kind(name), []).append(row["simulation_rtf"])
+    for target, kind in ((TARGETS[2][0], "ik"), (TARGETS[3][0], "clik_trussarm"),
+                         (TARGETS[4][0], "xarm7_drrac_pose"), (TARGETS[5][0], "adaptive")):
+        if by_kind.get(kind):
+            out[target] = min(by_kind[kind])
+    rep_ = results.get("reproduce")
+    if rep_:
+        out[TARGETS[6][0]] = rep_["wall_s"]
+        if "peak_rss_mb" in rep_:
+            out[TARGETS[9][0]] = rep_["peak_rss_mb"]
+    peer_ = results.get("peer")
+    if peer_:
+        out[TARGETS[7][0]] = peer_["ratio_peer_over_drake"]
+        out[TARGETS[8][0]] = peer_["max_abs_dq_rad"]
+    return out
+
+
+def judge_targets(results: dict) -> list:
+    """One row per target: ``{target, measured, comparison, bound, value, verdict}``
+    (``verdict``: ``holds``, ``does not hold`` or ``not measured``)."""
+    values = _target_values(results)
+    rows = []
+    for target, _, measured, op, bound in TARGETS:
+        value = values.get(target)
+        if value is None or not np.isfinite(value):
+            verdict = "not measured"
+        else:
+            ok = {"<=": value <= bound, "<": value < bound, ">=": value >= bound}[op]
+            verdict = "holds" if ok else "does not hold"
+        rows.append({"target": target, "measured": measured, "comparison": op,
+                     "bound": bound, "value": value, "verdict": verdict})
+    return rows
 
 
 def main(argv=None):
@@ -486,6 +590,12 @@ def main(argv=None):
             results = {**{k: v for k, v in earlier.items() if k in SECTIONS}, **results}
         except ValueError:
             pass
+    results["targets"] = judge_targets(results)
+    print("targets:")
+    for row in results["targets"]:
+        value = "—" if row["value"] is None else f"{row['value']:.4g}"
+        print(f"  {row['verdict']:>14s}: {row['target']} ({row['measured']} = {value}, "
+              f"target {row['comparison']} {row['bound']:g})", flush=True)
     write_json(out, results)
     print(f"wrote {out}")
     return 0

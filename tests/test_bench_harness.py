@@ -32,6 +32,26 @@ def test_harness_writes_blocks_and_trussarm_sections(tmp_path):
     assert main(["--sections", "trussarm", "--repeat", "1", "--out", str(out)]) == 0
     assert "blocks" in json.loads(out.read_text())
     assert [p.name for p in tmp_path.iterdir()] == ["results.json"]  # written, then renamed
+    from bench.__main__ import TARGETS
+    targets = json.loads(out.read_text())["targets"]
+    assert [r["target"] for r in targets] == [t[0] for t in TARGETS]
+    blocks = [r for r in targets if r["target"] == TARGETS[1][0]][0]
+    assert blocks["value"] == max(r["overhead_factor"] for r in results["blocks"].values())
+
+
+def test_the_reproduce_memory_is_the_largest_process_of_its_tree():
+    """The wrapper that runs ``reproduce`` reports the peak resident memory of the largest
+    process it waited for: a child that allocates 80 MB reports at least that."""
+    import subprocess
+
+    from bench.__main__ import _PEAK, _peak_line
+
+    done = subprocess.run([sys.executable, "-c", _PEAK, sys.executable, "-c",
+                           "x = bytearray(80 * 2**20); x[::4096] = b'1' * len(x[::4096])"],
+                          capture_output=True, text=True)
+    assert done.returncode == 0
+    assert 80.0 <= _peak_line(done.stderr) < 400.0
+    assert _peak_line("no such line") != _peak_line("no such line")  # NaN: not measured
 
 
 def test_budget_splits_the_simulation_time_between_the_law_and_the_rest(monkeypatch,
@@ -52,3 +72,39 @@ def test_budget_splits_the_simulation_time_between_the_law_and_the_rest(monkeypa
     assert row["law_s"] + row["rest_s"] == pytest.approx(row["simulation_wall_s"], rel=1e-9)
     assert row["rtf_if_rest_were_free"] > row["simulation_rtf"]
     assert row["rtf_if_law_were_free"] > row["simulation_rtf"]
+
+
+def test_the_targets_are_judged_from_the_sections_that_ran():
+    """Each target of the speed issue from its section's figures: the slowest scenario of
+    each kind, the largest block overhead, the floor and peer ratios, the reproduce wall
+    time and memory; a section that did not run leaves its targets not measured."""
+    from bench.__main__ import TARGETS, judge_targets
+
+    results = {
+        "floor": {"ours_over_cpp": 1.4},
+        "blocks": {"a": {"overhead_factor": 1.5}, "b": {"overhead_factor": 2.5}},
+        "scenarios": {"puma_ik_through_wrist": {"simulation_rtf": 6.0},
+                      "ur5_ik_near_wrist": {"simulation_rtf": 4.0},
+                      "planar_4link_clik_both": {"simulation_rtf": 30.0},
+                      "trussarm_square_fine": {"simulation_rtf": 12.0},
+                      "xarm7_drrac_pose": {"simulation_rtf": 3.5},
+                      "three_link_mrac": {"simulation_rtf": 11.0},
+                      "t3_776_mrac_50hz": {"simulation_rtf": 9.0},
+                      "puma_pd_gravity": {"simulation_rtf": 0.1}},
+    }
+    rows = {r["target"]: r for r in judge_targets(results)}
+    assert len(rows) == len(TARGETS)
+    verdict = {k: r["verdict"] for k, r in rows.items()}
+    names = [t[0] for t in TARGETS]
+    assert verdict[names[0]] == "holds"                      # 1.4 <= 1.5
+    assert verdict[names[1]] == "does not hold"              # the worst block, 2.5
+    assert rows[names[2]]["value"] == 4.0 and verdict[names[2]] == "does not hold"
+    assert rows[names[3]]["value"] == 12.0 and verdict[names[3]] == "holds"
+    assert verdict[names[4]] == "holds"
+    assert rows[names[5]]["value"] == 9.0 and verdict[names[5]] == "does not hold"
+    for name in names[6:]:                                   # reproduce, peer: not run
+        assert verdict[name] == "not measured" and rows[name]["value"] is None
+    results["reproduce"] = {"wall_s": 44.0, "peak_rss_mb": 700.0}
+    results["peer"] = {"ratio_peer_over_drake": 13.3, "max_abs_dq_rad": 1.7e-6}
+    verdict = {r["target"]: r["verdict"] for r in judge_targets(results)}
+    assert [verdict[n] for n in names[6:]] == ["holds", "holds", "holds", "does not hold"]
