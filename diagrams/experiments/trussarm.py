@@ -173,7 +173,8 @@ class WorkspaceStudyConfig:
     the run measures the hierarchy on the same goals with an accurate workspace model
     (the thesis's remedy for its missing 8 %): ``accurate_last_levels`` extension
     settings of the last module, the extension points added, ``accurate_branching``
-    settings tried per module; the reach-hierarchy claim reads that one.
+    settings tried per module; the exact-model claim reads that one, the reach-hierarchy
+    claim the thesis's single pass.
 
     The shipped reading (measures module docstring, "Which reading"): extension goals,
     spread, the full stroke, the solver from home at its defaults, and the thesis's
@@ -1510,7 +1511,7 @@ COMPARISONS = (
               "shipped 120), 100 % of a uniform random subsample, 63-80 % of a grid over "
               "the swept interior (part of it unreachable) and 43-86 % with a 0.06 m "
               "limit; the accurate model (31 settings, extension points, 4 branches; "
-              "metric reach_hierarchy_accurate_fraction, read by the reach-hierarchy "
+              "metric reach_hierarchy_accurate_fraction, read by the exact-model "
               "claim) reaches every spread goal, the thesis's expectation for an exact "
               "model.")),
     Comparison(
