@@ -56,6 +56,7 @@ from __future__ import annotations
 import argparse
 import dataclasses as dc
 import os
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -77,6 +78,45 @@ PROGRESS_INTERVAL_S = 5.0
 #: Exit status of ``run`` and ``reproduce`` when every run ended ``ok`` but the task of one
 #: was not achieved (1 when a run is not ``ok``, which wins).
 EXIT_NOT_ACHIEVED = 3
+class Progress:
+    """Progress of ``n`` items on ``stream``: on a terminal a ``tqdm`` bar, redrawn in place,
+    with each noted line (a failure) printed above it; elsewhere (a log, a pipe, CI) one
+    plain line per item. ``update(i, n, line, note=False, short=None)`` reports item ``i`` of
+    ``n``: ``line`` is the plain line (and a noted one's text), ``short`` the bar's label
+    (default ``line``)."""
+
+    def __init__(self, stream, unit: str = "run"):
+        self.stream, self.unit, self._bar = stream, unit, None
+        self.terminal = bool(getattr(stream, "isatty", lambda: False)())
+
+    def update(self, i: int, n: int, line: str, note: bool = False,
+               short: str | None = None) -> None:
+        if not self.terminal:
+            print(line, file=self.stream, flush=True)
+            return
+        from tqdm import tqdm
+
+        if self._bar is None or self._bar.total != n:
+            self.close()
+            # the terminal's size (one that reports none, such as a fresh pseudo terminal,
+            # gets 100 × 24: tqdm draws nothing in 0 columns or 0 rows)
+            size = shutil.get_terminal_size((100, 24))
+            self._bar = tqdm(total=n, file=self.stream, unit=self.unit, ncols=size.columns,
+                             nrows=size.lines, leave=True)
+        if note:
+            self._bar.write(line, file=self.stream)
+        self._bar.set_description_str((line if short is None else short)[:60],
+                                      refresh=False)
+        self._bar.update(i - self._bar.n)
+        if i >= n:
+            self.close()
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+
+
 #: Appended to the name (and result folder) of a scenario run with ``--set`` edits.
 EDITED_SUFFIX = "-edited"
 #: What ``falsify`` writes in its output folder.
@@ -239,19 +279,14 @@ def _exit_status(outcomes) -> int:
 
 
 def _cmd_reproduce(args) -> int:
-    terminal = sys.stdout.isatty()
+    runs, probes = Progress(sys.stdout, "run"), Progress(sys.stdout, "probe")
 
     def progress(i, n, outcome):
         task = (f"; task {outcome.task}" if outcome.status == "ok" and outcome.task
                 else "")
         line = (f"[{i}/{n}] {outcome.scenario}: {outcome.status}{task} "
                 f"({outcome.wall_time_s:.1f} s)")
-        if terminal:  # a bar redrawn in place; failures stay on their own line
-            bar = "#" * round(30 * i / n) + "." * (30 - round(30 * i / n))
-            end = "\n" if i == n or outcome.status != "ok" else ""
-            print(f"\r\033[K{bar} {line}", end=end, flush=True)
-        else:
-            print(line, flush=True)
+        runs.update(i, n, line, note=outcome.status != "ok")
 
     folder = Path(args.scenarios) if args.scenarios else None
     if folder is not None and not folder.is_dir():
@@ -261,10 +296,7 @@ def _cmd_reproduce(args) -> int:
     def probe_progress(i, n, probe, result):
         line = (f"[probe {i}/{n}] {Path(probe.path).stem} {' '.join(probe.edits)}: "
                 f"{result.status[:60]}")
-        if terminal:
-            print(f"\r\033[K{line}", end="\n" if i == n else "", flush=True)
-        else:
-            print(line, flush=True)
+        probes.update(i, n, line, note=result.status != "ok")
 
     outcomes = reproduce(Path(args.out), only=args.only, folder=folder, progress=progress,
                          jobs=args.jobs, family_modules=tuple(args.family),
@@ -291,17 +323,14 @@ def _cmd_sweep(args) -> int:
     check_output_file(out, "--out")
     if args.map:
         check_output_file(Path(args.map), "--map")
-    terminal = sys.stderr.isatty()
+    bar = Progress(sys.stderr, "variant")
 
     def progress(done, total, index, row):
         filled = round(30 * done / total)
         line = (f"[{'#' * filled}{'.' * (30 - filled)}] {done}/{total} "
                 f"#{index}: {row['status'][:70]}")
-        if terminal:
-            end = "\n" if done == total or row["status"] != "ok" else ""
-            print(f"\r\033[K{line}", end=end, file=sys.stderr, flush=True)
-        else:
-            print(line, file=sys.stderr, flush=True)
+        bar.update(done, total, line, note=row["status"] != "ok",
+                   short=f"#{index}: {row['status'][:40]}")
 
     options = dict(jobs=args.jobs, scheduler=args.scheduler, progress=progress,
                    family_modules=tuple(args.family))

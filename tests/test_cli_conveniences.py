@@ -263,3 +263,34 @@ def test_joint_traces_refuses_what_it_cannot_plot():
         plots.joint_traces(t, ylabel="y", title="title")
     with pytest.raises(ValueError, match=r"values: expected one row per time \(11 rows\)"):
         plots.joint_traces(t, np.ones((10, 2)), "y", "title")
+
+
+def test_progress_is_a_bar_on_a_terminal_and_plain_lines_elsewhere():
+    """reproduce's and sweep's progress: one plain line per item on a pipe or a log (what
+    CI and the tests read), a tqdm bar on a terminal with each failure on its own line
+    above it, closed once the last item is in."""
+    import io
+
+    from diagrams.cli import Progress
+
+    lines = [("[1/3] a: ok (1.0 s)", False), ("[2/3] b: failed: boom (2.0 s)", True),
+             ("[3/3] c: ok (1.5 s)", False)]
+    plain = io.StringIO()
+    p = Progress(plain)
+    for i, (line, note) in enumerate(lines, 1):
+        p.update(i, 3, line, note=note)
+    assert not p.terminal and plain.getvalue().splitlines() == [l for l, _ in lines]
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty = Terminal()
+    p = Progress(tty, "run")
+    for i, (line, note) in enumerate(lines, 1):
+        p.update(i, 3, line, note=note)
+    text = tty.getvalue()
+    assert p.terminal and p._bar is None                         # closed after 3 of 3
+    assert "[2/3] b: failed: boom (2.0 s)\n" in text             # the failure, kept
+    assert "3/3" in text and "\r" in text                        # a bar redrawn in place
+    assert "[1/3] a: ok (1.0 s)\n" not in text                   # ok items only on the bar
