@@ -98,9 +98,9 @@ class ErrorModelConfig:
     """The real arm's difference from its model, ``x_real = x + G (x − x_ref) + b``
     (:class:`systems.trussarm.blocks.LinearErrorModel`): ``gain`` G (3×3, its 9 entries
     row by row), ``offset`` b
-    (m) and ``reference`` x_ref (m; empty = the path's centre). The thesis's fitted model
-    is not in its text: the shipped values are guesses of the same size (about 1 mm over
-    the 10 cm paths)."""
+    (m) and ``reference`` x_ref (m; empty = the path's centre), on top of the built arm's
+    imperfections. The thesis's fitted model is not in its text; the shipped scenarios
+    leave this at zero (for a user who has measured one)."""
 
     gain: List[float] = dc.field(default_factory=lambda: [0.0] * 9)
     offset: List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])

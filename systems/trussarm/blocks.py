@@ -12,8 +12,9 @@ The two-layer tracking loop (thesis Figure 6.1)::
 
 Coarse positioning alone (the thesis's "coarse control") wires the coarse command straight
 to the servos: feedback is at joint level only (the servos' actuator lengths), so an arm
-that differs from its model (:class:`LinearErrorModel`) misses the path by that
-difference. Fine positioning measures the tip and corrects the actuator command by
+that differs from its model (its imperfections, a
+:class:`~systems.trussarm.imperfections.RealArm`, or a :class:`LinearErrorModel`) misses
+the path by that difference. Fine positioning measures the tip and corrects the actuator command by
 ``δk = (∂k/∂q) W_e⁻¹ [δv; 0]`` each sample (chapter 6: ``δv = v − v̂``, ``δq = W_e⁻¹ δv_e``,
 ``q ← q + δq``, iterated), i.e. an integral action on the Cartesian error through the
 same extended Jacobian as the velocity-level redundancy resolution.
@@ -64,8 +65,9 @@ class LinearErrorModel:
 
     The thesis fitted such a model to its measurements (chapter 6, "Trussarm model"); the
     fitted numbers are not in the text, so ``gain`` ``G`` (3×3), ``offset`` ``b`` (m) and
-    ``reference`` ``x_ref`` (m) are guesses a scenario chooses (the shipped ones give a
-    coarse tracking error of the order of the thesis's 1.3 mm on a 10 cm path).
+    ``reference`` ``x_ref`` (m) are for a user who has measured such a model. The shipped
+    scenarios use none: their arm differs from the model by its imperfections
+    (:mod:`systems.trussarm.imperfections`).
     """
 
     gain: tuple = ((0.0,) * 3,) * 3
