@@ -160,6 +160,9 @@ def _parser() -> argparse.ArgumentParser:
                      help="worker processes (default 1; e.g. the number of cores)")
     rep.add_argument("--scenarios", default=None,
                      help="folder of scenario YAML files (default: the shipped ones)")
+    rep.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                     help="run the scenarios and the probes on this Dask scheduler (e.g. "
+                          "tcp://host:8786) instead of --jobs processes")
     rep.add_argument("--no-falsify", action="store_true",
                      help="skip the claims' falsifiers and tuning ranges (the report then "
                           "shows them as not run)")
@@ -301,7 +304,7 @@ def _cmd_reproduce(args) -> int:
     outcomes = reproduce(Path(args.out), only=args.only, folder=folder, progress=progress,
                          jobs=args.jobs, family_modules=tuple(args.family),
                          falsify=not args.no_falsify, probe_progress=probe_progress,
-                         force=args.force)
+                         force=args.force, scheduler=args.scheduler)
     failed = [o.scenario for o in outcomes if o.status != "ok" and not intended(o)]
     unstable = [o.scenario for o in outcomes if o.status != "ok" and intended(o)]
     missed = [o.scenario for o in outcomes

@@ -96,11 +96,22 @@ def _task(path, edits, family_modules):
 
 
 def run_probes(probes: Iterable[Probe], jobs: int = 1, family_modules: tuple = (),
-               progress=None) -> Dict[Probe, ProbeResult]:
+               progress=None, client=None) -> Dict[Probe, ProbeResult]:
     """Run ``probes``, in ``jobs`` spawned worker processes when ``jobs > 1`` (Drake
-    objects are not fork-safe); ``progress(done, total, probe, result)`` after each."""
+    objects are not fork-safe), or on the Dask cluster of ``client`` (a
+    ``dask.distributed.Client``; then ``jobs`` is not used); ``progress(done, total,
+    probe, result)`` after each."""
     probes = list(dict.fromkeys(probes))
     out: Dict[Probe, ProbeResult] = {}
+    if client is not None:
+        tasks = [(i, (p.path, p.edits, family_modules)) for i, p in enumerate(probes)]
+        for i, result in sweep.run_on_cluster(run_probe, tasks, client, "probe"):
+            if not isinstance(result, ProbeResult):  # the worker failed: its message
+                result = ProbeResult(f"failed: worker: {result}", {})
+            out[probes[i]] = result
+            if progress is not None:
+                progress(len(out), len(probes), probes[i], result)
+        return out
     if int(jobs) <= 1 or len(probes) <= 1:
         for p in probes:
             out[p] = run_probe(p.path, p.edits, family_modules)

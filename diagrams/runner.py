@@ -25,6 +25,7 @@ import multiprocessing
 import os
 import shutil
 import signal
+import tempfile
 import time
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
@@ -450,7 +451,8 @@ def longest_first(todo, out_dir: Path):
 def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] = None,
               progress=None, animate: bool = True, jobs: int = 1,
               family_modules: tuple = (), falsify: bool = True,
-              probe_progress=None, force: bool = False) -> List[RunOutcome]:
+              probe_progress=None, force: bool = False,
+              scheduler: Optional[str] = None) -> List[RunOutcome]:
     """Run every shipped scenario (or those whose name contains ``only``).
 
     Each scenario file is one row, isolated: a file that fails to load or run (any
@@ -476,6 +478,13 @@ def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] 
     folder), leaves the rows not run pending in the report and re-raises
     ``KeyboardInterrupt``. This run's outcomes are returned, in file-name order.
 
+    ``scheduler``: a Dask scheduler address: the scenarios and the probes run on its
+    workers instead (``jobs`` is not used). Each scenario runs in a temporary folder of
+    its worker (:func:`run_remote`) and comes back as its outcome and its folder's files,
+    which this process publishes into ``out_dir`` as a local run does, so the workers
+    need this project installed and the scenario files' paths (the shipped ones are in
+    the package) but no access to ``out_dir``.
+
     ``falsify``: once the scenarios have run, run the claims' probes (every falsifier and
     every tuning point of the claims whose runs succeeded, kept ones included,
     :func:`diagrams.claims.plan_probes`; each an edited copy of the scenario file the run
@@ -487,6 +496,10 @@ def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] 
     for module in family_modules:  # the report's claims need them here too
         register_module(module)
     out_dir = check_output_dir(Path(out_dir))
+    client = None
+    if scheduler is not None:
+        from diagrams.sweep import _dask_client
+        client = _dask_client(scheduler)  # before anything is written
     names = shipped_scenarios(folder)
     if only:
         names = {k: v for k, v in names.items() if only in k}
@@ -518,7 +531,9 @@ def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] 
             if rows[stem].folder:
                 _write_failed(out_dir, outcome, force)
             finished(stem, outcome)
-        if jobs == 1 or len(todo) <= 1:
+        if client is not None:
+            _run_cluster(todo, out_dir, animate, family_modules, client, finished, force)
+        elif jobs == 1 or len(todo) <= 1:
             for stem, path, name in todo:
                 finished(stem, run_one(stem, path, str(out_dir), animate, family_modules,
                                        name, force))
@@ -528,12 +543,57 @@ def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] 
         if falsify:
             outcomes = everything()
             probes = plan_probes(declared(experiments.families()), Runs(outcomes))
-            results = run_probes(probes, int(jobs), family_modules, probe_progress)
+            results = run_probes(probes, int(jobs), family_modules, probe_progress,
+                                 client=client)
             report.write_report(out_dir, outcomes, probes=results, force=force)
     except KeyboardInterrupt:
         report.write_report(out_dir, everything(), interrupted=True, force=force)
         raise
+    finally:
+        if client is not None:
+            client.close()
     return list(rows.values())
+
+
+def run_remote(stem: str, path: str, animate: bool = True, family_modules: tuple = (),
+               folder: str = "") -> tuple:
+    """:func:`run_one` in a temporary folder of this (worker) process: ``(outcome, files)``
+    with ``files`` the result folder's files, ``{name: bytes}`` (none when nothing was
+    written). A plain function of strings for a Dask worker; the caller publishes the
+    files (:func:`_run_cluster`)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        outcome = run_one(stem, path, tmp, animate, family_modules, folder, force=True)
+        result = Path(tmp) / (outcome.folder or "")
+        files = ({item.name: item.read_bytes() for item in sorted(result.iterdir())
+                  if item.is_file()} if outcome.folder and result.is_dir() else {})
+    return outcome, files
+
+
+def _run_cluster(todo, out_dir, animate, family_modules, client, finished,
+                 force: bool = False) -> None:
+    """Run ``todo`` on the Dask cluster of ``client`` (:func:`run_remote`), publishing each
+    result folder into ``out_dir`` (written to a temporary folder beside it, then renamed,
+    as a local run's) and calling ``finished`` as results land."""
+    from diagrams.files import write_bytes
+    from diagrams.sweep import run_on_cluster
+
+    tasks = [(i, (stem, path, animate, family_modules, name))
+             for i, (stem, path, name) in enumerate(todo)]
+    for i, result in run_on_cluster(run_remote, tasks, client, "reproduce"):
+        stem, _, name = todo[i]
+        if isinstance(result, str):  # the worker failed or died: its message
+            outcome = failed_outcome(name, f"worker failed: {result}")
+            _write_failed(Path(out_dir), outcome, force)
+        else:
+            outcome, files = result
+            if files:
+                tmp = temporary_dir(out_dir, outcome.folder)
+                for file_name, data in files.items():
+                    if Path(file_name).name != file_name or file_name.startswith("."):
+                        raise ValueError(f"a worker returned the file name {file_name!r}")
+                    write_bytes(tmp / file_name, data)
+                publish_owned(tmp, Path(out_dir) / outcome.folder, force=force)
+        finished(stem, outcome)
 
 
 def _run_pool(todo, out_dir, animate, family_modules, jobs, finished,

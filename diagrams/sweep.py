@@ -840,25 +840,35 @@ def _dask_client(address: str):
                                            f"{one_line(exc)}") from None
 
 
-def _run_dask(tasks: List[Task], client):
-    """``tasks`` on the Dask cluster of ``client``, results as they land; when
-    interrupted, what has not run is cancelled."""
+def run_on_cluster(function, tasks, client, kind: str = "task"):
+    """``function(*args)`` for each ``(index, args)`` of ``tasks`` on the Dask cluster of
+    ``client``, ``(index, result)`` as they land; a task whose worker failed or died gives
+    its one-line message (a ``str``) as the result. When interrupted, what has not run is
+    cancelled. The sweep, ``reproduce`` and the claims' probes all run through this."""
     from dask.distributed import as_completed
 
     token = uuid.uuid4().hex[:12]
-    futures = {client.submit(run_variant, *args, key=f"diagrams-sweep-{token}-{index}",
+    futures = {client.submit(function, *args, key=f"diagrams-{kind}-{token}-{index}",
                              pure=False): index for index, args in tasks}
     try:
         for future in as_completed(list(futures), loop=client.loop):
             index = futures[future]
             try:
-                row = future.result()
+                result = future.result()
             except Exception as exc:  # noqa: BLE001 (a worker that died or failed)
-                row = {"index": index, "status": f"failed: worker: {one_line(exc)}"}
-            yield index, row
+                result = one_line(exc)
+            yield index, result
     except BaseException:
         client.cancel(list(futures))
         raise
+
+
+def _run_dask(tasks: List[Task], client):
+    """The sweep's ``tasks`` on the Dask cluster of ``client`` (:func:`run_on_cluster`)."""
+    for index, row in run_on_cluster(run_variant, tasks, client, "sweep"):
+        if isinstance(row, str):
+            row = {"index": index, "status": f"failed: worker: {row}"}
+        yield index, row
 
 
 def default_jobs() -> int:

@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+import json
 from pathlib import Path
 
 import numpy as np
@@ -377,3 +378,37 @@ def test_scheduler_without_dask_is_bad_input(tiny, tmp_path, capsys, monkeypatch
                  "--jobs", "2"]) == 2
     assert "error: --jobs: not used with --scheduler" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_reproduce_on_a_dask_cluster_gives_the_local_verdicts(tmp_path):
+    """``reproduce --scheduler``: the scenarios and the claims' probes run on the workers
+    of a LocalCluster, each scenario in a temporary folder of its worker whose files come
+    back and are published here; the report's verdicts (claims, falsifiers, comparisons),
+    the rows' statuses and every metric equal those of a local run, and the result
+    folders hold the same files."""
+    from dask.distributed import LocalCluster
+
+    from diagrams.runner import reproduce
+
+    only = "planar_2link_boundary"
+    local = reproduce(tmp_path / "local", only=only)
+    cluster = LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                           dashboard_address=None)
+    try:
+        remote = reproduce(tmp_path / "dask", only=only, scheduler=cluster.scheduler_address)
+    finally:
+        cluster.close()
+    assert [o.scenario for o in local] == [o.scenario for o in remote] and len(local) == 2
+    assert [o.status for o in remote] == ["ok", "ok"]
+    for a, b in zip(local, remote):
+        assert a.metrics == b.metrics, a.scenario
+        files = lambda root, o: sorted(p.name for p in (root / o.folder).iterdir())  # noqa: E731
+        assert files(tmp_path / "local", a) == files(tmp_path / "dask", b)
+    summaries = [json.loads((tmp_path / k / "summary.json").read_text())
+                 for k in ("local", "dask")]
+    verdicts = [[(c["key"], c["verdict"], [(f["why"], f.get("verdict"))
+                                            for f in c.get("falsifiers", [])])
+                 for c in s["claims"]] for s in summaries]
+    assert verdicts[0] == verdicts[1] and verdicts[0]
+    assert any(f[1] for c in verdicts[0] for f in c[2])  # some falsifier was probed
+    assert summaries[0]["claim_counts"] == summaries[1]["claim_counts"]
