@@ -34,16 +34,7 @@ def declare_scratch(system, prototype, description: str = "scratch model context
     Context) to set and read."""
     if not hasattr(prototype, "Clone"):
         raise TypeError(f"prototype: expected a Drake Context, got {prototype!r}")
-    entry = system.DeclareCacheEntry(
-        description=description,
-        value_producer=ValueProducer(allocate=lambda: AbstractValue.Make(prototype.Clone()),
-                                     calc=_storage_only),
-        prerequisites_of_calc={system.nothing_ticket()})
-
-    def scratch(context):
-        return entry.get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
-
-    return scratch
+    return declare_workspace(system, prototype.Clone, description)
 
 
 def declare_workspace(system, make, description: str = "scratch workspace"):
