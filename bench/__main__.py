@@ -143,9 +143,9 @@ def _raw_calls(block, context):
     block's scratch model Context of ``context`` (the block's own)."""
     from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 
-    plant, ctx = block._plant, block._scratch(context)[0]
+    plant, ctx = block.model_plant, block.model_context(context)
     if type(block).__name__.startswith("ResolvedAcceleration"):
-        frame, world = block._frame, plant.world_frame()
+        frame, world = block.end_effector_frame, plant.world_frame()
         forces = MultibodyForces(plant)
         n = plant.num_velocities()
         x = plant.GetPositionsAndVelocities(ctx).copy()
@@ -178,6 +178,7 @@ BLOCK_SCENARIOS = ("wu_lin_ex1_drrac", "wu_lin_ex3_darac", "xarm7_drrac_pose",
 def blocks(repeat, samples=300):
     from diagrams.experiments import family
     from diagrams.scenario import load_scenario, shipped_scenarios
+    from systems.scratch import ModelLaw
 
     rows = {}
     shipped = shipped_scenarios()
@@ -188,15 +189,15 @@ def blocks(repeat, samples=300):
         built = family(scenario).build(scenario)
         root = built.context()
         for system in built.diagram.GetSystems():
-            if not hasattr(system, "_law") or not hasattr(system, "_plant"):
+            if not isinstance(system, ModelLaw):
                 continue
             ctx = system.GetMyContextFromRoot(root)
-            system._law(ctx)
+            system.evaluate_law(ctx)
             raw = _raw_calls(system, ctx)
 
             def law_loop():
                 for _ in range(samples):
-                    system._law(ctx)
+                    system.evaluate_law(ctx)
 
             def raw_loop():
                 for _ in range(samples):

@@ -25,7 +25,7 @@ from systems.dynamics import model_for_scalar
 from systems.kinematics import jacobian, jdot_v, pose, task_error, task_rows
 from systems.linalg import solve_generic, values
 from systems.sampling import check_period
-from systems.scratch import declare_workspace
+from systems.scratch import ModelLaw, declare_workspace
 from systems.validation import (
     ParameterError,
     as_finite_vector,
@@ -115,7 +115,7 @@ _SCOPE = sys.modules[__name__]
 @TemplateSystem.define("ModelReferenceAdaptiveController_", T_list=(float, AutoDiffXd),
                        scope=_SCOPE)
 def ModelReferenceAdaptiveController_(T):
-    class Impl(LeafSystem_[T]):
+    class Impl(LeafSystem_[T], ModelLaw):
         """Model-reference adaptive control with optional integral feedback (Tosunoglu 1986).
 
         .. pydrake_system::

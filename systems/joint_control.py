@@ -16,7 +16,7 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from systems.dynamics import model_for_scalar
-from systems.scratch import declare_workspace
+from systems.scratch import ModelLaw, declare_workspace
 from systems.sampling import check_period, declare_law_outputs
 from systems.validation import ParameterError, symmetric_positive_definite
 
@@ -29,7 +29,7 @@ _SCOPE = sys.modules[__name__]
 @TemplateSystem.define("PdGravityController_", T_list=(float, AutoDiffXd),
                        scope=_SCOPE)
 def PdGravityController_(T):
-    class Impl(LeafSystem_[T]):
+    class Impl(LeafSystem_[T], ModelLaw):
         """PD + gravity compensation in joint space.
 
         .. pydrake_system::

@@ -71,7 +71,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from systems.damping import GaussianShoulderDamping
 from systems.dynamics import computed_torque, model_for_scalar
-from systems.scratch import declare_workspace
+from systems.scratch import ModelLaw, declare_workspace
 from systems.kinematics import (
     ORIENTATION_ERRORS,
     POSE_VECTOR_SIZE,
@@ -159,7 +159,7 @@ _SCOPE = sys.modules[__name__]
 @TemplateSystem.define("ResolvedAccelerationController_", T_list=(float, AutoDiffXd),
                        scope=_SCOPE)
 def ResolvedAccelerationController_(T):
-    class Impl(LeafSystem_[T]):
+    class Impl(LeafSystem_[T], ModelLaw):
         """Resolved-acceleration control with computed torque (RAC, DARAC or DRRAC).
 
         .. pydrake_system::
@@ -312,6 +312,11 @@ def ResolvedAccelerationController_(T):
         @property
         def method(self) -> str:
             return self._method
+
+        @property
+        def end_effector_frame(self):
+            """The task frame of the model plant (its end effector)."""
+            return self._frame
 
         @property
         def period(self) -> float:

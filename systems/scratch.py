@@ -56,3 +56,24 @@ def declare_workspace(system, make, description: str = "scratch workspace"):
         return entry.get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
 
     return workspace
+
+
+class ModelLaw:
+    """Public access to a controller block's model and law, for inspection and timing (the
+    bench's per-sample costs): mixed into blocks that keep their model plant in
+    ``_plant``, its per-Context scratch in ``_scratch`` (a :func:`declare_workspace` whose
+    first item is the model's Context) and their law in ``_law(context)``."""
+
+    @property
+    def model_plant(self):
+        """The block's model of the arm (a ``MultibodyPlant`` of the block's scalar type)."""
+        return self._plant
+
+    def model_context(self, context):
+        """The block's scratch Context of its model for ``context`` (the block's own)."""
+        return self._scratch(context)[0]
+
+    def evaluate_law(self, context):
+        """One evaluation of the law at ``context`` (what the block's outputs hold);
+        nothing in ``context`` changes but the scratch."""
+        return self._law(context)

@@ -111,3 +111,33 @@ def test_a_workspace_is_allocated_per_context_and_deep_copied_by_a_clone(convert
 def test_a_workspace_needs_a_factory():
     with pytest.raises(TypeError, match="make"):
         declare_workspace(LeafSystem(), object())
+
+
+def test_controller_blocks_expose_their_model_and_law_publicly():
+    """The bench times a block's law through public names (``systems.scratch.ModelLaw``):
+    the model plant, the block's own scratch Context of it per Context, and one
+    evaluation of the law, equal to what the block's output holds."""
+    from diagrams.experiments import family
+    from diagrams.scenario import load_scenario
+    from systems.scratch import ModelLaw
+
+    scenario = load_scenario("wu_lin_ex1_drrac")
+    built = family(scenario).build(scenario)
+    blocks = [s for s in built.diagram.GetSystems() if isinstance(s, ModelLaw)]
+    assert len(blocks) == 1
+    block = blocks[0]
+    a, b = (block.GetMyContextFromRoot(built.context()) for _ in range(2))
+    assert block.model_context(a) is not block.model_context(b)
+    assert block.model_context(a) is block.model_context(a)
+    assert block.model_plant.num_positions() == 6
+    assert block.end_effector_frame.name() == block.model_plant.GetFrameByName(
+        block.end_effector_frame.name()).name()
+    from pydrake.systems.analysis import Simulator
+
+    sim = Simulator(built.diagram, built.context())
+    sim.Initialize()  # the sampled law's first sample, held on the output
+    c = block.GetMyContextFromRoot(sim.get_context())
+    law = np.asarray(block.evaluate_law(c))
+    torque = block.GetOutputPort("generalized_force").Eval(c)
+    assert np.any(torque != 0)
+    np.testing.assert_array_equal(law[:6], torque)
