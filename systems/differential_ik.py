@@ -68,7 +68,6 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import (
     BasicVector,
-    EventStatus,
     LeafSystem,
     ValueProducer,
 )
@@ -81,7 +80,7 @@ from systems.kinematics import (
     jacobian,
     task_rows,
 )
-from systems.sampling import check_period, declare_law_outputs
+from systems.sampling import check_period, declare_integrated_samples, declare_law_outputs
 from systems.scratch import declare_workspace
 from systems.validation import (
     ParameterError,
@@ -336,34 +335,16 @@ class ClosedLoopInverseKinematics(LeafSystem):
         groups = [(self.DeclareDiscreteState(size), start, start + size)
                   for _, size, start in slices]
         self._qdot_index = groups[0][0]
-        # Time of the last sample (-inf: none yet); keeps the periodic event Drake runs at
-        # the initial time from stepping q again after the initialization event.
-        self._clock_index = self.DeclareDiscreteState(np.array([-np.inf]))
-        T = self._period
-        qi, qdi, ci = self._q_index, self._qdot_index, self._clock_index
+        qi = self._q_index
 
-        def write(context, discrete_state, q):
+        def write(context, discrete_state, q, start):
             discrete_state.get_mutable_vector(qi).SetFromVector(q)
             value = self._evaluate(context, q)
-            for index, start, stop in groups:
-                discrete_state.get_mutable_vector(index).SetFromVector(value[start:stop])
-            discrete_state.get_mutable_vector(ci).SetAtIndex(0, context.get_time())
+            for index, begin, stop in groups:
+                discrete_state.get_mutable_vector(index).SetFromVector(value[begin:stop])
 
-        def initialize(context, discrete_state):
-            write(context, discrete_state, context.get_discrete_state(qi).CopyToVector())
-            return EventStatus.Succeeded()
-
-        def step(context, discrete_state):
-            if context.get_time() > context.get_discrete_state(ci).GetAtIndex(0):
-                q = context.get_discrete_state(qi).value()
-                qdot = context.get_discrete_state(qdi).value()
-                write(context, discrete_state, q + T * qdot)
-            else:  # already sampled at this time (initialization): keep the state
-                discrete_state.SetFrom(context.get_discrete_state())
-            return EventStatus.Succeeded()
-
-        self.DeclareInitializationDiscreteUpdateEvent(update=initialize)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=T, offset_sec=0.0, update=step)
+        self._clock_index = declare_integrated_samples(self, qi, self._qdot_index,
+                                                       self._period, write)
         self.DeclareStateOutputPort("q", qi)
         for (name, _, _), (index, _, _) in zip(slices, groups):
             self.DeclareStateOutputPort(name, index)

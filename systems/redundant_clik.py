@@ -56,14 +56,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from systems.constraints import ConstraintManager, extended_system
 from systems.scratch import declare_scratch
 from systems.differential_ik import TaskRateLaw
 from systems.inverses import make_strategy, pseudoinverse, pseudoinverse_matrix
 from systems.kinematics import POSE_VECTOR_SIZE
-from systems.sampling import check_period
+from systems.sampling import check_period, declare_integrated_samples
 from systems.validation import ParameterError, as_finite_vector, one_of, positive
 
 __all__ = ["LAWS", "STATUS", "RedundantClik"]
@@ -272,26 +272,10 @@ class RedundantClik(LeafSystem):
         # One discrete state group per held output, each read by a state output port that
         # Drake computes in C++ (a logger's publish calls no Python).
         self._groups = {name: self.DeclareDiscreteState(size) for name, size in outputs}
-        qdi = self._groups["qdot"]
-        # [time of the last sample (-inf: none yet), stalled (0/1), stall start (s)]
-        self._clock_index = ci = self.DeclareDiscreteState(np.array([-np.inf, 0.0, 0.0]))
-
-        def initialize(context, discrete_state):
-            self._sample(context, discrete_state,
-                         context.get_discrete_state(qi).CopyToVector(), start=True)
-            return EventStatus.Succeeded()
-
-        def step(context, discrete_state):
-            if context.get_time() > context.get_discrete_state(ci).GetAtIndex(0):
-                q = context.get_discrete_state(qi).value()
-                qdot = context.get_discrete_state(qdi).value()
-                self._sample(context, discrete_state, q + T * qdot, start=False)
-            else:  # already sampled at this time (initialization): keep the state
-                discrete_state.SetFrom(context.get_discrete_state())
-            return EventStatus.Succeeded()
-
-        self.DeclareInitializationDiscreteUpdateEvent(update=initialize)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=T, offset_sec=0.0, update=step)
+        # [stalled (0/1), stall start (s)]
+        self._stall_index = self.DeclareDiscreteState(np.array([0.0, 0.0]))
+        self._clock_index = declare_integrated_samples(self, qi, self._groups["qdot"], T,
+                                                       self._sample)
         self.DeclareStateOutputPort("q", qi)
         self.DeclareStateOutputPort("active", ai)
         for name, _ in outputs:
@@ -356,10 +340,10 @@ class RedundantClik(LeafSystem):
                                                      float)
                 qdot = qdot + (self._eye - J_pinv @ J) @ (self._null_gain * z)
 
-        clock = context.get_discrete_state(self._clock_index).value()
+        stall = context.get_discrete_state(self._stall_index).value()
         speed, size = math.sqrt(qdot.dot(qdot)), math.sqrt(e_e.dot(e_e))
         stalled = speed < self._deadlock_speed and size > self._deadlock_error
-        since = (clock[2] if clock[1] and not start else t) if stalled else 0.0
+        since = (stall[1] if stall[0] and not start else t) if stalled else 0.0
         if stalled:
             if self._raise and t - since >= self._deadlock_time * (1.0 - 1e-9):
                 raise RuntimeError(
@@ -376,8 +360,8 @@ class RedundantClik(LeafSystem):
         discrete_state.get_mutable_vector(self._q_index).SetFromVector(q)
         discrete_state.get_mutable_vector(self._active_index).SetFromVector(
             np.asarray(active, dtype=float))
-        discrete_state.get_mutable_vector(self._clock_index).SetFromVector(
-            [t, 1.0 if stalled else 0.0, since])
+        discrete_state.get_mutable_vector(self._stall_index).SetFromVector(
+            [1.0 if stalled else 0.0, since])
 
     # ------------------------------------------------------------------ accessors
 
@@ -443,7 +427,8 @@ class RedundantClik(LeafSystem):
         q = as_finite_vector("q", q, self._n)
         context.get_mutable_discrete_state(self._q_index).SetFromVector(q)
         context.get_mutable_discrete_state(self._active_index).SetFromVector(np.zeros(self._k))
-        context.get_mutable_discrete_state(self._clock_index).SetFromVector([-np.inf, 0.0, 0.0])
+        context.get_mutable_discrete_state(self._stall_index).SetFromVector([0.0, 0.0])
+        context.get_mutable_discrete_state(self._clock_index).SetAtIndex(0, -np.inf)
 
     def get_q(self, context) -> np.ndarray:
         return context.get_discrete_state(self._q_index).CopyToVector()

@@ -16,7 +16,7 @@ from pydrake.systems.framework import EventStatus, ValueProducer
 
 from systems.validation import ParameterError
 
-__all__ = ["check_period", "declare_law_outputs"]
+__all__ = ["check_period", "declare_law_outputs", "declare_integrated_samples"]
 
 
 def check_period(period, name: str = "period", allow_zero: bool = True) -> float:
@@ -92,3 +92,38 @@ def declare_law_outputs(
     for (name, _, _), (index, _, _) in zip(slices, groups):
         ports.append(system.DeclareStateOutputPort(name, index))
     return ports
+
+
+def declare_integrated_samples(system, q_index: int, qdot_index: int, period: float,
+                               sample: Callable) -> int:
+    """A sampled kinematic loop: the discrete state group ``q_index`` steps
+    ``q_k = q_{k−1} + T q̇_{k−1}`` at every ``t_k = kT`` (``q̇`` the group ``qdot_index``),
+    and ``sample(context, discrete_state, q, start)`` then evaluates the law once at
+    ``(q_k, inputs(t_k))`` and writes the new state (``q`` included; ``start`` is True for
+    the sample of the initialization event, at ``q_0``). The periodic event Drake also
+    runs at the initial time does not step again: a clock group (the time of the last
+    sample, ``-inf`` before any) tells it apart. The inverse-kinematics blocks of the
+    project sample this way. Returns the clock group's index (reset it to ``-inf`` when
+    the joints are set before a new initialization)."""
+    T = check_period(period, allow_zero=False)
+    clock = system.DeclareDiscreteState(np.array([-np.inf]))
+
+    def initialize(context, discrete_state):
+        sample(context, discrete_state, context.get_discrete_state(q_index).CopyToVector(),
+               True)
+        discrete_state.get_mutable_vector(clock).SetAtIndex(0, context.get_time())
+        return EventStatus.Succeeded()
+
+    def step(context, discrete_state):
+        if context.get_time() > context.get_discrete_state(clock).GetAtIndex(0):
+            q = context.get_discrete_state(q_index).value()
+            qdot = context.get_discrete_state(qdot_index).value()
+            sample(context, discrete_state, q + T * qdot, False)
+            discrete_state.get_mutable_vector(clock).SetAtIndex(0, context.get_time())
+        else:  # already sampled at this time (initialization): keep the state
+            discrete_state.SetFrom(context.get_discrete_state())
+        return EventStatus.Succeeded()
+
+    system.DeclareInitializationDiscreteUpdateEvent(update=initialize)
+    system.DeclarePeriodicDiscreteUpdateEvent(period_sec=T, offset_sec=0.0, update=step)
+    return clock

@@ -264,3 +264,45 @@ def test_continuous_rac_loop_runs_the_law_once_per_evaluation_event(puma, count_
     publishes = simulator.get_num_publishes()
     assert integrator.get_num_steps_taken() >= 20 and publishes >= 20
     assert derivatives <= count_laws.calls <= derivatives + publishes
+
+
+def test_integrated_samples_step_once_per_period_from_the_initial_joints():
+    """``declare_integrated_samples``: the law sampled at initialization (``start``) at
+    ``q_0`` and then once at every ``t_k = kT`` at ``q_k = q_{k−1} + T q̇_{k−1}``, never
+    twice at the initial time (Drake's periodic event there is skipped)."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import LeafSystem
+
+    from systems.sampling import declare_integrated_samples
+
+    T = 0.01
+
+    class Loop(LeafSystem):
+        def __init__(self):
+            super().__init__()
+            self.q = self.DeclareDiscreteState(np.array([1.0, -2.0]))
+            self.qdot = self.DeclareDiscreteState(2)
+            self.calls = self.DeclareDiscreteState(2)  # [samples, starts]
+            self.clock = declare_integrated_samples(self, self.q, self.qdot, T, self.sample)
+
+        def sample(self, context, discrete_state, q, start):
+            # the law: q̇ = −q (so q_k = (1 − T)^k q_0), counted
+            discrete_state.get_mutable_vector(self.q).SetFromVector(q)
+            discrete_state.get_mutable_vector(self.qdot).SetFromVector(-q)
+            calls = context.get_discrete_state(self.calls).CopyToVector()
+            discrete_state.get_mutable_vector(self.calls).SetFromVector(
+                calls + [1.0, 1.0 if start else 0.0])
+
+    loop = Loop()
+    sim = Simulator(loop)
+    context = sim.get_mutable_context()
+    sim.Initialize()
+    assert np.array_equal(context.get_discrete_state(loop.calls).value(), [1.0, 1.0])
+    sim.AdvanceTo(10 * T + 1e-9)
+    samples, starts = context.get_discrete_state(loop.calls).value()
+    assert (samples, starts) == (11.0, 1.0)  # t = 0 once, then 0.01 … 0.1
+    np.testing.assert_allclose(context.get_discrete_state(loop.q).value(),
+                               (1 - T) ** 10 * np.array([1.0, -2.0]), rtol=1e-12)
+    assert context.get_discrete_state(loop.clock).GetAtIndex(0) == pytest.approx(10 * T)
+    with pytest.raises(ValueError):
+        declare_integrated_samples(LeafSystem(), 0, 1, 0.0, lambda *a: None)
