@@ -7,8 +7,9 @@ experiment, say, with the quantities that vary across them. The report
 runs", and writes it to ``summary.json`` under ``summary_tables`` (``{section: {name:
 record}}``, :meth:`SummaryTable.record`).
 
-The record lives here, below the families and the report (it imports nothing of the
-project), so that a family builds its tables without importing the report.
+The record lives here, below the families and the report (it imports only the
+argument checks of systems.validation), so that a family builds its tables without
+importing the report.
 
 A cell is a number (``int`` or ``float``; a non-finite float, or ``None``, is a missing
 value), a ``bool`` or a ``str`` (a label, e.g. a regime named from the numbers).
