@@ -56,6 +56,9 @@ from pathlib import Path
 from typing import Dict, List
 from urllib.parse import quote
 
+import jinja2
+from markupsafe import Markup
+
 from diagrams import experiments
 from diagrams.claims import (COMPARISON_VERDICTS, VERDICTS, Runs, declared,
                              declared_comparisons, evaluate, evaluate_comparisons)
@@ -334,36 +337,61 @@ def summary(outcomes, out_dir=None, interrupted: bool = False, probes=None,
 
 
 # ----------------------------------------------------------------------------- rendering
+#
+# The pages are laid out by the jinja2 templates of ``diagrams/templates`` (``index.html.j2``,
+# ``document.html.j2`` and the shared ``macros.html.j2``); the functions below compute what
+# they show (rows, counts, anchors, figure sizes) as plain text, and the templates escape
+# every value they print.
+
+
+def _escaped(value):
+    """The environment's ``finalize``: every value a template prints, escaped as
+    :func:`html.escape` does (``'`` as ``&#x27;``, ``"`` as ``&quot;``, the spelling of the
+    pages before they were templates); a :class:`markupsafe.Markup` (a macro's output, or
+    :func:`_wbr`'s) is already HTML and is kept."""
+    if hasattr(value, "__html__"):
+        return value
+    return Markup(html.escape(str(value)))
+
+
+def _wbr(text) -> Markup:
+    """``text`` escaped, with a line-break opportunity (``<wbr>``) after each ``_`` and
+    ``.``: safe HTML, as the escaping came first."""
+    return Markup(re.sub(r"([_.])", r"\1<wbr>", html.escape(str(text))))
+
+
+#: The templates of the pages, in the package (``diagrams/templates``, shipped as package
+#: data); undefined names are errors, and every printed value is escaped (:func:`_escaped`).
+_TEMPLATES = jinja2.Environment(
+    loader=jinja2.PackageLoader("diagrams", "templates"), autoescape=True,
+    undefined=jinja2.StrictUndefined, keep_trailing_newline=True, trim_blocks=True,
+    lstrip_blocks=True, finalize=_escaped)
+_TEMPLATES.filters["wbr"] = _wbr
+
+
+def _render(template: str, **context) -> str:
+    return str(_TEMPLATES.get_template(template).render(**context))
 
 
 def _fmt(value) -> str:
+    """``value`` as the text of a cell (a float to four digits, a list as ``[a, b]``)."""
     if isinstance(value, float):
         return f"{value:.4g}"
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_fmt(v) for v in value) + "]"
-    return html.escape(str(value))
+    return str(value)
 
 
-def _cell(value, number_class: str = "num") -> str:
+def _cell(value, number_class: str = "num") -> dict:
     """A table cell of ``value``: a number on one line (class ``number_class``), anything
     else (a list, a label) wrapping."""
     number = isinstance(value, (int, float)) and not isinstance(value, bool)
-    return (f"<td class='{number_class}'>{_fmt(value)}</td>" if number
-            else f"<td>{_fmt(value)}</td>")
-
-
-def _e(text) -> str:
-    return html.escape(str(text))
-
-
-def _wbr(text) -> str:
-    """``text`` escaped, with a line-break opportunity after each ``_`` and ``.``."""
-    return re.sub(r"([_.])", r"\1<wbr>", _e(text))
+    return {"cls": number_class if number else "", "text": _fmt(value)}
 
 
 def _url(*parts) -> str:
     """A relative URL of a file of the report folder (each path part percent-encoded)."""
-    return _e("/".join(quote(str(p), safe="") for p in parts))
+    return "/".join(quote(str(p), safe="") for p in parts)
 
 
 def _unit(section: str, name: str) -> str:
@@ -425,29 +453,9 @@ _PLURAL = {"holds": "hold", "fragile": "fragile", "does not hold": "do not hold"
            "not tested": "not tested"}
 _VERDICT_CLASS = {"holds": "ok", "fragile": "untested", "does not hold": "bad",
                   "not tested": "untested"}
-_FRAGILE_NOTE = (
-    "<p class='cite'>A claim is judged by its conditions (quantity, comparison, threshold "
-    "and the threshold's basis); <i>fragile</i>: it holds, but by less than a tenth of a "
-    "threshold, inside the numerical noise band, or not over the whole range of a value "
-    "of ours it depends on. Each falsifier is a perturbation of the claim's runs that "
-    "removes the physics the claim is about: the claim must then not hold.</p>")
-
-
 _COMPARISON_CLASS = {"reproduced": "ok", "not reproduced": "bad", "fitted": "fitted",
                      "not tested": "untested"}
-_COMPARISON_NOTE = (
-    "<p class='cite'>Each row sets a number the document states beside the same quantity "
-    "measured on our runs. <i>reproduced</i>: ours/document lies within the row's factor "
-    "(for a bound, ours is on its side, the bound loosened by the factor); "
-    "<i>fitted</i>: the document's number was used to set a value of ours, so the "
-    "agreement holds by construction and is no evidence.</p>")
 _RELATION_SIGN = {"=": "", ">=": "> ", "<=": "< "}
-
-
-def _head(title: str) -> str:
-    return ("<!doctype html><html lang='en'><head><meta charset='utf-8'>"
-            "<meta name='viewport' content='width=device-width, initial-scale=1'>"
-            f"<title>{_e(title)}</title><style>{_STYLE}</style></head><body>")
 
 
 def _kind(text: str) -> str:
@@ -463,7 +471,7 @@ def _counts(values) -> Dict[str, int]:
 
 
 def _count_text(counts: Dict[str, int]) -> str:
-    return ", ".join(f"{n} {_e(k)}" for k, n in counts.items()) or "none"
+    return ", ".join(f"{n} {k}" for k, n in counts.items()) or "none"
 
 
 def _unstable_text(outcomes) -> str:
@@ -483,6 +491,13 @@ def _comparison_text(rows) -> str:
                      for n in [sum(r["verdict"] == v for r in rows)] if n)
 
 
+def _pending_text(items, interrupted: bool) -> str:
+    pending = sum(o.status == PENDING for o in items)
+    if not pending:
+        return ""
+    return f", {pending} pending" + (" (interrupted)" if interrupted else " (running)")
+
+
 def _task_of(o) -> str:
     if o.status == PENDING:
         return ""
@@ -499,30 +514,26 @@ def _falsifier_text(f: dict) -> str:
     return f"{f['why']} [{edits}]: {result}"
 
 
-def _claims_table(rows, anchors: Dict[str, str]) -> str:
-    out = ["<div class='wide'><table class='claims'><tr><th>claim</th><th>where</th>"
-           "<th>what we measured</th><th>condition (basis)</th><th>margin</th>"
-           "<th>verdict</th><th>falsifier</th></tr>"]
+def _claims_table(rows, anchors: Dict[str, str]) -> List[dict]:
+    """The rows of the claims table (``macros.html.j2``, ``claims_table``): each claim,
+    where it is stated, what we measured, its conditions with their basis, its margin, its
+    verdict (with why it is fragile and where over its tunings it holds) and its
+    falsifiers."""
+    out = []
     for r in rows:
         verdict = r["verdict"]
         if r.get("fragile_because"):
             verdict += ": " + "; ".join(r["fragile_because"])
-        conditions = "<br>".join(
-            _e(f"{c['quantity']} {c['op']} {c['threshold']:g}"
-               + (f" {c['unit']}" if c["unit"] else "")
-               + f" ({c['basis_kind']}: {c['basis']})") for c in r["conditions"])
-        tuning = "".join(f"<br>{_e(t['param'])}: {_e(_tuning_text(t))}"
-                         for t in r["tuning"])
-        falsifiers = "".join(f"<div>{_e(_falsifier_text(f))}</div>" for f in r["falsifiers"])
-        out.append(f"<tr id='{anchors[r['key']]}'><td>{_e(r['claim'])}</td>"
-                   f"<td>{_e(r.get('source', ''))}</td>"
-                   f"<td>{_e(r['measured'])}</td>"
-                   f"<td>{conditions}</td>"
-                   f"<td>{_e(r.get('margin', ''))}</td>"
-                   f"<td class='{_VERDICT_CLASS[r['verdict']]}'>{_e(verdict)}{tuning}</td>"
-                   f"<td>{falsifiers}</td></tr>")
-    out.append("</table></div>")
-    return "".join(out)
+        out.append({
+            "anchor": anchors[r["key"]], "claim": r["claim"], "source": r.get("source", ""),
+            "measured": r["measured"], "margin": r.get("margin", ""),
+            "conditions": [f"{c['quantity']} {c['op']} {c['threshold']:g}"
+                           + (f" {c['unit']}" if c["unit"] else "")
+                           + f" ({c['basis_kind']}: {c['basis']})" for c in r["conditions"]],
+            "cls": _VERDICT_CLASS[r["verdict"]], "verdict": verdict,
+            "tuning": [{"param": t["param"], "text": _tuning_text(t)} for t in r["tuning"]],
+            "falsifiers": [_falsifier_text(f) for f in r["falsifiers"]]})
+    return out
 
 
 def _tuning_text(t: dict) -> str:
@@ -542,11 +553,10 @@ def _document_value(r: dict) -> str:
     return f"{_RELATION_SIGN.get(r['relation'], '')}{r['document']:.4g}{unit}"
 
 
-def _comparisons_table(rows, anchors: Dict[str, str]) -> str:
-    """The document's numbers next to ours: one row per comparison."""
-    out = ["<div class='wide'><table class='comparisons'><tr><th>where</th>"
-           "<th>quantity</th><th>document</th><th>ours</th><th>ours / document</th>"
-           "<th>verdict</th><th>note</th></tr>"]
+def _comparisons_table(rows, anchors: Dict[str, str]) -> List[dict]:
+    """The document's numbers next to ours: one row per comparison (``macros.html.j2``,
+    ``comparisons_table``)."""
+    out = []
     for r in rows:
         unit = f" {r['unit']}" if r.get("unit") else ""
         ours = (f"{r['ours']:.4g}{unit}" if isinstance(r["ours"], float)
@@ -559,15 +569,11 @@ def _comparisons_table(rows, anchors: Dict[str, str]) -> str:
             verdict += (f" (within ×{r['factor']:g})" if r["relation"] == "=" else
                         f" ({'lower' if r['relation'] == '>=' else 'upper'} bound, "
                         f"×{r['factor']:g} tolerance)")
-        out.append(f"<tr id='{anchors[r['key']]}'><td>{_e(r['source'])}</td>"
-                   f"<td>{_e(r['quantity'])}</td>"
-                   f"<td class='value'>{_e(_document_value(r))}</td>"
-                   f"<td class='value'>{_e(ours)}</td>"
-                   f"<td class='num'>{_e(ratio)}</td>"
-                   f"<td class='{_COMPARISON_CLASS[r['verdict']]}'>{_e(verdict)}</td>"
-                   f"<td>{_e(r.get('note', ''))}</td></tr>")
-    out.append("</table></div>")
-    return "".join(out)
+        out.append({"anchor": anchors[r["key"]], "source": r["source"],
+                    "quantity": r["quantity"], "document": _document_value(r), "ours": ours,
+                    "ratio": ratio, "cls": _COMPARISON_CLASS[r["verdict"]],
+                    "verdict": verdict, "note": r.get("note", "")})
+    return out
 
 
 def _tuning_caption(row) -> str:
@@ -580,59 +586,44 @@ def _tuning_caption(row) -> str:
               f"failed or was unstable. {ranges}.")
 
 
-def _metrics_tables(section: str, metrics: dict) -> str:
-    """The scalar metrics as rows *metric / value / unit*, then each table metric (one row
-    per label, each column headed with its unit), in a box of its own that scrolls."""
-    out = []
-    scalars = [(k, v) for k, v in metrics.items() if not _is_table(v)]
-    # a long list in two tables side by side (one below the other in a narrow window)
-    halves = [scalars] if len(scalars) <= 10 else [scalars[:(len(scalars) + 1) // 2],
-                                                  scalars[(len(scalars) + 1) // 2:]]
-    if scalars:
-        out.append("<div class='pair'>")
-    for half in halves if scalars else ():
-        out.append("<div class='wide'><table class='metrics'><tr><th>metric</th>"
-                   "<th>value</th><th>unit</th></tr>")
-        for k, v in half:
-            out.append(f"<tr><td>{_wbr(k)}</td>{_cell(v, 'value')}"
-                       f"<td>{_e(_unit(section, k))}</td></tr>")
-        out.append("</table></div>")
-    if scalars:
-        out.append("</div>")
+def _metrics_tables(section: str, metrics: dict) -> dict:
+    """The scalar metrics as rows *metric / value / unit* (``halves``: a long list in two
+    tables side by side, one below the other in a narrow window), then each table metric
+    (``tables``: one row per label, each column headed with its unit), each in a box of
+    its own that scrolls (``macros.html.j2``, ``metrics_tables``)."""
+    scalars = [{"name": k, "cell": _cell(v, "value"), "unit": _unit(section, k)}
+               for k, v in metrics.items() if not _is_table(v)]
+    half = (len(scalars) + 1) // 2
+    halves = [] if not scalars else [scalars] if len(scalars) <= 10 else [scalars[:half],
+                                                                         scalars[half:]]
+    tables = []
     for k, rows in metrics.items():
         if not _is_table(rows):
             continue
         columns = _columns(rows)
-        out.append(f"<div class='wide'><table class='metrics'><caption>{_wbr(k)}</caption>"
-                   "<tr><th></th>" + "".join(
-                       f"<th>{_wbr(c)} <span class='unit'>({_e(_unit(section, f'{k}.{c}'))})"
-                       "</span></th>" for c in columns) + "</tr>")
-        for label, row in rows.items():
-            out.append(f"<tr><td>{_wbr(label)}</td>" + "".join(
-                _cell(row.get(c, "")) for c in columns) + "</tr>")
-        out.append("</table></div>")
-    return "".join(out)
+        tables.append({"name": k,
+                       "columns": [{"name": c, "unit": _unit(section, f"{k}.{c}")}
+                                   for c in columns],
+                       "rows": [{"label": label, "cells": [_cell(row.get(c, ""))
+                                                           for c in columns]}
+                                for label, row in rows.items()]})
+    return {"halves": halves, "tables": tables}
 
 
-def _summary_table(table: SummaryTable, anchor: str) -> str:
+def _summary_table(table: SummaryTable, anchor: str) -> dict:
     """One table across runs: its caption, a heading per column with its unit, one row per
-    run (numbers right-aligned, :func:`diagrams.tables.cell_text`), its note below."""
-    out = [f"<div class='wide'><table class='metrics' id='{anchor}'>"
-           f"<caption>{_e(table.caption)}</caption><tr>"
-           + "".join(f"<th>{_e(c.name)}" + (f" <span class='unit'>({_e(c.unit)})</span>"
-                                             if c.unit else "") + "</th>"
-                     for c in table.columns) + "</tr>"]
+    run (numbers right-aligned, :func:`diagrams.tables.cell_text`), its note below
+    (``macros.html.j2``, ``summary_table``)."""
+    rows = []
     for row in table.rows:
         cells = []
         for c, v in zip(table.columns, row):
             number = isinstance(v, (int, float)) and not isinstance(v, bool)
-            cls = " class='num'" if number else ""
-            cells.append(f"<td{cls}>{_e(cell_text(v, c.digits))}</td>")
-        out.append("<tr>" + "".join(cells) + "</tr>")
-    out.append("</table></div>")
-    if table.note:
-        out.append(f"<p class='cite'>{_e(table.note)}</p>")
-    return "".join(out)
+            cells.append({"cls": "num" if number else "", "text": cell_text(v, c.digits)})
+        rows.append(cells)
+    return {"anchor": anchor, "caption": table.caption, "note": table.note or "",
+            "columns": [{"name": c.name, "unit": c.unit or ""} for c in table.columns],
+            "rows": rows}
 
 
 #: A figure at least this wide (px, as drawn) takes a whole row of a grid of single
@@ -657,19 +648,17 @@ def _width(sizes, *parts) -> int:
     return size[0] if size else 0
 
 
-def _figure(src: str, label: str, caption: str, extra: str = "", span: bool = False) -> str:
-    """One figure: the image (a link to itself at full size) and its caption; ``span``:
-    it takes a whole row of its grid."""
-    text = f"<b>{_e(label)}</b>" + (f": {_e(caption)}" if caption else "") + extra
-    opening = "<figure class='span'>" if span else "<figure>"
-    return (f"{opening}<a href='{src}'><img src='{src}' alt='{_e(label)}'></a>"
-            f"<figcaption>{text}</figcaption></figure>")
+def _figure(src: str, label: str, caption: str, variant: str = "", span: bool = False) -> dict:
+    """One figure: the image (a link to itself at full size) and its caption (with the
+    run's ``variant`` in a comparison); ``span``: it takes a whole row of its grid
+    (``macros.html.j2``, ``figure``)."""
+    return {"src": src, "label": label, "caption": caption or "", "variant": variant or "",
+            "span": bool(span)}
 
 
-def _grid(cells: List[str], columns: int = 3) -> str:
-    """``cells`` in rows of at most ``columns`` (three at most)."""
-    columns = max(1, min(columns, 3, len(cells)))
-    return f"<div class='grid cols-{columns}'>" + "".join(cells) + "</div>"
+def _grid(cells: List[dict], columns: int = 3) -> dict:
+    """``cells`` (:func:`_figure`) in rows of at most ``columns`` (three at most)."""
+    return {"columns": max(1, min(columns, 3, len(cells))), "figures": cells}
 
 
 def _stem(figure_file: str) -> str:
@@ -701,13 +690,19 @@ def _title(section: str) -> str:
     return "Runs of no known document" if section == UNKNOWN else section
 
 
-def _docs_nav(pages: Dict[str, str], current: str = "") -> str:
-    links = ["<a href='index.html'>report index</a>"]
+def _docs_nav(pages: Dict[str, str], current: str = "") -> List[dict]:
+    """The links of a document page's navigation: the index, then every document's page
+    (the current one in bold, not a link)."""
+    links = [{"label": "report index", "href": "index.html", "current": False}]
     for section, name in pages.items():
-        label = _e(_short(_title(section)))
-        links.append(f"<b>{label}</b>" if section == current
-                     else f"<a href='{_url(name)}'>{label}</a>")
-    return "<nav class='docs'>" + " · ".join(links) + "</nav>"
+        links.append({"label": _short(_title(section)), "href": _url(name),
+                      "current": section == current})
+    return links
+
+
+def _toc(anchor: str, title: str, note: str = "", children=(), children_class: str = ""):
+    return {"anchor": anchor, "title": title, "note": note, "children": list(children),
+            "children_class": children_class}
 
 
 def render_document(section: str, items, rows, figures=(), pages=None,
@@ -721,50 +716,46 @@ def render_document(section: str, items, rows, figures=(), pages=None,
     row, :data:`WIDE_FIGURE_PX`); ``comparisons``: its rows of the document's numbers next
     to ours (:func:`document_comparisons`), a table after the claims; ``tables``:
     ``(section, name, SummaryTable)`` of the tables across runs (others' are ignored),
-    under "Tables across runs" before the figures across runs."""
+    under "Tables across runs" before the figures across runs. Laid out by the template
+    ``document.html.j2``."""
     pages = dict(pages or {})
     ids = _Ids()
     document = experiments.sources().get(section)
     title = _title(section)
-    parts = [_head(f"{title}: {TITLE}"), _docs_nav(pages, section), f"<h1>{_e(title)}</h1>"]
-    if document is not None and document.citation:
-        parts.append(f"<p class='cite'>{_e(document.citation)}</p>")
     ok = sum(o.status == "ok" for o in items)
-    pending = sum(o.status == PENDING for o in items)
-    parts.append(f"<p>{len(items)} scenarios, {ok} ok" + _unstable_text(items)
-                 + (f", {pending} pending" + (" (interrupted)" if interrupted else " (running)")
-                    if pending else "")
-                 + (f"; {len(rows)} claims: {_verdict_text(rows)}" if rows else "")
-                 + (f"; {len(comparisons)} comparisons with the document: "
-                    f"{_comparison_text(comparisons)}" if comparisons else "") + ".</p>")
-    toc: List[str] = []
-    body: List[str] = []
+    intro = (f"{len(items)} scenarios, {ok} ok" + _unstable_text(items)
+             + _pending_text(items, interrupted)
+             + (f"; {len(rows)} claims: {_verdict_text(rows)}" if rows else "")
+             + (f"; {len(comparisons)} comparisons with the document: "
+                f"{_comparison_text(comparisons)}" if comparisons else "") + ".")
+    toc: List[dict] = []
     drawn = {name for s, name in figures if s == section}
     scan_figures = {}
+    claims_part = None
     if rows:
         anchor = ids("sec", "claims")
         keys = [r["key"] for r in rows]
         claim_ids = dict(zip(keys, _anchors("claim", keys)))
-        toc.append(f"<li><a href='#{anchor}'>Claims</a> ({_verdict_text(rows)})</li>")
-        body += [f"<h2 id='{anchor}'>Claims</h2>", _FRAGILE_NOTE, _claims_table(rows, claim_ids)]
+        toc.append(_toc(anchor, "Claims", _verdict_text(rows)))
+        claims_part = {"anchor": anchor, "rows": _claims_table(rows, claim_ids), "scans": None}
         scan_figures = {tuning_figure_name(r["key"]): r for r in rows
                         if tuning_figure_name(r["key"]) in drawn}
         if scan_figures:
             anchor = ids("sec", "tuning")
-            toc.append(f"<li><a href='#{anchor}'>Claims over a scanned value of ours</a> "
-                       f"({len(scan_figures)} figure{'s' if len(scan_figures) > 1 else ''})"
-                       "</li>")
-            body += [f"<h3 id='{anchor}'>Claims over a scanned value of ours</h3>", _grid(
-                [_figure(_url(n), n, _tuning_caption(r), span=_width(sizes, n) >= WIDE_FIGURE_PX)
-                 for n, r in scan_figures.items()], 2)]
+            toc.append(_toc(anchor, "Claims over a scanned value of ours",
+                            f"{len(scan_figures)} figure{'s' if len(scan_figures) > 1 else ''}"))
+            claims_part["scans"] = {"anchor": anchor, "grid": _grid(
+                [_figure(_url(n), n, _tuning_caption(r),
+                         span=_width(sizes, n) >= WIDE_FIGURE_PX)
+                 for n, r in scan_figures.items()], 2)}
+    comparisons_part = None
     if comparisons:
         anchor = ids("sec", "vs-ours")
         keys = [r["key"] for r in comparisons]
         heading = f"{_short(title)} vs ours"
-        toc.append(f"<li><a href='#{anchor}'>{_e(heading)}</a> "
-                   f"({_e(_comparison_text(comparisons))})</li>")
-        body += [f"<h2 id='{anchor}'>{_e(heading)}</h2>", _COMPARISON_NOTE,
-                 _comparisons_table(comparisons, dict(zip(keys, _anchors("vs", keys))))]
+        toc.append(_toc(anchor, heading, _comparison_text(comparisons)))
+        comparisons_part = {"anchor": anchor, "heading": heading, "rows": _comparisons_table(
+            comparisons, dict(zip(keys, _anchors("vs", keys))))}
     run_ids = {id(o): a for o, a in zip(items, _anchors("run", [o.scenario for o in items]))}
     groups = comparison_groups(items)
     multiples = experiments.small_multiples(section)
@@ -775,101 +766,92 @@ def render_document(section: str, items, rows, figures=(), pages=None,
         if file in drawn:
             in_groups[members[0].experiment] = file
     mine = [(name, table) for s, name, table in tables if s == section]
+    tables_part = None
     if mine:
         anchor = ids("sec", "tables")
         table_ids = _anchors("table", [name for name, _ in mine])
-        toc.append(f"<li><a href='#{anchor}'>Tables across runs</a><ul>" + "".join(
-            f"<li><a href='#{a}'>{_e(t.caption)}</a></li>" for a, (_, t) in
-            zip(table_ids, mine)) + "</ul></li>")
-        body.append(f"<h2 id='{anchor}'>Tables across runs</h2>")
-        body += [_summary_table(t, a) for a, (_, t) in zip(table_ids, mine)]
+        toc.append(_toc(anchor, "Tables across runs", children=[
+            _toc(a, t.caption) for a, (_, t) in zip(table_ids, mine)]))
+        tables_part = {"anchor": anchor,
+                       "tables": [_summary_table(t, a) for a, (_, t) in zip(table_ids, mine)]}
     across = [name for s, name in figures if s == section and name not in in_groups.values()
               and name not in scan_figures]
+    across_part = None
     if across:
         anchor = ids("sec", "figures")
-        toc.append(f"<li><a href='#{anchor}'>Figures across runs</a></li>")
-        body += [f"<h2 id='{anchor}'>Figures across runs</h2>", _grid(
+        toc.append(_toc(anchor, "Figures across runs"))
+        across_part = {"anchor": anchor, "grid": _grid(
             [_figure(_url(n), n, experiments.figure_caption(section, _summary_stem(section, n)),
-                     span=_width(sizes, n) >= WIDE_FIGURE_PX) for n in across], 2)]
+                     span=_width(sizes, n) >= WIDE_FIGURE_PX) for n in across], 2)}
     shown_in_comparison = set()
-    group_toc = []
+    group_toc, group_parts = [], []
     cmp_ids = {id(g): a
                for g, a in zip(groups, _anchors("cmp", [g[0].experiment for g in groups]))}
     side_by_side = ids("sec", "comparisons")
-    if groups:
-        body.append(f"<h2 id='{side_by_side}'>Runs side by side</h2>")
     for members in groups:
         experiment = members[0].experiment
         anchor = cmp_ids[id(members)]
-        runs = ", ".join(f"<a href='#{run_ids[id(m)]}'>{_e(m.scenario)}</a>" for m in members)
-        group_toc.append(f"<li><a href='#{anchor}'>{_e(experiment)}</a> "
-                         f"({len(members)} runs)</li>")
-        body.append(f"<h3 id='{anchor}'>Side by side: {_e(experiment)}</h3>"
-                    f"<p>{len(members)} runs: {runs}</p>")
+        group_toc.append(_toc(anchor, experiment, f"{len(members)} runs"))
+        part = {"anchor": anchor, "experiment": experiment, "multiples": None, "figures": [],
+                "runs": [{"anchor": run_ids[id(m)], "scenario": m.scenario} for m in members]}
+        group_parts.append(part)
         if experiment in in_groups:
             file = in_groups[experiment]
-            body.append(_grid([_figure(_url(file), file, experiments.figure_caption(
-                section, _summary_stem(section, file)))], 1))
+            part["multiples"] = _grid([_figure(_url(file), file, experiments.figure_caption(
+                section, _summary_stem(section, file)))], 1)
             continue
         common = [f for f in members[0].figures
                   if all(f in m.figures and m.folder for m in members)]
         for fig in common:
-            cells = [_figure(_url(m.folder, fig), m.scenario, "",
-                             f" ({_e(m.variant)})" if m.variant else "") for m in members]
-            caption = experiments.figure_caption(section, _stem(fig))
+            cells = [_figure(_url(m.folder, fig), m.scenario, "", m.variant) for m in members]
             width = max(_width(sizes, m.folder, fig) for m in members)
             columns = 1 if width >= 2 * WIDE_FIGURE_PX else 2 if width >= WIDE_FIGURE_PX else 3
-            body.append("<figure class='group'>" + _grid(cells, columns)
-                        + f"<figcaption><b>{_e(fig)}</b>"
-                        + (f": {_e(caption)}" if caption else "") + "</figcaption></figure>")
+            part["figures"].append({"grid": _grid(cells, columns), "file": fig,
+                                    "caption": experiments.figure_caption(section, _stem(fig))
+                                    or ""})
         shown_in_comparison.update((id(m), f) for m in members for f in common)
     if group_toc:
-        toc.append(f"<li><a href='#{side_by_side}'>Runs side by side</a><ul>"
-                   + "".join(group_toc) + "</ul></li>")
+        toc.append(_toc(side_by_side, "Runs side by side", children=group_toc))
+    scenarios_part = None
     if items:
-        scenarios = ids("sec", "scenarios")
-        body.append(f"<h2 id='{scenarios}'>Scenarios</h2>")
-        toc.append(f"<li><a href='#{scenarios}'>Scenarios</a><ul class='runs'>" + "".join(
-            f"<li><a href='#{run_ids[id(o)]}'>{_e(o.scenario)}</a></li>" for o in items)
-            + "</ul></li>")
-    for o in items:
-        body.append(_scenario(section, o, run_ids[id(o)], shown_in_comparison, sizes))
-    parts.append("<nav class='toc'><b>Contents</b><ul>" + "".join(toc) + "</ul></nav>")
-    parts += body
-    parts.append("</body></html>")
-    return "\n".join(parts)
+        scenarios_part = {"anchor": ids("sec", "scenarios")}
+        toc.append(_toc(scenarios_part["anchor"], "Scenarios", children=[
+            _toc(run_ids[id(o)], o.scenario) for o in items], children_class="runs"))
+    return _render(
+        "document.html.j2", style=_STYLE, head_title=f"{title}: {TITLE}",
+        nav=_docs_nav(pages, section), title=title,
+        citation=document.citation if document is not None and document.citation else "",
+        intro=intro, toc=toc, claims=claims_part, comparisons=comparisons_part,
+        tables=tables_part, across=across_part, side_by_side=side_by_side,
+        groups=group_parts, scenarios=scenarios_part,
+        runs=[_scenario(section, o, run_ids[id(o)], shown_in_comparison, sizes)
+              for o in items])
 
 
-def _scenario(section: str, o, anchor: str, shown_in_comparison, sizes=None) -> str:
-    cls = "ok" if o.status == "ok" else "bad"
-    out = [f"<h3 id='{anchor}'>{_e(o.scenario)}</h3>"]
-    if o.description:
-        out.append(f"<p>{_e(o.description)}</p>")
-    if o.status == PENDING:
-        out.append("<p>status: pending (not run yet; its folder, if any, holds an "
-                   "earlier run's result)</p>")
-        return "\n".join(out)
-    kept = (f" (kept: the result of an earlier run, written {_e(o.ran_at)})"
-            if o.kept else "")
+def _scenario(section: str, o, anchor: str, shown_in_comparison, sizes=None) -> dict:
+    """What the page shows of run ``o``: its name and description, then (unless it is
+    pending) its status, task, times, metrics (:func:`_metrics_tables`), animation and the
+    figures not already shown side by side with other runs."""
+    out = {"anchor": anchor, "scenario": o.scenario, "description": o.description or "",
+           "pending": o.status == PENDING}
+    if out["pending"]:
+        return out
     task = o.task or "not judged"
-    task_cls = ("ok" if task == "achieved" else
-                "bad" if task.startswith("not achieved") else "untested")
-    out.append(f"<p>status: <span class='{cls}'>{_e(o.status)}</span>; "
-               f"task: <span class='{task_cls}'>{_e(task)}</span>; "
-               f"simulated {o.duration_s:.3g} s in {o.wall_time_s:.3g} s wall time{kept}</p>")
-    if o.metrics:
-        out.append(_metrics_tables(o.source, o.metrics))
-    if o.animation and o.folder:
-        out.append(f"<p><a href='{_url(o.folder, o.animation)}'>3-D animation (Meshcat)</a>"
-                   "</p>")
     figures = [f for f in o.figures if (id(o), f) not in shown_in_comparison] \
         if o.folder else []
-    if figures:
-        out.append(_grid([_figure(_url(o.folder, f), f,
-                                  experiments.figure_caption(section, _stem(f)),
-                                  span=_width(sizes, o.folder, f) >= WIDE_FIGURE_PX)
-                          for f in figures], 2))
-    return "\n".join(out)
+    out.update(
+        cls="ok" if o.status == "ok" else "bad", status=o.status, task=task,
+        task_cls=("ok" if task == "achieved" else
+                  "bad" if task.startswith("not achieved") else "untested"),
+        duration=f"{o.duration_s:.3g}", wall_time=f"{o.wall_time_s:.3g}",
+        kept=bool(o.kept), ran_at=o.ran_at or "",
+        metrics=_metrics_tables(o.source, o.metrics) if o.metrics else None,
+        animation=_url(o.folder, o.animation) if o.animation and o.folder else "",
+        figures=_grid([_figure(_url(o.folder, f), f,
+                               experiments.figure_caption(section, _stem(f)),
+                               span=_width(sizes, o.folder, f) >= WIDE_FIGURE_PX)
+                       for f in figures], 2) if figures else None)
+    return out
 
 
 def render_index(outcomes, rows, earlier=(), interrupted: bool = False, pages=None,
@@ -877,100 +859,66 @@ def render_index(outcomes, rows, earlier=(), interrupted: bool = False, pages=No
     """The index page: the verdicts, the scenarios by status and by task, the claims
     that do not hold or are fragile, the documents (``pages``: ``{section: page file}``
     written; ``not_written``: ``{"file", "why"}`` of those not) with their claims' and
-    ``comparisons``' counts, and the earlier runs."""
+    ``comparisons``' counts, and the earlier runs. Laid out by the template
+    ``index.html.j2``."""
     pages = dict(pages or {})
     ids = _Ids()
     sections = _documents(outcomes, [*rows, *comparisons])
-    parts = [_head(TITLE), f"<h1>{_e(TITLE)}</h1>"]
-    pending = sum(o.status == PENDING for o in outcomes)
-    parts.append(f"<p>{len(outcomes)} scenarios of {len(sections)} documents, "
-                 f"{sum(o.status == 'ok' for o in outcomes)} ok" + _unstable_text(outcomes)
-                 + (f", {pending} pending" + (" (interrupted)" if interrupted else " (running)")
-                    if pending else "")
-                 + f"; {len(rows)} claims: {_verdict_text(rows)}"
-                 + (f"; {len(comparisons)} comparisons with the documents: "
-                    f"{_comparison_text(comparisons)}" if comparisons else "") + ".</p>")
-    toc, body = [], []
-
-    def section(key: str, title: str) -> None:
-        anchor = ids("sec", key)
-        toc.append(f"<li><a href='#{anchor}'>{_e(title)}</a></li>")
-        body.append(f"<h2 id='{anchor}'>{_e(title)}</h2>")
-
-    section("verdicts", "Verdicts")
-    body.append("<div class='wide'><table><tr>"
-                + "".join(f"<th>{_e(v)}</th>" for v in VERDICTS) + "</tr><tr>"
-                + "".join(f"<td class='num {_VERDICT_CLASS[v]}'>"
-                          f"{sum(r['verdict'] == v for r in rows)}</td>" for v in VERDICTS)
-                + "</tr></table></div>")
-    body.append(_FRAGILE_NOTE)
-    section("scenarios", "Scenarios by status and task")
+    intro = (f"{len(outcomes)} scenarios of {len(sections)} documents, "
+             f"{sum(o.status == 'ok' for o in outcomes)} ok" + _unstable_text(outcomes)
+             + _pending_text(outcomes, interrupted)
+             + f"; {len(rows)} claims: {_verdict_text(rows)}"
+             + (f"; {len(comparisons)} comparisons with the documents: "
+                f"{_comparison_text(comparisons)}" if comparisons else "") + ".")
+    attention = [r for r in rows if r["verdict"] in ("does not hold", "fragile")]
+    problems = [o for o in outcomes if o.status not in ("ok", PENDING)
+                or o.task.startswith("not achieved")]
+    titles = {"verdicts": "Verdicts", "scenarios": "Scenarios by status and task",
+              "documents": "Documents", "attention": "Claims that do not hold or are fragile",
+              "problems": "Runs that failed or missed their task",
+              "earlier": "Results of earlier runs in this folder"}
+    present = {"attention": bool(attention), "problems": bool(problems),
+               "earlier": bool(earlier)}
+    anchors, toc = {}, []
+    for key, title in titles.items():
+        if present.get(key, True):
+            anchors[key] = ids("sec", key)
+            toc.append(_toc(anchors[key], title))
     status = _counts(_kind(o.status) for o in outcomes)
     task = _counts(_kind(_task_of(o)) for o in outcomes)
-    body.append("<div class='wide'><table><tr><th>status</th>"
-                + "".join(f"<th>{_e(k)}</th>" for k in status) + "</tr><tr><td>scenarios</td>"
-                + "".join(f"<td class='num'>{n}</td>" for n in status.values())
-                + "</tr></table></div>")
-    body.append("<div class='wide'><table><tr><th>task</th>"
-                + "".join(f"<th>{_e(k)}</th>" for k in task) + "</tr><tr><td>scenarios</td>"
-                + "".join(f"<td class='num'>{n}</td>" for n in task.values())
-                + "</tr></table></div>")
-    section("documents", "Documents")
-    body.append("<div class='wide'><table class='documents'><tr><th>document</th>"
-                "<th>scenarios</th><th>status</th><th>task</th><th>claims</th></tr>")
+    documents = []
     for key in sections:
         items = [o for o in outcomes if _section(o) == key]
         doc_rows = [r for r in rows if r.get("section") == key]
         doc_comparisons = [r for r in comparisons if r.get("section") == key]
-        compared = (f"<br>comparisons: {_comparison_text(doc_comparisons)}"
-                    if doc_comparisons else "")
-        title = _e(_title(key))
-        link = (f"<a href='{_url(pages[key])}'>{title}</a>" if key in pages
-                else f"{title} (page not written)")
         document = experiments.sources().get(key)
-        cite = (f"<div class='cite'>{_e(document.citation)}</div>"
-                if document is not None and document.citation else "")
-        body.append(f"<tr><td>{link}{cite}</td><td class='num'>{len(items)}</td>"
-                    f"<td>{_count_text(_counts(_kind(o.status) for o in items))}</td>"
-                    f"<td>{_count_text(_counts(_kind(_task_of(o)) for o in items))}</td>"
-                    f"<td>{_verdict_text(doc_rows) if doc_rows else 'none'}{compared}</td>"
-                    "</tr>")
-    body.append("</table></div>")
-    for f in not_written:
-        body.append(f"<p class='bad'>{_e(f['file'])} not written: {_e(f['why'])}</p>")
-    attention = [r for r in rows if r["verdict"] in ("does not hold", "fragile")]
-    if attention:
-        section("attention", "Claims that do not hold or are fragile")
-        body.append("<ul>")
-        for r in attention:
-            key = r.get("section", "")
-            link = (f" (<a href='{_url(pages[key])}#{_claim_anchor(rows, r)}'>"
-                    f"{_e(_short(_title(key)))}</a>)" if key in pages else "")
-            body.append(f"<li><span class='{_VERDICT_CLASS[r['verdict']]}'>"
-                        f"{_e(r['verdict'])}</span>: {_e(r['claim'])}{link}</li>")
-        body.append("</ul>")
-    problems = [o for o in outcomes if o.status not in ("ok", PENDING)
-                or o.task.startswith("not achieved")]
-    if problems:
-        section("problems", "Runs that failed or missed their task")
-        body.append("<ul>")
-        for o in problems:
-            key = _section(o)
-            name = _e(o.scenario)
-            anchor = _run_anchor(outcomes, key, o)
-            name = f"<a href='{_url(pages[key])}#{anchor}'>{name}</a>" if key in pages else name
-            body.append(f"<li>{name}: {_e(o.status)}; task: {_e(o.task or 'not judged')}</li>")
-        body.append("</ul>")
-    if earlier:
-        section("earlier", "Results of earlier runs in this folder")
-        body.append("<div class='wide'><table><tr><th>folder</th><th>status</th></tr>")
-        for e in earlier:
-            body.append(f"<tr><td>{_e(e['folder'])}</td><td>{_e(e['status'])}</td></tr>")
-        body.append("</table></div>")
-    parts.append("<nav class='toc'><b>Contents</b><ul>" + "".join(toc) + "</ul></nav>")
-    parts += body
-    parts.append("</body></html>")
-    return "\n".join(parts)
+        documents.append({
+            "title": _title(key), "href": _url(pages[key]) if key in pages else "",
+            "citation": document.citation if document is not None and document.citation
+            else "", "scenarios": len(items),
+            "status": _count_text(_counts(_kind(o.status) for o in items)),
+            "task": _count_text(_counts(_kind(_task_of(o)) for o in items)),
+            "claims": _verdict_text(doc_rows) if doc_rows else "none",
+            "comparisons": _comparison_text(doc_comparisons) if doc_comparisons else ""})
+    return _render(
+        "index.html.j2", style=_STYLE, title=TITLE, intro=intro, toc=toc, anchors=anchors,
+        verdicts=[{"verdict": v, "cls": _VERDICT_CLASS[v],
+                   "count": sum(r["verdict"] == v for r in rows)} for v in VERDICTS],
+        status={"name": "status", "kinds": list(status), "numbers": list(status.values())},
+        task={"name": "task", "kinds": list(task), "numbers": list(task.values())},
+        documents=documents,
+        not_written=[{"file": f["file"], "why": f["why"]} for f in not_written],
+        attention=[{"cls": _VERDICT_CLASS[r["verdict"]], "verdict": r["verdict"],
+                    "claim": r["claim"],
+                    "href": (f"{_url(pages[r.get('section', '')])}#{_claim_anchor(rows, r)}"
+                             if r.get("section", "") in pages else ""),
+                    "document": _short(_title(r.get("section", "")))} for r in attention],
+        problems=[{"scenario": o.scenario, "status": o.status,
+                   "task": o.task or "not judged",
+                   "href": (f"{_url(pages[_section(o)])}#"
+                            f"{_run_anchor(outcomes, _section(o), o)}"
+                            if _section(o) in pages else "")} for o in problems],
+        earlier=[{"folder": e["folder"], "status": e["status"]} for e in earlier])
 
 
 def _anchors(prefix: str, names) -> List[str]:
