@@ -31,7 +31,7 @@ from diagrams import experiments
 from diagrams.errors import ScenarioError, excerpt, fields_of
 from diagrams.files import check_name
 from diagrams.robots import ROBOTS, RobotSource
-from diagrams.simulation import INTEGRATORS
+from diagrams.simulation import INTEGRATORS, leaf_systems
 
 
 #: What ``robot.joint_limits`` may say about joint positions (initial or commanded) outside
@@ -651,7 +651,7 @@ def check_run_size(scenario: Scenario, diagram) -> None:
     period (or its rate in Hz), else ``controller``.
     """
     periods = [a.period_sec() for a in (system.GetUniquePeriodicDiscreteUpdateAttribute()
-                                         for system in _leaf_systems(diagram))
+                                         for system in leaf_systems(diagram))
                if a is not None and a.period_sec() > 0]
     if not periods:
         return
@@ -676,7 +676,7 @@ def slow_sampling(scenario: Scenario, diagram) -> Optional[str]:
     (at t = 0) and holds that output to the end. Periods that no such field gives (a
     block's internal "never" period) are not the scenario's choice and are not judged."""
     worst = None
-    for system in _leaf_systems(diagram):
+    for system in leaf_systems(diagram):
         attribute = system.GetUniquePeriodicDiscreteUpdateAttribute()
         if attribute is None or not attribute.period_sec() > 0:
             continue
@@ -694,14 +694,6 @@ def slow_sampling(scenario: Scenario, diagram) -> Optional[str]:
     period, field, name = worst
     return (f"{field}: block {name} samples every {period:.3g} s, not shorter than the "
             f"{scenario.duration:g} s run (it samples once and holds)")
-
-
-def _leaf_systems(diagram):
-    for system in diagram.GetSystems():
-        if hasattr(system, "GetSystems"):
-            yield from _leaf_systems(system)
-        else:
-            yield system
 
 
 def _numbers(value, path: str):

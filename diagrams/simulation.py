@@ -102,6 +102,15 @@ class Result:
         return out
 
 
+def leaf_systems(diagram):
+    """Every leaf system of ``diagram``, the sub-diagrams searched recursively."""
+    for system in diagram.GetSystems():
+        if hasattr(system, "GetSystems"):
+            yield from leaf_systems(system)
+        else:
+            yield system
+
+
 def loggers(diagram) -> Dict[str, VectorLogSink]:
     """Every ``VectorLogSink`` of ``diagram`` (searched recursively), by system name."""
     found = {}

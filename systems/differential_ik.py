@@ -175,7 +175,6 @@ class TaskRateLaw:
         self.plant.SetPositions(context, q)
         return jacobian(self.plant, context, self._frame, self._rows, check=False)
 
-    _jacobian_at = jacobian_at
 
     def error_and_jacobian(self, q, pose_d, context=None):
         """``(e, J, p_WE)`` at ``q`` for the desired 12-vector pose ``pose_d``, computed in

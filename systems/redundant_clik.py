@@ -413,7 +413,7 @@ class RedundantClik(LeafSystem):
         flags = [bool(a) for a in np.asarray(active, dtype=float).reshape(-1) > 0.5]
         if len(flags) != self._k:
             raise ParameterError("active", f"expected {self._k} flags, got {len(flags)}")
-        J = self._kin._jacobian_at(q)
+        J = self._kin.jacobian_at(q)
         rows = [np.asarray(c.evaluate(q).row, float) for c, a in zip(self._constraints, flags)
                 if a]
         w = np.concatenate([np.ones(self._m), self._gains[np.array(flags, dtype=bool)]])

@@ -23,7 +23,7 @@ from diagrams.builders import add_logger
 from diagrams.experiments import family
 from diagrams.robots import RobotSource, make_controller_model
 from diagrams.scenario import load_scenario, shipped_scenarios
-from diagrams.simulation import loggers
+from diagrams.simulation import leaf_systems, loggers
 from systems.differential_ik import ClosedLoopInverseKinematics, ResolvedRateController
 from systems.inverses import make_strategy
 from systems.kinematics import pose, pose_vector
@@ -279,14 +279,6 @@ def _fingerprint(obj, seen=None):
     return (type(obj).__qualname__, _fingerprint(state, seen))
 
 
-def _leaf_systems(diagram):
-    for system in diagram.GetSystems():
-        if hasattr(system, "GetSystems"):
-            yield from _leaf_systems(system)
-        else:
-            yield system
-
-
 SHIPPED = sorted(shipped_scenarios())
 
 
@@ -301,7 +293,7 @@ def test_every_shipped_diagram_runs_two_contexts_interleaved_and_no_block_writes
     end = min(0.1, scenario.duration)
     built = family(scenario).build(dc.replace(scenario, duration=end))
     diagram = built.diagram
-    blocks = list(_leaf_systems(diagram))
+    blocks = list(leaf_systems(diagram))
     before = {system.get_name(): _fingerprint(vars(system)) for system in blocks}
 
     def fresh(k):

@@ -691,11 +691,11 @@ def other_arms(built: TrussarmBuilt, result) -> dict:
     the arms."""
     desired, lengths = result["desired"], result["lengths"]
     keep = np.flatnonzero(desired.t >= built.path_start - 1e-9)[::OTHER_ARMS_STRIDE]
+    q_model = result["configuration"].data
     worst = []
     for k in range(1, OTHER_ARMS + 1):
         record = dc.replace(built.imperfections, seed=built.imperfections.seed + k)
         arm = realise(record, built.modules, built.geometry)
-        q_model = result["configuration"].data
         errors = [np.linalg.norm(arm.tip(lengths.data[j], built.tool, q_model[j])[0]
                                  - desired.data[j]) for j in keep]
         worst.append(1e3 * float(np.nanmax(errors)))

@@ -145,7 +145,7 @@ class RealArm:
         q, ok = self.configuration(model_lengths, guess)
         if not ok:
             return np.full(3, np.nan), False
-        x, _ = chain.forward_kinematics(q, tool=tuple(np.asarray(tool, float)))
+        x, _ = chain.forward_kinematics(q, tool=tool)
         return np.asarray(x, float), True
 
 

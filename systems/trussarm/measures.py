@@ -641,14 +641,20 @@ def sweep_workspace(modules: int = chain.N_MODULES, tool=(0.0, 0.0, 0.0),
 
 # ------------------------------------------------------------------ subsample, fractions
 
+def _distinct(points) -> np.ndarray:
+    """Indices of the first of each set of points equal within 1e-9 m, in order."""
+    _, first = np.unique(np.round(points / 1e-9).astype(np.int64), axis=0,
+                         return_index=True)
+    return np.sort(first)
+
+
 def spread_subsample(points, samples: int) -> np.ndarray:
     """Indices of ``samples`` evenly spread points: farthest-point sampling (each next
     point the one farthest from those chosen), starting from the point nearest the
     centroid; duplicates (within 1e-9 m) are never chosen twice.  Deterministic."""
     p = as_finite_points("points", points).reshape(-1, 3)
     samples = whole_number("samples", samples)
-    _, first = np.unique(np.round(p / 1e-9).astype(np.int64), axis=0, return_index=True)
-    first = np.sort(first)
+    first = _distinct(p)
     u = p[first]
     samples = min(samples, len(u))
     chosen = [int(np.argmin(np.sum((u - u.mean(axis=0)) ** 2, axis=1)))]
@@ -744,8 +750,7 @@ def section_goals(modules: int = chain.N_MODULES, geometry: geo.ModuleGeometry =
     if sampling == "spread":
         idx = spread_subsample(cand, samples)
     else:
-        _, first = np.unique(np.round(cand / 1e-9).astype(np.int64), axis=0, return_index=True)
-        first = np.sort(first)
+        first = _distinct(cand)
         take = min(samples, len(first))
         idx = np.sort(np.random.default_rng(seed).choice(first, take, replace=False))
     return SectionGoals(cand, idx, cand[idx], goals, sampling)
