@@ -1012,7 +1012,7 @@ def _writable(out_dir: Path, name: str, force: bool) -> str:
 
 
 def write_report(out_dir: Path, outcomes, interrupted: bool = False, probes=None,
-                 force: bool = False) -> None:
+                 force: bool = False, figures: bool = True) -> None:
     """Write the report (atomically) for ``outcomes``, the rows of the report (a run's
     first: their runs are the ones the claims read; then the rows kept from earlier runs),
     and the project's result folders no row describes: the families' figures across runs
@@ -1023,7 +1023,13 @@ def write_report(out_dir: Path, outcomes, interrupted: bool = False, probes=None
     longer draws. Only the project's files are replaced (:func:`diagrams.files.owning`):
     ``index.html`` or ``summary.json`` of someone else is a :class:`ScenarioError`
     (unless ``force``); a figure or page name holding someone else's file is left alone,
-    not written (``figures_not_written``, ``pages_not_written``) and not linked."""
+    not written (``figures_not_written``, ``pages_not_written``) and not linked.
+
+    ``figures=False`` (the reports a run writes while it runs): the figures across runs
+    are not drawn, and those on disk are left as they are and not linked. Drawing them is
+    most of the cost of a report (about 90 % of 4–7 s for the 84 shipped scenarios), and
+    ``reproduce`` writes one as each of its results lands; the run's last report draws
+    them."""
     out_dir = Path(out_dir)
     rows = claims(outcomes, probes)
     compared = document_comparisons(outcomes)
@@ -1031,7 +1037,8 @@ def write_report(out_dir: Path, outcomes, interrupted: bool = False, probes=None
     data = summary(outcomes, out_dir, interrupted, rows=rows, comparisons=compared,
                    tables=tables)
     drawn, not_written = [], []
-    for section, name, fig in [*summary_figures(outcomes), *tuning_figures(rows)]:
+    across = [*summary_figures(outcomes), *tuning_figures(rows)] if figures else []
+    for section, name, fig in across:
         try:
             write_owned(out_dir / name, lambda path: write_figure(path, fig), "figure", force)
             drawn.append((section, name))
@@ -1039,7 +1046,7 @@ def write_report(out_dir: Path, outcomes, interrupted: bool = False, probes=None
             not_written.append({"file": name, "why": exc.detail})
     current = {name for _, name in drawn}
     for name, entry in _ours(out_dir).items():
-        if entry.get("kind") == "figure" and name not in current:
+        if figures and entry.get("kind") == "figure" and name not in current:
             remove_owned(out_dir, name)
     data["figures"] = sorted(current)
     data["figures_not_written"] = not_written

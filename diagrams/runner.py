@@ -470,12 +470,14 @@ def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] 
 
     Writes ``summary.json`` and ``index.html`` into ``out_dir`` at the start (every row
     pending) and again as each result lands, so the report always describes the folders
-    present (:func:`diagrams.report.write_report`); the result folders of earlier runs
+    present (:func:`diagrams.report.write_report`; these skip the figures across runs,
+    which the run's last report draws); the result folders of earlier runs
     that this run does not repeat (``only``) keep their rows, read back from their
     ``metrics.json`` (:func:`kept_outcomes`, marked ``kept`` with the time they ran), and
     their claims are judged again. The temporaries of earlier interrupted runs are
     removed first. An interruption (Ctrl-C) stops the workers (each removes its temporary
-    folder), leaves the rows not run pending in the report and re-raises
+    folder), leaves the rows not run pending in the report (its figures across runs not
+    drawn) and re-raises
     ``KeyboardInterrupt``. This run's outcomes are returned, in file-name order.
 
     ``scheduler``: a Dask scheduler address: the scenarios and the probes run on its
@@ -513,14 +515,16 @@ def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] 
     def everything() -> List[RunOutcome]:  # this run's rows first: their runs count first
         return [*rows.values(), *kept]
 
-    report.write_report(out_dir, everything(), force=force)
+    # the reports written while the run goes skip the figures across runs (most of a
+    # report's cost); the last one draws them
+    report.write_report(out_dir, everything(), force=force, figures=False)
     count = [0]
 
     def finished(stem, outcome):
         outcome.scenario_file = stem
         rows[stem] = outcome
         count[0] += 1
-        report.write_report(out_dir, everything(), force=force)
+        report.write_report(out_dir, everything(), force=force, figures=False)
         if progress is not None:
             progress(count[0], len(rows), outcome)
 
@@ -546,8 +550,11 @@ def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] 
             results = run_probes(probes, int(jobs), family_modules, probe_progress,
                                  client=client)
             report.write_report(out_dir, outcomes, probes=results, force=force)
+        else:
+            report.write_report(out_dir, everything(), force=force)
     except KeyboardInterrupt:
-        report.write_report(out_dir, everything(), interrupted=True, force=force)
+        report.write_report(out_dir, everything(), interrupted=True, force=force,
+                            figures=False)
         raise
     finally:
         if client is not None:

@@ -443,3 +443,41 @@ def test_a_table_across_runs_refuses_malformed_rows():
     assert [cell_text(v) for v in (None, float("nan"), True, 7, 1234.5678, "x")] == \
         ["—", "—", "yes", "7", "1235", "x"]
     assert cell_text(float("inf")) == "inf"
+
+
+def test_a_report_without_figures_leaves_them_as_they_are_and_links_none(tmp_path,
+                                                                         monkeypatch):
+    """The reports ``reproduce`` writes while it runs (``figures=False``) draw no figure
+    across runs: the file on disk is neither rewritten nor removed nor linked, and the
+    run's last report draws it again."""
+    drawn = []
+
+    def panels(runs):
+        drawn.append(runs)
+        fig = Figure()
+        fig.subplots(1, 2)
+        return {"runs_pd_sweep": fig}
+
+    monkeypatch.setattr(joint_pd, "summary_figures", panels, raising=False)
+    outcomes = [_outcome(tmp_path, f"pd_{i}", FOUNDATION, "pd_sweep", f"k{i}",
+                         metrics={"final_joint_error_deg": 0.1 * i}) for i in range(3)]
+    report.write_report(tmp_path, outcomes)
+    name = f"{FOUNDATION}.runs_pd_sweep.png"
+    first = (tmp_path / name).read_bytes()
+    calls = len(drawn)
+    stamp = (tmp_path / name).stat().st_mtime_ns
+    report.write_report(tmp_path, outcomes[:2], figures=False)
+    assert len(drawn) == calls  # the family was not asked for its figures
+    assert (tmp_path / name).read_bytes() == first
+    assert (tmp_path / name).stat().st_mtime_ns == stamp
+    summary, pages = _pages(tmp_path)
+    assert summary["figures"] == []
+    assert all(f"src='{name}'" not in (tmp_path / page).read_text() for page in pages)
+    _check_links(tmp_path, pages)
+    # the last report draws (and links) it again; with nothing to draw it is removed
+    report.write_report(tmp_path, outcomes)
+    summary, _ = _pages(tmp_path)
+    assert summary["figures"] == [name] and len(drawn) == calls + 1
+    monkeypatch.setattr(joint_pd, "summary_figures", lambda runs: {}, raising=False)
+    report.write_report(tmp_path, outcomes)
+    assert not (tmp_path / name).exists()
