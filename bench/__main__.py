@@ -455,13 +455,29 @@ def reproduce(repeat, jobs=2):
     after = _calibration_s()
     count = len(shipped_scenarios())
     peak = _peak_line(done.stderr)
+    phases = _phase_line(done.stdout)
     out = {"jobs": jobs, "scenarios": count, "wall_s": wall, "per_scenario_s": wall / count,
-           "exit_code": done.returncode, "peak_rss_mb": peak,
+           "exit_code": done.returncode, "peak_rss_mb": peak, "phases_s": phases,
            "calibration_loop_s": [before, after]}
     print(f"  reproduce --jobs {jobs}: {count} scenarios in {wall:.1f} s "
           f"({wall / count:.2f} s each; exit {done.returncode}; largest process "
           f"{peak:.0f} MB); calibration loop {before:.3f} / {after:.3f} s", flush=True)
+    if phases:
+        print("  " + ", ".join(f"{k} {v:.1f} s" for k, v in phases.items()), flush=True)
     return out
+
+
+def _phase_line(stdout: str) -> dict:
+    """The phases of ``reproduce``'s last line (``time: T s (scenarios A s, claims'
+    probes B s, last report C s)``) as ``{phase: seconds}``; empty if absent."""
+    import re
+
+    for line in reversed(stdout.splitlines()):
+        if line.startswith("time: "):
+            values = [float(v) for v in re.findall(r"([0-9.]+) s", line)]
+            if len(values) == 4:
+                return dict(zip(("total", "scenarios", "probes", "last_report"), values))
+    return {}
 
 
 #: Runs a command and prints, last on stderr, the peak resident memory (MB) of the largest

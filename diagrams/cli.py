@@ -281,10 +281,23 @@ def _exit_status(outcomes) -> int:
     return 0
 
 
+def _phases(start: float, landed: dict, end: float) -> str:
+    """Where a ``reproduce`` spent its wall time: the scenarios (until the last one
+    landed), the claims' probes (until the last one landed) and the rest (the last
+    reports)."""
+    scenarios = landed.get("scenarios", start)
+    probes = landed.get("probes", scenarios)
+    return (f"time: {end - start:.1f} s (scenarios {scenarios - start:.1f} s, claims' probes "
+            f"{probes - scenarios:.1f} s, last report {end - probes:.1f} s)")
+
+
 def _cmd_reproduce(args) -> int:
     runs, probes = Progress(sys.stdout, "run"), Progress(sys.stdout, "probe")
+    start = time.perf_counter()
+    landed = {}  # when the last scenario and the last probe landed
 
     def progress(i, n, outcome):
+        landed["scenarios"] = time.perf_counter()
         task = (f"; task {outcome.task}" if outcome.status == "ok" and outcome.task
                 else "")
         line = (f"[{i}/{n}] {outcome.scenario}: {outcome.status}{task} "
@@ -297,6 +310,7 @@ def _cmd_reproduce(args) -> int:
     if args.jobs < 1:
         raise ScenarioError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
     def probe_progress(i, n, probe, result):
+        landed["probes"] = time.perf_counter()
         line = (f"[probe {i}/{n}] {Path(probe.path).stem} {' '.join(probe.edits)}: "
                 f"{result.status[:60]}")
         probes.update(i, n, line, note=result.status != "ok")
@@ -314,6 +328,7 @@ def _cmd_reproduce(args) -> int:
           f"{len(failed)} failed" + (f": {', '.join(failed)}" if failed else "")
           + (f"; unstable as intended: {', '.join(unstable)}" if unstable else "")
           + (f"; task not achieved by {len(missed)}: {', '.join(missed)}" if missed else ""))
+    print(_phases(start, landed, time.perf_counter()))
     return _exit_status(outcomes)
 
 

@@ -54,6 +54,18 @@ def test_the_reproduce_memory_is_the_largest_process_of_its_tree():
     assert _peak_line("no such line") != _peak_line("no such line")  # NaN: not measured
 
 
+def test_the_bench_reads_the_phases_reproduce_prints():
+    from bench.__main__ import _phase_line
+    from diagrams.cli import _phases
+
+    line = _phases(10.0, {"scenarios": 40.0, "probes": 95.5}, 97.0)
+    assert _phase_line(f"report: x\n{line}\n") == {"total": 87.0, "scenarios": 30.0,
+                                                   "probes": 55.5, "last_report": 1.5}
+    # no probes ran (--no-falsify): all of it after the scenarios is the last report
+    assert _phase_line(_phases(0.0, {"scenarios": 5.0}, 6.0))["probes"] == 0.0
+    assert _phase_line("no such line") == {}
+
+
 def test_budget_splits_the_simulation_time_between_the_law_and_the_rest(monkeypatch,
                                                                         tmp_path):
     """The budget section times every evaluation of the controller law inside the run:

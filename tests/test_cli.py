@@ -1,6 +1,7 @@
 """Scenario files and the command line: list, run, bad input (exit 2), atomic outputs."""
 
 import json
+import re
 import os
 import subprocess
 import sys
@@ -157,6 +158,10 @@ def test_reproduce_reports_a_broken_scenario_and_runs_the_others(tmp_path, capsy
     assert json.loads((out / "broken" / "metrics.json").read_text())["status"].startswith("failed")
     lines = capsys.readouterr().out.strip().splitlines()
     assert any(line.startswith("[") and "broken: failed" in line for line in lines)
+    # the last line says where the time went; its three parts add up to the whole
+    parts = [float(x) for x in re.findall(r"([0-9.]+) s", lines[-1])]
+    assert lines[-1].startswith("time: ") and len(parts) == 4
+    assert abs(sum(parts[1:]) - parts[0]) <= 0.15 and min(parts) >= 0
 
 
 def test_report_shows_the_paper_claims_in_their_section(tmp_path):
