@@ -178,7 +178,7 @@ BLOCK_SCENARIOS = ("wu_lin_ex1_drrac", "wu_lin_ex3_darac", "xarm7_drrac_pose",
 def blocks(repeat, samples=300):
     from diagrams.experiments import family
     from diagrams.scenario import load_scenario, shipped_scenarios
-    from systems.scratch import ModelLaw
+    from systems.common.scratch import ModelLaw
 
     rows = {}
     shipped = shipped_scenarios()
@@ -382,9 +382,9 @@ BUDGET_SCENARIOS = ("wu_lin_ex1_drrac", "wu_lin_ex3_darac", "puma_ik_through_wri
 def _law_methods():
     """The (class, method name) pairs that are a controller's law: what one sample (or
     one evaluation of a continuous block) computes."""
-    from systems.adaptive_controller import ModelReferenceAdaptiveController_
-    from systems.differential_ik import TaskRateLaw
-    from systems.resolved_acceleration_control import ResolvedAccelerationController_
+    from systems.adaptive_control.blocks import ModelReferenceAdaptiveController_
+    from systems.singularity_robust.blocks import TaskRateLaw
+    from systems.resolved_acceleration.blocks import ResolvedAccelerationController_
 
     return [(ResolvedAccelerationController_[float], "_law"),
             (ModelReferenceAdaptiveController_[float], "_law"),

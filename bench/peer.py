@@ -13,7 +13,7 @@ extra only):
   Drake's at random states;
 * per 3 ms sample: ``fkine`` (wrist centre), ``jacob0`` and ``jacob0_dot`` (the bias
   ``J̇q̇``), the task law and DRRAC solve (the project's NumPy kernel
-  :func:`systems.resolved_acceleration.resolve_acceleration`: the law itself is the same
+  :func:`systems.resolved_acceleration.kernels.resolve_acceleration`: the law itself is the same
   arithmetic, the comparison is of the robot libraries and the loop machinery), and
   ``rne`` for the computed torque;
 * between samples the plant is integrated with the torque held, ``q̈ = accel(q, q̇, τ)``,
@@ -118,7 +118,7 @@ def run_peer(scenario, robot=None, rtol: float = 1e-9):
     position task) with RTB; returns ``(wall_s, t, q)`` at the samples."""
     from scipy.integrate import solve_ivp
 
-    from systems.resolved_acceleration import commanded_task_acceleration, resolve_acceleration
+    from systems.resolved_acceleration.kernels import commanded_task_acceleration, resolve_acceleration
 
     robot = robot or make_robot()
     c = scenario.controller

@@ -40,7 +40,7 @@ Tosunoglu's 3-link spatial arm is reconstructed as the first three T3-776 joints
 motors are actuators 1–3 [G].
 
 Units below are the thesis's: J lbm·ft², D lbf·ft/(rad/s), K_T lbf·ft/A, R Ω, K_b V/(rad/s),
-L H. The functions return SI :class:`~systems.dc_motor.DcMotorParameters`.
+L H. The functions return SI :class:`~systems.adaptive_control.dc_motor.DcMotorParameters`.
 
 A scenario gives motors either by preset name (``motors: t3_776``: the tables below,
 :func:`preset_motors`) or inline as :class:`Motors` (motor-side SI values with a gear
@@ -54,7 +54,7 @@ from typing import List, Optional, Tuple
 import numpy as np
 
 from diagrams.errors import ScenarioError
-from systems.dc_motor import DcMotorParameters
+from systems.adaptive_control.dc_motor import DcMotorParameters
 
 #: Exponent k of the rotor inertias J = (…)·10^k lbm·ft² (lost in the scan; reconstruction).
 ROTOR_INERTIA_EXPONENT = 2

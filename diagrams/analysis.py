@@ -48,7 +48,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import InputPortSelection, OutputPortSelection
 from pydrake.systems.primitives import Linearize
 
-from systems.validation import symmetric_positive_definite
+from systems.common.validation import symmetric_positive_definite
 
 METHODS = ("auto", "autodiff", "finite_difference")
 #: What :func:`linearize` does when its point is not an equilibrium (residual above

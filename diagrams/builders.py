@@ -40,8 +40,8 @@ from diagrams.robots import (
     add_robot_plant,
     make_controller_model,
 )
-from systems.constraints import add_obstacle
-from systems.validation import as_finite_vector
+from systems.redundant_clik.constraints import add_obstacle
+from systems.common.validation import as_finite_vector
 
 
 @dc.dataclass(kw_only=True)

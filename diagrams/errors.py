@@ -3,7 +3,7 @@
 :class:`ScenarioError` carries ``field`` (the dotted path of the offending scenario field,
 e.g. ``controller.K_P`` or ``robot.end_effector``) and ``detail`` (what was expected);
 ``str(error)`` is the one-line message ``"<field>: <detail>"`` that the command line
-prints. Family code maps a block's :class:`systems.validation.ParameterError` to a
+prints. Family code maps a block's :class:`systems.common.validation.ParameterError` to a
 scenario field by its ``parameter`` attribute (:func:`from_parameter`), never by parsing
 message text.
 """

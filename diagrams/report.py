@@ -48,6 +48,7 @@ figures across runs), every cell escaped and its number written by
 
 from __future__ import annotations
 
+import hashlib
 import html
 import json
 import math
@@ -59,13 +60,13 @@ from urllib.parse import quote
 import jinja2
 from markupsafe import Markup
 
-from diagrams import experiments
+from diagrams import experiments, plots
 from diagrams.claims import (COMPARISON_VERDICTS, VERDICTS, Runs, declared,
                              declared_comparisons, evaluate, evaluate_comparisons)
 from diagrams.errors import ScenarioError
 from diagrams.execution import intended
-from diagrams.files import (owned, remove_owned, write_figure, write_json, write_owned,
-                            write_text)
+from diagrams.files import (owned, refuse_foreign, remove_owned, write_figure, write_json,
+                            write_owned, write_text)
 from diagrams.tables import SummaryTable, cell_text
 
 #: The status of a row of ``reproduce`` not run (yet).
@@ -85,8 +86,6 @@ def page_name(section: str) -> str:
     short hash of the key, so two keys never share a page)."""
     if re.fullmatch(r"[A-Za-z0-9_-]+", section or ""):
         return f"report.{section}.html"
-    import hashlib
-
     digest = hashlib.sha1((section or "").encode("utf-8")).hexdigest()[:8]
     return f"report.{re.sub(r'[^A-Za-z0-9_-]', '_', section or '')}_{digest}.html"
 
@@ -149,8 +148,6 @@ def _decades(values) -> bool:
 
 
 def _tuning_figure(row, scans):
-    from diagrams import plots
-
     conditions = row["conditions"]
     fig, axes = plots.figure(len(conditions), len(scans), width=max(6.4, 4.2 * len(scans)),
                              height=max(3.0, 2.6 * len(conditions)))
@@ -1002,8 +999,6 @@ def summary_tables(outcomes) -> List[tuple]:
 
 def _writable(out_dir: Path, name: str, force: bool) -> str:
     """Why the project may not write ``out_dir/name`` (``""``: it may)."""
-    from diagrams.files import refuse_foreign
-
     try:
         refuse_foreign(out_dir, [name], force)
     except ScenarioError as exc:

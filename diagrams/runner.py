@@ -33,7 +33,7 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from diagrams import experiments, report
+from diagrams import experiments, report, sweep
 from diagrams.claims import Runs, declared, plan_probes
 from diagrams.animation import record_animation, spatial
 from diagrams.errors import ScenarioError, one_line
@@ -41,7 +41,8 @@ from diagrams.execution import NOT_JUDGED, execute
 from diagrams.experiments import family, register_module
 from diagrams.falsify import run_probes
 from diagrams.files import (check_name, check_output_dir, from_jsonable, owned, publish_owned,
-                            refuse_foreign, remove_stale, temporary_dir, write_json)
+                            refuse_foreign, remove_stale, temporary_dir, write_bytes,
+                            write_json)
 from diagrams.report import PENDING, REPORT_FILES
 from diagrams.scenario import Scenario, load_scenario, shipped_scenarios
 from diagrams.workers import worker_pool
@@ -500,8 +501,7 @@ def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] 
     out_dir = check_output_dir(Path(out_dir))
     client = None
     if scheduler is not None:
-        from diagrams.sweep import _dask_client
-        client = _dask_client(scheduler)  # before anything is written
+        client = sweep.dask_client(scheduler)  # before anything is written
     names = shipped_scenarios(folder)
     if only:
         names = {k: v for k, v in names.items() if only in k}
@@ -581,12 +581,9 @@ def _run_cluster(todo, out_dir, animate, family_modules, client, finished,
     """Run ``todo`` on the Dask cluster of ``client`` (:func:`run_remote`), publishing each
     result folder into ``out_dir`` (written to a temporary folder beside it, then renamed,
     as a local run's) and calling ``finished`` as results land."""
-    from diagrams.files import write_bytes
-    from diagrams.sweep import run_on_cluster
-
     tasks = [(i, (stem, path, animate, family_modules, name))
              for i, (stem, path, name) in enumerate(todo)]
-    for i, result in run_on_cluster(run_remote, tasks, client, "reproduce"):
+    for i, result in sweep.run_on_cluster(run_remote, tasks, client, "reproduce"):
         stem, _, name = todo[i]
         if isinstance(result, str):  # the worker failed or died: its message
             outcome = failed_outcome(name, f"worker failed: {result}")

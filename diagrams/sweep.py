@@ -825,7 +825,7 @@ def _run_pool(tasks: List[Task], jobs: int):
         yield from _run_pool([task], 1)
 
 
-def _dask_client(address: str):
+def dask_client(address: str):
     """A client of the Dask scheduler at ``address`` (connected before anything runs, so
     a missing Dask or an unreachable scheduler is bad input, with nothing written)."""
     try:
@@ -926,7 +926,7 @@ def sweep(source: str, params: Sequence[Union[str, Param]], out=None, *,
         check_output_file(out, "--out")
     plan = plan or plan_sweep(source, params)
     store = ResultFile(out, plan.columns) if out is not None else None
-    client = _dask_client(scheduler) if scheduler else None
+    client = dask_client(scheduler) if scheduler else None
     try:
         return _sweep(plan, store, jobs, client, tuple(family_modules), progress, analysis,
                       start)

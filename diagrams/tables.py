@@ -8,7 +8,7 @@ runs", and writes it to ``summary.json`` under ``summary_tables`` (``{section: {
 record}}``, :meth:`SummaryTable.record`).
 
 The record lives here, below the families and the report (it imports only the
-argument checks of systems.validation), so that a family builds its tables without
+argument checks of systems.common.validation), so that a family builds its tables without
 importing the report.
 
 A cell is a number (``int`` or ``float``; a non-finite float, or ``None``, is a missing
@@ -24,7 +24,7 @@ import math
 import numbers
 from typing import Tuple
 
-from systems.validation import ParameterError
+from systems.common.validation import ParameterError
 
 __all__ = ["Column", "SummaryTable", "cell_text"]
 
@@ -73,7 +73,7 @@ class SummaryTable:
     ``columns`` (:class:`Column`), ``rows`` (each one value per column), ``note`` (text
     under the table, e.g. how a derived column is computed; may be empty). Numpy scalars
     are stored as Python numbers; a row of the wrong length or a cell of another type is
-    a :class:`~systems.validation.ParameterError`."""
+    a :class:`~systems.common.validation.ParameterError`."""
 
     caption: str
     columns: Tuple[Column, ...]

@@ -33,6 +33,7 @@ from typing import Optional, Sequence, Union
 
 import numpy as np
 
+from diagrams.analysis import lyapunov_along
 from diagrams.simulation import Result, Signal
 
 __all__ = [
@@ -492,8 +493,6 @@ def assert_lyapunov_decreasing_along(
         V increases outside the bound.
     """
     __tracebackhide__ = True
-    from diagrams.analysis import lyapunov_along
-
     state = getattr(result, "state", None)
     if state is None or len(state.t) == 0:
         raise ValueError(

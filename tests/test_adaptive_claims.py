@@ -30,8 +30,8 @@ from diagrams.runner import execute
 from diagrams.scenario import load_scenario
 from diagrams.simulation import simulate
 from diagrams.testing import assert_ok
-from systems.adaptive_control import error_system_design
-from systems.dc_motor import (
+from systems.adaptive_control.kernels import error_system_design
+from systems.adaptive_control.dc_motor import (
     DcMotor,
     DcMotorParameters,
     DcMotorSimplified,

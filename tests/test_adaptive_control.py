@@ -21,7 +21,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from diagrams.analysis import linearize
-from systems.adaptive_control import (
+from systems.adaptive_control.kernels import (
     ErrorSystemDesign,
     error_system_design,
     pi_control,
@@ -30,7 +30,7 @@ from systems.adaptive_control import (
     structure4_control,
     structure4_gains,
 )
-from systems.adaptive_controller import (
+from systems.adaptive_control.blocks import (
     ModelReferenceAdaptiveController,
     ModelReferenceAdaptiveController_,
 )
@@ -259,7 +259,7 @@ X_P0 = np.array([0.1, -0.2, 0.3, -0.1])
 
 def _loop(design, output="torque", refresh_period=0.0, adaptation="none"):
     """Plant ← controller (→ simplified motor for voltage), constant references."""
-    from systems.dc_motor import DcMotorParameters, DcMotorSimplified
+    from systems.adaptive_control.dc_motor import DcMotorParameters, DcMotorSimplified
 
     builder = DiagramBuilder()
     plant = _arm(builder)

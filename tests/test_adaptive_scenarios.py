@@ -35,8 +35,8 @@ from diagrams.runner import execute
 from diagrams.scenario import ScenarioError, load_scenario
 from diagrams.testing import assert_ok
 from diagrams.simulation import simulate
-from systems.adaptive_control import error_system_design
-from systems.adaptive_controller import HandCoordinates
+from systems.adaptive_control.kernels import error_system_design
+from systems.adaptive_control.blocks import HandCoordinates
 
 THREE = RobotSource(name="three_link")
 Q_REST = np.deg2rad([10.0, 60.0, -10.0])
@@ -382,7 +382,7 @@ def test_hand_coordinate_scenario_tracks_without_offset(runs):
 def test_reference_input_law_is_replaceable():
     """A different u_r law (here PD without gravity compensation) changes where the ideal
     robot settles: under gravity it sags below the command by K_P⁻¹ τ_g."""
-    from systems.joint_control import PdGravityController
+    from systems.joint_pd.blocks import PdGravityController
 
     motors = three_link_plant_motors()
     K = np.array([2.0e5, 2.0e5, 1.0e5])

@@ -114,7 +114,7 @@ def test_non_finite_state_ends_with_a_status_not_nans():
 def test_sampled_block_converts_to_autodiff_with_the_same_output(puma):
     """A zero-order-held output reads its discrete state for any scalar type."""
     from diagrams.robots import make_controller_model
-    from systems.joint_control import PdGravityController
+    from systems.joint_pd.blocks import PdGravityController
 
     model = make_controller_model(puma)
     block = PdGravityController(model.plant, model.context, K_P, K_D, period=0.01)

@@ -27,9 +27,9 @@ from diagrams.robots import RobotSource, make_controller_model
 from diagrams.scenario import SimulationConfig, load_scenario
 from diagrams.simulation import simulate
 from diagrams.testing import SimulationAssertionError, assert_stable_linearization
-from systems.differential_ik import ClosedLoopInverseKinematics
-from systems.inverses import make_strategy
-from systems.kinematics import pose_vector
+from systems.singularity_robust.blocks import ClosedLoopInverseKinematics
+from systems.singularity_robust.kernels import make_strategy
+from systems.common.kinematics import pose_vector
 from model_helpers import PD_K_D, PD_K_P, PD_Q_EQ, pd_poles
 
 Q_EQ, K_P, K_D = PD_Q_EQ, PD_K_P, PD_K_D

@@ -35,7 +35,7 @@ KEY_API = {
     "diagrams/experiments.html": ["family", "family_of", "register", "families"],
     "diagrams/scenario.html": ["Scenario", "SimulationConfig", "Budget", "load_scenario"],
     "diagrams/experiments/joint_pd.html": ["build_joint_pd_loop", "JointPd"],
-    "systems/joint_control.html": ["PdGravityController"],
+    "systems/joint_pd/blocks.html": ["PdGravityController"],
 }
 
 

@@ -26,8 +26,8 @@ from diagrams.scenario import load_scenario, parse_scenario
 from diagrams.simulation import simulate
 from pydrake.geometry import Role
 from pydrake.systems.framework import DiagramBuilder
-from systems.damping import GaussianShoulderDamping
-from systems.validation import ParameterError
+from systems.resolved_acceleration.damping import GaussianShoulderDamping
+from systems.common.validation import ParameterError
 
 from model_helpers import TINY_PD_YAML, shipped
 

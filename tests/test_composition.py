@@ -19,7 +19,7 @@ from diagrams.experiments.joint_pd import build_joint_pd_loop
 from diagrams.robots import RobotSource
 from diagrams.scenario import load_scenario
 from diagrams.simulation import loggers, simulate
-from systems.joint_control import PdGravityController
+from systems.joint_pd.blocks import PdGravityController
 
 GUIDE = Path(__file__).resolve().parents[1] / "docs" / "guide_compose.md"
 
@@ -173,7 +173,7 @@ def test_a_shipped_loop_embedded_in_a_larger_diagram():
 def test_resolved_acceleration_loop_exports_its_pose_command():
     from pydrake.math import RigidTransform
     from diagrams.experiments.resolved_acceleration import build_resolved_acceleration_loop
-    from systems.resolved_acceleration_control import pose_vector
+    from systems.resolved_acceleration.blocks import pose_vector
 
     start = begin_loop(PUMA, export_command=True)
     frame = start.robot.end_effector
@@ -282,7 +282,7 @@ def test_joint_pd_command_input_moves_the_torque_by_K_P():
 
 @pytest.mark.parametrize("name", ["wu_lin_ex1_drrac"])
 def test_resolved_acceleration_end_point_moves_toward_a_new_target(name):
-    from systems.resolved_acceleration_control import pose_vector
+    from systems.resolved_acceleration.blocks import pose_vector
     from pydrake.math import RigidTransform
 
     scenario = load_scenario(name)
@@ -304,7 +304,7 @@ def test_clik_tracks_a_pose_given_on_its_input(name, error):
     shrinks it."""
     from pydrake.math import RigidTransform
     from diagrams.experiments.singularity_robust import _position_rows
-    from systems.resolved_acceleration_control import pose_vector
+    from systems.resolved_acceleration.blocks import pose_vector
 
     scenario = load_scenario(name)
     built = family(scenario).build(scenario, export_command=True)

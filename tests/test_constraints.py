@@ -1,4 +1,4 @@
-"""Task-augmentation constraints (systems.constraints): obstacle distances and their rows
+"""Task-augmentation constraints (systems.redundant_clik.constraints): obstacle distances and their rows
 against independent formulas, joint-limit conventions, the activation logic, the stacking.
 
 The planar four-link arm is the example of Sciavicco & Siciliano (1987): four 0.3 m links,
@@ -22,7 +22,7 @@ from diagrams.robots import (
     add_robot_plant,
     example_robot_data_dir,
 )
-from systems.constraints import (
+from systems.redundant_clik.constraints import (
     Closest,
     ConstraintManager,
     ConstraintRow,
@@ -32,7 +32,7 @@ from systems.constraints import (
     add_obstacle,
     extended_system,
 )
-from systems.validation import ParameterError
+from systems.common.validation import ParameterError
 
 needs_erd = pytest.mark.skipif(example_robot_data_dir() is None,
                                reason="example-robot-data is not installed")

@@ -1,5 +1,5 @@
 """Two Contexts of one Diagram simulate side by side: the controller blocks keep their
-model plant's scratch Context per Context (a cache entry, :mod:`systems.scratch`), not as
+model plant's scratch Context per Context (a cache entry, :mod:`systems.common.scratch`), not as
 a member.
 
 For each block, in a shipped closed loop shortened to a fraction of a second (or a small
@@ -24,9 +24,9 @@ from diagrams.experiments import family
 from diagrams.robots import RobotSource, make_controller_model
 from diagrams.scenario import load_scenario, shipped_scenarios
 from diagrams.simulation import leaf_systems, loggers
-from systems.differential_ik import ClosedLoopInverseKinematics, ResolvedRateController
-from systems.inverses import make_strategy
-from systems.kinematics import pose, pose_vector
+from systems.singularity_robust.blocks import ClosedLoopInverseKinematics, ResolvedRateController
+from systems.singularity_robust.kernels import make_strategy
+from systems.common.kinematics import pose, pose_vector
 
 
 def _logs(sinks, context):

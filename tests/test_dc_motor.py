@@ -1,4 +1,4 @@
-"""Physics checks of the DC-motor blocks (:mod:`systems.dc_motor`).
+"""Physics checks of the DC-motor blocks (:mod:`systems.adaptive_control.dc_motor`).
 
 The reference solutions are independent of the blocks: the linear motor + inertia ODE
 ``L i' = V0 − R i − K_b ω``, ``(I + J_m) ω' = K_T i − D ω`` solved with a matrix
@@ -24,7 +24,7 @@ from diagrams.actuator_data import (
     three_link_plant_motors,
     three_link_reference_motors,
 )
-from systems.dc_motor import (
+from systems.adaptive_control.dc_motor import (
     DcMotor,
     DcMotor_,
     DcMotorParameters,

@@ -1,8 +1,8 @@
-"""systems.differential_ik: closed-loop inverse kinematics and resolved-rate control.
+"""systems.singularity_robust.blocks: closed-loop inverse kinematics and resolved-rate control.
 
 On the PUMA 560 controller model (frame ``wrist_center``, the 6-D ``"full"`` task) and the
 planar two-link arm (frame ``tip``, task ``"xy"``), with small stand-in strategies written
-here (same interface as :mod:`systems.inverses`) and with the real ones.
+here (same interface as :mod:`systems.singularity_robust.kernels`) and with the real ones.
 """
 
 from __future__ import annotations
@@ -23,13 +23,13 @@ from pydrake.systems.primitives import (
 )
 
 from diagrams.robots import RobotSource, add_robot_plant, make_controller_model
-from systems.differential_ik import ClosedLoopInverseKinematics, ResolvedRateController
-from systems.inverses import make_strategy
-from systems.joint_control import PdGravityController
-from systems.kinematics import jacobian, task_error, task_rows
-from systems.kinematics import pose_vector
-from systems.trajectories import CartesianLine
-from systems.validation import ParameterError
+from systems.singularity_robust.blocks import ClosedLoopInverseKinematics, ResolvedRateController
+from systems.singularity_robust.kernels import make_strategy
+from systems.joint_pd.blocks import PdGravityController
+from systems.common.kinematics import jacobian, task_error, task_rows
+from systems.common.kinematics import pose_vector
+from systems.common.trajectories import CartesianLine
+from systems.common.validation import ParameterError
 
 # ------------------------------------------------------------------ stand-in strategies
 
@@ -226,7 +226,7 @@ CASES = [(arm, sid, factory, K) for arm in ("puma560", "planar_2link")
 
 
 def test_every_strategy_has_a_convergence_case():
-    from systems.inverses import STRATEGIES
+    from systems.singularity_robust.kernels import STRATEGIES
 
     assert set(STRATEGIES) <= {sid for _, sid, _, _ in CASES}
 

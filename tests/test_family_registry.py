@@ -195,7 +195,7 @@ def test_internal_fields_cannot_be_set_from_a_file():
 
 
 def test_parameter_errors_map_to_scenario_fields_as_data():
-    from systems.validation import ParameterError
+    from systems.common.validation import ParameterError
 
     exc = from_parameter(ParameterError("orientation", "expected one of [...]"), "controller",
                          {"orientation": "orientation_error"})

@@ -1,7 +1,7 @@
-"""Inverse differential kinematics through singularities (systems/inverses.py).
+"""Inverse differential kinematics through singularities (systems/singularity_robust/kernels.py).
 
 Chiaverini, Sciavicco & Siciliano, "Control of robotic systems through singularities";
-equation numbers are the paper's, as in :mod:`systems.inverses`.  Reference values are
+equation numbers are the paper's, as in :mod:`systems.singularity_robust.kernels`.  Reference values are
 computed independently here (``np.linalg.pinv``, ``np.linalg.svd``, normal equations with
 ``np.linalg.solve``).  Property tests use hypothesis with a fixed seed (``derandomize``)
 over random Jacobians of shapes 2×2 … 6×7 (some tall), full-rank, exactly rank-deficient
@@ -19,8 +19,8 @@ import scipy.linalg.lapack
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from systems import inverses as inv
-from systems.inverses import (
+from systems.singularity_robust import kernels as inv
+from systems.singularity_robust.kernels import (
     STRATEGIES,
     DampedLeastSquares,
     InverseSolution,
@@ -35,8 +35,8 @@ from systems.inverses import (
     Transpose,
     make_strategy,
 )
-from systems.resolved_acceleration import dls_inverse
-from systems.validation import ParameterError
+from systems.resolved_acceleration.kernels import dls_inverse
+from systems.common.validation import ParameterError
 
 EPS = float(np.finfo(float).eps)
 PROPERTY = settings(derandomize=True, max_examples=80, deadline=None,
@@ -646,7 +646,7 @@ def test_modified_pseudoinverse_blend_is_replaceable_and_needs_jacobian_at():
 @pytest.fixture(scope="module")
 def puma_jacobian():
     from diagrams.robots import RobotSource, make_controller_model
-    from systems.kinematics import jacobian
+    from systems.common.kinematics import jacobian
 
     model = make_controller_model(RobotSource(name="puma560"))
     plant = model.plant

@@ -1,4 +1,4 @@
-"""Tests of systems/kinematics.py: Jacobians, bias accelerations and orientation errors.
+"""Tests of systems/common/kinematics.py: Jacobians, bias accelerations and orientation errors.
 
 Every test checks mathematics: Jacobians against finite differences of the pose,
 ``J̇ v`` against the time derivative of ``J v`` along a motion with ``v̇ = 0``, the four
@@ -17,7 +17,7 @@ from pydrake.math import RigidTransform, RigidTransform_, RollPitchYaw, RollPitc
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
-from systems import kinematics as kin
+from systems.common import kinematics as kin
 
 # ----------------------------------------------------------------------------- arms
 
@@ -489,7 +489,7 @@ def test_desired_pose_error_is_task_error_on_the_pose_vector(rows, kind):
     """The per-sample kernel the blocks use (12-vector desired pose) equals task_error."""
     from pydrake.math import RigidTransform, RollPitchYaw
 
-    from systems.kinematics import desired_pose_error, pose_vector, task_error, task_rows
+    from systems.common.kinematics import desired_pose_error, pose_vector, task_error, task_rows
 
     rng = np.random.default_rng(7)
     for _ in range(5):
@@ -516,7 +516,7 @@ def test_float_quaternion_matches_drake():
     """The plain-float conversion of the controller's hot path gives Drake's quaternion
     (``RotationMatrix.ToQuaternion``, made canonical with q_w >= 0) to rounding, on
     random rotations and on each branch of the conversion."""
-    from systems.kinematics import _float_quaternion
+    from systems.common.kinematics import _float_quaternion
     for R in _random_rotations(200, 3):
         q = RotationMatrix(R).ToQuaternion()
         w_ref, v_ref = q.w(), np.asarray(q.xyz())

@@ -1,4 +1,4 @@
-"""systems.linalg.solve_generic: LAPACK on the values, exact AutoDiffXd derivatives."""
+"""systems.common.linalg.solve_generic: LAPACK on the values, exact AutoDiffXd derivatives."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.math import inv
 
-from systems.linalg import scalar_value, solve_generic, values
-from systems.validation import ParameterError
+from systems.common.linalg import scalar_value, solve_generic, values
+from systems.common.validation import ParameterError
 
 
 def _autodiff_system(A, b):

@@ -181,7 +181,7 @@ def test_puma_reflected_inertia_is_optional(puma):
 
 def test_manipulator_terms_match_the_equations_of_motion(puma):
     """M v̇ + C v = τ_g + τ: the terms reproduce the plant's own forward dynamics."""
-    from systems.dynamics import computed_torque, manipulator_terms
+    from systems.common.dynamics import computed_torque, manipulator_terms
 
     model = make_controller_model(puma)
     plant, ctx = model.plant, model.context.Clone()

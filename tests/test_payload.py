@@ -1,4 +1,4 @@
-"""systems.payload.PayloadStep: zero before the step, the weight m·g at the body point after,
+"""systems.adaptive_control.payload.PayloadStep: zero before the step, the weight m·g at the body point after,
 switched by an event at the step time (the simulator lands on it), from force lists built
 once; bad arguments raise ParameterError naming the parameter."""
 
@@ -10,9 +10,9 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
-import systems.payload as payload_module
-from systems.payload import PayloadStep
-from systems.validation import ParameterError
+import systems.adaptive_control.payload as payload_module
+from systems.adaptive_control.payload import PayloadStep
+from systems.common.validation import ParameterError
 
 BODY = BodyIndex(4)
 POINT = [0.0, 0.02, 0.15]

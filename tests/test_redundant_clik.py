@@ -1,10 +1,10 @@
-"""systems.redundant_clik: CLIK of a redundant arm with constraint rows (Sciavicco &
+"""systems.redundant_clik.blocks: CLIK of a redundant arm with constraint rows (Sciavicco &
 Siciliano 1987).
 
 On the planar four-link arm (0.3 m links, frame ``tip``, task ``"xy"``: n = 4, m = 2) from
 the paper's initial posture (URDF angles (−90, 30, 90, 30) deg, tip at (0.5598, −0.15) m)
 along the paper's line to (0.8, −0.2) m: 0.24535 m in 3 s, trapezoidal at 0.12 m/s.
-Constraints are the real :mod:`systems.constraints` ones (``JointLimit``, and
+Constraints are the real :mod:`systems.redundant_clik.constraints` ones (``JointLimit``, and
 ``ObstacleAvoidance`` against a small sphere with capsule links) plus a counting wrapper.
 """
 
@@ -21,17 +21,17 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from diagrams.robots import RobotSource, add_robot, make_controller_model
 from diagrams.simulation import simulate
-from systems.constraints import (
+from systems.redundant_clik.constraints import (
     JointLimit,
     ObstacleAvoidance,
     ProximityModel,
     add_obstacle,
 )
-from systems.kinematics import jacobian
-from systems.redundant_clik import LAWS, STATUS, RedundantClik
-from systems.kinematics import pose_vector
-from systems.trajectories import CartesianLine, trapezoid_accel_fraction
-from systems.validation import ParameterError
+from systems.common.kinematics import jacobian
+from systems.redundant_clik.blocks import LAWS, STATUS, RedundantClik
+from systems.common.kinematics import pose_vector
+from systems.common.trajectories import CartesianLine, trapezoid_accel_fraction
+from systems.common.validation import ParameterError
 
 T = 1e-3
 Q0 = np.deg2rad([-90.0, 30.0, 90.0, 30.0])
@@ -468,7 +468,7 @@ def test_bad_parameters_raise(model, kwargs, parameter):
 
 def test_two_contexts_simulate_interleaved_as_each_alone(model):
     """All state in the Context: the active flags in the discrete state, the proximity
-    queries in a per-Context copy of the model's Context (systems.scratch). Two Contexts
+    queries in a per-Context copy of the model's Context (systems.common.scratch). Two Contexts
     of one diagram with an obstacle and a joint-limit constraint, the second started from
     other joints, advanced alternately in 0.05 s steps, log what each logs alone; the
     first run switches its obstacle constraint, so the flags matter."""

@@ -8,14 +8,14 @@ import itertools
 import numpy as np
 import pytest
 
-import systems.redundant_clik as block
+import systems.redundant_clik.blocks as block
 
 from diagrams.claims import Runs, evaluate, judge
 from diagrams.errors import ScenarioError
 from diagrams.experiments import redundant_clik as fam
 from diagrams.runner import RunOutcome, execute
 from diagrams.scenario import load_scenario, parse_scenario, scenarios_dir
-from systems.constraints import Activation
+from systems.redundant_clik.constraints import Activation
 
 T = 0.001
 

@@ -426,7 +426,7 @@ def test_a_family_table_across_runs_is_on_its_page_and_in_the_summary(tmp_path, 
 
 def test_a_table_across_runs_refuses_malformed_rows():
     from diagrams.tables import Column, SummaryTable, cell_text
-    from systems.validation import ParameterError
+    from systems.common.validation import ParameterError
 
     with pytest.raises(ParameterError) as err:
         SummaryTable("t", (Column("a"), Column("b")), ((1, 2, 3),))

@@ -1,7 +1,7 @@
 """Mathematical checks of the RAC / DARAC / DRRAC kernels and damping schedules.
 
 References are Wu & Lin, IFAC 1996, equation numbers as in
-:mod:`systems.resolved_acceleration`.  Reference values are computed independently
+:mod:`systems.resolved_acceleration.kernels`.  Reference values are computed independently
 here (normal equations with ``np.linalg.solve``, full SVD, ``np.linalg.pinv``).
 """
 
@@ -12,8 +12,8 @@ import math
 import numpy as np
 import pytest
 
-from systems.damping import DAMPING_SCHEDULES, ConstantDamping, GaussianShoulderDamping
-from systems.resolved_acceleration import (
+from systems.resolved_acceleration.damping import DAMPING_SCHEDULES, ConstantDamping, GaussianShoulderDamping
+from systems.resolved_acceleration.kernels import (
     METHODS,
     commanded_task_acceleration,
     darac_acceleration,

@@ -19,9 +19,9 @@ from diagrams.robots import RobotSource, make_controller_model
 from diagrams.runner import execute
 from diagrams.scenario import ScenarioError, load_scenario, parse_scenario
 from diagrams.testing import assert_converges, assert_ok, assert_within_limits
-from systems.linalg import solve_generic
-from systems.resolved_acceleration_control import ResolvedAccelerationController
-from systems.validation import ParameterError
+from systems.common.linalg import solve_generic
+from systems.resolved_acceleration.blocks import ResolvedAccelerationController
+from systems.common.validation import ParameterError
 
 PUMA = RobotSource(name="puma560")
 

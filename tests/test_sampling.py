@@ -1,4 +1,4 @@
-"""systems.sampling.declare_law_outputs: one law evaluation per context (continuous) or per
+"""systems.common.sampling.declare_law_outputs: one law evaluation per context (continuous) or per
 sample (sampled), for float and AutoDiffXd; and the resolved-acceleration block in a loop."""
 
 from __future__ import annotations
@@ -11,11 +11,11 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem_
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-import systems.resolved_acceleration_control as rac_module
+import systems.resolved_acceleration.blocks as rac_module
 from diagrams.robots import RobotSource, make_controller_model
-from systems.resolved_acceleration_control import ResolvedAccelerationController, pose_vector
-from systems.sampling import check_period, declare_law_outputs
-from systems.validation import ParameterError
+from systems.resolved_acceleration.blocks import ResolvedAccelerationController, pose_vector
+from systems.common.sampling import check_period, declare_law_outputs
+from systems.common.validation import ParameterError
 
 OUTPUTS = [("a", 2), ("b", 1), ("c", 2)]
 
@@ -273,7 +273,7 @@ def test_integrated_samples_step_once_per_period_from_the_initial_joints():
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import LeafSystem
 
-    from systems.sampling import declare_integrated_samples
+    from systems.common.sampling import declare_integrated_samples
 
     T = 0.01
 

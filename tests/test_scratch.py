@@ -1,4 +1,4 @@
-"""Per-Context scratch Contexts (systems.scratch): each Context of a block, and each
+"""Per-Context scratch Contexts (systems.common.scratch): each Context of a block, and each
 clone of one, holds its own copy, for float and AutoDiffXd models."""
 
 import numpy as np
@@ -8,7 +8,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import RevoluteJoint, SpatialInertia, UnitInertia
 from pydrake.systems.framework import LeafSystem
 
-from systems.scratch import declare_scratch, declare_workspace
+from systems.common.scratch import declare_scratch, declare_workspace
 
 
 def _pendulum():
@@ -114,12 +114,12 @@ def test_a_workspace_needs_a_factory():
 
 
 def test_controller_blocks_expose_their_model_and_law_publicly():
-    """The bench times a block's law through public names (``systems.scratch.ModelLaw``):
+    """The bench times a block's law through public names (``systems.common.scratch.ModelLaw``):
     the model plant, the block's own scratch Context of it per Context, and one
     evaluation of the law, equal to what the block's output holds."""
     from diagrams.experiments import family
     from diagrams.scenario import load_scenario
-    from systems.scratch import ModelLaw
+    from systems.common.scratch import ModelLaw
 
     scenario = load_scenario("wu_lin_ex1_drrac")
     built = family(scenario).build(scenario)

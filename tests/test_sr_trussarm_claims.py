@@ -17,7 +17,7 @@ from diagrams.experiments import trussarm
 from diagrams.robots import make_controller_model
 from diagrams.scenario import load_scenario
 from diagrams.simulation import Signal
-from systems.inverses import make_strategy
+from systems.singularity_robust.kernels import make_strategy
 
 DAMPED = ("modified_pseudoinverse", "dls", "dls_manipulability",
           "dls_smallest_singular_value", "dls_selective", "dls_region")

@@ -14,7 +14,7 @@ from diagrams.actuator_data import (
 from diagrams.analysis import linearize
 from diagrams.experiments import adaptive_control as fam
 from diagrams.robots import ModelPerturbation, RobotSource, make_controller_model
-from systems.adaptive_control import error_system_design, lyapunov_weight_of, p_from_blocks
+from systems.adaptive_control.kernels import error_system_design, lyapunov_weight_of, p_from_blocks
 
 THREE = RobotSource(name="three_link")
 T3_K = ([-79.0, -139.0], [-17.0, -22.0], [63.0, 198.0])  # one joint of each gain group

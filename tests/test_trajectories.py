@@ -1,4 +1,4 @@
-"""systems.trajectories: the straight Cartesian line, its time laws and the block."""
+"""systems.common.trajectories: the straight Cartesian line, its time laws and the block."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from systems.kinematics import orientation_error
-from systems.kinematics import pose_from_vector, pose_vector
-from systems.trajectories import (
+from systems.common.kinematics import orientation_error
+from systems.common.kinematics import pose_from_vector, pose_vector
+from systems.common.trajectories import (
     TIME_LAWS,
     CartesianLine,
     line_acceleration,
@@ -19,7 +19,7 @@ from systems.trajectories import (
     time_law,
     trapezoid_accel_fraction,
 )
-from systems.validation import ParameterError
+from systems.common.validation import ParameterError
 
 X0 = RigidTransform(RollPitchYaw(0.1, -0.4, 0.3), [0.4, -0.1, 0.6])
 X1 = RigidTransform(RollPitchYaw(-0.5, 0.2, 1.4), [0.1, 0.5, 0.3])

@@ -24,7 +24,7 @@ from systems.trussarm.paths import (
 )
 from systems.trussarm.measures import actuator_speed_limits
 from systems.trussarm.view import truss_members
-from systems.validation import ParameterError
+from systems.common.validation import ParameterError
 
 ZERO_TOOL = (0.0, 0.0, 0.0)
 

@@ -11,7 +11,7 @@ from systems.trussarm.chain import (Task, axis_hessian, axis_jacobian, constrain
                                     module_rotation, module_rotation_derivatives,
                                     module_rotation_partial, position_hessian,
                                     position_jacobian, task_derivatives, tool_axis)
-from systems.validation import ParameterError
+from systems.common.validation import ParameterError
 
 RNG = np.random.default_rng(20000)
 L0 = 0.4838  # the thesis's home module length (m); any positive length would do below

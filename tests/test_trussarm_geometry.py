@@ -18,7 +18,7 @@ from systems.trussarm.geometry import (
     ACTUATOR_MEMBERS, MEMBER_KINDS, MEMBERS, NODE_NAMES, TRUSSARM_II, ModuleGeometry,
     actuator_extensions, actuator_jacobian, actuator_lengths, home_configuration,
     module_from_actuators, module_nodes, petal_angles)
-from systems.validation import ParameterError
+from systems.common.validation import ParameterError
 
 N_MODULES = 4
 

@@ -10,7 +10,7 @@ from systems.trussarm import chain, geometry
 from systems.trussarm.blocks import TrussarmArm
 from systems.trussarm.imperfections import Imperfections, realise
 from systems.trussarm.measures import ENCODER_COUNTS_PER_METRE
-from systems.validation import ParameterError
+from systems.common.validation import ParameterError
 
 G = geometry.TRUSSARM_II
 # a bent two-module configuration within the strokes

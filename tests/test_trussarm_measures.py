@@ -20,7 +20,7 @@ from systems.trussarm.geometry import TRUSSARM_II
 from systems.trussarm.measures import (
     Boundary, boundary_from_points, dexterity, extension_workspace, module_settings,
     postures, reach_hierarchy, spread_subsample, sweep_workspace, tip_speed, workspace_loop)
-from systems.validation import ParameterError
+from systems.common.validation import ParameterError
 
 ZERO = (0.0, 0.0, 0.0)
 L_MAX = redundancy.max_module_length(TRUSSARM_II)   # every actuator at its shortest

@@ -10,7 +10,7 @@ import scipy.optimize
 
 from systems.trussarm import chain, geometry as geo, redundancy as rd
 from systems.trussarm.chain import Task
-from systems.validation import ParameterError
+from systems.common.validation import ParameterError
 
 G = geo.TRUSSARM_II
 ZERO_TOOL = (0.0, 0.0, 0.0)

@@ -10,10 +10,10 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, RevoluteJoint, SpatialInertia
 
-from systems import kinematics as kin
-from systems.damping import DAMPING_SCHEDULES, GaussianShoulderDamping
-from systems.resolved_acceleration import resolve_acceleration
-from systems.validation import ParameterError
+from systems.common import kinematics as kin
+from systems.resolved_acceleration.damping import DAMPING_SCHEDULES, GaussianShoulderDamping
+from systems.resolved_acceleration.kernels import resolve_acceleration
+from systems.common.validation import ParameterError
 
 
 def _rotation(rpy):

@@ -1,4 +1,4 @@
-"""systems.validation: every check accepts what it documents and raises ParameterError
+"""systems.common.validation: every check accepts what it documents and raises ParameterError
 naming the parameter (``exc.parameter``) for anything else."""
 
 from __future__ import annotations
@@ -8,18 +8,18 @@ import pickle
 import numpy as np
 import pytest
 
-from systems.adaptive_controller import ADAPTATIONS, COORDINATES, OUTPUTS
-from systems.damping import DAMPING_SCHEDULES
-from systems.dc_motor import (
+from systems.adaptive_control.blocks import ADAPTATIONS, COORDINATES, OUTPUTS
+from systems.resolved_acceleration.damping import DAMPING_SCHEDULES
+from systems.adaptive_control.dc_motor import (
     ACTUATOR_MODELS,
     DcMotor,
     DcMotorParameters,
     DcMotorSimplified,
     motor_block,
 )
-from systems.kinematics import ORIENTATION_ERRORS, TASK_ROWS, task_rows
-from systems.resolved_acceleration import METHODS
-from systems.validation import (
+from systems.common.kinematics import ORIENTATION_ERRORS, TASK_ROWS, task_rows
+from systems.resolved_acceleration.kernels import METHODS
+from systems.common.validation import (
     ParameterError,
     as_finite_vector,
     as_square_matrix,

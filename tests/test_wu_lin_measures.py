@@ -22,15 +22,15 @@ from diagrams.robots import RobotSource, make_controller_model
 from diagrams.runner import execute, run_scenario
 from diagrams.scenario import ScenarioError, load_scenario, parse_scenario
 from diagrams.testing import assert_ok
-from systems.kinematics import (
+from systems.common.kinematics import (
     ORIENTATION_ERRORS,
     jacobian,
     jdot_v,
     orientation_error,
     orientation_error_scale,
 )
-from systems.resolved_acceleration_control import ResolvedAccelerationController, pose_vector
-from systems.validation import ParameterError
+from systems.resolved_acceleration.blocks import ResolvedAccelerationController, pose_vector
+from systems.common.validation import ParameterError
 
 PUMA = RobotSource(name="puma560")
 

@@ -66,6 +66,8 @@ import importlib
 from types import ModuleType
 from typing import Dict, Tuple
 
+from diagrams.metrics import unit_from_name
+
 from diagrams.experiments import (
     adaptive_control,
     joint_pd,
@@ -180,8 +182,6 @@ def metric_unit(source: str, name: str):
     of section ``source``: the unit its name ends with
     (:func:`diagrams.metrics.unit_from_name`), else the one a family of that section
     declares in ``METRIC_UNITS``, else ``None``."""
-    from diagrams.metrics import unit_from_name
-
     unit = unit_from_name(name)
     if unit is not None:
         return unit

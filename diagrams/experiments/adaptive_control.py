@@ -105,24 +105,24 @@ from diagrams.experiments.common import (
 )
 from diagrams.robots import (
     ModelPerturbation, RobotSource, ScenarioWarning, make_controller_model)
-from systems.adaptive_control import (
+from systems.adaptive_control.kernels import (
     error_system_design, lyapunov_weight_of, p_blocks, p_from_blocks, per_unit_gains)
-from systems.adaptive_controller import (
+from systems.adaptive_control.blocks import (
     ADAPTATIONS,
     COORDINATES,
     HandCoordinates,
     ModelReferenceAdaptiveController,
 )
-from systems.dc_motor import (
+from systems.adaptive_control.dc_motor import (
     ACTUATOR_MODELS,
     DcMotorSimplified,
     MotorVoltageForTorque,
     motor_block,
 )
-from systems.joint_control import PdGravityController
-from systems.kinematics import TASK_ROWS, jacobian, jdot_v
-from systems.payload import PayloadStep
-from systems.validation import ParameterError
+from systems.joint_pd.blocks import PdGravityController
+from systems.common.kinematics import TASK_ROWS, jacobian, jdot_v
+from systems.adaptive_control.payload import PayloadStep
+from systems.common.validation import ParameterError
 
 SOURCE = SourceDocument(
     "adaptive_control", "Tosunoglu 1986, model-reference adaptive control",
@@ -161,7 +161,7 @@ class ModelReferenceAdaptive:
     place the error poles; ``Q`` (times I) is the Lyapunov weight. ``adaptation``:
     ``structure4``, ``pi`` or ``none``; ``R_gains``, ``S_gains``: three dimensionless
     per-unit gains each (the thesis's listed values), turned into SI matrices by
-    :func:`systems.adaptive_control.per_unit_gains` from the units of the signals: angles
+    :func:`systems.adaptive_control.kernels.per_unit_gains` from the units of the signals: angles
     per rad, rates per rad/s, ``u_r`` and the adaptive voltage per ``voltage_base_V``,
     ``v`` per ``σ_max(C)`` (the ``v`` of a unit error) [G: the thesis's units are lost].
     ``adaptation_exponent`` ``k``: the adaptation matrices are ``10^k`` times those of
@@ -284,7 +284,7 @@ class ModelReferenceAdaptive:
         self.design()  # the error system's own checks of K1, K2, K3 and Q
 
     def design(self):
-        """The :class:`~systems.adaptive_control.ErrorSystemDesign` of the gains."""
+        """The :class:`~systems.adaptive_control.kernels.ErrorSystemDesign` of the gains."""
         with fields_of("controller"):
             return error_system_design(self.K1, self.K2, self.Q, K3=self.K3 or None)
 
@@ -437,9 +437,9 @@ def build_adaptive_loop(
 
     Blocks: the arm plant (its reflected rotor inertias ``rotor_inertia · gear_ratio²``
     must be ``plant_motors.J``: :func:`fit_rotor_inertia`) driven by its motors
-    (``plant_actuator``, one of :data:`systems.dc_motor.ACTUATOR_MODELS`); the
+    (``plant_actuator``, one of :data:`systems.adaptive_control.dc_motor.ACTUATOR_MODELS`); the
     reference-model robot (:func:`build_reference_model` of ``reference``); the adaptive
-    controller (:class:`systems.adaptive_controller.ModelReferenceAdaptiveController`,
+    controller (:class:`systems.adaptive_control.blocks.ModelReferenceAdaptiveController`,
     keyword ``controller_options``: ``adaptation``, ``R_gains``, ``S_gains``,
     ``refresh_period``, ``hand``) whose model of the arm is the reference robot's nominal
     description (the ideal manipulator it is asked to imitate: same payload and motors,
@@ -576,7 +576,7 @@ _FIELDS = {"refresh_period": "refresh_rate_hz", "rows": "task", "hand.rows": "ta
 def adaptation_gains(c, design, voltage_base):
     """SI ``(R₁, R₂, R₃), (S₁, S₂, S₃)`` of config ``c``'s per-unit ``R_gains``,
     ``S_gains`` times ``10^k`` (``k`` = ``adaptation_exponent``)
-    (:func:`systems.adaptive_control.per_unit_gains`): ``v`` per ``σ_max(C)``, angles per
+    (:func:`systems.adaptive_control.kernels.per_unit_gains`): ``v`` per ``σ_max(C)``, angles per
     rad, rates per rad/s, ``u_r`` and the output per ``voltage_base`` (V per joint)."""
     v_unit = float(np.linalg.svd(design.C, compute_uv=False).max())
     scale = 10.0 ** float(c.adaptation_exponent)
@@ -936,7 +936,7 @@ def metrics(scenario, built, result) -> dict:
 def electrical(built, result):
     """``(i, P)``: the armature current and electrical power ``P = V i`` of each plant
     motor at the logged samples (rows), from the logged motor torque ``τ = K_T i − D θ̇``
-    (:class:`systems.dc_motor` output ``generalized_force``), the plant's joint rates and
+    (:class:`systems.adaptive_control.dc_motor` output ``generalized_force``), the plant's joint rates and
     the applied voltage; exact for both motor models (the third-order motor's ``i`` is its
     state, the simplified one's ``(V − K_b θ̇)/R``)."""
     n = built.plant.num_velocities()

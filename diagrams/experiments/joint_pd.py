@@ -32,7 +32,7 @@ from diagrams.experiments.common import (
     verdict,
 )
 from diagrams.robots import ModelPerturbation, RobotSource
-from systems.joint_control import PdGravityController
+from systems.joint_pd.blocks import PdGravityController
 
 SOURCE = SourceDocument(
     "foundation", "Foundation: joint-space PD with gravity compensation",

@@ -2,9 +2,9 @@
 (Sciavicco & Siciliano 1987).
 
 Config ``!ConstrainedClik``; loop :func:`build_constrained_clik`: a straight-line task
-reference (:class:`systems.trajectories.CartesianLine`, trapezoidal speed) tracked by the
-extended-Jacobian CLIK block (:class:`systems.redundant_clik.RedundantClik`), whose
-obstacle-avoidance and joint-limit constraints (:mod:`systems.constraints`) are activated
+reference (:class:`systems.common.trajectories.CartesianLine`, trapezoidal speed) tracked by the
+extended-Jacobian CLIK block (:class:`systems.redundant_clik.blocks.RedundantClik`), whose
+obstacle-avoidance and joint-limit constraints (:mod:`systems.redundant_clik.constraints`) are activated
 when their threshold is violated and released when their error becomes negative. The
 obstacles are convex shapes registered in a ``SceneGraph`` with the arm's collision
 geometry, so the same constraint works on the planar four-link arm of the paper and on a
@@ -33,7 +33,7 @@ Metrics
     ``step_gain_at_activation`` and ``task_step_gain_at_activation``: the largest
     eigenvalue of ``T α W^½ J_e J_eᵀ W^½`` at the sample of its first activation, with
     the rows active there and with the task rows alone
-    (:meth:`systems.redundant_clik.RedundantClik.step_gain`: above 2 the one-sample error
+    (:meth:`systems.redundant_clik.blocks.RedundantClik.step_gain`: above 2 the one-sample error
     map flips a direction with growing amplitude).
 
 Task (:func:`task`): the end point within 1 cm of the line's end at the end of the run,
@@ -114,7 +114,7 @@ from diagrams.experiments.common import (
 )
 from diagrams.robots import RobotSource, add_robot_plant, make_controller_model
 from diagrams.tables import Column, SummaryTable
-from systems.constraints import (
+from systems.redundant_clik.constraints import (
     LIMIT_SIDES,
     OBSTACLE_FORMS,
     JointLimit,
@@ -122,9 +122,9 @@ from systems.constraints import (
     ProximityModel,
     add_obstacle,
 )
-from systems.kinematics import ORIENTATION_ERRORS, TASK_ROWS
-from systems.redundant_clik import LAWS, RedundantClik
-from systems.trajectories import TIME_LAWS, CartesianLine, trapezoid_accel_fraction
+from systems.common.kinematics import ORIENTATION_ERRORS, TASK_ROWS
+from systems.redundant_clik.blocks import LAWS, RedundantClik
+from systems.common.trajectories import TIME_LAWS, CartesianLine, trapezoid_accel_fraction
 
 SOURCE = SourceDocument(
     "redundant_clik",
@@ -182,7 +182,7 @@ class ConstraintConfig:
     study): an active constraint is released only once its quantity is more than
     ``release_margin`` above its threshold, in the threshold's unit (m of distance for an
     obstacle, deg of joint angle for a joint limit), instead of as soon as its error is
-    negative (:mod:`systems.constraints`, "Activation")."""
+    negative (:mod:`systems.redundant_clik.constraints`, "Activation")."""
 
     kind: str = "obstacle"
     name: str = ""
@@ -377,7 +377,7 @@ def build_constrained_clik(scenario, meshcat=None, *,
 
     ``export_command=True``: the reference line is left out of the diagram, which takes
     it on the input ports ``desired_pose`` (the 12-vector of
-    :func:`systems.resolved_acceleration_control.pose_vector`) and ``desired_twist``
+    :func:`systems.common.kinematics.pose_vector`) and ``desired_twist``
     (``[ω; v]``, 6); the line (a trajectory: no fixed value reproduces the run) is kept as
     ``built.command_source``, whose ports of the same names wired to them give the same
     run."""

@@ -39,6 +39,7 @@ from typing import List, Optional, Sequence
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.tree import RevoluteJoint
 
 from diagrams import metrics as m
 from diagrams import plots
@@ -57,10 +58,10 @@ from diagrams.experiments.common import (
 )
 from diagrams.claims import Claim, Condition, Falsifier, Quantity, document, physical
 from diagrams.robots import ModelPerturbation, RobotSource
-from systems.damping import DAMPING_SCHEDULES, ConstantDamping, GaussianShoulderDamping
-from systems.kinematics import ORIENTATION_ERRORS, ORIENTATION_SCALES, TASK_ROWS, task_rows
-from systems.resolved_acceleration import METHODS
-from systems.resolved_acceleration_control import ResolvedAccelerationController, pose_vector
+from systems.resolved_acceleration.damping import DAMPING_SCHEDULES, ConstantDamping, GaussianShoulderDamping
+from systems.common.kinematics import ORIENTATION_ERRORS, ORIENTATION_SCALES, TASK_ROWS, task_rows
+from systems.resolved_acceleration.kernels import METHODS
+from systems.resolved_acceleration.blocks import ResolvedAccelerationController, pose_vector
 
 SOURCE = SourceDocument(
     "resolved_acceleration", "Wu & Lin 1996, damped-rate resolved-acceleration control",
@@ -158,7 +159,7 @@ class ResolvedAcceleration:
         check_model(self.model)
 
     def damping_schedule(self):
-        """The damping schedule object (:mod:`systems.damping`).
+        """The damping schedule object (:mod:`systems.resolved_acceleration.damping`).
 
         ``constant`` counts boundary touches against ``sigma_0`` (a constant has no
         plateau edge of its own).
@@ -211,9 +212,9 @@ def build_resolved_acceleration_loop(
 ) -> ResolvedAccelerationBuilt:
     """Plant + resolved-acceleration control (RAC/DARAC/DRRAC) to a constant pose ``X_WD``.
 
-    The controller is :class:`systems.resolved_acceleration_control.ResolvedAccelerationController`
+    The controller is :class:`systems.resolved_acceleration.blocks.ResolvedAccelerationController`
     on its own model plant; the desired pose is a constant ``desired_pose`` source (the
-    12-vector of :func:`systems.resolved_acceleration_control.pose_vector`).
+    12-vector of :func:`systems.common.kinematics.pose_vector`).
     Loggers: ``state`` (plant ``[q; v]``), ``torque``, ``qdd_star``, ``sigma_min``, ``rho``
     and ``p_WE`` (controller outputs; sampled and held when ``period > 0``).
     ``held_joints`` are held at their angles in ``q0`` (see the block's docstring).
@@ -332,8 +333,6 @@ def counter_rotating_wrist(plant) -> Optional[float]:
     at ``q5 = atan2(B, A)``, where the lines are then compared, within
     :data:`WRIST_COLLINEAR_RAD` and :data:`WRIST_COLLINEAR_M`.
     """
-    from pydrake.multibody.tree import RevoluteJoint
-
     joints = {}
     for index in plant.GetJointIndices():
         joint = plant.get_joint(index)

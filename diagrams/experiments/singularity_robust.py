@@ -1,11 +1,11 @@
 """Inverse differential kinematics through singularities (Chiaverini, Sciavicco & Siciliano).
 
 Config ``!DifferentialIk``; loop :func:`build_differential_ik_comparison`: one straight-line
-task trajectory (:class:`systems.trajectories.CartesianLine`, from the start pose of
+task trajectory (:class:`systems.common.trajectories.CartesianLine`, from the start pose of
 ``initial.q`` to ``command.position``/``command.rpy``) fed to one closed-loop
 inverse-kinematics integrator per strategy
-(:class:`systems.differential_ik.ClosedLoopInverseKinematics`, each with its own
-:mod:`systems.inverses` strategy), all in one diagram and one simulation, so every strategy
+(:class:`systems.singularity_robust.blocks.ClosedLoopInverseKinematics`, each with its own
+:mod:`systems.singularity_robust.kernels` strategy), all in one diagram and one simulation, so every strategy
 sees exactly the same reference. With a Meshcat, the arm is drawn at the joints of one of
 them (``show``).
 
@@ -52,11 +52,11 @@ from diagrams.experiments.common import (
     verdict,
 )
 from diagrams.robots import RobotSource, make_controller_model
-from systems.differential_ik import ClosedLoopInverseKinematics
-from systems.inverses import STRATEGIES, make_strategy
-from systems.kinematics import ORIENTATION_ERRORS, TASK_ROWS, jacobian, task_rows
-from systems.trajectories import TIME_LAWS, CartesianLine
-from systems.validation import symmetric_positive_definite
+from systems.singularity_robust.blocks import ClosedLoopInverseKinematics
+from systems.singularity_robust.kernels import STRATEGIES, make_strategy
+from systems.common.kinematics import ORIENTATION_ERRORS, TASK_ROWS, jacobian, task_rows
+from systems.common.trajectories import TIME_LAWS, CartesianLine
+from systems.common.validation import symmetric_positive_definite
 
 SOURCE = SourceDocument(
     "singularity_robust",
@@ -87,7 +87,7 @@ _PARAMETER_OF = {"K": "K", "rcond": "rcond", "damping": "damping", "w0": "w0",
 @dc.dataclass
 class Strategy:
     """One inverse strategy of the comparison (``kind``: a name of
-    :data:`systems.inverses.STRATEGIES`), with the parameters that kind takes: ``K``
+    :data:`systems.singularity_robust.kernels.STRATEGIES`), with the parameters that kind takes: ``K``
     (transpose gain), ``rcond`` (pseudoinverse rank tolerance), ``damping`` (λ of ``dls``,
     or the constant λ of ``dls_selective``), ``w0`` and ``damping_max`` (manipulability
     threshold and λ₀), ``epsilon`` (σ_min threshold; for ``dls_region`` the threshold on
@@ -261,7 +261,7 @@ def build_differential_ik_comparison(
     export_command: bool = False,
 ) -> DifferentialIkBuilt:
     """One straight-line reference from the pose at ``q0`` to ``X_1``, tracked by one CLIK
-    integrator per strategy (``strategies``: :mod:`systems.inverses` objects; ``labels``:
+    integrator per strategy (``strategies``: :mod:`systems.singularity_robust.kernels` objects; ``labels``:
     their names, default the strategies' ``name``).
 
     Loggers per label ``L``: ``L.q``, ``L.qdot``, ``L.task_error``, ``L.damping``,
@@ -270,7 +270,7 @@ def build_differential_ik_comparison(
 
     ``export_command=True``: the line is left out of the diagram, which takes the reference
     on two input ports instead, ``desired_pose`` (the 12-vector of
-    :func:`systems.resolved_acceleration_control.pose_vector`) and ``desired_twist``
+    :func:`systems.common.kinematics.pose_vector`) and ``desired_twist``
     (``[ω; v]``, 6), each feeding every strategy's integrator; the line (a trajectory, so
     no fixed value reproduces the run) is kept as ``built.command_source``, whose ports of
     the same names wired to those inputs give the same run.

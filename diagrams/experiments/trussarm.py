@@ -75,7 +75,7 @@ from systems.trussarm.paths import (
     square_control_points,
 )
 from systems.trussarm.view import TrussarmVisualizer
-from systems.validation import ParameterError
+from systems.common.validation import ParameterError
 
 SOURCE = SourceDocument(
     "trussarm",
@@ -531,7 +531,7 @@ def build_velocity_loop(centre, radius: float, rate: float, points: int, modules
     """The velocity-tracking study (module docstring): a :class:`CircularReference`
     whose held velocity drives a :class:`RateResolution` integrator started at the
     optimal configuration at the circle's first point. Loggers ``desired``, ``tip``,
-    ``configuration``. Raises :class:`~systems.validation.ParameterError` (``centre``)
+    ``configuration``. Raises :class:`~systems.common.validation.ParameterError` (``centre``)
     when the first point cannot be reached. ``export_command=True``: the circle is left
     out of the diagram, which takes its ``held_velocity`` (m/s) and ``position`` (m) on
     input ports of those names; it is kept as ``built.command_source``."""

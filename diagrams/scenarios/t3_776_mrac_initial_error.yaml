@@ -5,7 +5,7 @@
 # solves A^T P + P A = -0.5 I exactly although its text states Q = I (an open factor of 2,
 # see the family's docs); state order [e, de/dt, e_a3], de_a3/dt = -e. S_i = R_i = 10^k I, k
 # lost [G]: on per-unit signals (angles per rad, rates per rad/s, u_r and the adaptive
-# voltage per voltage_base_V, v per sigma_max(C): systems.adaptive_control.per_unit_gains) k
+# voltage per voltage_base_V, v per sigma_max(C): systems.adaptive_control.kernels.per_unit_gains) k
 # = 0, i.e. R_i = S_i = I, the plain reading; the report's scan judges the adaptation over k
 # = -3 ... +1. Discrepancy: the reference robot (and the controller's model) carries 5 lbm
 # (2.268 kg) at the hand throughout and 5 lbm more from t = 0.7 s (weight only), and has the

@@ -6,7 +6,7 @@
 # -1.5, -9 for joints 1-2 and -2, -10 for joint 3), Q = 5 I; S = (2, 2, 1) [RM]. R = (2, 3,
 # 1) [RM] on per-unit signals [G: the thesis's units are lost]: angles per rad, rates per
 # rad/s, u_r and the adaptive voltage per voltage_base_V, v per sigma_max(C)
-# (systems.adaptive_control.per_unit_gains). Parameter mismatch: the ideal robot (reference
+# (systems.adaptive_control.kernels.per_unit_gains). Parameter mismatch: the ideal robot (reference
 # model, and the controller's model of the arm) carries a 60 kg payload at the wrist and has
 # the table-6.9 motors; the plant has none and the table-6.8 motors. Plant: simplified
 # motors (L = 0, the thesis's order). Plant and reference robot start together at the initial

@@ -20,7 +20,7 @@ the path by that difference. Fine positioning measures the tip and corrects the 
 same extended Jacobian as the velocity-level redundancy resolution.
 
 Every block is float only and validates its arguments at construction
-(:class:`~systems.validation.ParameterError` naming the parameter). Joint coordinates are
+(:class:`~systems.common.validation.ParameterError` naming the parameter). Joint coordinates are
 stacked per module, ``q = [θ₁, φ₁, l₁, θ₂, …]`` (:mod:`systems.trussarm.chain`); actuator
 lengths likewise, three per module (:mod:`systems.trussarm.geometry`).
 """
@@ -36,7 +36,7 @@ from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, Valu
 
 from systems.trussarm import chain, geometry, redundancy
 from systems.trussarm.imperfections import RealArm
-from systems.validation import (
+from systems.common.validation import (
     ParameterError,
     as_finite_matrix,
     as_finite_vector,

@@ -88,7 +88,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from systems.validation import ParameterError
+from systems.common.validation import ParameterError
 
 __all__ = [
     "N_MODULES",

@@ -46,7 +46,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from systems.validation import ParameterError, as_finite_points
+from systems.common.validation import ParameterError, as_finite_points
 
 __all__ = [
     "ModuleGeometry", "TRUSSARM_II", "NODE_NAMES", "MEMBERS", "MEMBER_KINDS",

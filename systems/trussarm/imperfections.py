@@ -43,7 +43,7 @@ import numpy as np
 from systems.trussarm import chain
 from systems.trussarm import geometry as geo
 from systems.trussarm.measures import ENCODER_COUNTS_PER_METRE
-from systems.validation import ParameterError, as_finite_vector, whole_number
+from systems.common.validation import ParameterError, as_finite_vector, whole_number
 
 __all__ = ["DIMENSIONS", "Imperfections", "RealArm", "realise"]
 

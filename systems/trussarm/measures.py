@@ -153,7 +153,7 @@ import numpy as np
 from systems.trussarm import chain, redundancy
 from systems.trussarm import geometry as geo
 from systems.trussarm.chain import Task
-from systems.validation import (
+from systems.common.validation import (
     ParameterError,
     as_finite_points,
     as_finite_vector,

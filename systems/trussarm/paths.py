@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
-from systems.validation import ParameterError, as_finite_vector, positive, whole_number
+from systems.common.validation import ParameterError, as_finite_vector, positive, whole_number
 
 __all__ = ["square_control_points", "circle_control_points", "CircularReference"]
 

@@ -140,7 +140,7 @@ import scipy.optimize
 
 from systems.trussarm import chain, geometry as geo
 from systems.trussarm.chain import Task
-from systems.validation import ParameterError, one_of, positive, whole_number
+from systems.common.validation import ParameterError, one_of, positive, whole_number
 
 __all__ = [
     "DEFAULT_ANGLE_RANGE",

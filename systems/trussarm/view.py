@@ -22,7 +22,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from systems.trussarm import chain, geometry
-from systems.validation import ParameterError, as_finite_vector, positive, whole_number
+from systems.common.validation import ParameterError, as_finite_vector, positive, whole_number
 
 __all__ = ["truss_members", "TrussarmVisualizer"]
 

@@ -8,11 +8,11 @@ error of the end-effector frame E of a *model* plant,
     e(q) = \\begin{bmatrix} e_o(R_d, R(q)) \\\\ p_d - p(q) \\end{bmatrix}_{\\text{rows}},
     \\tag{1}
 
-(rows of ``[ω; v]`` selected by ``task``, :data:`systems.kinematics.TASK_ROWS`;
-``e_o`` the :func:`systems.kinematics.orientation_error` of kind ``orientation_error``,
+(rows of ``[ω; v]`` selected by ``task``, :data:`systems.common.kinematics.TASK_ROWS`;
+``e_o`` the :func:`systems.common.kinematics.orientation_error` of kind ``orientation_error``,
 default ``"angle_axis"``), the joint rate is obtained by an inverse strategy
-(:mod:`systems.inverses`: pseudoinverse, damped least squares, modified pseudoinverse, …)
-applied to the Jacobian ``J(q)`` (:func:`systems.kinematics.jacobian`, same rows):
+(:mod:`systems.singularity_robust.kernels`: pseudoinverse, damped least squares, modified pseudoinverse, …)
+applied to the Jacobian ``J(q)`` (:func:`systems.common.kinematics.jacobian`, same rows):
 
 .. math::
 
@@ -47,10 +47,10 @@ a lag ≤ ``sup|V_d| / k`` without it.
     + gravity) or a kinematic plant.
 
 Both blocks are float only (the strategies use an SVD), validate every argument at
-construction (:class:`~systems.validation.ParameterError` naming it), evaluate the law once
+construction (:class:`~systems.common.validation.ParameterError` naming it), evaluate the law once
 per context (continuous) or once per sample (sampled, all outputs held), and evaluate the
 kinematics on their own model plant in two scratch Contexts of it, cache entries of the
-block (:func:`systems.scratch.declare_workspace`, one pair per Context of the block): one
+block (:func:`systems.common.scratch.declare_workspace`, one pair per Context of the block): one
 for the current ``q`` and a second one behind the strategy's ``jacobian_at(q) -> J``
 (other configurations, e.g. for the modified pseudoinverse), so the current one is never
 disturbed and two Contexts of one diagram share nothing.
@@ -72,7 +72,7 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
-from systems.kinematics import (
+from systems.common.kinematics import (
     ORIENTATION_ERRORS,
     POSE_VECTOR_SIZE,
     check_frame,
@@ -80,9 +80,9 @@ from systems.kinematics import (
     jacobian,
     task_rows,
 )
-from systems.sampling import check_period, declare_integrated_samples, declare_law_outputs
-from systems.scratch import declare_workspace
-from systems.validation import (
+from systems.common.sampling import check_period, declare_integrated_samples, declare_law_outputs
+from systems.common.scratch import declare_workspace
+from systems.common.validation import (
     ParameterError,
     as_finite_vector,
     one_of,
@@ -128,7 +128,7 @@ class TaskRateLaw:
         if not callable(getattr(strategy, "solve", None)):
             raise ParameterError(
                 "strategy", "expected an inverse strategy with a solve(J, xdot, q, "
-                f"jacobian_at=None) method (systems.inverses.make_strategy), got {strategy!r}")
+                f"jacobian_at=None) method (systems.singularity_robust.kernels.make_strategy), got {strategy!r}")
         try:
             rows = task_rows(task)
         except ParameterError as exc:
@@ -245,16 +245,16 @@ class ClosedLoopInverseKinematics(LeafSystem):
     end_effector : str
         Name of the task frame in ``model_plant``.
     strategy
-        An inverse strategy (:func:`systems.inverses.make_strategy`): ``solve(J, xdot, q,
+        An inverse strategy (:func:`systems.singularity_robust.kernels.make_strategy`): ``solve(J, xdot, q,
         jacobian_at=None)`` returning ``qdot``, ``damping``, ``sigma_min`` (nan when not
         computed), and ``uses_error_gain``.
     task : str or sequence of int
-        Task rows of ``[ω; v]`` (:data:`systems.kinematics.TASK_ROWS`), m of them.
+        Task rows of ``[ω; v]`` (:data:`systems.common.kinematics.TASK_ROWS`), m of them.
     K
         Symmetric positive-definite m×m error gain (1/s); a scalar means ``k I``, a vector
         a diagonal.  Unused by a ``uses_error_gain`` strategy (eq. 3).
     orientation_error : str
-        :data:`systems.kinematics.ORIENTATION_ERRORS`, default ``"angle_axis"``.
+        :data:`systems.common.kinematics.ORIENTATION_ERRORS`, default ``"angle_axis"``.
     period : float
         0: continuous state ``q`` with ``dq/dt = q̇``.  ``T > 0``: discrete state updated
         ``q⁺ = q + T q̇`` every ``T`` s.
@@ -264,7 +264,7 @@ class ClosedLoopInverseKinematics(LeafSystem):
 
     Ports
     -----
-    ``desired_pose`` (12, :func:`systems.resolved_acceleration_control.pose_vector`),
+    ``desired_pose`` (12, :func:`systems.common.kinematics.pose_vector`),
     ``desired_twist`` (6, ``[ω; v]`` in the world frame, optional: zero when not connected;
     the block selects the task rows).  Outputs ``q`` (n, the state), ``qdot`` (n, the rate
     (2)/(3) at the current state or sample), ``task_error`` (m, eq. 1), ``damping`` (1, the
@@ -403,7 +403,7 @@ class ResolvedRateController(LeafSystem):
     Parameters are those of :class:`ClosedLoopInverseKinematics` without ``q0``
     (``period`` > 0: zero-order hold, the law runs at initialization and every ``period``
     s; 0: continuous, direct feedthrough, one evaluation per context —
-    :func:`systems.sampling.declare_law_outputs`).
+    :func:`systems.common.sampling.declare_law_outputs`).
 
     Ports
     -----

@@ -47,7 +47,7 @@ Notes on the DRRAC correction
       regularisation: ``q̈* = J† a* − (1/δt)(I − J†J) q̇``.
 
 Damping
-    ρ (DARAC) and ρ_r (DRRAC) come from a schedule of :mod:`systems.damping` evaluated at
+    ρ (DARAC) and ρ_r (DRRAC) come from a schedule of :mod:`systems.resolved_acceleration.damping` evaluated at
     ``σ_min`` (eq. 26).  :func:`resolve_acceleration` uses the schedule's output as ρ_r
     directly in DRRAC ("the same law"), it does not multiply it by δt.
 
@@ -73,9 +73,9 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from systems.inverses import dls_gains, svd_apply
-from systems.linalg import thin_svd
-from systems.validation import (
+from systems.singularity_robust.kernels import dls_gains, svd_apply
+from systems.common.linalg import thin_svd
+from systems.common.validation import (
     as_finite_matrix,
     ParameterError,
     as_finite_vector,
@@ -133,7 +133,7 @@ def _gains_and_keep(s: np.ndarray, rho: float, rcond: float):
     DRRAC correction factor ρ²/(σ²+ρ²)).  At ρ = 0 (or ρ² underflowing) singular values
     at or below ``rcond·σ_max`` are treated as zero: gain 0 and keep 0.
     """
-    gain = dls_gains(s, rho, rcond)  # the one DLS inverse, shared with systems.inverses
+    gain = dls_gains(s, rho, rcond)  # the one DLS inverse, shared with systems.singularity_robust.kernels
     rho2 = rho * rho
     if rho2 > 0.0:
         return gain, (s * s) / (s * s + rho2)
@@ -309,7 +309,7 @@ def resolve_acceleration(
 ) -> ResolvedAcceleration:
     """Joint acceleration q̈* by ``method`` in {"rac", "darac", "drrac"}, with one SVD.
 
-    ``damping`` is a schedule from :mod:`systems.damping` (any callable
+    ``damping`` is a schedule from :mod:`systems.resolved_acceleration.damping` (any callable
     ``σ_min -> ρ``) or a constant number; it is required for "darac" and "drrac" and
     ignored for "rac".  "drrac" also needs ``qdot`` (length n) and ``dt > 0``.
 

@@ -13,7 +13,7 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-from systems.validation import as_finite_vector, positive
+from systems.common.validation import as_finite_vector, positive
 
 __all__ = ["PayloadStep"]
 
@@ -52,7 +52,7 @@ class PayloadStep(LeafSystem):
     construction; the output is whichever the discrete state selects (the same two list
     objects every time: no force is built per evaluation; the port's value, a C++
     ``std::vector``, receives a copy of the chosen one).
-    Raises :class:`~systems.validation.ParameterError` naming ``mass_kg`` (> 0),
+    Raises :class:`~systems.common.validation.ParameterError` naming ``mass_kg`` (> 0),
     ``t_step`` (>= 0), ``p_BoBq_B`` or ``gravity`` (3 finite values).
     """
 

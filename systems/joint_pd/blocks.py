@@ -15,10 +15,10 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from systems.dynamics import model_for_scalar
-from systems.scratch import ModelLaw, declare_workspace
-from systems.sampling import check_period, declare_law_outputs
-from systems.validation import ParameterError, symmetric_positive_definite
+from systems.common.dynamics import model_for_scalar
+from systems.common.scratch import ModelLaw, declare_workspace
+from systems.common.sampling import check_period, declare_law_outputs
+from systems.common.validation import ParameterError, symmetric_positive_definite
 
 
 #: This module, given to ``TemplateSystem.define`` (which otherwise inspects the call

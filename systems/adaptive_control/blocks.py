@@ -1,6 +1,6 @@
 """Joint-space model-reference adaptive controller (Tosunoglu 1986) as one Drake block.
 
-See :class:`ModelReferenceAdaptiveController_` and :mod:`systems.adaptive_control`.
+See :class:`ModelReferenceAdaptiveController_` and :mod:`systems.adaptive_control.kernels`.
 """
 
 from __future__ import annotations
@@ -14,19 +14,19 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import EventStatus, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from systems.adaptive_control import (
+from systems.adaptive_control.kernels import (
     ErrorSystemDesign,
     error_system_design,
     pi_control,
     pi_gain_derivatives,
     structure4_control,
 )
-from systems.dynamics import model_for_scalar
-from systems.kinematics import jacobian, jdot_v, pose, task_error, task_rows
-from systems.linalg import solve_generic, values
-from systems.sampling import check_period
-from systems.scratch import ModelLaw, declare_workspace
-from systems.validation import (
+from systems.common.dynamics import model_for_scalar
+from systems.common.kinematics import jacobian, jdot_v, pose, task_error, task_rows
+from systems.common.linalg import solve_generic, values
+from systems.common.sampling import check_period
+from systems.common.scratch import ModelLaw, declare_workspace
+from systems.common.validation import (
     ParameterError,
     as_finite_vector,
     one_of,
@@ -59,7 +59,7 @@ class HandCoordinates:
     """Hand-coordinate version (thesis chapter 4): the error system in task space.
 
     ``frame``: the hand frame of the controller's model; ``rows``: task rows (a name of
-    :data:`systems.kinematics.TASK_ROWS` such as ``"position"`` or ``"full"``, or indices)
+    :data:`systems.common.kinematics.TASK_ROWS` such as ``"position"`` or ``"full"``, or indices)
     — as many as joints, so ``J`` is square; the orientation error is
     ``½ Σ u_p × u_r`` (the ``"lwp"`` error). Emergency stop [V: the thesis stops the arm]:
     a ``RuntimeError`` (the simulation ends with a ``failed: emergency stop`` status) when
@@ -139,7 +139,7 @@ def ModelReferenceAdaptiveController_(T):
         ``model_terms``, the held ``[vec M; Cv; τ_g]``, only with ``refresh_period > 0``;
         ``controller_state``, the continuous state, only when there is one.)
 
-        Plant (voltage output, simplified DC motors [G], see :mod:`systems.dc_motor`)::
+        Plant (voltage output, simplified DC motors [G], see :mod:`systems.adaptive_control.dc_motor`)::
 
             (A_p(q) + J_m) θ̈ + (D + K_T K_b / R) θ̇ + g + f = (K_T / R) V
 
@@ -165,7 +165,7 @@ def ModelReferenceAdaptiveController_(T):
           (continuous states, initial 0); ``"none"`` 0;
         * ``u_p = u_p′ + u_p″``.
 
-        Provenance (tags as in :mod:`systems.adaptive_control`): the error system,
+        Provenance (tags as in :mod:`systems.adaptive_control.kernels`): the error system,
         ``v = BᵀPe``, the integral feedback and the plant/reference-model structure are
         verbatim-level reconstructions [RH]; structure 4 is reconstructed from the
         Lyapunov function (3.71)–(3.72) [RH/RM]; the form of ``u_p′`` (exact model-based
@@ -193,10 +193,10 @@ def ModelReferenceAdaptiveController_(T):
             The controller's model of the arm (float ``MultibodyPlant``, n positions =
             n velocities) and a context holding its parameters.
         design
-            :class:`~systems.adaptive_control.ErrorSystemDesign` with ``n_joints == n``.
+            :class:`~systems.adaptive_control.kernels.ErrorSystemDesign` with ``n_joints == n``.
         motor
             Any object with per-joint arrays ``D``, ``K_T``, ``R``, ``K_b`` (e.g.
-            :class:`systems.dc_motor.DcMotorParameters`); required for ``output="voltage"``,
+            :class:`systems.adaptive_control.dc_motor.DcMotorParameters`); required for ``output="voltage"``,
             ignored for ``"torque"``.
         adaptation
             ``"structure4"`` (default), ``"pi"`` or ``"none"``.
@@ -205,7 +205,7 @@ def ModelReferenceAdaptiveController_(T):
             a multiple of I), in SI (volts out for SI signals).  Default: the 3-link
             simulation's ``R = (2, 3, 1)``, ``S = (2, 2, 1)`` [RM] taken as SI; for gains on
             per-unit signals (the scenarios' ``R_gains``, ``S_gains``) convert them with
-            :func:`systems.adaptive_control.per_unit_gains`.
+            :func:`systems.adaptive_control.kernels.per_unit_gains`.
         Rp_gains, Sp_gains
             Proportional gains ``Rᵢ′``, ``Sᵢ′`` of the PI adaptation (default: ``R_gains``,
             ``S_gains``).

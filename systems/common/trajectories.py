@@ -13,7 +13,7 @@ i.e. the position is interpolated linearly and the orientation by spherical line
 interpolation (slerp, the shortest great arc of the unit quaternions; for θ = π, where the
 shortest arc is not unique, the axis Drake's ``ToAngleAxis`` returns is used).  The
 rotation axis is fixed in the world, ``ω̂ = R_0 u`` (``R(s) = Rot(s θ R_0 u) R_0``), so the
-task twist and acceleration (world frame, rows ``[ω; v]`` as in :mod:`systems.kinematics`)
+task twist and acceleration (world frame, rows ``[ω; v]`` as in :mod:`systems.common.kinematics`)
 are
 
 .. math::
@@ -58,8 +58,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from systems.kinematics import POSE_VECTOR_SIZE, pose_vector
-from systems.validation import ParameterError, finite, one_of, positive
+from systems.common.kinematics import POSE_VECTOR_SIZE, pose_vector
+from systems.common.validation import ParameterError, finite, one_of, positive
 
 __all__ = [
     "TIME_LAWS",
@@ -271,7 +271,7 @@ class CartesianLine(LeafSystem):
     Ports
     -----
     ``desired_pose`` (12): ``[p; vec(R)]`` column-major, the format of
-    :func:`systems.resolved_acceleration_control.pose_vector`; ``desired_twist`` (6) and
+    :func:`systems.common.kinematics.pose_vector`; ``desired_twist`` (6) and
     ``desired_acceleration`` (6): ``[ω; v]`` and its derivative in the world frame
     (eq. 2).  All three depend on time only and are computed together, once per context
     (one cache entry).

@@ -2,7 +2,7 @@
 
 A schedule maps the smallest singular value ``σ_min`` of the task Jacobian to a damping
 factor ``ρ >= 0`` used by the damped-least-squares kernels of
-:mod:`systems.resolved_acceleration` (Wu & Lin, IFAC 1996, eq. 26).
+:mod:`systems.resolved_acceleration.kernels` (Wu & Lin, IFAC 1996, eq. 26).
 
 Every schedule has the same small interface:
 
@@ -18,7 +18,7 @@ Every schedule has the same small interface:
 
 How the output is used.  DARAC (eq. 12) uses the value as ρ in ``(JᵀJ + ρ² I)⁻¹ Jᵀ``.
 DRRAC (eqs. 22–23) is damped with ``ρ_r = ρ δt``, but the paper schedules ρ_r "with the
-same law" as ρ, so :func:`systems.resolved_acceleration.resolve_acceleration` uses the
+same law" as ρ, so :func:`systems.resolved_acceleration.kernels.resolve_acceleration` uses the
 schedule's output **as ρ_r directly** (it does *not* multiply it by δt).  To get
 ``ρ_r = ρ δt`` instead, build the schedule with ``rho_max`` (or ``rho``) scaled by δt.
 
@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 from types import MappingProxyType
 
-from systems.validation import ParameterError, positive
+from systems.common.validation import ParameterError, positive
 
 __all__ = ["GaussianShoulderDamping", "ConstantDamping", "DAMPING_SCHEDULES"]
 
@@ -56,7 +56,7 @@ class GaussianShoulderDamping:
     (there ρ = ρ_max · e^{−1/2} with the default width).
 
     Parameters: ``rho_max > 0`` (0.02), ``sigma_0 > 0`` (0.02), ``width > 0`` or ``None``.
-    Invalid values raise :class:`~systems.validation.ParameterError` naming the parameter.
+    Invalid values raise :class:`~systems.common.validation.ParameterError` naming the parameter.
     """
 
     __slots__ = ("rho_max", "sigma_0", "width", "piecewise", "threshold")

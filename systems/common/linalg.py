@@ -19,7 +19,7 @@ from pydrake.autodiffutils import (
     InitializeAutoDiff,
 )
 
-from systems.validation import ParameterError
+from systems.common.validation import ParameterError
 
 __all__ = ["solve_generic", "scalar_value", "values", "thin_svd", "solve_float"]
 

@@ -4,7 +4,7 @@ Wu & Lin, "Damped-rate resolved-acceleration control for manipulators", IFAC 199
 every sample the block evaluates, from its own *model* plant (not the simulated one):
 
 1. the end-effector pose ``X_WE``, the task Jacobian ``J`` (rows of ``[ω; v]``), the bias
-   ``J̇ q̇`` and the task velocity ``J q̇``  (:mod:`systems.kinematics`);
+   ``J̇ q̇`` and the task velocity ``J q̇``  (:mod:`systems.common.kinematics`);
 2. the task error ``e = [s e_o(R_d, R); p_d − p]`` (rows selected) and the commanded task
    acceleration ``a* = a_d + K_D (v_d − v) + K_P e − J̇ q̇``  (eq. 6).  The orientation
    error is scaled by ``s`` so that the gains mean what they say (``orientation_scale``:
@@ -13,7 +13,7 @@ every sample the block evaluates, from its own *model* plant (not the simulated 
    double pole at −8 in the rotational directions as in the translational ones;
    ``"as_defined"`` keeps the paper's vectors, whose small-angle stiffness is K_P/2);
 3. the joint acceleration ``q̈*`` by RAC (eq. 6), DARAC (eq. 12) or DRRAC (eq. 23) with the
-   damping schedule evaluated at ``σ_min(J)`` (eq. 26)  (:mod:`systems.resolved_acceleration`).
+   damping schedule evaluated at ``σ_min(J)`` (eq. 26)  (:mod:`systems.resolved_acceleration.kernels`).
    With ``held_joints`` (a position-only task on an arm with a wrist, say) those joints
    are not used for the task: they follow ``q̈*_h = K_P,h (q_h0 − q_h) − K_D,h q̇_h``
    (held at ``hold_positions``), and the task is resolved over the other joints,
@@ -22,7 +22,7 @@ every sample the block evaluates, from its own *model* plant (not the simulated 
    held", and the solve is exactly the 3×3 wrist-centre Jacobian of joints 1–3;
 4. the computed torque ``τ = M(q) q̈* + C(q, q̇) q̇ − τ_g(q)``  (eq. 4, Drake's sign
    convention; the model's force elements, gravity and joint damping, are compensated), by
-   recursive Newton–Euler (:func:`systems.dynamics.computed_torque`, with a reused
+   recursive Newton–Euler (:func:`systems.common.dynamics.computed_torque`, with a reused
    ``MultibodyForces``).
 
 Ports
@@ -40,7 +40,7 @@ Sampling
     are held in between (zero-order hold).  ``period == 0``: continuous, direct feedthrough
     (RAC/DARAC only: DRRAC's rate damping uses δt = ``period`` and needs ``period > 0``);
     the law then runs once per context for all five outputs (one cache entry,
-    :func:`systems.sampling.declare_law_outputs`).  Choices (``method``, ``task``,
+    :func:`systems.common.sampling.declare_law_outputs`).  Choices (``method``, ``task``,
     ``orientation``) are checked at construction, the per-sample kernels run with
     ``check=False``.
 
@@ -49,7 +49,7 @@ Scalar types
     the SVD kernels with ``check=False`` (validated once at construction).  SVD has no
     AutoDiff version, so for ``AutoDiffXd`` only ``method="rac"`` is supported (used to
     linearise continuous RAC loops); it solves ``J q̈* = a*`` with
-    :func:`systems.linalg.solve_generic` (LAPACK on the values, exact derivatives from
+    :func:`systems.common.linalg.solve_generic` (LAPACK on the values, exact derivatives from
     ``d(A⁻¹b) = A⁻¹(db − dA x)``).  A square ``J`` is
     solved directly; a wide full-row-rank ``J`` uses ``Jᵀ (J Jᵀ)⁻¹ a*`` and a tall
     full-column-rank ``J`` uses ``(JᵀJ)⁻¹ Jᵀ a*`` — the same pseudoinverse as the float
@@ -69,10 +69,10 @@ from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces_
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from systems.damping import GaussianShoulderDamping
-from systems.dynamics import computed_torque, model_for_scalar
-from systems.scratch import ModelLaw, declare_workspace
-from systems.kinematics import (
+from systems.resolved_acceleration.damping import GaussianShoulderDamping
+from systems.common.dynamics import computed_torque, model_for_scalar
+from systems.common.scratch import ModelLaw, declare_workspace
+from systems.common.kinematics import (
     ORIENTATION_ERRORS,
     POSE_VECTOR_SIZE,
     check_frame,
@@ -82,14 +82,14 @@ from systems.kinematics import (
     pose_vector,
     task_rows,
 )
-from systems.linalg import solve_generic, values
-from systems.resolved_acceleration import (
+from systems.common.linalg import solve_generic, values
+from systems.resolved_acceleration.kernels import (
     METHODS,
     commanded_task_acceleration,
     resolve_acceleration,
 )
-from systems.sampling import check_period, declare_law_outputs
-from systems.validation import (
+from systems.common.sampling import check_period, declare_law_outputs
+from systems.common.validation import (
     ParameterError,
     as_finite_vector,
     one_of,
@@ -187,7 +187,7 @@ def ResolvedAccelerationController_(T):
         method : str
             ``"rac"``, ``"darac"`` or ``"drrac"``.
         task : str or sequence of int
-            Task rows of ``[ω; v]`` (see :data:`systems.kinematics.TASK_ROWS`).
+            Task rows of ``[ω; v]`` (see :data:`systems.common.kinematics.TASK_ROWS`).
         K_P, K_D
             Symmetric positive-definite m×m task gains (a scalar means ``k I``, a vector a
             diagonal), m = number of task rows.  Paper: 64 and 16.
@@ -195,12 +195,12 @@ def ResolvedAccelerationController_(T):
             Sample period δt (s), zero-order hold; 0 = continuous (not for DRRAC).
         damping
             Schedule ``σ_min -> ρ`` with a ``threshold`` attribute
-            (:mod:`systems.damping`); default eq. (26).  Unused by RAC.
+            (:mod:`systems.resolved_acceleration.damping`); default eq. (26).  Unused by RAC.
         orientation : str
-            Orientation error kind (:data:`systems.kinematics.ORIENTATION_ERRORS`).
+            Orientation error kind (:data:`systems.common.kinematics.ORIENTATION_ERRORS`).
         orientation_scale : str
             ``"unit_gain"`` (default) or ``"as_defined"``
-            (:func:`systems.kinematics.orientation_error_scale`): whether the half-angle
+            (:func:`systems.common.kinematics.orientation_error_scale`): whether the half-angle
             errors are doubled so that K_P is the small-angle rotational stiffness.
         held_joints : sequence of int
             0-based indices of joints held in place instead of used for the task (default
@@ -339,7 +339,7 @@ def ResolvedAccelerationController_(T):
             p = X_WE.translation()
             e = desired_pose_error(pose_d, X_WE, self._rows_list, self._orientation,
                                    self._e_scale)
-            # the Drake calls of systems.kinematics.jacobian / jdot_v, rows as a view
+            # the Drake calls of systems.common.kinematics.jacobian / jdot_v, rows as a view
             world, sel = self._world, self._row_sel
             J = plant.CalcJacobianSpatialVelocity(pc, JacobianWrtVariable.kV, frame,
                                                   self._origin, world, world)[sel]

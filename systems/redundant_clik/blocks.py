@@ -1,14 +1,14 @@
 """Closed-loop inverse kinematics of a redundant arm with constraint rows (float only).
 
 Sciavicco & Siciliano (1987).  The task error of frame E of a *model* plant is
-``e = x_d − x(q)`` (m rows of ``[ω; v]``, :data:`systems.kinematics.TASK_ROWS`, as in
-:class:`systems.differential_ik.TaskRateLaw`).  Every sample, each constraint of
-:mod:`systems.constraints` (obstacle avoidance, joint limit, or any object with the same
+``e = x_d − x(q)`` (m rows of ``[ω; v]``, :data:`systems.common.kinematics.TASK_ROWS`, as in
+:class:`systems.singularity_robust.blocks.TaskRateLaw`).  Every sample, each constraint of
+:mod:`systems.redundant_clik.constraints` (obstacle avoidance, joint limit, or any object with the same
 interface) is evaluated at ``q``: ``ConstraintRow(error e_c, row j_c, quantity s_c)``;
-the :class:`~systems.constraints.ConstraintManager` updates the active flags (activate
+the :class:`~systems.redundant_clik.constraints.ConstraintManager` updates the active flags (activate
 when ``e_c > 0``, release when ``e_c < 0``, or ``e_c < −r_c`` with the constraint's
 optional ``release_error_margin`` ``r_c``; at most ``max_active = n − m`` by default) and
-:func:`~systems.constraints.extended_system` stacks the task and the active rows,
+:func:`~systems.redundant_clik.constraints.extended_system` stacks the task and the active rows,
 
 .. math::
 
@@ -24,7 +24,7 @@ Laws (``law``):
 ``"pseudoinverse"`` (eq. 10 on the extended system)
     ``q̇ = J_e† (ẏ_d + M W e_e)``, ``ẏ_d = [v_d; 0 … 0]`` (``v_d``: the task rows of
     ``desired_twist``), ``M = K`` (scalar, 1/s, default 1/T).  ``J_e†`` is the
-    Moore–Penrose pseudoinverse (:func:`systems.inverses.pseudoinverse`, rank cut-off
+    Moore–Penrose pseudoinverse (:func:`systems.singularity_robust.kernels.pseudoinverse`, rank cut-off
     ``σ ≤ 1e-10 σ_max``): for a full-row-rank ``J_e`` every active row obeys
     ``j_c q̇ = M k_c e_c`` exactly, so with ``T M k_c = 1`` an active constraint's error is
     driven to 0 in one sample (up to the second-order term of the kinematics).
@@ -58,13 +58,13 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from systems.constraints import ConstraintManager, extended_system
-from systems.scratch import declare_scratch
-from systems.differential_ik import TaskRateLaw
-from systems.inverses import make_strategy, pseudoinverse, pseudoinverse_matrix
-from systems.kinematics import POSE_VECTOR_SIZE
-from systems.sampling import check_period, declare_integrated_samples
-from systems.validation import ParameterError, as_finite_vector, one_of, positive
+from systems.redundant_clik.constraints import ConstraintManager, extended_system
+from systems.common.scratch import declare_scratch
+from systems.singularity_robust.blocks import TaskRateLaw
+from systems.singularity_robust.kernels import make_strategy, pseudoinverse, pseudoinverse_matrix
+from systems.common.kinematics import POSE_VECTOR_SIZE
+from systems.common.sampling import check_period, declare_integrated_samples
+from systems.common.validation import ParameterError, as_finite_vector, one_of, positive
 
 __all__ = ["LAWS", "STATUS", "RedundantClik"]
 
@@ -74,7 +74,7 @@ LAWS: tuple[str, ...] = ("transpose", "pseudoinverse", "null_space")
 #: Values of the ``status`` output.
 STATUS = {"ok": 0, "deadlock": 1, "saturated": 2}
 
-# Relative rank cut-off of the pseudoinverses (that of systems.inverses.Pseudoinverse).
+# Relative rank cut-off of the pseudoinverses (that of systems.singularity_robust.kernels.Pseudoinverse).
 _RCOND = 1e-10
 
 
@@ -93,7 +93,7 @@ def _check_constraints(constraints, law):
             raise ParameterError(
                 "constraints", f"constraints[{i}] = {c!r} lacks {missing or ['evaluate()']} "
                 "(expected an object with evaluate(q) -> ConstraintRow, gradient(q), name, "
-                "gain, threshold: systems.constraints)")
+                "gain, threshold: systems.redundant_clik.constraints)")
         try:
             positive("gain", c.gain)
         except ParameterError:
@@ -135,16 +135,16 @@ class RedundantClik(LeafSystem):
     Parameters
     ----------
     model_plant, model_context, end_effector, task, orientation_error
-        As :class:`systems.differential_ik.ClosedLoopInverseKinematics` (validated by
-        :class:`~systems.differential_ik.TaskRateLaw`); ``task`` default ``"xy"``.
+        As :class:`systems.singularity_robust.blocks.ClosedLoopInverseKinematics` (validated by
+        :class:`~systems.singularity_robust.blocks.TaskRateLaw`); ``task`` default ``"xy"``.
     constraints : sequence
-        k constraint objects (:class:`systems.constraints.ObstacleAvoidance`,
-        :class:`~systems.constraints.JointLimit`, or the same interface): ``name``,
+        k constraint objects (:class:`systems.redundant_clik.constraints.ObstacleAvoidance`,
+        :class:`~systems.redundant_clik.constraints.JointLimit`, or the same interface): ``name``,
         ``gain`` (> 0), ``threshold``, ``evaluate(q) -> ConstraintRow``, ``gradient(q)``
         (needed by ``"null_space"``), optionally ``release_error_margin`` (``>= 0``, the
         unit of its error; absent: 0, the paper's release rule) and ``proximity`` (a
-        model with a ``context`` prototype, :class:`~systems.constraints.ProximityModel`:
-        the block keeps a copy of it per Context, :func:`systems.scratch.declare_scratch`,
+        model with a ``context`` prototype, :class:`~systems.redundant_clik.constraints.ProximityModel`:
+        the block keeps a copy of it per Context, :func:`systems.common.scratch.declare_scratch`,
         and calls ``evaluate(q, context)`` / ``gradient(q, context)`` with that copy, so
         no query state is shared between Contexts).  May be empty.
     law : str
@@ -174,7 +174,7 @@ class RedundantClik(LeafSystem):
 
     Ports
     -----
-    ``desired_pose`` (12, :func:`systems.resolved_acceleration_control.pose_vector`),
+    ``desired_pose`` (12, :func:`systems.common.kinematics.pose_vector`),
     ``desired_twist`` (6, ``[ω; v]``, optional, zero when not connected; feedforward of
     ``"pseudoinverse"`` and ``"null_space"``).  Outputs: ``q`` (n), ``qdot`` (n, the rate
     applied over the sample), ``task_error`` (m), ``constraint_error`` (k, ``e_c``),
@@ -402,7 +402,7 @@ class RedundantClik(LeafSystem):
 
         With the reference held over one sample, the law ``q⁺ = q + T α J_eᵀ W e_e`` maps
         the extended error to ``e_e⁺ ≈ (I − T α J_e J_eᵀ W) e_e`` (first order in the
-        step; ``ė_c = −j_c q̇`` for every row, module :mod:`systems.constraints`). Its
+        step; ``ė_c = −j_c q̇`` for every row, module :mod:`systems.redundant_clik.constraints`). Its
         eigenvalues are ``1 − T α λ`` with ``λ`` those of the symmetric ``W^½ J_e J_eᵀ
         W^½``: the map contracts every direction while this gain is below 2 (dead-beat on
         a direction at 1) and flips one with growing amplitude above 2."""

@@ -2,7 +2,7 @@
 
 Sciavicco & Siciliano (1987) run the CLIK law ``q̇ = α J_eᵀ e_e`` (their eq. 23) on an
 *extended* task ``J_e = [J; J_o; U]``, ``e_e = [e; e_o; e_q]``: every *active* constraint
-adds one row. This module holds the pieces the CLIK block (``systems/redundant_clik.py``)
+adds one row. This module holds the pieces the CLIK block (``systems/redundant_clik/blocks.py``)
 stacks; it is pure Python over a built Drake diagram, float only, and knows nothing of
 ``diagrams/``.
 
@@ -109,7 +109,7 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform
 from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
 
-from systems.validation import ParameterError, as_finite_vector, one_of, positive
+from systems.common.validation import ParameterError, as_finite_vector, one_of, positive
 
 __all__ = [
     "LIMIT_SIDES",
@@ -220,7 +220,7 @@ class ProximityModel:
     and creates a context of it, ``context``. Every query takes the ``context`` to work
     in (a root Context of ``diagram``; default ``None``: the model's own, for direct use
     outside a diagram): a block gives its per-Context copy
-    (:func:`systems.scratch.declare_scratch` with ``context`` as the prototype), so the
+    (:func:`systems.common.scratch.declare_scratch` with ``context`` as the prototype), so the
     model holds nothing that one simulation writes and another reads. Obstacles are the
     proximity geometries anchored to the world frame, by geometry name (``obstacles`` maps
     extra names to ``GeometryId`` s, e.g. the values :func:`add_obstacle` returned).

@@ -1,6 +1,6 @@
 """Armature-controlled DC motors, one per joint, direct drive (gear ratio 1).
 
-The actuators of Tosunoglu 1986 (see :mod:`systems.adaptive_control`): the thesis's
+The actuators of Tosunoglu 1986 (see :mod:`systems.adaptive_control.kernels`): the thesis's
 chapter 5 is missing from the scan, so this is the standard armature-controlled DC motor
 [G].
 
@@ -35,7 +35,7 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from systems.validation import ParameterError, as_finite_vector, one_of
+from systems.common.validation import ParameterError, as_finite_vector, one_of
 
 #: 1 lbf·ft in N·m.
 LBF_FT_TO_N_M = 1.3558179483
@@ -328,7 +328,7 @@ DcMotorSimplified = DcMotorSimplified_[None]
 def motor_block(parameters, actuator_model: str = "third_order"):
     """The motor block of ``actuator_model`` (one of :data:`ACTUATOR_MODELS`):
     :class:`DcMotor` for ``"third_order"``, :class:`DcMotorSimplified` for
-    ``"second_order"``.  Raises :class:`~systems.validation.ParameterError` naming
+    ``"second_order"``.  Raises :class:`~systems.common.validation.ParameterError` naming
     ``actuator_model`` (or the motor parameter at fault)."""
     one_of("actuator_model", actuator_model, ACTUATOR_MODELS)
     if actuator_model == "third_order":

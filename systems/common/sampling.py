@@ -14,7 +14,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import EventStatus, ValueProducer
 
-from systems.validation import ParameterError
+from systems.common.validation import ParameterError
 
 __all__ = ["check_period", "declare_law_outputs", "declare_integrated_samples"]
 

@@ -50,7 +50,7 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 from pydrake.math import RealContinuousLyapunovEquation
 
-from systems.validation import ParameterError, positive, symmetric_positive_definite
+from systems.common.validation import ParameterError, positive, symmetric_positive_definite
 
 __all__ = [
     "ErrorSystemDesign",
@@ -117,7 +117,7 @@ class ErrorSystemDesign:
 
     Raises
     ------
-    systems.validation.ParameterError
+    systems.common.validation.ParameterError
         Mismatched dimensions (names ``K2``, ``K3`` or ``Q``); a joint whose gains do not
         make its error dynamics Hurwitz (names the joint, the gain and the inequality:
         ``K1 < 0``, ``K2 < 0`` without ``K3``; Routh ``K2 < 0``, ``K1*K2 > K3``, ``K3 > 0``

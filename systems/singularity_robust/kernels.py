@@ -49,7 +49,7 @@ Checks and performance
     sample with **no** validation: ``J`` must be a float ndarray of shape (m, n), ``xdot``
     a float m-vector and ``q`` a float n-vector.  The pure functions validate their
     arguments by default; ``check=False`` skips that.  One thin SVD (LAPACK ``gesdd``, the
-    helper of :mod:`systems.resolved_acceleration`) is computed per solve by the SVD-based
+    helper of :mod:`systems.resolved_acceleration.kernels`) is computed per solve by the SVD-based
     strategies and reused for σ_min, the damping and the solve; ``"transpose"``,
     ``"pseudoinverse_rows"`` and ``"dls_region"`` do no SVD at all.  Linear solves call
     LAPACK ``gesv`` directly (as :func:`numpy.linalg.solve` does, without its ~9 µs
@@ -60,7 +60,7 @@ Rank cut-off
     as in :func:`numpy.linalg.pinv`).  The pure functions default to
     ``rcond = max(m, n)·eps`` (NumPy's ``rtol=None`` / ``matrix_rank`` default; note that
     :func:`numpy.linalg.pinv` without arguments uses 1e-15), like
-    :mod:`systems.resolved_acceleration`; the strategies :class:`Pseudoinverse` and
+    :mod:`systems.resolved_acceleration.kernels`; the strategies :class:`Pseudoinverse` and
     :class:`ModifiedPseudoinverse` default to ``rcond = 1e-10``, a controller-sized cut.
 
 References
@@ -87,8 +87,8 @@ import numpy as np
 
 # The thin-SVD helper (LAPACK gesdd without numpy.linalg.svd's per-call overhead, NumPy
 # fallback on failure).  Shared with the resolved-acceleration kernels.
-from systems.linalg import solve_float, thin_svd
-from systems.validation import (
+from systems.common.linalg import solve_float, thin_svd
+from systems.common.validation import (
     finite,
     as_finite_matrix,
     ParameterError,
@@ -466,7 +466,7 @@ def damped_least_squares(J, xdot, damping: float, *, rcond: float | None = None,
     ``(JᵀJ + λ²I) q̇ = Jᵀ ẋ``; every gain ``σ/(σ²+λ²) <= 1/(2λ)``.  Computed from the SVD
     (no squared condition number).  ``damping = λ >= 0``; at λ = 0 the pseudoinverse with
     cut-off ``rcond`` (default ``max(m, n)·eps``).  See :func:`dls_solve` for the
-    SVD-free linear-solve form and :func:`systems.resolved_acceleration.dls_inverse` for
+    SVD-free linear-solve form and :func:`systems.resolved_acceleration.kernels.dls_inverse` for
     the matrix.
     """
     if check:
@@ -649,7 +649,7 @@ class InverseStrategy:
         False for the others (``ẋ = v_d + K_clik e`` is inverted).
 
     Subclasses validate their parameters in ``__init__`` (raising
-    :class:`~systems.validation.ParameterError` with the parameter's name);
+    :class:`~systems.common.validation.ParameterError` with the parameter's name);
     :meth:`solve` does no validation.  :attr:`parameters` returns the constructor
     arguments, so ``make_strategy(s.name, **s.parameters)`` rebuilds ``s``.
     """

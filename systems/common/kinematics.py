@@ -60,7 +60,7 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.math import RigidTransform_, RotationMatrix_, atan2, sqrt
 from pydrake.multibody.tree import JacobianWrtVariable, ModelInstanceIndex
 
-from systems.validation import ParameterError, one_of
+from systems.common.validation import ParameterError, one_of
 
 __all__ = [
     "TASK_ROWS",
@@ -150,7 +150,7 @@ def task_rows(rows="full") -> tuple[int, ...]:
 
     Raises
     ------
-    systems.validation.ParameterError
+    systems.common.validation.ParameterError
         If ``rows`` is an unknown name, empty, contains a non-integer, an index
         outside ``0..5`` or a repeated index.
     """
@@ -458,7 +458,7 @@ def orientation_error(R_d, R, kind: str = "quaternion", *, check: bool = True) -
 
     Raises
     ------
-    systems.validation.ParameterError
+    systems.common.validation.ParameterError
         For an unknown ``kind``, an input that is not a finite 3×3 rotation matrix
         (to 1e-6 in :math:`R^T R = I`, with :math:`\\det R > 0`), or for
         ``kind="rodrigues"`` when :math:`\\theta` is within ~2e-9 rad of

@@ -1,0 +1,1 @@
+"""Lyapunov-based model-reference adaptive control (Tosunoglu 1986): the error-system design and adaptation laws (kernels), the controller block (blocks), the DC-motor actuators (dc_motor) and a payload picked up during a run (payload)."""

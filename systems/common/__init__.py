@@ -1,0 +1,1 @@
+"""Kernels every family shares: task-space kinematics (kinematics), scalar-generic linear algebra (linalg), manipulator dynamics from a plant (dynamics), task-space reference trajectories (trajectories), how a block samples its law at a period (sampling), per-Context scratch Contexts of a block's model (scratch) and the argument checks raising ParameterError (validation)."""

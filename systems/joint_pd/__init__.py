@@ -1,0 +1,1 @@
+"""The foundation's reference loop: joint-space PD control with gravity compensation (blocks)."""

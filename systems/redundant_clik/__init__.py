@@ -1,0 +1,1 @@
+"""Closed-loop inverse kinematics of redundant arms with constraint tasks (Sciavicco & Siciliano 1987): the obstacle and joint-limit constraints and their manager (constraints) and the extended-Jacobian CLIK block (blocks)."""
