@@ -448,13 +448,13 @@ def reproduce(repeat, jobs=2):
     before = _calibration_s()
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
-        done = subprocess.run([sys.executable, "-c", _PEAK, sys.executable, "-m",
+        done = subprocess.run([sys.executable, "-c", PEAK_WRAPPER, sys.executable, "-m",
                                "diagrams", "reproduce", "--jobs", str(jobs), "--out", tmp],
                               env=env, capture_output=True, text=True)
         wall = time.perf_counter() - start
     after = _calibration_s()
     count = len(shipped_scenarios())
-    peak = _peak_line(done.stderr)
+    peak = peak_rss_mb(done.stderr)
     out = {"jobs": jobs, "scenarios": count, "wall_s": wall, "per_scenario_s": wall / count,
            "exit_code": done.returncode, "peak_rss_mb": peak,
            "calibration_loop_s": [before, after]}
@@ -466,12 +466,14 @@ def reproduce(repeat, jobs=2):
 
 #: Runs a command and prints, last on stderr, the peak resident memory (MB) of the largest
 #: process of its tree (``RUSAGE_CHILDREN``: every waited-for descendant; Linux, KiB).
-_PEAK = ("import resource, subprocess, sys; r = subprocess.run(sys.argv[1:]); "
+PEAK_WRAPPER = ("import resource, subprocess, sys; r = subprocess.run(sys.argv[1:]); "
          "print('peak_rss_kb', resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, "
          "file=sys.stderr); sys.exit(r.returncode)")
 
 
-def _peak_line(stderr: str) -> float:
+def peak_rss_mb(stderr: str) -> float:
+    """The peak resident memory (MB) :data:`PEAK_WRAPPER` printed last in ``stderr``, or
+    NaN when it printed none (not measured)."""
     for line in reversed(stderr.splitlines()):
         if line.startswith("peak_rss_kb "):
             return float(line.split()[1]) / 1024.0

@@ -89,6 +89,12 @@ class Progress:
         self.stream, self.unit, self._bar = stream, unit, None
         self.terminal = bool(getattr(stream, "isatty", lambda: False)())
 
+    @property
+    def bar_open(self) -> bool:
+        """Whether a terminal bar is drawn now: from the first update on a terminal until
+        the last item (``i >= n``) or :meth:`close`; never off a terminal."""
+        return self._bar is not None
+
     def update(self, i: int, n: int, line: str, note: bool = False,
                short: str | None = None) -> None:
         if not self.terminal:
@@ -127,7 +133,9 @@ _FORCE = ("replace what is in --out under the names this command writes even if 
           "project did not write it (a symbolic link is replaced, never followed)")
 
 
-def _parser() -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line's parser (``python -m diagrams``), every command and option;
+    :func:`main` parses ``argv`` with it."""
     p = argparse.ArgumentParser(prog="python -m diagrams", description=__doc__.splitlines()[0])
     p.add_argument("--family", action="append", default=[], metavar="MODULE",
                    help="import and register an experiment family module (repeatable)")
@@ -395,7 +403,7 @@ def _os_error(exc: OSError) -> str:
 
 
 def main(argv=None) -> int:
-    args = _parser().parse_args(argv)
+    args = build_parser().parse_args(argv)
     with warning_records() as seen:
         configure_console(Console(verbose=args.verbose, seen=seen))
         return _main(args)

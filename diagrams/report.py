@@ -362,15 +362,18 @@ def _wbr(text) -> Markup:
 
 #: The templates of the pages, in the package (``diagrams/templates``, shipped as package
 #: data); undefined names are errors, and every printed value is escaped (:func:`_escaped`).
-_TEMPLATES = jinja2.Environment(
+TEMPLATE_ENVIRONMENT = jinja2.Environment(
     loader=jinja2.PackageLoader("diagrams", "templates"), autoescape=True,
     undefined=jinja2.StrictUndefined, keep_trailing_newline=True, trim_blocks=True,
     lstrip_blocks=True, finalize=_escaped)
-_TEMPLATES.filters["wbr"] = _wbr
+TEMPLATE_ENVIRONMENT.filters["wbr"] = _wbr
 
 
-def _render(template: str, **context) -> str:
-    return str(_TEMPLATES.get_template(template).render(**context))
+def render_template(template: str, **context) -> str:
+    """The page ``template`` (a name in ``diagrams/templates``) of
+    :data:`TEMPLATE_ENVIRONMENT` rendered with ``context`` (a missing variable raises
+    ``jinja2.UndefinedError``); every page of the report is written through this."""
+    return str(TEMPLATE_ENVIRONMENT.get_template(template).render(**context))
 
 
 def _fmt(value) -> str:
@@ -531,12 +534,12 @@ def _claims_table(rows, anchors: Dict[str, str]) -> List[dict]:
                            + (f" {c['unit']}" if c["unit"] else "")
                            + f" ({c['basis_kind']}: {c['basis']})" for c in r["conditions"]],
             "cls": _VERDICT_CLASS[r["verdict"]], "verdict": verdict,
-            "tuning": [{"param": t["param"], "text": _tuning_text(t)} for t in r["tuning"]],
+            "tuning": [{"param": t["param"], "text": tuning_text(t)} for t in r["tuning"]],
             "falsifiers": [_falsifier_text(f) for f in r["falsifiers"]]})
     return out
 
 
-def _tuning_text(t: dict) -> str:
+def tuning_text(t: dict) -> str:
     """What a claim's row says of one tuning: where over its points the claim holds."""
     if not t.get("scan"):
         return f"holds over {t['holds_over'] or 'not run'}"
@@ -578,7 +581,7 @@ def _comparisons_table(rows, anchors: Dict[str, str]) -> List[dict]:
 
 def _tuning_caption(row) -> str:
     scans = [t for t in row["tuning"] if t.get("scan")]
-    ranges = "; ".join(_tuning_text(t) for t in scans)
+    ranges = "; ".join(tuning_text(t) for t in scans)
     return (f"{row['claim']} ({row['key']}): each condition's value over the scan of "
             + ", ".join(t["label"] for t in scans)
             + "; dashed: its threshold; dotted: the shipped value, star: the shipped run; "
@@ -817,7 +820,7 @@ def render_document(section: str, items, rows, figures=(), pages=None,
         scenarios_part = {"anchor": ids("sec", "scenarios")}
         toc.append(_toc(scenarios_part["anchor"], "Scenarios", children=[
             _toc(run_ids[id(o)], o.scenario) for o in items], children_class="runs"))
-    return _render(
+    return render_template(
         "document.html.j2", style=_STYLE, head_title=f"{title}: {TITLE}",
         nav=_docs_nav(pages, section), title=title,
         citation=document.citation if document is not None and document.citation else "",
@@ -900,7 +903,7 @@ def render_index(outcomes, rows, earlier=(), interrupted: bool = False, pages=No
             "task": _count_text(_counts(_kind(_task_of(o)) for o in items)),
             "claims": _verdict_text(doc_rows) if doc_rows else "none",
             "comparisons": _comparison_text(doc_comparisons) if doc_comparisons else ""})
-    return _render(
+    return render_template(
         "index.html.j2", style=_STYLE, title=TITLE, intro=intro, toc=toc, anchors=anchors,
         verdicts=[{"verdict": v, "cls": _VERDICT_CLASS[v],
                    "count": sum(r["verdict"] == v for r in rows)} for v in VERDICTS],

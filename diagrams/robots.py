@@ -17,7 +17,7 @@ invalid inertia is an error here, naming the file.
 Joints a catalogue entry lists in ``welded_joints`` (the Panda's fingers, which its file
 couples with a URDF ``<mimic>``: a coupler constraint to Drake, which a continuous-time
 plant cannot simulate) are made fixed at their zero position in the parsed description
-(:func:`_weld_joints`), for the simulated plant and every controller model alike; Drake
+(:func:`weld_joints`), for the simulated plant and every controller model alike; Drake
 then reads the edited text, as for converted meshes below, with the same file checks. A
 file given as ``robot.file`` loads its joints as written.
 
@@ -490,7 +490,7 @@ def _summarise_parser_warnings(messages: List[str], path: Path, scenario: str = 
 _INERTIA_WARNING = re.compile(r"inertia|physically valid|triangle inequality", re.IGNORECASE)
 
 
-def _parse_xml(data: bytes) -> tuple[ET.Element, int]:
+def parse_xml(data: bytes) -> tuple[ET.Element, int]:
     """The element tree of an XML document, read *without* namespace processing, and the
     line on which its root element starts.
 
@@ -571,10 +571,10 @@ def _file_references(root: ET.Element) -> List[_MeshReference]:
 
 
 def _read_description(path: Path) -> Optional[tuple[ET.Element, int]]:
-    """The element tree of the description ``path`` and its root's line (:func:`_parse_xml`),
+    """The element tree of the description ``path`` and its root's line (:func:`parse_xml`),
     or ``None`` for a file that is neither URDF nor SDFormat."""
     try:
-        root, root_line = _parse_xml(meshes.read_regular_file(path))
+        root, root_line = parse_xml(meshes.read_regular_file(path))
     except expat.ExpatError as exc:
         raise RobotModelError(f"{path}: not well-formed XML: {exc}") from None
     except meshes.RefusedFileError as exc:
@@ -871,7 +871,7 @@ _MOVING_JOINT_ELEMENTS = ("axis", "limit", "dynamics", "mimic", "safety_controll
                           "calibration")
 
 
-def _weld_joints(document, names: Sequence[str], path: Path) -> bool:
+def weld_joints(document, names: Sequence[str], path: Path) -> bool:
     """Turn the URDF joints ``names`` of ``document`` (its tree, edited in place) into
     fixed joints at their zero position: ``type="fixed"``, their axis, limits, dynamics
     and ``<mimic>`` removed, and every ``<transmission>`` naming one of them dropped.
@@ -919,7 +919,7 @@ def _with_usable_meshes(path: Path, document, parser: Parser, convert: bool = Tr
     written as an absolute ``file://`` URI, since Drake resolves no relative or plain path
     in a string; or ``None`` when the file needs no change (every mesh usable as it is, or
     not converted, and the tree not ``edited`` otherwise, e.g. joints welded by
-    :func:`_weld_joints`; or not a URDF/SDFormat document).
+    :func:`weld_joints`; or not a URDF/SDFormat document).
 
     Raises
     ------
@@ -1035,7 +1035,7 @@ def _add_robot(plant: MultibodyPlant, source: RobotSource) -> "LoadedRobot":
     if document is not None:
         _check_joint_limits(document[0], path)
     # The catalogue's welded joints (the Panda's fingers), in every plant made from it.
-    welded = _weld_joints(document, tuple(info.welded_joints) if info else (), path)
+    welded = weld_joints(document, tuple(info.welded_joints) if info else (), path)
     # Only a plant with a SceneGraph registers geometry: only then are meshes read (and
     # converted), and only then are the files a mesh names checked.
     scene = plant.geometry_source_is_registered()

@@ -498,8 +498,8 @@ def reproduce(out_dir: Path, only: Optional[str] = None, folder: Optional[Path] 
     out_dir = check_output_dir(Path(out_dir))
     client = None
     if scheduler is not None:
-        from diagrams.sweep import _dask_client
-        client = _dask_client(scheduler)  # before anything is written
+        from diagrams.sweep import dask_client
+        client = dask_client(scheduler)  # before anything is written
     names = shipped_scenarios(folder)
     if only:
         names = {k: v for k, v in names.items() if only in k}

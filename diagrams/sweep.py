@@ -825,7 +825,7 @@ def _run_pool(tasks: List[Task], jobs: int):
         yield from _run_pool([task], 1)
 
 
-def _dask_client(address: str):
+def dask_client(address: str):
     """A client of the Dask scheduler at ``address`` (connected before anything runs, so
     a missing Dask or an unreachable scheduler is bad input, with nothing written)."""
     try:
@@ -926,7 +926,7 @@ def sweep(source: str, params: Sequence[Union[str, Param]], out=None, *,
         check_output_file(out, "--out")
     plan = plan or plan_sweep(source, params)
     store = ResultFile(out, plan.columns) if out is not None else None
-    client = _dask_client(scheduler) if scheduler else None
+    client = dask_client(scheduler) if scheduler else None
     try:
         return _sweep(plan, store, jobs, client, tuple(family_modules), progress, analysis,
                       start)
@@ -1264,7 +1264,7 @@ def stability_map(source: str, params: Sequence[Union[str, Param]], out=None,
     return made
 
 
-def _axis_unit(made: StabilityMap, k: int) -> str:
+def axis_unit(made: StabilityMap, k: int) -> str:
     """The unit of map axis ``k`` as the scenario writes it: ``initial.q[i]`` in the
     scenario's ``initial.unit`` (deg or rad) for a revolute joint, m for a prismatic one
     (which ``unit: deg`` leaves unconverted: its column of ``J``, the initial state's change
@@ -1327,8 +1327,8 @@ def draw_map(made: StabilityMap):
                                                         if region.bounded else ""))
     a_min, b_min = region.slice_minimum()
     ax.plot([a_min], [b_min], "+", color="black", ms=10, label="V's minimum on this slice")
-    ax.set_xlabel(f"{name_a} ({_axis_unit(made, 0)})")
-    ax.set_ylabel(f"{name_b} ({_axis_unit(made, 1)})")
+    ax.set_xlabel(f"{name_a} ({axis_unit(made, 0)})")
+    ax.set_ylabel(f"{name_b} ({axis_unit(made, 1)})")
     ax.set_title(f"{made.result.plan.name}: runs over the linearised region-of-attraction "
                  "estimate", fontsize=9)
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7)
@@ -1336,9 +1336,9 @@ def draw_map(made: StabilityMap):
 
 
 __all__ = ["Param", "Plan", "Variant", "Region", "ResultFile", "StabilityMap", "SweepResult",
-           "draw_map", "estimate_region", "flatten_metrics", "lyapunov_columns",
-           "parse_param", "plan_sweep", "run_variant", "stability_map", "sweep",
-           "value_text"]
+           "axis_unit", "dask_client", "draw_map", "estimate_region", "flatten_metrics",
+           "lyapunov_columns", "parse_param", "plan_sweep", "run_variant", "stability_map",
+           "sweep", "value_text"]
 
 
 def value_in(source: str, name: str):

@@ -647,6 +647,10 @@ class InverseStrategy:
         True for ``"transpose"``: it multiplies the task-space vector it is given by its
         own gain K (``q̇ = Jᵀ K ẋ``), so the block passes the task correction itself;
         False for the others (``ẋ = v_d + K_clik e`` is inverted).
+    parameter_names : tuple of str
+        The names of the constructor's parameters (a class attribute, so a scenario
+        reader can check which parameters a kind takes before building one);
+        :attr:`parameters` maps each to the instance's value.
 
     Subclasses validate their parameters in ``__init__`` (raising
     :class:`~systems.validation.ParameterError` with the parameter's name);
@@ -656,7 +660,7 @@ class InverseStrategy:
 
     name: str = ""
     uses_error_gain: bool = False
-    _fields: tuple = ()
+    parameter_names: tuple = ()
 
     def solve(self, J: np.ndarray, xdot: np.ndarray, q: np.ndarray,
               jacobian_at: Callable[[np.ndarray], np.ndarray] | None = None
@@ -679,7 +683,7 @@ class InverseStrategy:
 
     @property
     def parameters(self) -> dict:
-        return {f: getattr(self, f) for f in self._fields}
+        return {f: getattr(self, f) for f in self.parameter_names}
 
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self.parameters.items())
@@ -715,7 +719,7 @@ class Transpose(InverseStrategy):
 
     name = "transpose"
     uses_error_gain = True
-    _fields = ("K",)
+    parameter_names = ("K",)
 
     def __init__(self, K=1.0):
         if np.ndim(K) == 0:
@@ -751,7 +755,7 @@ class Pseudoinverse(InverseStrategy):
     """
 
     name = "pseudoinverse"
-    _fields = ("rcond",)
+    parameter_names = ("rcond",)
 
     def __init__(self, rcond: float = 1e-10):
         self.rcond = positive("rcond", rcond, allow_zero=True)
@@ -779,7 +783,7 @@ class PseudoinverseRows(InverseStrategy):
     """
 
     name = "pseudoinverse_rows"
-    _fields = ("rows",)
+    parameter_names = ("rows",)
 
     def __init__(self, rows=None):
         self.rows = _check_rows(rows)
@@ -847,7 +851,7 @@ class ModifiedPseudoinverse(InverseStrategy):
     """
 
     name = "modified_pseudoinverse"
-    _fields = ("joint", "border", "singular_value", "rank", "rcond", "blend")
+    parameter_names = ("joint", "border", "singular_value", "rank", "rcond", "blend")
 
     def __init__(self, joint: int, border: float, singular_value: float = 0.0,
                  rank: int | None = None, rcond: float = 1e-10,
@@ -912,7 +916,7 @@ class DampedLeastSquares(InverseStrategy):
     """
 
     name = "dls"
-    _fields = ("damping",)
+    parameter_names = ("damping",)
 
     def __init__(self, damping: float):
         self.damping = positive("damping", damping, allow_zero=True)
@@ -939,7 +943,7 @@ class ManipulabilityDamping(InverseStrategy):
     """
 
     name = "dls_manipulability"
-    _fields = ("w0", "damping_max")
+    parameter_names = ("w0", "damping_max")
 
     def __init__(self, w0: float, damping_max: float):
         self.w0 = positive("w0", w0)
@@ -967,7 +971,7 @@ class SmallestSingularValueDamping(InverseStrategy):
     """
 
     name = "dls_smallest_singular_value"
-    _fields = ("epsilon",)
+    parameter_names = ("epsilon",)
 
     def __init__(self, epsilon: float):
         self.epsilon = positive("epsilon", epsilon)
@@ -998,7 +1002,7 @@ class SelectiveDamping(InverseStrategy):
     """
 
     name = "dls_selective"
-    _fields = ("epsilon", "damping")
+    parameter_names = ("epsilon", "damping")
 
     def __init__(self, epsilon: float | None = None, damping: float | None = None):
         if (epsilon is None) == (damping is None):
@@ -1044,7 +1048,7 @@ class RegionDamping(InverseStrategy):
     """
 
     name = "dls_region"
-    _fields = ("joint", "epsilon", "damping_max", "singular_value", "use_sine")
+    parameter_names = ("joint", "epsilon", "damping_max", "singular_value", "use_sine")
 
     def __init__(self, joint: int, epsilon: float, damping_max: float,
                  singular_value: float = 0.0, use_sine: bool = False):

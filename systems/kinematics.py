@@ -71,6 +71,7 @@ __all__ = [
     "pose_vector",
     "ORIENTATION_ERRORS",
     "task_rows",
+    "float_quaternion",
     "pose",
     "jacobian",
     "jdot_v",
@@ -348,19 +349,19 @@ def _error_quaternion(R_e: np.ndarray):
 
     AutoDiffXd: ``RotationMatrix_[AutoDiffXd](R_e).ToQuaternion()`` (its branch between
     the trace and diagonal-element formulas is taken on values, and the derivatives of
-    the chosen branch are exact). Float: :func:`_float_quaternion`, the same formulas.
+    the chosen branch are exact). Float: :func:`float_quaternion`, the same formulas.
     """
     if _is_autodiff(R_e):
         q = RotationMatrix_[AutoDiffXd](_to_autodiff(R_e)).ToQuaternion()
         w, v = q.w(), np.asarray(q.xyz())
     else:
-        w, v = _float_quaternion(R_e)
+        w, v = float_quaternion(R_e)
     if _value(w) < 0.0:  # q and -q are the same rotation; pick the θ ∈ [0, π] one
         w, v = -w, -v
     return w, v
 
 
-def _float_quaternion(R_e: np.ndarray):
+def float_quaternion(R_e: np.ndarray):
     """Unit quaternion ``(q_w, q_v)``, ``q_w >= 0``, of a float rotation matrix, in plain
     Python floats: the trace form when 1 + trace is the largest of the four candidates,
     else the form led by the largest diagonal entry (no cancellation in any branch),
@@ -599,7 +600,7 @@ def desired_pose_error(pose_d, X_WE, rows, orientation: str,
         # bindings' round trips; tested against the general path below.
         H = X_WE.GetAsMatrix4()
         p = H[:3, 3]
-        w, v = _float_quaternion(pose_d[3:12].reshape(3, 3, order="F") @ H[:3, :3].T)
+        w, v = float_quaternion(pose_d[3:12].reshape(3, 3, order="F") @ H[:3, :3].T)
         out = np.empty(6)
         out[:3] = _error_from_quaternion(w, v, orientation)
         if orientation_scale != 1.0:

@@ -83,6 +83,12 @@ class PayloadStep(LeafSystem):
         discrete_state.get_mutable_vector(self._state).SetAtIndex(0, on)
         return EventStatus.Succeeded()
 
-    def _calc(self, context, output):
+    def forces(self, context) -> list:
+        """The force list the output port carries in ``context``: the weight's list when the
+        discrete state is on, else the zero force's (one of the two lists built at
+        construction, the same object every time; the port's value is a copy of it)."""
         on = context.get_discrete_state(self._state).GetAtIndex(0) > 0.5
-        output.set_value(self._on if on else self._off)
+        return self._on if on else self._off
+
+    def _calc(self, context, output):
+        output.set_value(self.forces(context))

@@ -73,6 +73,13 @@ class ModelLaw:
         """The block's scratch Context of its model for ``context`` (the block's own)."""
         return self._scratch(context)[0]
 
+    def model_contexts(self, context) -> tuple:
+        """All the block's scratch Contexts of its model for ``context`` (the block's own),
+        a tuple whose first item is :meth:`model_context`; blocks that evaluate their model
+        at a second state (the adaptive law in hand coordinates: at ``x_p`` and at the
+        reference's ``x_r``) hold one more. Each Context of the block has its own."""
+        return tuple(self._scratch(context))
+
     def evaluate_law(self, context):
         """One evaluation of the law at ``context`` (what the block's outputs hold);
         nothing in ``context`` changes but the scratch."""

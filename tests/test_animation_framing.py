@@ -18,7 +18,7 @@ import time
 import numpy as np
 import pytest
 
-from test_browser import CHROMIUM, Chromium, _serve
+from test_browser import CHROMIUM, Chromium, serve_folder
 
 pytestmark = pytest.mark.browser
 
@@ -56,7 +56,7 @@ def framed_site(tmp_path_factory):
         result = simulate(built.diagram, scenario.duration, built.context())
         assert result.status == "ok", (name, result.status)
         record_animation(scenario, out / name / "animation.html", built=built, result=result)
-    yield from _serve(out)
+    yield from serve_folder(out)
 
 
 @pytest.fixture(scope="module")

@@ -44,14 +44,14 @@ def test_the_reproduce_memory_is_the_largest_process_of_its_tree():
     process it waited for: a child that allocates 80 MB reports at least that."""
     import subprocess
 
-    from bench.__main__ import _PEAK, _peak_line
+    from bench.__main__ import PEAK_WRAPPER, peak_rss_mb
 
-    done = subprocess.run([sys.executable, "-c", _PEAK, sys.executable, "-c",
+    done = subprocess.run([sys.executable, "-c", PEAK_WRAPPER, sys.executable, "-c",
                            "x = bytearray(80 * 2**20); x[::4096] = b'1' * len(x[::4096])"],
                           capture_output=True, text=True)
     assert done.returncode == 0
-    assert 80.0 <= _peak_line(done.stderr) < 400.0
-    assert _peak_line("no such line") != _peak_line("no such line")  # NaN: not measured
+    assert 80.0 <= peak_rss_mb(done.stderr) < 400.0
+    assert peak_rss_mb("no such line") != peak_rss_mb("no such line")  # NaN: not measured
 
 
 def test_budget_splits_the_simulation_time_between_the_law_and_the_rest(monkeypatch,

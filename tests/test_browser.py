@@ -275,7 +275,7 @@ def site(tmp_path_factory):
     assert outcomes[0].animation == "animation.html"
     page = json.loads((out / "summary.json").read_text())["pages"][outcomes[0].source]
     assert f"{SCENARIO}/animation.html" in (out / page).read_text()
-    yield from _serve(out)
+    yield from serve_folder(out)
 
 
 @pytest.fixture(scope="module")
@@ -294,10 +294,10 @@ def arm_site(tmp_path_factory):
         scenario = load_scenario(name)
         scenario.duration = ARM_DURATION
         record_animation(scenario, out / name / "animation.html")
-    yield from _serve(out)
+    yield from serve_folder(out)
 
 
-def _serve(folder):
+def serve_folder(folder):
     """Serve ``folder`` on 127.0.0.1 while the generator is open: yields ``(folder, url)``."""
     handler = functools.partial(_QuietHandler, directory=str(folder))
     server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
@@ -469,7 +469,7 @@ def composed_site(tmp_path_factory):
     assert main(["run", str(scenarios / f"{COMPOSED[0]}.yaml"), "--out", str(out)]) == 0
     summaries.append(json.loads((out / "summary.json").read_text()))
     assert main(["reproduce", *common, "--only", COMPOSED[-1]]) == 0
-    yield from ((folder, base, summaries) for folder, base in _serve(out))
+    yield from ((folder, base, summaries) for folder, base in serve_folder(out))
 
 
 def test_the_composed_commands_leave_one_consistent_report(composed_site):

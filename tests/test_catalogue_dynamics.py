@@ -21,8 +21,8 @@ from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.execution import execute
-from diagrams.robots import (ROBOTS, RobotModelError, RobotSource, _parse_xml,
-                             _weld_joints, add_robot_plant, example_robot_data_dir,
+from diagrams.robots import (ROBOTS, RobotModelError, RobotSource, parse_xml,
+                             weld_joints, add_robot_plant, example_robot_data_dir,
                              make_controller_model)
 from diagrams.scenario import load_scenario, validate
 from diagrams.testing import assert_lyapunov_decreasing
@@ -98,11 +98,11 @@ def test_welding_a_mimicked_joint_alone_is_refused(tmp_path):
     </robot>"""
     path = tmp_path / "r.urdf"
     with pytest.raises(RobotModelError, match="'j2' mimics the welded joint 'j1'"):
-        _weld_joints(_parse_xml(text.encode()), ("j1",), path)
+        weld_joints(parse_xml(text.encode()), ("j1",), path)
     with pytest.raises(RobotModelError, match="no joint 'j3' to weld"):
-        _weld_joints(_parse_xml(text.encode()), ("j3",), path)
-    document = _parse_xml(text.encode())
-    assert _weld_joints(document, ("j1", "j2"), path)
+        weld_joints(parse_xml(text.encode()), ("j3",), path)
+    document = parse_xml(text.encode())
+    assert weld_joints(document, ("j1", "j2"), path)
     assert [j.get("type") for j in document[0].iter("joint")] == ["fixed", "fixed"]
     assert document[0].find("joint/mimic") is None
 

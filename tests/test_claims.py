@@ -12,7 +12,7 @@ from diagrams import experiments, sweep
 from diagrams.claims import (Claim, Condition, Falsifier, Probe, ProbeResult, Quantity, Runs,
                              Tuning, evaluate, judge, judge_condition, physical)
 from diagrams.falsify import resolve_edits
-from diagrams.scenario import load_scenario, shipped_scenarios
+from diagrams.scenario import load_scenario, parse_scenario, shipped_scenarios
 
 
 class _Outcome:
@@ -191,8 +191,9 @@ def test_each_declared_claim_names_shipped_runs_and_valid_edits(claim):
             path = SHIPPED[claim.runs[alias]]
             plan = sweep.plan_sweep(path, resolve_edits(path, edits))
             assert not plan.variants[0].error, (claim.key, edits, plan.variants[0].error)
-            assert plan.variants[0].text != sweep._dump_yaml(sweep._load_yaml(
-                open(path, encoding="utf-8").read())), f"{claim.key}: {edits} changes nothing"
+            edited = parse_scenario(plan.variants[0].text, name=plan.name,
+                                    base_dir=plan.base_dir)
+            assert edited != load_scenario(path), f"{claim.key}: {edits} changes nothing"
     for t in claim.tuning:
         for alias in t.runs:
             path = SHIPPED[claim.runs[alias]]

@@ -290,7 +290,7 @@ def test_progress_is_a_bar_on_a_terminal_and_plain_lines_elsewhere():
     for i, (line, note) in enumerate(lines, 1):
         p.update(i, 3, line, note=note)
     text = tty.getvalue()
-    assert p.terminal and p._bar is None                         # closed after 3 of 3
+    assert p.terminal and not p.bar_open                        # closed after 3 of 3
     assert "[2/3] b: failed: boom (2.0 s)\n" in text             # the failure, kept
     assert "3/3" in text and "\r" in text                        # a bar redrawn in place
     assert "[1/3] a: ok (1.0 s)\n" not in text                   # ok items only on the bar

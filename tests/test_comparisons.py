@@ -180,7 +180,7 @@ def test_a_scan_names_the_ranges_where_the_claim_holds():
     assert [p["values"] for p in t["points"]] == [[x[k]] for k in SCAN]
     assert [p["verdict"] for p in t["points"]] == [
         "does not hold", "holds", "holds", "holds", "holds", "does not hold", "holds"]
-    assert "holds for k ∈ [-1.5, 0.5] ∪ {2} (shipped k = 0)" in report._tuning_text(t)
+    assert "holds for k ∈ [-1.5, 0.5] ∪ {2} (shipped k = 0)" in report.tuning_text(t)
 
 
 @pytest.mark.parametrize("bad_k", [-0.5, 0.5, 0.0])

@@ -303,7 +303,7 @@ def test_clik_tracks_a_pose_given_on_its_input(name, error):
     first task error (position rows, ``p_d − p``) is ``dp`` and CLIK (``q̇ = J⁻¹ K e``)
     shrinks it."""
     from pydrake.math import RigidTransform
-    from diagrams.experiments.singularity_robust import _position_rows
+    from diagrams.experiments.singularity_robust import position_rows
     from systems.resolved_acceleration_control import pose_vector
 
     scenario = load_scenario(name)
@@ -313,7 +313,7 @@ def test_clik_tracks_a_pose_given_on_its_input(name, error):
     result = simulate(built.diagram, RUN, _fixed(built, desired_pose=pose_vector(target),
                                                  desired_twist=np.zeros(6)))
     assert result.ok, result.status
-    rows = _position_rows(built.task)
+    rows = position_rows(built.task)
     e = result[error].data[:, rows]
     np.testing.assert_allclose(e[0], dp[:len(rows)] if len(rows) < 3 else dp, atol=1e-9)
     assert np.linalg.norm(e[-1]) < 0.5 * np.linalg.norm(e[0])

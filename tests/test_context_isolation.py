@@ -217,7 +217,7 @@ def test_autodiff_controller_has_autodiff_scratch_per_context():
         ad_root.SetTimeStateAndParametersFrom(root)
         ad_roots.append(ad_root)
     subs = [ad_block.GetMyContextFromRoot(r) for r in ad_roots]
-    pairs = [ad_block._scratch(s) for s in subs]  # (at x_p, at x_r) of each Context
+    pairs = [ad_block.model_contexts(s) for s in subs]  # (at x_p, at x_r) of each Context
     assert len({id(c) for pair in pairs for c in pair}) == 4
     for pair in pairs:
         for c in pair:
@@ -238,7 +238,7 @@ def test_evaluating_one_context_leaves_the_others_model_state_alone():
     hold B's)."""
     built, fresh, _ = _plant_loop("three_link_mrac", 0.1, 0.05)
     block = built.diagram.GetSubsystemByName("controller")
-    plant = block._plant
+    plant = block.model_plant
     roots = [fresh(0), fresh(1)]
     subs = [block.GetMyContextFromRoot(r) for r in roots]
     states = [block.GetInputPort("estimated_state").Eval(s).copy() for s in subs]
@@ -247,7 +247,7 @@ def test_evaluating_one_context_leaves_the_others_model_state_alone():
         block.GetOutputPort("control").Eval(sub)
     for sub, x in zip(subs, states):
         np.testing.assert_array_equal(
-            plant.GetPositionsAndVelocities(block._scratch(sub)[0]), x)
+            plant.GetPositionsAndVelocities(block.model_context(sub)), x)
 
 
 # ------------------------------------------------------------ every shipped scenario

@@ -210,8 +210,8 @@ def _problems(fig, section, name):
     W, H = fig.bbox.width, fig.bbox.height
     out = []
     titles = [ax.title for ax in fig.axes if ax.get_visible() and ax.title.get_text()]
-    if fig._suptitle is not None and fig._suptitle.get_text():
-        titles.append(fig._suptitle)
+    if fig.get_suptitle():  # the figure's title is one of its texts
+        titles += [t for t in fig.texts if t.get_text() == fig.get_suptitle()]
     if not titles:
         out.append("no title")
     for title in titles:
@@ -265,7 +265,7 @@ def test_the_stability_map_names_the_unit_of_each_swept_initial_value():
     """``initial.q[i]``/``initial.v[i]`` in the scenario's ``initial.unit``: deg and deg/s
     for a revolute joint (the initial state changes by π/180 rad per unit), m and m/s for
     a prismatic joint (changed by 1 m per unit)."""
-    from diagrams.sweep import _axis_unit
+    from diagrams.sweep import axis_unit
 
     def made(unit, J):
         return SimpleNamespace(
@@ -274,7 +274,7 @@ def test_the_stability_map_names_the_unit_of_each_swept_initial_value():
             result=SimpleNamespace(plan=SimpleNamespace(base={"initial": {"unit": unit}})))
 
     revolute = made("deg", [[np.pi / 180, 0.0], [0.0, -np.pi / 180]])
-    assert [_axis_unit(revolute, k) for k in (0, 1)] == ["deg", "deg/s"]
+    assert [axis_unit(revolute, k) for k in (0, 1)] == ["deg", "deg/s"]
     prismatic = made("deg", [[1.0, 0.0], [0.0, np.pi / 180]])
-    assert [_axis_unit(prismatic, k) for k in (0, 1)] == ["m", "deg/s"]
-    assert _axis_unit(made("rad", [[1.0, 0.0], [0.0, 1.0]]), 0) == "rad or m"
+    assert [axis_unit(prismatic, k) for k in (0, 1)] == ["m", "deg/s"]
+    assert axis_unit(made("rad", [[1.0, 0.0], [0.0, 1.0]]), 0) == "rad or m"

@@ -516,13 +516,13 @@ def test_float_quaternion_matches_drake():
     """The plain-float conversion of the controller's hot path gives Drake's quaternion
     (``RotationMatrix.ToQuaternion``, made canonical with q_w >= 0) to rounding, on
     random rotations and on each branch of the conversion."""
-    from systems.kinematics import _float_quaternion
+    from systems.kinematics import float_quaternion
     for R in _random_rotations(200, 3):
         q = RotationMatrix(R).ToQuaternion()
         w_ref, v_ref = q.w(), np.asarray(q.xyz())
         if w_ref < 0:
             w_ref, v_ref = -w_ref, -v_ref
-        w, v = _float_quaternion(np.asarray(R))
+        w, v = float_quaternion(np.asarray(R))
         assert w >= 0.0
         if w_ref < 1e-12:  # a half-turn: q and -q are both canonical
             sign = np.sign(v_ref @ v)

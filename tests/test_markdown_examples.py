@@ -191,10 +191,10 @@ def _pip_extras(words):
 
 
 def _parse_cli(argv):
-    from diagrams.cli import _parser
+    from diagrams.cli import build_parser
 
     try:
-        return _parser().parse_args(argv)
+        return build_parser().parse_args(argv)
     except SystemExit as exc:
         pytest.fail(f"python -m diagrams {shlex.join(argv)}: the CLI's parser refuses it "
                     f"(exit {exc.code})")

@@ -19,16 +19,6 @@ POINT = [0.0, 0.02, 0.15]
 GRAVITY = (0.0, 0.0, -9.81)
 
 
-class _Recorder:
-    """Stands in for the output AbstractValue: keeps what ``set_value`` received."""
-
-    def __init__(self):
-        self.values = []
-
-    def set_value(self, value):
-        self.values.append(value)
-
-
 def _force(step, t):
     """The output after simulating the step system alone from 0 to ``t``."""
     simulator = Simulator(step)
@@ -81,13 +71,16 @@ def test_the_same_force_lists_are_output_every_time(monkeypatch):
     monkeypatch.setattr(payload_module, "ExternallyAppliedSpatialForce", no_allocation)
     monkeypatch.setattr(payload_module, "SpatialForce", no_allocation)
     context = step.CreateDefaultContext()
-    recorder = _Recorder()
+    values = []
     for on in (0.0, 0.0, 1.0, 1.0, 0.0):
         context.get_mutable_discrete_state(0).SetAtIndex(0, on)
-        step._calc(context, recorder)
-        step.get_output_port().Eval(context)  # the port itself allocates nothing either
-    off, _, on, on_again, off_again = recorder.values
-    assert off is recorder.values[1] is off_again
+        values.append(step.forces(context))
+        port = step.get_output_port().Eval(context)  # the port allocates nothing either
+        # and carries a copy of the chosen list
+        np.testing.assert_array_equal(port[0].F_Bq_W.translational(),
+                                      values[-1][0].F_Bq_W.translational())
+    off, _, on, on_again, off_again = values
+    assert off is values[1] is off_again
     assert on is on_again
     assert on is not off
     np.testing.assert_allclose(on[0].F_Bq_W.translational(), [0.0, 0.0, -2.5 * 9.81])

@@ -321,7 +321,7 @@ def test_a_release_margin_does_not_stop_the_switching_at_alpha_T_1():
     assert m["task_step_gain_at_activation"] == pytest.approx(task_gain, rel=1e-5)
     assert task_gain < 2.0
     assert m["min_obstacle_distance_m"] > fam.CONTACT_M
-    assert m["max_tracking_error_m"] < fam._line_to_obstacle_m()
+    assert m["max_tracking_error_m"] < fam.line_to_obstacle_m()
     _, result, m = _margin_run(500.0)
     assert result.status == "ok"
     assert m["constraint_events"]["obstacle_link4"]["switches"] <= 2
@@ -359,7 +359,7 @@ def test_the_period_table_names_each_regime_from_its_numbers():
     p0, p1 = np.array([0.5598, -0.15]), np.array(s.command.position[:2])
     foot = p0 + np.dot(c - p0, p1 - p0) / np.dot(p1 - p0, p1 - p0) * (p1 - p0)
     bound = float(np.linalg.norm(c - foot))
-    assert fam._line_to_obstacle_m() == pytest.approx(bound, rel=1e-12)
+    assert fam.line_to_obstacle_m() == pytest.approx(bound, rel=1e-12)
     cases = {"T0p25ms_aT1": (_synthetic(0.25, 4000, 6000, 0.95, 0.009), 1),
              "T0p5ms_a1000": (_synthetic(0.5, 1000, 1, 0.0, 0.006), 2),
              "T0p25ms_a1000": (_synthetic(0.25, 1000, 2, 1e-4, 0.006, None), 2),

@@ -115,16 +115,16 @@ def test_hostile_text_is_escaped_and_reads_back_unchanged():
 
 
 def test_every_template_variable_is_passed_and_every_passed_value_is_used(monkeypatch):
-    env = report._TEMPLATES
+    env = report.TEMPLATE_ENVIRONMENT
     assert env.undefined is jinja2.StrictUndefined and env.autoescape is True
     seen = {}
-    render = report._render
+    render = report.render_template
 
     def recording(template, **context):
         seen.setdefault(template, set()).update(context)
         return render(template, **context)
 
-    monkeypatch.setattr(report, "_render", recording)
+    monkeypatch.setattr(report, "render_template", recording)
     _pages()
     assert set(seen) == {"index.html.j2", "document.html.j2"}
     for template, passed in seen.items():
@@ -134,8 +134,8 @@ def test_every_template_variable_is_passed_and_every_passed_value_is_used(monkey
 
 def test_a_missing_variable_is_an_error_not_an_empty_string():
     with pytest.raises(jinja2.UndefinedError):
-        report._TEMPLATES.get_template("index.html.j2").render(style="", title="t")
-    macros = report._TEMPLATES.get_template("macros.html.j2").module
+        report.TEMPLATE_ENVIRONMENT.get_template("index.html.j2").render(style="", title="t")
+    macros = report.TEMPLATE_ENVIRONMENT.get_template("macros.html.j2").module
     with pytest.raises(jinja2.UndefinedError):
         str(macros.figure({"src": "a.png", "label": "a"}))  # no caption, variant, span
 
@@ -144,7 +144,7 @@ def test_the_templates_ship_in_the_package():
     folder = importlib.resources.files("diagrams") / "templates"
     found = sorted(p.name for p in folder.iterdir() if p.name.endswith(".html.j2"))
     assert found == sorted(TEMPLATES)
-    assert sorted(report._TEMPLATES.list_templates()) == sorted(TEMPLATES)
+    assert sorted(report.TEMPLATE_ENVIRONMENT.list_templates()) == sorted(TEMPLATES)
     # the wheel's package data lists them (setuptools matches these globs per package)
     pyproject = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())
     patterns = pyproject["tool"]["setuptools"]["package-data"]["diagrams"]

@@ -13,10 +13,16 @@ and metadata, without embedded images) is scanned for
 
 Web URLs (``https://...``) are not paths and are ignored.  The example paths in the
 scanner's own tests are assembled at run time so that this file passes its own check.
+
+The Python files of ``bench/``, ``tests/``, ``diagrams/`` and ``systems/`` use public names
+only: no module reads a private member (``_x``) of another module's object or imports one
+(:func:`private_reads`; the allowed exceptions are in ``ALLOWED_PRIVATE``, each with its
+reason).
 """
 
 from __future__ import annotations
 
+import ast
 import json
 import posixpath
 import re
@@ -256,3 +262,174 @@ def test_notebook_text_is_scanned_without_images():
     found = [offence for label, text in pieces
              for offence in scan("notebooks/n.ipynb", text, TRACKED, label)]
     assert len(found) == 1 and found[0].startswith("notebooks/n.ipynb cell 2:")
+
+
+# --------------------------------------------------------------------------
+# public names only: no module reads another module's private members
+# --------------------------------------------------------------------------
+#: The folders whose Python files are checked: the bench, the tests and the two packages.
+PUBLIC_NAMES_ROOTS = ("bench", "tests", "diagrams", "systems")
+
+#: Private names of other modules that may be used, each with the reason; nothing else.
+ALLOWED_PRIVATE = {
+    # the worker's watchdog thread ends its process when the parent is gone: ``sys.exit``
+    # in a thread ends only that thread, and the documented way to end the process from
+    # it at once, without the parent's cleanup handlers, is ``os._exit``
+    ("os", "_exit"),
+}
+
+
+def _private(name: str) -> bool:
+    return name.startswith("_") and not (name.startswith("__") and name.endswith("__"))
+
+
+def _root_name(node):
+    """The name an attribute chain ``a.b.c`` starts from (``a``), or None."""
+    while isinstance(node, ast.Attribute):
+        node = node.value
+    return node.id if isinstance(node, ast.Name) else None
+
+
+def _literal_name(call):
+    """The attribute name a ``getattr``/``setattr``/``hasattr``/``delattr`` call (or a
+    ``monkeypatch.setattr(obj, "name", ...)``) spells as a string, or None."""
+    func = call.func
+    named = (isinstance(func, ast.Name) and func.id in ("getattr", "setattr", "hasattr",
+                                                         "delattr")
+             or isinstance(func, ast.Attribute) and func.attr in ("setattr", "delattr",
+                                                                  "__setattr__"))
+    if named and len(call.args) >= 2 and isinstance(call.args[1], ast.Constant) \
+            and isinstance(call.args[1].value, str):
+        return call.args[1].value
+    return None
+
+
+# Text without any of these cannot hold a flagged use, and is not parsed (parsing every
+# file is most of the check's time): ``._x`` not after ``self``/``cls`` (the dot and the
+# name may be apart, even on two lines), a call of ``getattr``/``setattr``/... in a file
+# with a string starting with "_", and an import statement naming ``_x``.
+_PRIVATE = r"_(?!_\w*__(?!\w))\w"
+_MAYBE_ATTRIBUTE = re.compile(r"(?<!\bself)(?<!\bcls)\s*\.\s*" + _PRIVATE)
+_MAYBE_BY_NAME = re.compile(r"(?:get|set|has|del)attr_{0,2}\s*\(")
+_MAYBE_BY_NAME_STRING = re.compile(r"""['"]_""")
+_IMPORT = re.compile(r"(?:^|;)[ \t]*(?:from[ \t]+\S+[ \t]+import[ \t]*(?:\([^)]*\)|"
+                     r"[^\n]*(?:\\\n[^\n]*)*)|import[ \t][^\n]*(?:\\\n[^\n]*)*)", re.M)
+_PRIVATE_WORD = re.compile(r"(?<!\w)" + _PRIVATE)
+
+
+def _may_read_private(text: str) -> bool:
+    return bool(_MAYBE_ATTRIBUTE.search(text)
+                or _MAYBE_BY_NAME.search(text) and _MAYBE_BY_NAME_STRING.search(text)
+                or any(_PRIVATE_WORD.search(m.group(0)) for m in _IMPORT.finditer(text)))
+
+
+def private_reads(relpath: str, text: str) -> list[str]:
+    """Where the module ``text`` uses a private member of another module's object.
+
+    Flagged: ``from m import _x``, a private module (``m._y``) imported, and ``X._x``
+    (also ``getattr(X, "_x")``) where ``X`` is not ``self``/``cls`` and either ``X``
+    starts from an imported name (a module or an imported object), or ``_x`` is not
+    defined in this module (no function, class or name ``_x`` and no ``self._x``
+    assigned): a class's own methods may read the private members of another instance
+    of it (``other._p`` in a Drake ``_construct_copy``, ``other._key()`` in ``__eq__``).
+    """
+    if not _may_read_private(text):
+        return []
+    tree = ast.parse(text, relpath)
+    owned, imported, found, candidates = set(), set(), [], []
+    for node in ast.walk(tree):  # one pass: what the module defines, and the candidates
+        if isinstance(node, ast.Attribute):
+            if isinstance(node.value, ast.Name) and node.value.id in ("self", "cls"):
+                if isinstance(node.ctx, ast.Store):
+                    owned.add(node.attr)
+            elif _private(node.attr):
+                candidates.append((node, node.attr, node.value))
+        elif isinstance(node, ast.Name):
+            if isinstance(node.ctx, ast.Store):
+                owned.add(node.id)
+        elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            owned.add(node.name)
+        elif isinstance(node, ast.Call):
+            name = _literal_name(node)
+            if name is None:
+                continue
+            base = node.args[0]
+            if isinstance(base, ast.Name) and base.id in ("self", "cls"):
+                owned.add(name)
+            elif _private(name):
+                candidates.append((node, name, base))
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                imported.add(a.asname or a.name.split(".")[0])
+                if any(_private(part) for part in a.name.split(".")):
+                    found.append(f"{relpath}:{node.lineno}: imports the private module "
+                                 f"{a.name}")
+        elif isinstance(node, ast.ImportFrom):
+            module = node.module or ""
+            if any(_private(part) for part in module.split(".")):
+                found.append(f"{relpath}:{node.lineno}: imports the private module {module}")
+            for a in node.names:
+                imported.add(a.asname or a.name)
+                if _private(a.name) and (module, a.name) not in ALLOWED_PRIVATE:
+                    found.append(f"{relpath}:{node.lineno}: imports {module}.{a.name}")
+    for node, name, base in candidates:
+        if _root_name(base) in imported:
+            if (ast.unparse(base), name) in ALLOWED_PRIVATE:
+                continue
+        elif name in owned:
+            continue
+        found.append(f"{relpath}:{node.lineno}: {ast.unparse(base)}.{name}")
+    return sorted(found, key=lambda line: int(line.split(":")[1]))
+
+
+def _python_files():
+    for folder in PUBLIC_NAMES_ROOTS:
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            if "__pycache__" not in path.parts:
+                yield path.relative_to(ROOT).as_posix(), path
+
+
+def test_no_module_reads_another_modules_private_members():
+    offences = []
+    for relpath, path in _python_files():
+        offences += private_reads(relpath, path.read_text(encoding="utf-8"))
+    assert not offences, (
+        "private members used across modules (give the owner a documented public name, "
+        "or test through its public behaviour):\n" + "\n".join(offences))
+
+
+@pytest.mark.parametrize("text", [
+    "from diagrams.cli import _parser",
+    "from diagrams._private import x",
+    "import diagrams._private",
+    "from diagrams import report\nreport._render('a')",
+    "import diagrams.sweep\ndiagrams.sweep._load_yaml('')",
+    "from diagrams.robots import Loader\nLoader._cache",
+    "block = make()\nblock._plant",                      # another module's object
+    "def f(task):\n    return task._tool",
+    "getattr(block, '_scratch')",
+    "def t(monkeypatch, m):\n    monkeypatch.setattr(m, '_render', None)",
+    "from diagrams import report\n_render = 1\nreport._render",  # own name, other module
+    "import sys\nsys._getframe()",
+    "x = (block .\n     _plant)",                           # the dot and the name apart
+    "from diagrams.robots import (\n    RobotSource,\n    _parse_xml)",
+    "import os; from diagrams import _p",
+    "import diagrams.report as r, \\\n    diagrams._p",
+    "myself._x",
+    "setattr(block, '__x', 1)",                          # a mangled name
+])
+def test_private_read_scanner_flags_reads_across_modules(text):
+    assert private_reads("x.py", text), text
+
+
+@pytest.mark.parametrize("text", [
+    "class A:\n    def f(self):\n        return self._x + cls._y",
+    "class A:\n    def __init__(self):\n        self._p = 1\n"
+    "    def copy(self, other):\n        return other._p",      # another instance, own class
+    "class T:\n    _tool: int = 0\ndef f(task):\n    return task._tool",
+    "def _key(a):\n    return a\ndef eq(a, b):\n    return a._key() == b._key()",
+    "import os\nos._exit(1)",                                      # listed, with its reason
+    "x.__class__.__name__, x.__dict__",                            # dunders are public
+])
+def test_private_read_scanner_allows_own_and_listed_names(text):
+    assert private_reads("x.py", text) == []

@@ -88,11 +88,11 @@ def test_verbose_brings_back_meshcat_info_lines(tmp_path):
 
 
 def test_verbose_is_a_global_option_also_after_the_command():
-    from diagrams.cli import _parser
+    from diagrams.cli import build_parser
 
-    assert _parser().parse_args(["--verbose", "list"]).verbose is True
-    assert _parser().parse_args(["run", "x", "--verbose"]).verbose is True
-    assert _parser().parse_args(["reproduce"]).verbose is False
+    assert build_parser().parse_args(["--verbose", "list"]).verbose is True
+    assert build_parser().parse_args(["run", "x", "--verbose"]).verbose is True
+    assert build_parser().parse_args(["reproduce"]).verbose is False
 
 
 #: (file text, line, column, what the message says): a bad indentation, an unclosed

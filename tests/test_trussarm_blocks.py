@@ -347,8 +347,8 @@ def test_two_contexts_of_one_tracking_loop_simulate_interleaved_as_each_alone():
     c = dc.replace(scenario.controller, sensor_noise=2e-5)
     times, points, start = family.control_points(c)
     built = family.build_tracking_loop(times, points, c.modules, tool=c.tool,
-                                       imperfections=family._imperfections(c), fine=True,
-                                       sensor_noise=c.sensor_noise, cost=family._cost(c),
+                                       imperfections=family.imperfections_of(c), fine=True,
+                                       sensor_noise=c.sensor_noise, cost=family.cost_of(c),
                                        path_start=start)
     diagram = built.diagram
     sinks = loggers(diagram)

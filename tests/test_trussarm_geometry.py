@@ -280,5 +280,5 @@ def test_batch_of_729_equals_a_loop():
         batch = batch_fn(q).reshape((729,) + batch_fn(flat[0]).shape)
         np.testing.assert_allclose(batch, np.array([batch_fn(x) for x in flat]),
                                    atol=1e-12, rtol=0)
-    np.testing.assert_array_equal(geo._actuator_lengths(flat, TRUSSARM_II),
+    np.testing.assert_array_equal(actuator_lengths(flat, TRUSSARM_II),
                                   L.reshape(-1, 3))

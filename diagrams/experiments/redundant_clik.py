@@ -832,7 +832,7 @@ def summary_figures(runs) -> dict:
     return out
 
 
-def _line_to_obstacle_m() -> float:
+def line_to_obstacle_m() -> float:
     """The distance (m) from the case study's obstacle point c to the tip's straight line
     (the scenarios' line from (0.5598, −0.15) to (0.8, −0.2) m, c = (0.7, −0.28) m)."""
     p0, p1, c = np.array(LINE_START_M), np.array(LINE_END_M), np.array(OBSTACLE_C_M)
@@ -848,14 +848,14 @@ REGIMES = ("task loop unstable", "switching at the sample rate", "activated once
 
 def regime(m: dict) -> str:
     """The regime of a run of the sampling study, from its metrics: ``task loop
-    unstable`` when the largest tracking error exceeds :func:`_line_to_obstacle_m` (the
+    unstable`` when the largest tracking error exceeds :func:`line_to_obstacle_m` (the
     end point may be where the obstacle is: the line is no longer tracked); ``switching
     at the sample rate`` when the obstacle constraint's ``switch_fraction`` is at least
     :data:`CHATTER_FRACTION`; ``activated once`` when its flag changes at most twice (one
     activation, at most one release: the paper's rule); else ``switching at the
     motion's rate``."""
     events = m.get("constraint_events", {}).get("obstacle_link4", {})
-    if m["max_tracking_error_m"] > _line_to_obstacle_m():
+    if m["max_tracking_error_m"] > line_to_obstacle_m():
         return REGIMES[0]
     if events.get("switch_fraction", 0.0) >= CHATTER_FRACTION:
         return REGIMES[1]
@@ -904,7 +904,7 @@ def summary_tables(runs) -> dict:
     caption = ("Run 4 (both constraints, law (23)) against the sample period T and the "
                "gain α (experiment planar_4link_clik_sampling)")
     note = (f"Regime, from the row's numbers: 'task loop unstable' when the largest "
-            f"tracking error exceeds {1e3 * _line_to_obstacle_m():.1f} mm (the distance "
+            f"tracking error exceeds {1e3 * line_to_obstacle_m():.1f} mm (the distance "
             f"from the obstacle c to the line: the end point may be where c is); else "
             f"'switching at the sample rate' when the obstacle constraint's flag changes "
             f"at a fraction >= {CHATTER_FRACTION:g} of the samples from its activation; "

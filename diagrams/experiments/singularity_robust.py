@@ -160,7 +160,7 @@ class DifferentialIk:
         labels = [s.name() for s in self.strategies]
         for i, s in enumerate(self.strategies):
             check_choice(f"strategies[{i}].kind", s.kind, STRATEGIES)
-            allowed = set(STRATEGIES[s.kind]._fields)
+            allowed = set(STRATEGIES[s.kind].parameter_names)
             for field, parameter in _PARAMETER_OF.items():
                 if getattr(s, field) is not None and parameter not in allowed:
                     fail(f"strategies[{i}].{field}",
@@ -341,7 +341,7 @@ def build(scenario, meshcat=None, *, export_command: bool = False) -> Differenti
 # --------------------------------------------------------------------------- metrics
 
 
-def _position_rows(task) -> list:
+def position_rows(task) -> list:
     """Indices, within the task error, of its position rows."""
     return [i for i, r in enumerate(task_rows(task)) if r >= 3]
 
@@ -413,7 +413,7 @@ def strategy_metrics(built: DifferentialIkBuilt, result, label: str, strategy) -
     q = result[f"{label}.q"].data
     qdot = result[f"{label}.qdot"].data
     e = result[f"{label}.task_error"].data
-    pos = np.linalg.norm(e[:, _position_rows(built.task)], axis=1)
+    pos = np.linalg.norm(e[:, position_rows(built.task)], axis=1)
     out = {
         "max_joint_speed": float(np.max(np.abs(qdot))),
         "rms_tracking_error": float(np.sqrt(np.mean(pos ** 2))),
@@ -522,7 +522,7 @@ def figures(scenario, built: DifferentialIkBuilt, result) -> dict:
         style = dict(label=label, ls=_STYLES[k % len(_STYLES)])
         qdot = result[f"{label}.qdot"]
         e = result[f"{label}.task_error"]
-        pos = np.linalg.norm(e.data[:, _position_rows(built.task)], axis=1)
+        pos = np.linalg.norm(e.data[:, position_rows(built.task)], axis=1)
         axes[0, 0].semilogy(qdot.t, np.maximum(np.max(np.abs(qdot.data), axis=1), 1e-6),
                             **style)
         axes[1, 0].semilogy(e.t, np.maximum(pos, 1e-12), **style)

@@ -323,7 +323,7 @@ class Trussarm:
             value = _get(self, name)
             if int(value) != value or value < low or value > high:
                 fail(name, f"a whole number in {low}..{high}", value)
-        _imperfections(self)  # the built arm's record, validated by its fields
+        imperfections_of(self)  # the built arm's record, validated by its fields
         self.performance.workspace.validate()
         if self.path.shape == "square" and self.path.points % 4:
             fail("path.points", "a multiple of 4 for a square (points per side)",
@@ -394,7 +394,10 @@ class TrussarmBuilt(Built):
         return view
 
 
-def _cost(c: Trussarm):
+def cost_of(c: Trussarm):
+    """The redundancy cost of ``c``'s arm (:class:`~systems.trussarm.redundancy.QuadraticCost`):
+    ``c.cost_weights`` repeated for every module about the default home, or, without
+    weights, the default cost of ``c.modules`` Trussarm II modules."""
     if c.cost_weights:
         return redundancy.QuadraticCost(
             weights=np.tile(np.asarray(c.cost_weights, float), c.modules), modules=c.modules)
@@ -411,7 +414,7 @@ def _error_model(c: Trussarm) -> LinearErrorModel:
                                 reference=tuple(reference))
 
 
-def _imperfections(c: Trussarm) -> Optional[Imperfections]:
+def imperfections_of(c: Trussarm) -> Optional[Imperfections]:
     """The imperfections of ``c``'s built arm (:class:`ImperfectionConfig`), or None (the
     model's own arm)."""
     i = c.imperfections
@@ -611,16 +614,16 @@ def build(scenario, meshcat=None, *, export_command: bool = False) -> TrussarmBu
                                       "gain": "fine_gain", "noise": "sensor_noise"}):
             return build_tracking_loop(
                 times, points, c.modules, tool=c.tool, error_model=_error_model(c),
-                imperfections=_imperfections(c), fine=c.fine, fine_period=c.fine_period, fine_gain=c.fine_gain,
+                imperfections=imperfections_of(c), fine=c.fine, fine_period=c.fine_period, fine_gain=c.fine_gain,
                 sensor_period=c.sensor_period, sensor_noise=c.sensor_noise,
-                servo_gain=c.servo_gain, cost=_cost(c), log_period=log_period,
+                servo_gain=c.servo_gain, cost=cost_of(c), log_period=log_period,
                 meshcat=meshcat, path_start=start, export_command=export_command)
     if c.study == "velocity":
         v = c.velocity
         with fields_of("controller.velocity", {"centre": "centre", "radius": "radius",
                                                "rate": "rate", "points": "points"}):
             return build_velocity_loop(v.centre, v.radius, v.rate, v.points, c.modules,
-                                       tool=c.tool, cost=_cost(c), log_period=log_period,
+                                       tool=c.tool, cost=cost_of(c), log_period=log_period,
                                        meshcat=meshcat, export_command=export_command)
     return build_performance(c.modules, tool=c.tool, log_period=log_period, meshcat=meshcat,
                              export_command=export_command)
