@@ -89,6 +89,12 @@ class Progress:
         self.stream, self.unit, self._bar = stream, unit, None
         self.terminal = bool(getattr(stream, "isatty", lambda: False)())
 
+    @property
+    def bar_open(self) -> bool:
+        """Whether a terminal bar is drawn now: from the first update on a terminal until
+        the last item (``i >= n``) or :meth:`close`; never off a terminal."""
+        return self._bar is not None
+
     def update(self, i: int, n: int, line: str, note: bool = False,
                short: str | None = None) -> None:
         if not self.terminal:
@@ -127,7 +133,9 @@ _FORCE = ("replace what is in --out under the names this command writes even if 
           "project did not write it (a symbolic link is replaced, never followed)")
 
 
-def _parser() -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line's parser (``python -m diagrams``), every command and option;
+    :func:`main` parses ``argv`` with it."""
     p = argparse.ArgumentParser(prog="python -m diagrams", description=__doc__.splitlines()[0])
     p.add_argument("--family", action="append", default=[], metavar="MODULE",
                    help="import and register an experiment family module (repeatable)")
@@ -281,7 +289,7 @@ def _exit_status(outcomes) -> int:
     return 0
 
 
-def _phases(start: float, landed: dict, end: float) -> str:
+def reproduce_phases(start: float, landed: dict, end: float) -> str:
     """Where a ``reproduce`` spent its wall time: the scenarios (until the last one
     landed), the claims' probes (until the last one landed) and the rest (the last
     reports)."""
@@ -328,7 +336,7 @@ def _cmd_reproduce(args) -> int:
           f"{len(failed)} failed" + (f": {', '.join(failed)}" if failed else "")
           + (f"; unstable as intended: {', '.join(unstable)}" if unstable else "")
           + (f"; task not achieved by {len(missed)}: {', '.join(missed)}" if missed else ""))
-    print(_phases(start, landed, time.perf_counter()))
+    print(reproduce_phases(start, landed, time.perf_counter()))
     return _exit_status(outcomes)
 
 
@@ -410,7 +418,7 @@ def _os_error(exc: OSError) -> str:
 
 
 def main(argv=None) -> int:
-    args = _parser().parse_args(argv)
+    args = build_parser().parse_args(argv)
     with warning_records() as seen:
         configure_console(Console(verbose=args.verbose, seen=seen))
         return _main(args)
