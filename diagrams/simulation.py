@@ -7,7 +7,9 @@ status such as ``"diverged: non-finite state at t=1.234 s"``, and the logs end a
 no NaN plots. A run also stops at its budgets, checked at every step (Drake's monitor): a
 number of steps (``budget: more than … steps``) and wall-clock time (``budget: wall clock
 …``, :func:`wall_clock_budget`); a numerical failure inside a block (a singular solve, an
-overflow) ends it with ``failed: …`` naming the block. ``simulate(..., settings=
+overflow, raised) or a failure a block detects in an event (a deadlock, returned as
+``EventStatus.Failed``, :func:`systems.sampling.event_failure`) ends it with ``failed: …``
+naming the block (:func:`failure_message`). ``simulate(..., settings=
 scenario.simulation)`` applies a scenario's ``simulation:`` settings as
 :func:`diagrams.execution.execute` does (:func:`settings_options`).
 """
@@ -15,6 +17,7 @@ scenario.simulation)`` applies a scenario's ``simulation:`` settings as
 from __future__ import annotations
 
 import dataclasses as dc
+import re
 import time
 from typing import Callable, Dict, Optional
 
@@ -25,6 +28,8 @@ from pydrake.systems.analysis import (
 )
 from pydrake.systems.framework import EventStatus, System
 from pydrake.systems.primitives import VectorLogSink
+
+from systems.sampling import block_label
 
 #: Wall-clock seconds after which :func:`simulate` judges a run's pace (or a fifth of
 #: ``max_wall_s`` when that is shorter): a run that makes no progress (stuck at t ≈ 0 in
@@ -153,12 +158,33 @@ def failing_block(exc: BaseException) -> str:
     while tb is not None:
         owner = tb.tb_frame.f_locals.get("self")
         if isinstance(owner, System):
-            try:
-                return f"{owner.get_name()} ({type(owner).__name__})"
-            except RuntimeError:
-                return type(owner).__name__
+            return block_label(owner)
         tb = tb.tb_next
     return ""
+
+
+#: The simulator's report of an event that returned ``EventStatus.Failed`` without naming a
+#: system (:func:`systems.sampling.event_failure`: the message names the block itself).
+_EVENT_FAILED = re.compile(
+    r'^Simulator stopped at time \S+ because System failed with message: "(.*)"$', re.S)
+
+
+def failure_message(exc: BaseException) -> str:
+    """The words of a ``failed:`` status for ``exc`` (the first line; never empty).
+
+    A failure a block returned from an event (``EventStatus.Failed``, through
+    :func:`systems.sampling.event_failure`) reaches here as the simulator's
+    ``RuntimeError`` ("Simulator stopped at time … because System failed with message:
+    "…""): the status is the block's message, which already ends its first line with
+    ``in block <name> (<class>)``. Any other exception is its message followed by the
+    block whose computation raised it (:func:`failing_block`), when one did."""
+    text = str(exc).strip()
+    event = _EVENT_FAILED.match(text)
+    if event is not None:
+        return event.group(1).strip().splitlines()[0]
+    message = text.splitlines()[0] if text else type(exc).__name__
+    block = failing_block(exc)
+    return f"{message} in block {block}" if block else message
 
 
 #: What :func:`simulate` uses for a setting that neither its keyword nor ``settings`` gives.
@@ -345,10 +371,7 @@ def simulate(
         if failure["status"] == "ok" and check_period > 0:  # the steps after the last check
             failure["status"] = state_failure(root) or "ok"
     except NUMERICAL_ERRORS as exc:
-        message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        block = failing_block(exc)
-        where = f" in block {block}" if block else ""
-        failure["status"] = f"failed: {message}{where} (t={root.get_time():.4f} s)"
+        failure["status"] = f"failed: {failure_message(exc)} (t={root.get_time():.4f} s)"
     wall = time.perf_counter() - start[0]
     signals = {}
     for name, sink in loggers(diagram).items():

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import EventStatus, LeafSystem_, ValueProducer
+from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from systems.adaptive_control import (
@@ -24,7 +24,7 @@ from systems.adaptive_control import (
 from systems.dynamics import model_for_scalar
 from systems.kinematics import jacobian, jdot_v, pose, task_error, task_rows
 from systems.linalg import solve_generic, values
-from systems.sampling import check_period
+from systems.sampling import check_period, declare_samples
 from systems.scratch import ModelLaw, declare_workspace
 from systems.validation import (
     ParameterError,
@@ -334,9 +334,8 @@ def ModelReferenceAdaptiveController_(T):
             self._held = None
             if self._refresh > 0:
                 self._held = self.DeclareDiscreteState(n * n + 2 * n)
-                self.DeclarePeriodicDiscreteUpdateEvent(
-                    period_sec=self._refresh, offset_sec=0.0, update=self._refresh_update)
-                self.DeclareInitializationDiscreteUpdateEvent(update=self._refresh_update)
+                declare_samples(self, self._refresh, self._refresh_update,
+                                name="refresh_period")
 
             self.control = self.DeclareVectorOutputPort("control", n, self._calc_control)
             self.error = self.DeclareVectorOutputPort("error", 2 * n, self._calc_error)
@@ -467,7 +466,6 @@ def ModelReferenceAdaptiveController_(T):
             tau_g = plant.CalcGravityGeneralizedForces(pc)
             discrete_state.get_mutable_vector(self._held).SetFromVector(
                 np.concatenate([np.asarray(M).reshape(-1), Cv, tau_g]))
-            return EventStatus.Succeeded()
 
         def _adaptive_part(self, context, x_p, v):
             n = self._n

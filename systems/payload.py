@@ -11,8 +11,9 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
+from systems.sampling import declare_samples
 from systems.validation import as_finite_vector, positive
 
 __all__ = ["PayloadStep"]
@@ -41,8 +42,9 @@ class PayloadStep(LeafSystem):
         - applied_spatial_force
 
     The step is an *event*, not a read of the time: a one-element discrete state (0 before,
-    1 after) is set by a discrete update at ``t_step`` (a periodic event with offset
-    ``t_step`` and a period, :data:`_ONCE_S`, longer than any run) and at initialization
+    1 after) is set by a discrete update at ``t_step`` (a periodic sample,
+    :func:`systems.sampling.declare_samples`, with offset ``t_step`` and a period,
+    :data:`_ONCE_S`, longer than any run) and at initialization
     (so a step at 0, or a context started after ``t_step``, is on from the start).  The
     integrator therefore ends a step exactly at ``t_step`` and restarts from there, instead
     of bracketing a discontinuity in its derivatives with ever smaller steps (the T3-776 runs
@@ -66,9 +68,7 @@ class PayloadStep(LeafSystem):
         self._off = _force_list(body_index, self._p, np.zeros(3))
         self._on = _force_list(body_index, self._p, self._weight)
         self._state = self.DeclareDiscreteState(1)
-        self.DeclareInitializationDiscreteUpdateEvent(update=self._switch)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=_ONCE_S, offset_sec=self._t,
-                                                update=self._switch)
+        declare_samples(self, _ONCE_S, self._switch, offset=self._t)
         self.DeclareAbstractOutputPort(
             "applied_spatial_force", lambda: Value(self._off), self._calc,
             prerequisites_of_calc={self.discrete_state_ticket(self._state)})
@@ -81,7 +81,6 @@ class PayloadStep(LeafSystem):
     def _switch(self, context, discrete_state):
         on = 1.0 if context.get_time() >= self._t else 0.0
         discrete_state.get_mutable_vector(self._state).SetAtIndex(0, on)
-        return EventStatus.Succeeded()
 
     def _calc(self, context, output):
         on = context.get_discrete_state(self._state).GetAtIndex(0) > 0.5

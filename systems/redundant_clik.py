@@ -34,9 +34,11 @@ Laws (``law``):
     ``J`` the task Jacobian only): the task error obeys the unconstrained CLIK law and the
     constraints act through the self-motion only.
 
-Failures (the block raises :class:`RuntimeError` from its discrete update with a one-line
-message, so :func:`diagrams.simulation.simulate` ends the run with status ``"failed:
-<message> (t=… s)"`` and keeps the logs up to the last sample):
+Failures (the block's discrete update returns ``EventStatus.Failed`` with a one-line
+message, :func:`systems.sampling.event_failure`, and raises nothing; the simulator stops
+there and :func:`diagrams.simulation.simulate` ends the run with status ``"failed:
+<message> in block <name> (RedundantClik) (t=… s)"``, the logs kept up to the last
+sample):
 
 * ``"obstacle inside link <body>: …"`` / ``"joint beyond its limit: …"`` /
   ``"constraint violated at the start: …"``: a constraint's quantity is ``≤ 0`` at the
@@ -169,8 +171,8 @@ class RedundantClik(LeafSystem):
     null_space_gain : float
         g of ``"null_space"`` (rad/s per unit gradient, > 0), default 1.
     raise_on_failure : bool
-        True (default): deadlock and over-constraint raise (module docstring); False:
-        they only set ``status``.
+        True (default): deadlock and over-constraint end the simulation as failures
+        (module docstring); False: they only set ``status``.
 
     Ports
     -----
@@ -284,7 +286,10 @@ class RedundantClik(LeafSystem):
     # ------------------------------------------------------------------ one sample
 
     def _sample(self, context, discrete_state, q, start):
-        """Evaluate the law once at ``q`` and the inputs of ``context``; write the state."""
+        """Evaluate the law once at ``q`` and the inputs of ``context``; write the state.
+        Returns ``None``, or the message of a failure (module docstring), which
+        :func:`systems.sampling.declare_integrated_samples` returns as the event's
+        ``EventStatus.Failed``."""
         n, m, t = self._n, self._m, context.get_time()
         twist = self.desired_twist.Eval(context) if self.desired_twist.HasValue(context) else None
         e, J, p = self._kin.error_and_jacobian(q, self.desired_pose.Eval(context),
@@ -302,14 +307,13 @@ class RedundantClik(LeafSystem):
         active = step.active
         if start and step.violated:
             i = manager.names.index(step.violated[0])
-            raise RuntimeError(_start_violation(self._constraints[i], quantities[i]))
+            return _start_violation(self._constraints[i], quantities[i])
         status = STATUS["ok"]
         if step.saturated:
             if self._raise:
-                raise RuntimeError(
-                    f"over-constrained: {', '.join(step.saturated)} want(s) activation "
-                    f"but max_active = {manager.max_active} constraint(s) are active "
-                    f"({', '.join(manager.names_of(active)) or 'none'}) at t = {t:.4f} s")
+                return (f"over-constrained: {', '.join(step.saturated)} want(s) activation "
+                        f"but max_active = {manager.max_active} constraint(s) are active "
+                        f"({', '.join(manager.names_of(active)) or 'none'}) at t = {t:.4f} s")
             status = STATUS["saturated"]
         chosen = [i for i, a in enumerate(active) if a]
         if chosen:
@@ -346,9 +350,8 @@ class RedundantClik(LeafSystem):
         since = (stall[1] if stall[0] and not start else t) if stalled else 0.0
         if stalled:
             if self._raise and t - since >= self._deadlock_time * (1.0 - 1e-9):
-                raise RuntimeError(
-                    f"deadlock: ‖q̇‖ = {speed:.3g} rad/s with ‖e_e‖ = {size:.3g} at "
-                    f"t = {t:.4f} s (stalled since t = {since:.4f} s)")
+                return (f"deadlock: ‖q̇‖ = {speed:.3g} rad/s with ‖e_e‖ = {size:.3g} at "
+                        f"t = {t:.4f} s (stalled since t = {since:.4f} s)")
             if status == STATUS["ok"]:
                 status = STATUS["deadlock"]
 

@@ -417,6 +417,19 @@ def test_joint_beyond_its_limit_at_the_start(model):
     assert result.end_time_s == 0.0
 
 
+def test_a_failure_is_the_event_status_of_the_sample_not_an_exception(model):
+    """The violated start is returned by the initialization sample as
+    ``EventStatus.Failed``: ``Initialize`` stops with the simulator's report of a failed
+    event (not the block's own exception raised through it), the block named in it."""
+    diagram, _ = build(model, [limit(2, 95.0)], log=False)
+    with pytest.raises(RuntimeError) as err:
+        Simulator(diagram).Initialize()
+    text = str(err.value)
+    assert text.startswith("Simulator stopped at time 0 because System failed with "
+                           "message: \"joint beyond its limit: 'limit:q2:lower' margin = "), text
+    assert text.endswith(' <= 0 at the start in block clik (RedundantClik)"'), text
+
+
 def test_obstacle_inside_a_link_at_the_start(model):
     # on link 2's axis: the midpoint of (0, −0.3) and (0.15, −0.5598)
     inside = obstacle("link2", at=(0.075, -0.43), margin=0.0)

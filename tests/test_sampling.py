@@ -1,5 +1,7 @@
 """systems.sampling.declare_law_outputs: one law evaluation per context (continuous) or per
-sample (sampled), for float and AutoDiffXd; and the resolved-acceleration block in a loop."""
+sample (sampled), for float and AutoDiffXd; and the resolved-acceleration block in a loop.
+declare_samples: its sample times (offset, initialization), its refusals, and a failure
+detected in a sample returned as EventStatus.Failed and reported as the run's status."""
 
 from __future__ import annotations
 
@@ -306,3 +308,142 @@ def test_integrated_samples_step_once_per_period_from_the_initial_joints():
     assert context.get_discrete_state(loop.clock).GetAtIndex(0) == pytest.approx(10 * T)
     with pytest.raises(ValueError):
         declare_integrated_samples(LeafSystem(), 0, 1, 0.0, lambda *a: None)
+
+
+# ------------------------------------------------------------------ declare_samples
+
+
+class _Sampled:
+    """A LeafSystem class whose periodic and initialization handlers are kept (the
+    callables Drake calls), so a test calls them itself."""
+
+    @staticmethod
+    def make(period, sample, **kwargs):
+        from pydrake.systems.framework import LeafSystem
+
+        from systems.sampling import declare_samples
+
+        class Block(LeafSystem):
+            def __init__(self):
+                super().__init__()
+                self.handlers = {}
+                self.times = self.DeclareDiscreteState(np.array([0.0]))  # samples taken
+                declare_samples(self, period, lambda c, d: sample(self, c, d), **kwargs)
+
+            def DeclarePeriodicDiscreteUpdateEvent(self, period_sec, offset_sec, update):
+                self.handlers["periodic"] = (period_sec, offset_sec, update)
+                return LeafSystem.DeclarePeriodicDiscreteUpdateEvent(
+                    self, period_sec=period_sec, offset_sec=offset_sec, update=update)
+
+            def DeclareInitializationDiscreteUpdateEvent(self, update):
+                self.handlers["initialization"] = update
+                return LeafSystem.DeclareInitializationDiscreteUpdateEvent(self, update=update)
+
+        return Block()
+
+
+def _count(block, context, discrete_state):
+    n = context.get_discrete_state(block.times).GetAtIndex(0)
+    discrete_state.get_mutable_vector(block.times).SetAtIndex(0, n + 1.0)
+
+
+def test_samples_at_an_offset_without_initialization():
+    """``offset = 0.25``, ``T = 0.5``, no initialization sample: by t = 1.3 s the samples
+    are those at 0.25 and 0.75 and 1.25 s, three; with the initialization sample, four."""
+    from pydrake.systems.analysis import Simulator
+
+    for at_init, expected in ((False, 3.0), (True, 4.0)):
+        block = _Sampled.make(0.5, _count, offset=0.25, at_initialization=at_init)
+        assert block.handlers["periodic"][:2] == (0.5, 0.25)
+        assert ("initialization" in block.handlers) is at_init
+        sim = Simulator(block)
+        sim.AdvanceTo(1.3)
+        assert sim.get_context().get_discrete_state(block.times).GetAtIndex(0) == expected
+
+
+@pytest.mark.parametrize("period, kwargs, parameter", [
+    (0.0, {}, "period"), (-1.0, {}, "period"),
+    (0.0, dict(name="refresh_period"), "refresh_period"),
+    (0.1, dict(offset=float("nan")), "offset"), (0.1, dict(offset="x"), "offset")])
+def test_samples_refuse_a_bad_period_or_offset(period, kwargs, parameter):
+    with pytest.raises(ParameterError) as err:
+        _Sampled.make(period, _count, **kwargs)
+    assert err.value.parameter == parameter
+
+
+def _fail_late(block, context, discrete_state):
+    if context.get_time() > 0.25:
+        return "sampled value out of range\nsecond line of detail"
+    _count(block, context, discrete_state)
+    return None
+
+
+def test_a_failure_in_a_sample_is_returned_as_event_status_failed_naming_the_block():
+    """The handler returns ``EventStatus.Failed`` (no system: a Python system there
+    crashes pydrake 1.51.1) whose message ends its first line with the block's name and
+    class; it raises nothing. Before the failure it returns ``Succeeded``."""
+    from pydrake.systems.framework import EventStatus
+
+    block = _Sampled.make(0.1, _fail_late)
+    block.set_name("checker")
+    update = block.handlers["periodic"][2]
+    context = block.CreateDefaultContext()
+    state = block.AllocateDiscreteVariables()
+    context.SetTime(0.2)
+    assert update(context, state).severity() == EventStatus.Severity.kSucceeded
+    assert state.get_vector(block.times).GetAtIndex(0) == 1.0
+    context.SetTime(0.3)
+    status = update(context, state)  # no exception: the failure is the return value
+    assert status.severity() == EventStatus.Severity.kFailed
+    assert status.system() is None
+    assert status.message() == ("sampled value out of range in block checker (Block)\n"
+                                "second line of detail")
+
+
+def test_a_failure_in_a_sample_ends_the_run_with_the_failed_status():
+    """Through the simulator: it stops at the failing sample (t = 0.3 s, the first after
+    0.25 s) with its report of a failed event, and ``simulate`` turns that into
+    ``failed: <first line> in block <name> (<class>) (t=…)``, the words of a block
+    that raised."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+
+    from diagrams.simulation import simulate
+
+    def diagram():
+        builder = DiagramBuilder()
+        builder.AddSystem(_Sampled.make(0.1, _fail_late)).set_name("checker")
+        return builder.Build()
+
+    with pytest.raises(RuntimeError) as err:
+        Simulator(diagram()).AdvanceTo(1.0)
+    assert str(err.value).startswith("Simulator stopped at time 0.3")
+    assert "because System failed with message: \"sampled value out of range in block " \
+           "checker (Block)\nsecond line of detail\"" in str(err.value)
+    result = simulate(diagram(), 1.0)
+    assert result.status == ("failed: sampled value out of range in block checker (Block) "
+                             "(t=0.3000 s)")
+    assert result.end_time_s == pytest.approx(0.3, abs=1e-12)
+
+
+def test_integrated_samples_pass_a_failure_on_from_the_initial_sample():
+    """A failure of the sample at initialization (``start``): ``Initialize`` stops at
+    t = 0 through the event status, the sample's text in the report."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import LeafSystem
+
+    from systems.sampling import declare_integrated_samples
+
+    class Loop(LeafSystem):
+        def __init__(self):
+            super().__init__()
+            self.q = self.DeclareDiscreteState(np.array([1.0]))
+            self.qdot = self.DeclareDiscreteState(1)
+            declare_integrated_samples(self, self.q, self.qdot, 0.01,
+                                       lambda c, d, q, start: "bad start" if start else None)
+
+    loop = Loop()
+    loop.set_name("loop")
+    with pytest.raises(RuntimeError, match='because System failed with message: '
+                                           '"bad start in block loop \\(Loop\\)"'):
+        Simulator(loop).Initialize()

@@ -274,6 +274,29 @@ def test_fine_positioning_rejects_a_step_above_one():
         FinePositioning(2, 0.1, gain=1.5)
 
 
+def test_fine_positioning_ends_the_run_as_its_failure_on_a_non_finite_measurement():
+    """A NaN measurement has no correction: the sample at t = T returns the kernel's
+    refusal as ``EventStatus.Failed`` (the simulator's report of a failed event, not the
+    kernel's ``ParameterError`` raised through it), the block named."""
+    modules = 2
+    layer = FinePositioning(modules, 0.1, tool=ZERO_TOOL)
+    layer.set_name("fine")
+    context = layer.CreateDefaultContext()
+    q = np.tile(geometry.home_configuration(geometry.TRUSSARM_II), modules)
+    layer.GetInputPort("coarse_command").FixValue(context, np.zeros(3 * modules))
+    layer.GetInputPort("desired_position").FixValue(context, [0.0, 0.0, 1.0])
+    layer.GetInputPort("measured_position").FixValue(context, [np.nan, 0.0, 1.0])
+    layer.GetInputPort("configuration").FixValue(context, q)
+    simulator = Simulator(layer, context)
+    simulator.AdvanceTo(0.05)  # no sample before T: nothing read yet
+    with pytest.raises(RuntimeError) as err:
+        simulator.AdvanceTo(0.2)
+    text = str(err.value)
+    assert text.startswith("Simulator stopped at time 0.1 because System failed with "
+                           'message: "delta_v: expected finite values'), text
+    assert text.endswith(' in block fine (FinePositioning)"'), text
+
+
 def test_coarse_positioning_refuses_an_unreachable_first_point_by_name():
     with pytest.raises(ParameterError, match="points"):
         CoarsePositioning([0.0, 1.0], [[0.0, 0.0, 3.0], [0.0, 0.0, 3.0]], 2, tool=ZERO_TOOL)

@@ -32,8 +32,9 @@ from typing import Optional
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
+from systems.sampling import declare_samples
 from systems.trussarm import chain, geometry, redundancy
 from systems.trussarm.imperfections import RealArm
 from systems.validation import (
@@ -282,11 +283,8 @@ class PositionSensor(LeafSystem):
                 step = int(round(context.get_time() / self._period))
                 draw = np.random.default_rng([self._seed, step]).normal(0, self._noise, 3)
                 discrete_state.get_mutable_vector(self._held).SetFromVector(draw)
-                return EventStatus.Succeeded()
 
-            self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._period, offset_sec=0.0,
-                                                    update=sample)
-            self.DeclareInitializationDiscreteUpdateEvent(update=sample)
+            declare_samples(self, self._period, sample)
         self.DeclareVectorOutputPort(
             "measured", 3, lambda c, o: o.SetFromVector(
                 self._input.Eval(c) + c.get_discrete_state(self._held).value()),
@@ -347,9 +345,8 @@ class CoarsePositioning(LeafSystem):
         p = self._model.p
         # discrete state: [k_from (p), k_to (p), t_from, status]
         self._state = self.DeclareDiscreteState(2 * p + 2)
-        self.DeclareInitializationDiscreteUpdateEvent(update=self._advance)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._dt, offset_sec=float(t[0]),
-                                                update=self._advance)
+        # at initialization and at every control point t_j = t_0 + jΔT
+        declare_samples(self, self._dt, self._advance, offset=float(t[0]), name="times")
         ticket = {self.discrete_state_ticket(self._state), self.time_ticket()}
         self.DeclareVectorOutputPort("command", p, self._command, prerequisites_of_calc=ticket)
         self.DeclareVectorOutputPort("command_rate", p, self._command_rate,
@@ -411,7 +408,6 @@ class CoarsePositioning(LeafSystem):
                 k_to = self._model.lengths(q_next)
         new = np.concatenate([k_from, k_to, [self._t[j], status]])
         discrete_state.get_mutable_vector(self._state).SetFromVector(new)
-        return EventStatus.Succeeded()
 
     def _fraction(self, context, x):
         p = self._model.p
@@ -453,7 +449,10 @@ class FinePositioning(LeafSystem):
     the actuators ``δk = (∂k/∂q) δq``, and accumulated, ``Δk ← Δk + gain·δk``: the
     thesis's iterated ``q ← q + δq`` applied once per sample while the coarse layer moves
     on. ``command = coarse_command + Δk``. ``gain`` 1 is the thesis's full step.
-    ``correction_norm`` is ‖Δk‖ (m).
+    ``correction_norm`` is ‖Δk‖ (m). A sample whose correction cannot be computed (``W₁``
+    singular at the measured configuration, or a non-finite measurement: the
+    :class:`~systems.validation.ParameterError` of the kernel) ends the simulation as a
+    failure of this block (:func:`systems.sampling.declare_samples`).
     """
 
     def __init__(self, modules: int, period: float = 0.1, module_geometry=geometry.TRUSSARM_II,
@@ -479,17 +478,20 @@ class FinePositioning(LeafSystem):
         def correct(context, discrete_state):
             q = self._q.Eval(context)
             dv = self._desired.Eval(context) - self._measured.Eval(context)
-            dq = redundancy.fine_correction(q, dv, self._task, self._cost, self._partition)
+            try:
+                dq = redundancy.fine_correction(q, dv, self._task, self._cost,
+                                                self._partition)
+            except ParameterError as exc:  # W₁ singular, or a non-finite measurement
+                return str(exc)
             dk = self._model.actuator_jacobian(q) @ dq
             offset = context.get_discrete_state(self._offset).CopyToVector()
             discrete_state.get_mutable_vector(self._offset).SetFromVector(
                 offset + self._gain * dk)
-            return EventStatus.Succeeded()
 
         # the first correction one period after the start; the measurement and the
         # reference are read at the same sample time
-        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._period,
-                                                offset_sec=self._period, update=correct)
+        declare_samples(self, self._period, correct, offset=self._period,
+                        at_initialization=False)
         self.DeclareVectorOutputPort(
             "command", p, lambda c, o: o.SetFromVector(
                 self._coarse.Eval(c) + c.get_discrete_state(self._offset).value()),

@@ -27,8 +27,9 @@ positioning acts once coarse positioning has brought the tip close to the target
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem
 
+from systems.sampling import declare_samples
 from systems.validation import ParameterError, as_finite_vector, positive, whole_number
 
 __all__ = ["square_control_points", "circle_control_points", "CircularReference"]
@@ -109,9 +110,7 @@ class CircularReference(LeafSystem):
         # the held velocity is a discrete state sampled at the trajectory points, so the
         # simulator steps exactly to each switch instead of bracketing a jump
         self._held_index = self.DeclareDiscreteState(3)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self.period, offset_sec=0.0,
-                                                update=self._sample)
-        self.DeclareInitializationDiscreteUpdateEvent(update=self._sample)
+        declare_samples(self, self.period, self._sample)
         self.DeclareStateOutputPort("held_velocity", self._held_index)
 
     @property
@@ -140,4 +139,3 @@ class CircularReference(LeafSystem):
     def _sample(self, context, discrete_state):
         discrete_state.get_mutable_vector(self._held_index).SetFromVector(
             self.held_velocity_at(context.get_time()))
-        return EventStatus.Succeeded()
