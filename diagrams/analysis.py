@@ -20,7 +20,10 @@ and a time response come from one model.
   - a sampled block in a graph with continuous state (a sampled controller on a continuous
     plant) is refused with an error naming the sampled blocks and their periods: Drake
     linearises neither mixed form, and the loop to analyse is the continuous one (each
-    block's period 0: a scenario's ``controller.period: 0`` where its family allows it).
+    block's period 0: a scenario's ``controller.period: 0`` where its family allows it);
+  - a discrete ``MultibodyPlant`` (``simulation.plant_time_step`` > 0) is refused too,
+    naming the plant and its step (:func:`time_domain`): the loop to analyse has the
+    continuous plant.
 
   It checks that its point is an equilibrium: the residual (``max |ẋ|``, or ``max |x⁺ − x|``
   over the entries the motion moves for a discrete graph, :func:`moved_entries`) is part
@@ -44,6 +47,7 @@ from typing import List, Optional, Tuple
 import numpy as np
 from pydrake.autodiffutils import InitializeAutoDiff
 from pydrake.math import RealContinuousLyapunovEquation
+from pydrake.multibody.plant import MultibodyPlant_
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import InputPortSelection, OutputPortSelection
 from pydrake.systems.primitives import Linearize
@@ -185,9 +189,29 @@ def set_discrete_state(context, x) -> None:
         start += size
 
 
+def discrete_plants(diagram) -> List[Tuple[str, float]]:
+    """``(name, time_step)`` of every discrete ``MultibodyPlant`` in ``diagram``."""
+    return [(system.get_name(), float(system.time_step())) for system in leaf_systems(diagram)
+            if isinstance(system, MultibodyPlant_[float]) and system.time_step() > 0]
+
+
 def time_domain(diagram, context) -> str:
     """``"continuous"`` or ``"discrete"``: which linearisation ``diagram`` admits at
-    ``context``; otherwise a ``ValueError`` that says why and what to do."""
+    ``context``; otherwise a ``ValueError`` that says why and what to do.
+
+    A discrete ``MultibodyPlant`` (a scenario's ``simulation.plant_time_step`` > 0) is
+    refused: its step is a numerical scheme of the arm (implicit damping, joint limits
+    kept, the controller's samples moved one plant step), not the arm the stability
+    claims are about; and Drake steps it by an unrestricted update, which the discrete
+    linearisation here (``EvalUniquePeriodicDiscreteUpdate``) does not see. The loop to
+    analyse is built with the continuous plant."""
+    plants = discrete_plants(diagram)
+    if plants:
+        listed = ", ".join(f"{name} (time_step {step:g} s)" for name, step in plants)
+        raise ValueError(
+            f"diagram: has a discrete MultibodyPlant ({listed}); the analysis linearises the "
+            "loop with the continuous plant: build it with plant_time_step 0 (in a "
+            "scenario, simulation.plant_time_step: 0, the default)")
     if context.num_abstract_states():
         raise ValueError("diagram: has abstract states (a block keeps a Python object as "
                          "state); it cannot be linearised")

@@ -269,16 +269,24 @@ class LoopStart:
 
 def begin_loop(robot: RobotSource, perturbation: Optional[ModelPerturbation] = None,
                gravity=(0.0, 0.0, -9.81), end_effector: str = "",
-               with_model: bool = True, export_command: bool = False) -> LoopStart:
+               with_model: bool = True, export_command: bool = False,
+               plant_time_step: float = 0.0, plant_approximation: str = "tamsi") -> LoopStart:
     """A ``DiagramBuilder`` with the simulated plant, and the controller's model plant
     (``None`` with ``with_model=False``, for builders that make their own models).
+
+    ``plant_time_step``: 0 (the default) for a continuous simulated plant, else the step
+    (s) of a discrete one solved by ``plant_approximation``
+    (:func:`diagrams.robots.add_robot_plant`; a scenario's ``simulation.plant_time_step``
+    and ``simulation.plant_approximation``). The controller's model is continuous either
+    way (it is only evaluated, never stepped).
 
     ``export_command=True``: the loop :func:`close_loop` builds from it takes its command
     on an input port (named as the controller's command input, e.g. ``desired_state``)
     instead of the family's constant source; e.g. ``build_joint_pd_loop(..., start=
     begin_loop(robot, export_command=True))``."""
     builder = DiagramBuilder()
-    plant, scene_graph, loaded = add_robot_plant(builder, robot, gravity)
+    plant, scene_graph, loaded = add_robot_plant(builder, robot, gravity, plant_time_step,
+                                                 plant_approximation)
     model = (make_controller_model(robot, perturbation, end_effector=end_effector,
                                    gravity=gravity) if with_model else None)
     return LoopStart(builder, plant, scene_graph, loaded, model, robot,

@@ -26,11 +26,12 @@ from typing import Dict, List, Optional, Tuple, Union
 import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load, yaml_load_typed
+from pydrake.multibody.plant import MultibodyPlant
 
 from diagrams import experiments
 from diagrams.errors import ScenarioError, excerpt, fields_of
 from diagrams.files import check_name
-from diagrams.robots import ROBOTS, RobotSource
+from diagrams.robots import DISCRETE_APPROXIMATIONS, ROBOTS, RobotSource
 from diagrams.simulation import INTEGRATORS, leaf_systems
 
 
@@ -130,8 +131,22 @@ class Budget:
 @dc.dataclass
 class SimulationConfig:
     """Integrator (Drake scheme name), its accuracy and maximum step (s), the logging
-    period (s, 0 = every step), the state bound that stops a diverging run and the run's
-    :class:`Budget`."""
+    period (s, 0 = every step), the state bound that stops a diverging run, the run's
+    :class:`Budget` and the simulated plant's kind.
+
+    ``plant_time_step``: 0 (the default) simulates the robot as a continuous
+    ``MultibodyPlant``, integrated by ``integrator``; a step > 0 (s) makes it a discrete
+    plant that Drake's solver ``plant_approximation`` (``tamsi``, default, or ``sap``,
+    ``similar``, ``lagged``: :data:`diagrams.robots.DISCRETE_APPROXIMATIONS`) advances
+    every ``plant_time_step``, with the joints' viscous damping taken implicitly (a stiff
+    damping no longer limits the step) and the joint position limits kept. The discrete
+    plant steps before the blocks sampled at the same instant update, so a controller of
+    period T samples the arm at ``kT + plant_time_step``, one plant step after it would on
+    the continuous plant (:func:`diagrams.robots.add_robot_plant`). With every block
+    sampled, the diagram has no
+    continuous state and ``integrator``, ``accuracy`` and ``max_step`` do nothing. Only
+    families whose module sets ``DISCRETE_PLANT = True`` build one (joint PD, resolved
+    acceleration); the analysis of :mod:`diagrams.analysis` refuses a discrete plant."""
 
     integrator: str = "runge_kutta3"
     accuracy: float = 1e-6
@@ -139,6 +154,8 @@ class SimulationConfig:
     log_period: float = 0.003
     state_bound: float = 1e6
     budget: Budget = dc.field(default_factory=Budget)
+    plant_time_step: float = 0.0
+    plant_approximation: str = "tamsi"
 
 
 @dc.dataclass
@@ -632,8 +649,39 @@ def validate(s: Scenario) -> None:
     if sim.integrator not in INTEGRATORS:
         raise ScenarioError("simulation.integrator",
                             f"expected one of {list(INTEGRATORS)}, got {excerpt(sim.integrator)}")
+    check_plant(s)
     with fields_of("controller"):  # a kernel's ParameterError names its controller field
         s.controller.validate()
+
+
+def check_plant(s: Scenario) -> None:
+    """``simulation.plant_time_step`` and ``simulation.plant_approximation``: a step of 0
+    (continuous) or a step > 0 s shorter than the run, within the budget of steps, for a
+    family that builds a discrete plant (``DISCRETE_PLANT``); a known discrete solver."""
+    sim = s.simulation
+    step = sim.plant_time_step
+    if not step >= 0:
+        raise ScenarioError("simulation.plant_time_step",
+                            f"expected a step >= 0 s (0 = continuous plant), got {step:g}")
+    if sim.plant_approximation not in DISCRETE_APPROXIMATIONS:
+        raise ScenarioError("simulation.plant_approximation",
+                            f"expected one of {list(DISCRETE_APPROXIMATIONS)}, got "
+                            f"{excerpt(sim.plant_approximation)}")
+    if step == 0:
+        return
+    if not step < s.duration:
+        raise ScenarioError("simulation.plant_time_step",
+                            f"expected a step shorter than the {s.duration:g} s run, got "
+                            f"{step:g} s")
+    if not experiments.discrete_plant(s):
+        raise ScenarioError("simulation.plant_time_step",
+                            f"the {type(s.controller).__name__} family simulates no discrete "
+                            "plant (its module does not set DISCRETE_PLANT); leave "
+                            "plant_time_step at 0 (continuous)")
+    steps = _steps(s.duration, step)
+    if steps > s.simulation.budget.max_steps:
+        raise ScenarioError("simulation.plant_time_step",
+                            over_budget(step, steps, s.duration, s.simulation.budget))
 
 
 def over_budget(period: float, steps: float, duration: float, budget: Budget) -> str:
@@ -645,22 +693,31 @@ def over_budget(period: float, steps: float, duration: float, budget: Budget) ->
 def check_run_size(scenario: Scenario, diagram) -> None:
     """Refuse, before it starts, a run of ``diagram`` whose periodic blocks (controller
     samples, refresh rates, delays: Drake's periodic discrete updates of every block,
-    whatever its family) need more steps than ``simulation.budget.max_steps``.
+    whatever its family; a discrete plant's step) need more steps than
+    ``simulation.budget.max_steps``.
 
     The :class:`ScenarioError` names the scenario field whose value is the smallest
-    period (or its rate in Hz), else ``controller``.
+    period (or its rate in Hz): ``simulation.plant_time_step`` for a discrete plant's
+    step, else a controller field, else ``controller``.
     """
     periods = [a.period_sec() for a in (system.GetUniquePeriodicDiscreteUpdateAttribute()
                                          for system in leaf_systems(diagram))
                if a is not None and a.period_sec() > 0]
+    # a discrete MultibodyPlant steps by an unrestricted update (its sampled output ports
+    # are abstract state), which the attribute above does not report
+    periods += [system.time_step() for system in leaf_systems(diagram)
+                if isinstance(system, MultibodyPlant) and system.time_step() > 0]
     if not periods:
         return
     period = min(periods)
     steps = _steps(scenario.duration, period)
     budget = scenario.simulation.budget
     if steps > budget.max_steps:
-        raise ScenarioError(_field_of_period(scenario.controller, period, "controller"),
-                            over_budget(period, steps, scenario.duration, budget))
+        step = scenario.simulation.plant_time_step
+        field = ("simulation.plant_time_step" if step > 0 and math.isclose(step, period,
+                                                                         rel_tol=1e-9)
+                 else _field_of_period(scenario.controller, period, "controller"))
+        raise ScenarioError(field, over_budget(period, steps, scenario.duration, budget))
 
 
 #: Controller fields that are times or rates (``period``, ``fine_period``,
@@ -719,6 +776,7 @@ def _field_of_period(config, period: float, path: str) -> str:
 
 
 __all__ = ["Scenario", "RobotConfig", "InitialState", "Command", "SimulationConfig", "Budget",
-           "ScenarioError", "check_run_size", "slow_sampling", "load_scenario", "parse_scenario",
+           "ScenarioError", "check_plant", "check_run_size", "slow_sampling", "load_scenario",
+           "parse_scenario",
            "written_at",
            "shipped_scenarios", "scenario_schema"]

@@ -101,6 +101,41 @@ def test_a_long_duration_is_refused_unless_the_budget_is_raised():
     assert parse_scenario(longer, "x").duration == 1e9
 
 
+@pytest.mark.parametrize("simulation,expected", [
+    ("{plant_time_step: -0.001}", "expected a step >= 0 s"),
+    ("{plant_time_step: 1.5}", "shorter than the 1.5 s run"),
+    ("{plant_time_step: 1.0e-9}", "simulation.budget.max_steps"),
+    ("{plant_time_step: 0.001, plant_approximation: implicit}", "['tamsi', 'sap', 'similar', "
+                                                                "'lagged']"),
+])
+def test_a_bad_plant_time_step_is_refused_when_read(simulation, expected):
+    field = ("simulation.plant_approximation" if "approximation" in simulation
+             else "simulation.plant_time_step")
+    message = refused(TINY.replace("duration: 1.5", f"duration: 1.5\nsimulation: {simulation}"),
+                      field)
+    assert expected in message
+
+
+def test_a_plant_time_step_is_refused_for_a_family_without_a_discrete_plant():
+    text = shipped("puma_ik_near_wrist") + "\nsimulation: {plant_time_step: 0.001}\n"
+    assert "DISCRETE_PLANT" in refused(text, "simulation.plant_time_step")
+
+
+def test_a_plant_time_step_over_the_budget_is_named_before_the_run_starts():
+    """A budget lowered after reading (as a sweep does) is held by ``check_run_size``,
+    which names the plant's step, not the controller's period."""
+    scenario = parse_scenario(TINY.replace("duration: 1.5", "duration: 1.5\nsimulation: "
+                                           "{plant_time_step: 0.001}"), "x")
+    built = __import__("diagrams.experiments", fromlist=["family"]).family(scenario).build(
+        scenario)
+    assert built.plant.time_step() == 0.001
+    scenario.simulation.budget.max_steps = 1000  # 1.5 s / 1 ms = 1500 steps
+    from diagrams.scenario import check_run_size
+    with pytest.raises(ScenarioError) as info:
+        check_run_size(scenario, built.diagram)
+    assert info.value.field == "simulation.plant_time_step"
+
+
 @pytest.mark.parametrize("edit,field", [
     (("duration: 1.5", "duration: 1.5\nsimulation: {max_step: 1e-300}"), "simulation.max_step"),
     (("duration: 1.5", "duration: 1.5\nsimulation: {log_period: 1e-9}"),

@@ -6,18 +6,22 @@ at their full duration; each takes well under 2 s.
 
 from __future__ import annotations
 
+import functools
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 from conftest import shipped_run
+from pydrake.systems.analysis import Simulator
 
 from diagrams.analysis import linearize
+from diagrams.experiments import family
 from diagrams.experiments.resolved_acceleration import build_resolved_acceleration_loop
 from diagrams.robots import RobotSource, make_controller_model
 from diagrams.runner import execute
 from diagrams.scenario import ScenarioError, load_scenario, parse_scenario
+from diagrams.simulation import simulate
 from diagrams.testing import assert_converges, assert_ok, assert_within_limits
 from systems.linalg import solve_generic
 from systems.resolved_acceleration_control import ResolvedAccelerationController
@@ -247,3 +251,107 @@ def test_planar_two_link_boundary():
     assert dr["final_boundary_error_m"] < 2e-3
     assert dr["residual_joint_speed"] < 1e-3
     assert da["residual_joint_speed"] >= 10 * max(dr["residual_joint_speed"], 1e-6)
+
+
+# --------------------------------------------------- the xArm7 loop on a discrete plant
+
+
+@functools.lru_cache(maxsize=None)
+def _xarm7_loop(plant_time_step: float):
+    """``(scenario, built)``: ``xarm7_drrac_pose`` logged at the controller's period, on a
+    plant of step ``plant_time_step`` (0: continuous); built once per step."""
+    s = load_scenario("xarm7_drrac_pose")
+    s.simulation.plant_time_step = plant_time_step
+    s.simulation.log_period = s.controller.period
+    return s, family(s).build(s)
+
+
+def _xarm7_state(plant_time_step: float, duration: float, accuracy: float = 1e-6,
+                 integrator: str = "runge_kutta3"):
+    """``(built, state signal)`` of a run of :func:`_xarm7_loop` over ``duration``."""
+    s, built = _xarm7_loop(plant_time_step)
+    result = simulate(built.diagram, duration, built.context(), settings=s.simulation,
+                      accuracy=accuracy, integrator=integrator)
+    assert_ok(result)
+    return built, result["state"]
+
+
+def _fastest_damping_time_constant(built) -> float:
+    """The smallest time constant of the joints' viscous damping at the start, the
+    smallest eigenvalue of ``D⁻¹M`` (s): how fast a held torque's transient dies."""
+    plant = built.plant
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, built.x0)
+    M = plant.CalcMassMatrix(context)
+    D = np.diag([plant.get_joint(j).default_damping_vector()[0]
+                 for j in plant.GetJointIndices() if plant.get_joint(j).num_velocities()])
+    return float(1.0 / np.max(np.linalg.eigvals(np.linalg.solve(M, D)).real))
+
+
+def test_the_discrete_xarm7_plant_converges_to_the_continuous_one_at_first_order():
+    """The discrete plant's step (semi-implicit, damping implicit) and the controller's
+    samples moved one plant step later (to kT + h) are both first-order in the step h, so
+    the error against a tight continuous run (RK3 at accuracy 1e-7, whose own error is far
+    below) halves with h, up to relative corrections of order h/τ, τ the fastest damping
+    time constant (the wrist's, about 69 µs): e(h/2)/e(h) = (1 ± h/τ)/2. For the same
+    reason the Richardson estimate 2·max|q_h − q_{h/2}| is e(h) within a factor 1 ± h/τ.
+    Steps T/16 and T/32 of the 0.3 ms controller period keep each plant step on a
+    controller sample (h·2^k = T exactly in floating point)."""
+    duration = 0.03
+    built, reference = _xarm7_state(0.0, duration, accuracy=1e-7)
+    tau = _fastest_damping_time_constant(built)
+    T = built.controller.period
+    h = T / 16
+    assert 2e-5 < tau < 2e-4  # the stiffness the option is about: τ far below T
+    _, coarse = _xarm7_state(h, duration)
+    _, fine = _xarm7_state(h / 2, duration)
+    for run in (coarse, fine):
+        np.testing.assert_allclose(run.t, reference.t, rtol=0, atol=1e-12)
+    n = built.plant.num_positions()
+    e1 = np.max(np.abs(coarse.data[:, :n] - reference.data[:, :n]))
+    e2 = np.max(np.abs(fine.data[:, :n] - reference.data[:, :n]))
+    richardson = 2 * np.max(np.abs(coarse.data[:, :n] - fine.data[:, :n]))
+    slack = h / tau
+    assert 0.5 * (1 - slack) <= e2 / e1 <= 0.5 * (1 + slack), (e1, e2, slack)
+    assert (1 - slack) * richardson <= e1 <= (1 + slack) * richardson, (e1, richardson)
+
+
+def test_a_discrete_plant_loop_has_no_continuous_state_and_ignores_the_integrator():
+    """With the plant discrete and the controller sampled, nothing is integrated: the
+    diagram has no continuous state and two integrators give the same run bit for bit."""
+    T = load_scenario("xarm7_drrac_pose").controller.period
+    built, rk3 = _xarm7_state(T / 16, 10 * T)
+    _, euler = _xarm7_state(T / 16, 10 * T, integrator="explicit_euler", accuracy=1e-3)
+    assert built.plant.time_step() == T / 16
+    assert built.diagram.CreateDefaultContext().num_continuous_states() == 0
+    np.testing.assert_array_equal(rk3.t, euler.t)
+    np.testing.assert_array_equal(rk3.data, euler.data)
+
+
+@pytest.mark.parametrize("steps_per_period", [1, 16])
+def test_the_controller_samples_the_state_the_plant_step_has_just_made(steps_per_period):
+    """Drake processes the plant's unrestricted update before the controller's discrete
+    update of the same instant, so the torque held after the sample at kT is the law at
+    the plant state of kT + h: at the end of ``AdvanceTo(kT + h)`` (the updates at that
+    time not yet made) the held torque is the law evaluated at the current state."""
+    T = load_scenario("xarm7_drrac_pose").controller.period
+    h = T / steps_per_period
+    _, built = _xarm7_loop(h)
+    context = built.context()
+    simulator = Simulator(built.diagram, context)
+    simulator.Initialize()
+    controller = built.controller
+    for k in (3, 4):
+        simulator.AdvanceTo(k * T + h)
+        own = controller.GetMyContextFromRoot(context)
+        held = controller.GetOutputPort("generalized_force").Eval(own)
+        n = built.plant.num_velocities()
+        np.testing.assert_array_equal(held, controller._law(own)[:n])
+
+
+def test_the_analysis_refuses_a_discrete_plant_naming_the_option():
+    T = load_scenario("xarm7_drrac_pose").controller.period
+    _, built = _xarm7_loop(T / 16)
+    with pytest.raises(ValueError, match=r"simulation\.plant_time_step: 0") as info:
+        linearize(built.diagram, built.context())
+    assert f"time_step {T / 16:g} s" in str(info.value)

@@ -25,6 +25,11 @@ A family module holds everything about one kind of experiment:
 ``USES_ROBOT`` (optional, default ``True``)
     ``False`` for a family that builds its own arm (the Trussarm's truss modules): its
     scenarios give no ``robot``;
+``DISCRETE_PLANT`` (optional, default ``False``)
+    ``True`` for a family whose ``build`` simulates its robot as a discrete plant when the
+    scenario's ``simulation.plant_time_step`` is > 0 (passing it and
+    ``simulation.plant_approximation`` to :func:`diagrams.builders.begin_loop`); a
+    scenario of any other family with a step > 0 is refused, naming the field;
 ``task(scenario, built, result, metrics) -> str`` (optional)
     the family's success criterion, judged on a run whose status is ``ok``: ``"achieved"``
     or ``"not achieved: <reason with its numbers>"`` (the final task error, the
@@ -167,6 +172,12 @@ def uses_robot(scenario) -> bool:
     or a catalogue name). A family that builds its own arm (e.g. the Trussarm's truss
     modules) sets ``USES_ROBOT = False`` in its module."""
     return bool(getattr(family(scenario), "USES_ROBOT", True))
+
+
+def discrete_plant(scenario) -> bool:
+    """Whether ``scenario``'s family builds a discrete plant for a
+    ``simulation.plant_time_step`` > 0 (its module sets ``DISCRETE_PLANT = True``)."""
+    return bool(getattr(family(scenario), "DISCRETE_PLANT", False))
 
 
 def _family_for_source(source: str):

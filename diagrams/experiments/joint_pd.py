@@ -64,6 +64,8 @@ class JointPd:
         check_model(self.model)
 
 
+#: ``build`` simulates a discrete plant for ``simulation.plant_time_step`` > 0.
+DISCRETE_PLANT = True
 CONFIG = JointPd
 
 
@@ -121,7 +123,9 @@ def build(scenario, meshcat=None, *, export_command: bool = False) -> JointPdBui
     the loop's input port ``desired_state`` (:func:`diagrams.builders.close_loop`)."""
     c = scenario.controller
     source = scenario.robot.source()
-    start = begin_loop(source, c.model, scenario.robot.gravity, export_command=export_command)
+    start = begin_loop(source, c.model, scenario.robot.gravity, export_command=export_command,
+                       plant_time_step=scenario.simulation.plant_time_step,
+                       plant_approximation=scenario.simulation.plant_approximation)
     plant, robot = start.plant, start.robot
     x0 = initial_state(scenario, plant, robot)
     q_d = joint_target(scenario, plant, robot)

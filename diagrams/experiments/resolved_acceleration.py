@@ -168,6 +168,8 @@ class ResolvedAcceleration:
         return GaussianShoulderDamping(rho_max=self.rho_max, sigma_0=self.sigma_0)
 
 
+#: ``build`` simulates a discrete plant for ``simulation.plant_time_step`` > 0.
+DISCRETE_PLANT = True
 CONFIG = ResolvedAcceleration
 
 #: Block parameter → config field, where the names differ.
@@ -261,7 +263,9 @@ def build(scenario, meshcat=None, *,
     c = scenario.controller
     source = scenario.robot.source()
     start = begin_loop(source, c.model, scenario.robot.gravity,
-                       scenario.robot.end_effector, export_command=export_command)
+                       scenario.robot.end_effector, export_command=export_command,
+                       plant_time_step=scenario.simulation.plant_time_step,
+                       plant_approximation=scenario.simulation.plant_approximation)
     plant, robot = start.plant, start.robot
     x0 = initial_state(scenario, plant, robot)
     nq = plant.num_positions()

@@ -10,6 +10,13 @@
 # orientation gain at its stated value (orientation_scale: unit_gain): at 3 ms the
 # orientation error stalls around 0.05-0.1 rad, at 1 ms it still wanders between 0.005 and
 # 0.07 rad over the 3 s, at 0.3 ms it is below 1e-3 rad from t = 2.5 s.
+# The plant stays continuous (RK3, stiff: the fastest wrist damping mode has a 69 us time
+# constant). A discrete plant (simulation.plant_time_step, TAMSI or SAP) was measured
+# against RK3 at accuracy 1e-9 over the 3 s: at 0.3 ms (about 4x faster than RK3) the final
+# orientation error is 5e-10 rad instead of 7e-4 rad (the held torque's transient is gone;
+# q is 0.04 rad off), at 0.15 ms (TAMSI) joint 7 drifts into its limit, at 0.1 ms (3x
+# faster) the residual metrics are 28-34 % off, and the steps that keep q within 1e-3 rad
+# (37.5 us: 5e-4 rad, about 1.5x faster) still move the residual joint speeds by 7 %.
 name: xarm7_drrac_pose
 description: "xArm7, DRRAC, full 6-D pose step to a reachable pose"
 experiment: xarm7_drrac_pose
