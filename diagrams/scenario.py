@@ -209,10 +209,45 @@ def scenario_schema() -> type:
 
 @functools.lru_cache(maxsize=8)
 def _schema(configs: tuple) -> type:
+    configs = tuple(_loadable(c) for c in configs)
     controller = Union[configs] if len(configs) > 1 else configs[0]
     return dc.make_dataclass(
         "Scenario", [("controller", controller, dc.field(default_factory=configs[0]))],
         bases=(Scenario,))
+
+
+#: The mutable twin Drake's YAML reader fills for each frozen record → the record.
+_RECORDS: Dict[type, type] = {}
+
+
+@functools.lru_cache(maxsize=None)
+def _loadable(config: type) -> type:
+    """What ``yaml_load_typed`` fills for the controller config ``config``: the config
+    itself, or, for a frozen dataclass (a block's parameter record, which checks its
+    fields once, on construction, and cannot be filled field by field), a mutable twin
+    with the same name (the YAML tag), fields, types and defaults, turned into the record
+    by :func:`_records` once read."""
+    if not (dc.is_dataclass(config) and config.__dataclass_params__.frozen):
+        return config
+    hints = typing.get_type_hints(config)
+    fields = []
+    for f in dc.fields(config):
+        default = ({"default_factory": f.default_factory}
+                   if f.default_factory is not dc.MISSING else {"default": f.default})
+        fields.append((f.name, hints[f.name], dc.field(metadata=f.metadata, **default)))
+    twin = dc.make_dataclass(config.__name__, fields)
+    twin.__doc__ = config.__doc__
+    _RECORDS[twin] = config
+    return twin
+
+
+def _records(value):
+    """``value`` with every twin of :func:`_loadable` made into its record (whose
+    ``__post_init__`` checks it)."""
+    record = _RECORDS.get(type(value))
+    if record is None:
+        return value
+    return record(**{f.name: _records(getattr(value, f.name)) for f in dc.fields(value)})
 
 
 def scenarios_dir() -> Path:
@@ -503,6 +538,8 @@ def _parse(text: str, name: str, base_dir: str, positions) -> Scenario:
     except (RuntimeError, ValueError, TypeError, OverflowError) as exc:
         raise ScenarioError("controller" if "controller" in str(exc) else "scenario",
                             _drake_message(str(exc))[:300]) from None
+    with fields_of("controller"):  # a record's ParameterError names its controller field
+        scenario.controller = _records(scenario.controller)
     if not scenario.name:
         scenario.name = name
     scenario.base_dir = base_dir

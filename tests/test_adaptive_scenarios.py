@@ -386,8 +386,8 @@ def test_reference_input_law_is_replaceable():
 
     motors = three_link_plant_motors()
     K = np.array([2.0e5, 2.0e5, 1.0e5])
-    law = lambda model: PdGravityController(model.plant, model.context, K, 0.5 * K,  # noqa: E731
-                                            gravity_compensation=False)
+    law = lambda model: PdGravityController(model.plant, model.context, K_P=K,  # noqa: E731
+                                            K_D=0.5 * K, gravity_compensation=False)
     reference, plant = build_reference_model(THREE, ReferenceModel(motors, Q_REST, K, 0.5 * K,
                                                                    law=law))
     ctx = reference.CreateDefaultContext()

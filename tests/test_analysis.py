@@ -8,6 +8,7 @@ from pydrake.systems.primitives import LinearSystem
 from diagrams.analysis import linearize, lyapunov, lyapunov_along
 from diagrams.builders import add_logger
 from diagrams.experiments.joint_pd import build_joint_pd_loop
+from systems.joint_pd.blocks import PdGravityParams
 from diagrams.simulation import simulate
 from model_helpers import PD_K_D, PD_K_P, PD_Q_EQ, pd_poles
 
@@ -18,7 +19,8 @@ Q_EQ, K_P, K_D = PD_Q_EQ, PD_K_P, PD_K_D
 def loop():
     from diagrams.robots import RobotSource
 
-    return build_joint_pd_loop(RobotSource(name="puma560"), K_P, K_D, Q_EQ, Q_EQ, period=0.0)
+    return build_joint_pd_loop(RobotSource(name="puma560"),
+                               PdGravityParams(K_P=K_P, K_D=K_D, period=0.0), Q_EQ, Q_EQ)
 
 
 
@@ -65,7 +67,8 @@ def test_lyapunov_rejects_bad_input():
 
 
 def test_sampled_loop_cannot_be_linearised(puma):
-    sampled = build_joint_pd_loop(puma, K_P, K_D, Q_EQ, Q_EQ, period=0.003)
+    sampled = build_joint_pd_loop(puma, PdGravityParams(K_P=K_P, K_D=K_D, period=0.003),
+                                   Q_EQ, Q_EQ)
     with pytest.raises(ValueError, match="discrete states"):
         linearize(sampled.diagram, sampled.context())
 
@@ -117,7 +120,7 @@ def test_sampled_block_converts_to_autodiff_with_the_same_output(puma):
     from systems.joint_pd.blocks import PdGravityController
 
     model = make_controller_model(puma)
-    block = PdGravityController(model.plant, model.context, K_P, K_D, period=0.01)
+    block = PdGravityController(model.plant, model.context, K_P=K_P, K_D=K_D, period=0.01)
     x = np.concatenate([Q_EQ + 0.1, np.full(6, 0.2)])
     xd = np.concatenate([Q_EQ, np.zeros(6)])
     values = []

@@ -23,6 +23,7 @@ from diagrams.analysis import (
 )
 from diagrams.experiments import family
 from diagrams.experiments.joint_pd import build_joint_pd_loop
+from systems.joint_pd.blocks import PdGravityParams
 from diagrams.robots import RobotSource, make_controller_model
 from diagrams.scenario import SimulationConfig, load_scenario
 from diagrams.simulation import simulate
@@ -40,7 +41,8 @@ OFFSET = np.deg2rad([4, -3, 3, 5, -5, 5])
 def pd_loop():
     """The PUMA's continuous joint PD loop (diagrams/experiments/joint_pd.py), started off
     its equilibrium ``q = Q_EQ``, ``v = 0``."""
-    return build_joint_pd_loop(RobotSource(name="puma560"), K_P, K_D, Q_EQ, Q_EQ + OFFSET)
+    return build_joint_pd_loop(RobotSource(name="puma560"), PdGravityParams(K_P=K_P, K_D=K_D),
+                               Q_EQ, Q_EQ + OFFSET)
 
 
 

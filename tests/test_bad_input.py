@@ -501,7 +501,7 @@ import os
 from diagrams.experiments import joint_pd
 
 
-@dc.dataclass
+@dc.dataclass(frozen=True)
 class CrashingPd(joint_pd.JointPd):
     """A joint PD whose build ends its process (as a native crash would)."""
 

@@ -19,7 +19,7 @@ from diagrams.experiments.joint_pd import build_joint_pd_loop
 from diagrams.robots import RobotSource
 from diagrams.scenario import load_scenario
 from diagrams.simulation import loggers, simulate
-from systems.joint_pd.blocks import PdGravityController
+from systems.joint_pd.blocks import PdGravityController, PdGravityParams
 
 GUIDE = Path(__file__).resolve().parents[1] / "docs" / "guide_compose.md"
 
@@ -81,7 +81,8 @@ K_D = np.diag([60.0, 60.0, 30.0, 1.5, 1.5, 0.8])
 
 def _pd_loop(export: bool):
     start = begin_loop(PUMA, export_command=export)
-    return build_joint_pd_loop(PUMA, K_P, K_D, Q_D, Q_0, log_period=0.01, start=start)
+    return build_joint_pd_loop(PUMA, PdGravityParams(K_P=K_P, K_D=K_D), Q_D, Q_0,
+                               log_period=0.01, start=start)
 
 
 def test_exported_command_replaces_the_source():
@@ -116,7 +117,7 @@ def test_unfixed_command_input_is_named():
 def test_export_command_needs_a_constant_source():
     start = begin_loop(PUMA)
     controller = start.builder.AddSystem(
-        PdGravityController(start.model.plant, start.model.context, K_P, K_D))
+        PdGravityController(start.model.plant, start.model.context, K_P=K_P, K_D=K_D))
     desired = start.builder.AddSystem(LeafSystem())
     desired.DeclareVectorOutputPort("y", 12, lambda context, out: out.SetFromVector(
         np.zeros(12)))

@@ -232,10 +232,11 @@ K_D = np.diag([20.0, 20.0])
 @pytest.fixture(scope="module")
 def two_link():
     from diagrams.experiments.joint_pd import build_joint_pd_loop
+    from systems.joint_pd.blocks import PdGravityParams
     from diagrams.robots import RobotSource
 
-    built = build_joint_pd_loop(RobotSource(name="planar_2link"), K_P, K_D, Q_D, [0.0, 0.0],
-                                period=0.0)
+    built = build_joint_pd_loop(RobotSource(name="planar_2link"),
+                                PdGravityParams(K_P=K_P, K_D=K_D, period=0.0), Q_D, [0.0, 0.0])
     return built, simulate(built.diagram, 2.0, built.context())
 
 

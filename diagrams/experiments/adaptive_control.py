@@ -350,7 +350,7 @@ def build_reference_model(robot: RobotSource, reference: ReferenceModel,
     plant.set_name("reference_plant")
     n = plant.num_velocities()
     law = builder.AddSystem(
-        PdGravityController(own_model.plant, own_model.context, ref.K_P, ref.K_D)
+        PdGravityController(own_model.plant, own_model.context, K_P=ref.K_P, K_D=ref.K_D)
         if ref.law is None else ref.law(own_model))
     law.set_name("reference_law")
     to_voltage = builder.AddSystem(MotorVoltageForTorque(motors))

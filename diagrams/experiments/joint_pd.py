@@ -22,17 +22,15 @@ from diagrams.experiments.common import (
     SourceDocument,
     beyond_a_turn,
     check_model,
-    check_period,
     end_effector_name,
     end_effector_position,
-    fail,
     initial_state,
     joint_metrics,
     joint_target,
     verdict,
 )
 from diagrams.robots import ModelPerturbation, RobotSource
-from systems.joint_pd.blocks import PdGravityController
+from systems.joint_pd.blocks import PdGravityController, PdGravityParams
 
 SOURCE = SourceDocument(
     "foundation", "Foundation: joint-space PD with gravity compensation",
@@ -40,28 +38,23 @@ SOURCE = SourceDocument(
     "Hutchinson & Vidyasagar, Robot Modeling and Control, 2006, ch. 8).")
 
 
-@dc.dataclass
-class JointPd:
-    """Joint-space PD with gravity compensation (``!JointPd``).
-
-    ``K_P``, ``K_D``: one value (times I) or one per joint (diagonal), N·m/rad and
-    N·m·s/rad; ``period`` (s, 0 = continuous); ``model``: how the controller's model
-    differs from the plant.
+@dc.dataclass(frozen=True)
+class JointPd(PdGravityParams):
+    """Joint-space PD with gravity compensation (``!JointPd``): the block's parameter
+    record (:class:`~systems.joint_pd.blocks.PdGravityParams`: ``K_P``, ``K_D``, one value
+    or one per joint, N·m/rad and N·m·s/rad; ``period``, s, 0 = continuous;
+    ``gravity_compensation``), checked on construction, and ``model``: how the
+    controller's model differs from the plant.
     """
 
-    K_P: List[float] = dc.field(default_factory=lambda: [100.0])
-    K_D: List[float] = dc.field(default_factory=lambda: [20.0])
-    period: float = 0.0
-    gravity_compensation: bool = True
     model: ModelPerturbation = dc.field(default_factory=ModelPerturbation)
 
-    def validate(self) -> None:
-        for field in ("K_P", "K_D"):
-            gains = getattr(self, field)
-            if len(gains) == 0 or min(gains) < 0:
-                fail(field, "one gain >= 0 or one per joint", gains)
-        check_period("period", self.period, allow_zero=True)
+    def __post_init__(self):
+        super().__post_init__()
         check_model(self.model)
+
+    def validate(self) -> None:
+        """Nothing more: the record checked its fields when it was made."""
 
 
 CONFIG = JointPd
@@ -76,29 +69,25 @@ class JointPdBuilt(Built):
 
 def build_joint_pd_loop(
     robot: RobotSource,
-    K_P,
-    K_D,
+    params: PdGravityParams,
     q_desired: Sequence[float],
     q0: Sequence[float],
     v0: Optional[Sequence[float]] = None,
     *,
-    period: float = 0.0,
     perturbation: Optional[ModelPerturbation] = None,
     gravity=(0.0, 0.0, -9.81),
-    gravity_compensation: bool = True,
     log_period: float = 0.0,
     meshcat=None,
     start: Optional[LoopStart] = None,
 ) -> JointPdBuilt:
-    """Plant + joint PD with gravity compensation (:class:`PdGravityController`).
+    """Plant + joint PD with gravity compensation (:class:`PdGravityController` with
+    ``params``, passed as is: a scenario's :class:`JointPd` is one).
 
     Loggers: ``state`` (plant ``[q; v]``), ``torque`` (controller output).
     """
     start = start or begin_loop(robot, perturbation, gravity)
     plant, model = start.plant, start.model
-    controller = start.builder.AddSystem(
-        PdGravityController(model.plant, model.context, K_P, K_D, period, gravity_compensation)
-    )
+    controller = start.builder.AddSystem(PdGravityController(model.plant, model.context, params))
     q_desired = np.asarray(q_desired, float)
     x_desired = check_state("command.q", np.concatenate([q_desired,
                                                          np.zeros(plant.num_velocities())]),
@@ -107,13 +96,6 @@ def build_joint_pd_loop(
     return close_loop(start, controller, desired, "desired_state", q0, v0,
                       log_period=log_period, meshcat=meshcat, name="joint_pd_loop",
                       built_type=JointPdBuilt, q_desired=q_desired)
-
-
-def _gain(value, nq: int, field: str):
-    value = np.asarray(value, float)
-    if value.size not in (1, nq):
-        fail(field, f"1 or {nq} gains", value.tolist())
-    return value[0] if value.size == 1 else value
 
 
 def build(scenario, meshcat=None, *, export_command: bool = False) -> JointPdBuilt:
@@ -130,10 +112,9 @@ def build(scenario, meshcat=None, *, export_command: bool = False) -> JointPdBui
         end_effector_name(scenario, robot)  # an unknown frame is an error even if unused
     with fields_of("controller"):
         return build_joint_pd_loop(
-            source, _gain(c.K_P, nq, "K_P"), _gain(c.K_D, nq, "K_D"), q_d, x0[:nq], x0[nq:],
-            period=c.period, perturbation=c.model, gravity=scenario.robot.gravity,
-            gravity_compensation=c.gravity_compensation,
-            log_period=scenario.simulation.log_period, meshcat=meshcat, start=start,
+            source, c, q_d, x0[:nq], x0[nq:], perturbation=c.model,
+            gravity=scenario.robot.gravity, log_period=scenario.simulation.log_period,
+            meshcat=meshcat, start=start,
         )
 
 

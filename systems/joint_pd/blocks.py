@@ -7,10 +7,11 @@ With an exact model the closed loop linearised at ``q = q_d`` is
 ``det(M s² + K_D s + K_P) = 0``.
 """
 
-from __future__ import annotations
-
+import dataclasses as dc
 import sys
+from typing import List
 
+import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
@@ -19,6 +20,61 @@ from systems.common.dynamics import model_for_scalar
 from systems.common.scratch import ModelLaw, declare_workspace
 from systems.common.sampling import check_period, declare_law_outputs
 from systems.common.validation import ParameterError, symmetric_positive_definite
+
+
+@dc.dataclass(frozen=True)
+class PdGravityParams:
+    """The parameters of :class:`PdGravityController`, checked once, on construction.
+
+    ``K_P``, ``K_D``: the gains (N·m/rad, N·m·s/rad): one value (times I) or one per joint
+    (a diagonal), or from Python a number or a symmetric positive-definite matrix.
+    ``period``: sample period (s) with zero-order hold; 0 = continuous.
+    ``gravity_compensation``: add ``−τ_g(q)`` of the model.
+
+    The scenario's ``!JointPd`` controller is this record (plus the model perturbation):
+    its YAML keys are these fields. What needs the arm (a gain per joint of *this* arm)
+    is checked by :meth:`gain_matrices`, which the block calls.
+    """
+
+    K_P: List[float] = dc.field(default_factory=lambda: [100.0])
+    K_D: List[float] = dc.field(default_factory=lambda: [20.0])
+    period: float = 0.0
+    gravity_compensation: bool = True
+
+    def __post_init__(self):
+        for name in ("K_P", "K_D"):
+            _check_gain(name, getattr(self, name))
+        check_period(self.period)
+        if not isinstance(self.gravity_compensation, (bool, np.bool_)):
+            raise ParameterError("gravity_compensation",
+                                 f"expected true or false, got {self.gravity_compensation!r}")
+
+    def gain_matrices(self, n: int):
+        """``(K_P, K_D)`` as symmetric positive-definite n×n matrices for an n-joint arm:
+        one value means that value times I."""
+        return tuple(symmetric_positive_definite(name, _one_value(getattr(self, name)), n)
+                     for name in ("K_P", "K_D"))
+
+
+def _one_value(gain):
+    a = np.asarray(gain, dtype=float)
+    return float(a[0]) if a.ndim == 1 and a.size == 1 else a
+
+
+def _check_gain(name: str, gain) -> None:
+    """A gain is one or more finite numbers > 0, or a symmetric positive-definite matrix."""
+    try:
+        a = np.asarray(gain, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(name, f"expected one gain or one per joint, got {gain!r}") from None
+    if a.size == 0 or a.ndim > 2 or not np.all(np.isfinite(a)):
+        raise ParameterError(name, f"expected one finite gain or one per joint, got {gain!r}")
+    if a.ndim == 2:
+        if a.shape[0] != a.shape[1]:
+            raise ParameterError(name, f"expected a square matrix, got shape {a.shape}")
+        symmetric_positive_definite(name, a, a.shape[0])
+    elif np.any(a <= 0):
+        raise ParameterError(name, f"expected gains > 0, got {np.atleast_1d(a).tolist()}")
 
 
 #: This module, given to ``TemplateSystem.define`` (which otherwise inspects the call
@@ -46,27 +102,30 @@ def PdGravityController_(T):
         model_plant, model_context
             The controller's model of the arm (float ``MultibodyPlant`` without geometry)
             and a context holding its parameters (possibly perturbed).
-        K_P, K_D
-            Symmetric positive-definite n×n gains (a scalar or a vector means a diagonal).
-        period
-            Sample period (s) with zero-order hold; 0 = continuous.
-        gravity_compensation
-            Add ``−τ_g(q)`` of the model (default ``True``).
+        params : PdGravityParams
+            The gains, the period and whether gravity is compensated; or give its fields
+            as keywords instead (``K_P=..., K_D=...``).
         """
 
-        def _construct(self, model_plant, model_context, K_P, K_D, period=0.0,
-                       gravity_compensation=True, converter=None):
+        def _construct(self, model_plant, model_context, params=None, converter=None,
+                       **fields):
             LeafSystem_[T].__init__(self, converter)
+            if params is None:
+                params = PdGravityParams(**fields)
+            elif fields:
+                raise ParameterError(next(iter(fields)), "given beside params (give one)")
+            elif not isinstance(params, PdGravityParams):
+                raise ParameterError("params", f"expected a PdGravityParams, got {params!r}")
             n = model_plant.num_velocities()
             if model_plant.num_positions() != n:
                 raise ParameterError(
                     "model_plant", "PD control needs num_positions == num_velocities "
                     f"(got {model_plant.num_positions()} and {n})"
                 )
-            self._K_P = symmetric_positive_definite("K_P", K_P, n)
-            self._K_D = symmetric_positive_definite("K_D", K_D, n)
-            self._period = check_period(period)
-            self._gravity = bool(gravity_compensation)
+            self._params = params
+            self._K_P, self._K_D = params.gain_matrices(n)
+            self._period = params.period
+            self._gravity = bool(params.gravity_compensation)
             self._float_model = (model_plant, model_context)
             # a per-Context copy of the model's Context (a cache entry) to set the state in,
             # ``self._scratch(context)`` = (context,)
@@ -81,8 +140,7 @@ def PdGravityController_(T):
             )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, *other._float_model, other._K_P, other._K_D, other._period,
-                            other._gravity, converter=converter)
+            Impl._construct(self, *other._float_model, other._params, converter=converter)
 
         def _law(self, context):
             n = self._n
@@ -94,6 +152,11 @@ def PdGravityController_(T):
                 plant.SetPositionsAndVelocities(pc, x)
                 tau = tau - plant.CalcGravityGeneralizedForces(pc)
             return tau
+
+        @property
+        def params(self) -> PdGravityParams:
+            """The parameter record the block was built with."""
+            return self._params
 
     return Impl
 
