@@ -346,7 +346,7 @@ def test_the_controller_samples_the_state_the_plant_step_has_just_made(steps_per
         own = controller.GetMyContextFromRoot(context)
         held = controller.GetOutputPort("generalized_force").Eval(own)
         n = built.plant.num_velocities()
-        np.testing.assert_array_equal(held, controller._law(own)[:n])
+        np.testing.assert_array_equal(held, controller.evaluate_law(own)[:n])
 
 
 def test_the_analysis_refuses_a_discrete_plant_naming_the_option():
