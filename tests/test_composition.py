@@ -174,13 +174,14 @@ def test_a_shipped_loop_embedded_in_a_larger_diagram():
 def test_resolved_acceleration_loop_exports_its_pose_command():
     from pydrake.math import RigidTransform
     from diagrams.experiments.resolved_acceleration import build_resolved_acceleration_loop
-    from systems.resolved_acceleration.blocks import pose_vector
+    from systems.resolved_acceleration.blocks import ResolvedAccelerationParams, pose_vector
 
     start = begin_loop(PUMA, export_command=True)
     frame = start.robot.end_effector
     X_WD = RigidTransform([0.4, 0.1, 0.5])
-    built = build_resolved_acceleration_loop(PUMA, frame, X_WD, Q_0, method="rac",
-                                             period=0.0, start=start)
+    built = build_resolved_acceleration_loop(
+        PUMA, ResolvedAccelerationParams(method="rac", period=0.0), frame, X_WD, Q_0,
+        start=start)
     assert built.input_names() == ["desired_pose"]
     np.testing.assert_array_equal(built.commands["desired_pose"], pose_vector(X_WD))
     # the exported input feeds the controller: its torque at t = 0 depends on the command

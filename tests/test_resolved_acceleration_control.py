@@ -24,7 +24,10 @@ from diagrams.scenario import ScenarioError, load_scenario, parse_scenario
 from diagrams.simulation import simulate
 from diagrams.testing import assert_converges, assert_ok, assert_within_limits
 from systems.common.linalg import solve_generic
-from systems.resolved_acceleration.blocks import ResolvedAccelerationController
+from systems.resolved_acceleration.blocks import (
+    ResolvedAccelerationController,
+    ResolvedAccelerationParams,
+)
 from systems.common.validation import ParameterError
 
 PUMA = RobotSource(name="puma560")
@@ -145,8 +148,9 @@ def _puma_rac_loop(q_star, task="full", orientation="angle_axis"):
     model.plant.SetPositions(ctx, q_star)
     X_WD = model.plant.GetFrameByName("wrist_center").CalcPoseInWorld(ctx)
     return build_resolved_acceleration_loop(
-        PUMA, "wrist_center", X_WD, q_star, method="rac", task=task, period=0.0,
-        orientation=orientation)
+        PUMA, ResolvedAccelerationParams(method="rac", task=task, period=0.0,
+                                         orientation_error=orientation),
+        "wrist_center", X_WD, q_star)
 
 
 def test_rac_continuous_loop_has_double_pole_at_minus_8():
@@ -202,7 +206,7 @@ def puma_model():
         (dict(method="drrac", period=0.0), "period"),
         (dict(method="drrac", period=-0.003), "period"),
         (dict(method="dls"), "method"),
-        (dict(task="sideways"), "rows"),
+        (dict(task="sideways"), "task"),
         (dict(end_effector="no_such_frame"), "end_effector"),
     ],
 )

@@ -219,7 +219,7 @@ def test_continuous_rac_block_runs_its_law_once_per_context(puma, count_laws):
     model, _ = puma
     block = ResolvedAccelerationController(model.plant, model.context, "wrist_center",
                                            method="rac", task="full", period=0.0,
-                                           orientation="angle_axis")
+                                           orientation_error="angle_axis")
     context = block.CreateDefaultContext()
     block.GetInputPort("estimated_state").FixValue(context, np.concatenate([Q0, np.full(6, 0.1)]))
     block.GetInputPort("desired_pose").FixValue(context, pose_vector(_target(model, Q0 + 0.05)))
@@ -245,7 +245,7 @@ def test_continuous_rac_loop_runs_the_law_once_per_evaluation_event(puma, count_
     plant = builder.AddSystem(simulated.plant)
     block = builder.AddSystem(ResolvedAccelerationController(
         model.plant, model.context, "wrist_center", method="rac", task="full", period=0.0,
-        orientation="angle_axis"))
+        orientation_error="angle_axis"))
     desired = builder.AddSystem(ConstantVectorSource(pose_vector(_target(model, Q0 + 0.05))))
     builder.Connect(plant.get_state_output_port(), block.GetInputPort("estimated_state"))
     builder.Connect(desired.get_output_port(), block.GetInputPort("desired_pose"))

@@ -29,7 +29,11 @@ from systems.common.kinematics import (
     orientation_error,
     orientation_error_scale,
 )
-from systems.resolved_acceleration.blocks import ResolvedAccelerationController, pose_vector
+from systems.resolved_acceleration.blocks import (
+    ResolvedAccelerationController,
+    ResolvedAccelerationParams,
+    pose_vector,
+)
 from systems.common.validation import ParameterError
 
 PUMA = RobotSource(name="puma560")
@@ -63,9 +67,10 @@ def _ex3_orientation_loop(scale):
     ctx = model.plant.CreateDefaultContext()
     model.plant.SetPositions(ctx, q_star)
     X_WD = model.plant.GetFrameByName("wrist_center").CalcPoseInWorld(ctx)
-    built = build_resolved_acceleration_loop(
-        PUMA, "wrist_center", X_WD, q_star, method="rac", task=c.task, K_P=c.K_P,
-        K_D=c.K_D, period=0.0, orientation=c.orientation_error, orientation_scale=scale)
+    params = ResolvedAccelerationParams(
+        method="rac", task=c.task, K_P=c.K_P, K_D=c.K_D, period=0.0,
+        orientation_error=c.orientation_error, orientation_scale=scale)
+    built = build_resolved_acceleration_loop(PUMA, params, "wrist_center", X_WD, q_star)
     lin = linearize(built.diagram, built.context(), method="autodiff")
     return c, lin
 

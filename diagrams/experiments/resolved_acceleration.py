@@ -35,7 +35,7 @@ arm's reach, and a diverging run hits the state bound.
 
 
 import dataclasses as dc
-from typing import List, Optional, Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
@@ -47,21 +47,20 @@ from diagrams.builders import Built, LoopStart, add_constant, begin_loop, close_
 from diagrams.errors import ScenarioError, fields_of
 from diagrams.experiments.common import (
     SourceDocument,
-    check_choice,
     check_model,
-    check_period,
     end_effector_name,
-    fail,
     initial_state,
     joint_metrics,
     verdict,
 )
 from diagrams.claims import Claim, Condition, Falsifier, Quantity, document, physical
 from diagrams.robots import ModelPerturbation, RobotSource
-from systems.resolved_acceleration.damping import DAMPING_SCHEDULES, ConstantDamping, GaussianShoulderDamping
-from systems.common.kinematics import ORIENTATION_ERRORS, ORIENTATION_SCALES, TASK_ROWS, task_rows
-from systems.resolved_acceleration.kernels import METHODS
-from systems.resolved_acceleration.blocks import ResolvedAccelerationController, pose_vector
+from systems.common.kinematics import task_rows
+from systems.resolved_acceleration.blocks import (
+    ResolvedAccelerationController,
+    ResolvedAccelerationParams,
+    pose_vector,
+)
 
 SOURCE = SourceDocument(
     "resolved_acceleration", "Wu & Lin 1996, damped-rate resolved-acceleration control",
@@ -85,102 +84,44 @@ WRIST_COLLINEAR_M = 1e-4
 END_STATE_WINDOW_S = 1.0
 
 
-@dc.dataclass
-class ResolvedAcceleration:
-    """Resolved-acceleration control, Wu & Lin 1996 (``!ResolvedAcceleration``).
+@dc.dataclass(frozen=True)
+class ResolvedAcceleration(ResolvedAccelerationParams):
+    """Resolved-acceleration control, Wu & Lin 1996 (``!ResolvedAcceleration``): the
+    block's parameter record
+    (:class:`~systems.resolved_acceleration.params.ResolvedAccelerationParams`: ``method``
+    ``rac``/``darac``/``drrac``; ``task`` rows; ``orientation_error`` and
+    ``orientation_scale``; the scalar task gains ``K_P``, ``K_D``, paper 64 and 16;
+    ``period``, paper 3 ms, 0 = continuous, RAC and DARAC only; ``damping``
+    ``wu_lin_eq26`` with ``rho_max``, ``sigma_0`` or ``constant`` with ``rho``;
+    ``held_joints`` with ``hold_K_P``, ``hold_K_D``), checked on construction, and
+    ``model``: how the controller's model differs from the plant.
 
-    ``method``: ``rac`` (exact/pseudo inverse, eq. 6), ``darac`` (damped least squares on
-    accelerations, eq. 12) or ``drrac`` (damped rate, eq. 23). ``task``: rows of the task
-    (``position``, ``orientation``, ``full``, ``xy`` or ``planar``). ``K_P``, ``K_D``:
-    scalar task gains (times I; paper: 64 and 16). ``period``: sample period (paper: 3 ms;
-    0 = continuous, RAC only). ``damping``: ``wu_lin_eq26`` (eq. 26, parameters
-    ``rho_max``, ``sigma_0``) or ``constant`` (``rho``).
-
-    ``orientation_scale``: ``unit_gain`` (default; the half-angle orientation errors,
-    ``quaternion`` and ``rodrigues``, are doubled so that K_P is the small-angle rotational
-    stiffness and 64/16 is the double pole at −8 of the spec) or ``as_defined`` (the
-    vectors as printed, stiffness K_P/2: poles near −2.3 and −13.7).
-
-    ``held_joints``: 0-based indices of joints held at their initial angles by a
-    joint-space PD (gains ``hold_K_P``, ``hold_K_D``, default the task's K_P, K_D) instead
-    of serving the task. The paper's position-only examples (1 and 2) hold the PUMA's wrist,
-    ``[3, 4, 5]``: the spec allows the 3×3 wrist-centre Jacobian of joints 1–3 or the
-    3×6 one with the wrist held, which for the wrist centre are the same solve. Empty
-    (the default) leaves every joint to the task: with a position task the wrist is then
-    free and, under DARAC, drifts (the ``free_wrist`` variants).
+    The paper's position-only examples (1 and 2) hold the PUMA's wrist, ``held_joints:
+    [3, 4, 5]``: the spec allows the 3×3 wrist-centre Jacobian of joints 1–3 or the 3×6
+    one with the wrist held, which for the wrist centre are the same solve. Empty (the
+    default) leaves every joint to the task: with a position task the wrist is then free
+    and, under DARAC, drifts (the ``free_wrist`` variants).
     """
 
-    method: str = "drrac"
-    task: str = "position"
-    orientation_error: str = "quaternion"
-    K_P: float = 64.0
-    K_D: float = 16.0
-    period: float = 0.003
-    damping: str = "wu_lin_eq26"
-    rho_max: float = 0.02
-    sigma_0: float = 0.02
-    rho: float = 0.02
-    orientation_scale: str = "unit_gain"
-    held_joints: List[int] = dc.field(default_factory=list)
-    hold_K_P: Optional[float] = None
-    hold_K_D: Optional[float] = None
     model: ModelPerturbation = dc.field(default_factory=ModelPerturbation)
 
-    def validate(self) -> None:
-        check_choice("method", self.method, METHODS)
-        check_choice("task", self.task, TASK_ROWS)
-        check_choice("orientation_error", self.orientation_error, ORIENTATION_ERRORS)
-        check_choice("orientation_scale", self.orientation_scale, ORIENTATION_SCALES)
-        held = list(self.held_joints)
-        if (any(isinstance(j, bool) or not isinstance(j, int) or j < 0 for j in held)
-                or len(set(held)) != len(held)):
-            fail("held_joints", "distinct joint indices >= 0 (0-based)", held)
-        for field in ("hold_K_P", "hold_K_D"):
-            value = getattr(self, field)
-            if value is not None and not value > 0:
-                fail(field, "a gain > 0 (or omitted: the task's gain)", value)
-        for field in ("K_P", "K_D"):
-            if not getattr(self, field) > 0:
-                fail(field, "a gain > 0", getattr(self, field))
-        if self.method == "drrac" and self.period == 0:
-            # the law itself holds δt: no continuous form to linearise (and none offered)
-            fail("period", "a period > 0 s for DRRAC: its rate damping is a step over the "
-                 "sample period δt (Wu & Lin 1996, eq. 21), so the law has no continuous "
-                 "form; a loop to linearise: method: darac (or rac) with period: 0", 0.0)
-        check_period("period", self.period, allow_zero=self.method != "drrac")
-        check_choice("damping", self.damping, DAMPING_SCHEDULES)
-        for field in ("rho_max", "sigma_0"):
-            if not getattr(self, field) > 0:
-                fail(field, "a value > 0", getattr(self, field))
-        if not self.rho >= 0:
-            fail("rho", "a value >= 0", self.rho)
-        with fields_of("controller"):
-            self.damping_schedule()  # the schedule's own checks (e.g. a tiny sigma_0)
+    def __post_init__(self):
+        super().__post_init__()
         check_model(self.model)
 
-    def damping_schedule(self):
-        """The damping schedule object (:mod:`systems.resolved_acceleration.damping`).
-
-        ``constant`` counts boundary touches against ``sigma_0`` (a constant has no
-        plateau edge of its own).
-        """
-        if self.damping == "constant":
-            return ConstantDamping(self.rho, threshold=self.sigma_0)
-        return GaussianShoulderDamping(rho_max=self.rho_max, sigma_0=self.sigma_0)
+    def validate(self) -> None:
+        """Nothing more: the record checked its fields when it was made."""
 
 
 #: ``build`` simulates a discrete plant for ``simulation.plant_time_step`` > 0.
 DISCRETE_PLANT = True
 CONFIG = ResolvedAcceleration
 
-#: Block parameter → config field, where the names differ.
-_FIELDS = {"orientation": "orientation_error", "rows": "task"}  # others keep their names
-
 
 @dc.dataclass(kw_only=True)
 class ResolvedAccelerationBuilt(Built):
-    """The resolved-acceleration loop: the controlled frame, the target pose and the
-    damping schedule (its ``threshold`` defines a boundary touch)."""
+    """The resolved-acceleration loop: the controlled frame, the target pose, the
+    damping schedule (its ``threshold`` defines a boundary touch) and the task rows."""
 
     end_effector: str
     X_WD: RigidTransform
@@ -190,22 +131,12 @@ class ResolvedAccelerationBuilt(Built):
 
 def build_resolved_acceleration_loop(
     robot: RobotSource,
+    params: ResolvedAccelerationParams,
     end_effector: str,
     X_WD,
     q0: Sequence[float],
     v0: Optional[Sequence[float]] = None,
     *,
-    method: str = "drrac",
-    task="position",
-    K_P=64.0,
-    K_D=16.0,
-    period: float = 0.003,
-    damping=None,
-    orientation: str = "quaternion",
-    orientation_scale: str = "unit_gain",
-    held_joints: Sequence[int] = (),
-    hold_K_P: Optional[float] = None,
-    hold_K_D: Optional[float] = None,
     perturbation: Optional[ModelPerturbation] = None,
     gravity=(0.0, 0.0, -9.81),
     log_period: float = 0.0,
@@ -215,35 +146,28 @@ def build_resolved_acceleration_loop(
     """Plant + resolved-acceleration control (RAC/DARAC/DRRAC) to a constant pose ``X_WD``.
 
     The controller is :class:`systems.resolved_acceleration.blocks.ResolvedAccelerationController`
-    on its own model plant; the desired pose is a constant ``desired_pose`` source (the
-    12-vector of :func:`systems.common.kinematics.pose_vector`).
+    on its own model plant, with ``params`` passed as is (a scenario's
+    :class:`ResolvedAcceleration` is one); the desired pose is a constant
+    ``desired_pose`` source (the 12-vector of :func:`systems.common.kinematics.pose_vector`).
     Loggers: ``state`` (plant ``[q; v]``), ``torque``, ``qdd_star``, ``sigma_min``, ``rho``
-    and ``p_WE`` (controller outputs; sampled and held when ``period > 0``).
-    ``held_joints`` are held at their angles in ``q0`` (see the block's docstring).
+    and ``p_WE`` (controller outputs; sampled and held when ``params.period > 0``).
+    The record's ``held_joints`` are held at their angles in ``q0``.
     """
     start = start or begin_loop(robot, perturbation, gravity, end_effector)
     model = start.model
-    damping = GaussianShoulderDamping() if damping is None else damping
     q0 = np.asarray(q0, float)
-    held_joints = tuple(held_joints)
+    held = list(params.held_joints)
     # the held joints' start angles (an index out of range is the block's error to raise)
-    hold = (q0[list(held_joints)] if held_joints and all(0 <= j < q0.size for j in held_joints)
-            else None)
+    hold = q0[held] if held and all(0 <= j < q0.size for j in held) else None
     controller = start.builder.AddSystem(
-        ResolvedAccelerationController(
-            model.plant, model.context, end_effector, method=method, task=task, K_P=K_P,
-            K_D=K_D, period=period, damping=damping, orientation=orientation,
-            orientation_scale=orientation_scale, held_joints=tuple(held_joints),
-            hold_positions=hold,
-            hold_K_P=hold_K_P, hold_K_D=hold_K_D,
-        )
-    )
+        ResolvedAccelerationController(model.plant, model.context, end_effector, params,
+                                       hold_positions=hold))
     desired = add_constant(start.builder, pose_vector(X_WD), "desired_pose")
     return close_loop(start, controller, desired, "desired_pose", q0, v0,
                       loggers=("qdd_star", "sigma_min", "rho", "p_WE"), log_period=log_period,
                       meshcat=meshcat, name="resolved_acceleration_loop",
                       built_type=ResolvedAccelerationBuilt, end_effector=end_effector,
-                      X_WD=X_WD, damping=damping, task=task)
+                      X_WD=X_WD, damping=controller.damping, task=params.task)
 
 
 def target_pose(scenario) -> RigidTransform:
@@ -272,14 +196,11 @@ def build(scenario, meshcat=None, *,
     nq = plant.num_positions()
     ee = end_effector_name(scenario, robot)
     X_WD = target_pose(scenario)
-    with fields_of("controller", _FIELDS):
+    with fields_of("controller"):
         return build_resolved_acceleration_loop(
-            source, ee, X_WD, x0[:nq], x0[nq:],
-            method=c.method, task=c.task, K_P=c.K_P, K_D=c.K_D, period=c.period,
-            damping=c.damping_schedule(), orientation=c.orientation_error,
-            orientation_scale=c.orientation_scale, held_joints=tuple(c.held_joints),
-            hold_K_P=c.hold_K_P, hold_K_D=c.hold_K_D, perturbation=c.model, gravity=scenario.robot.gravity,
-            log_period=scenario.simulation.log_period, meshcat=meshcat, start=start,
+            source, c, ee, X_WD, x0[:nq], x0[nq:], perturbation=c.model,
+            gravity=scenario.robot.gravity, log_period=scenario.simulation.log_period,
+            meshcat=meshcat, start=start,
         )
 
 

@@ -40,9 +40,11 @@ Sampling
     are held in between (zero-order hold).  ``period == 0``: continuous, direct feedthrough
     (RAC/DARAC only: DRRAC's rate damping uses δt = ``period`` and needs ``period > 0``);
     the law then runs once per context for all five outputs (one cache entry,
-    :func:`systems.common.sampling.declare_law_outputs`).  Choices (``method``, ``task``,
-    ``orientation``) are checked at construction, the per-sample kernels run with
-    ``check=False``.
+    :func:`systems.common.sampling.declare_law_outputs`).  The parameters (``method``,
+    ``task``, ``orientation_error``, …) are one record,
+    :class:`~systems.resolved_acceleration.params.ResolvedAccelerationParams`, checked
+    when it is made (what needs the arm when the block is made), so the per-sample kernels
+    run with ``check=False``.
 
 Scalar types
     The block is a ``TemplateSystem`` over ``float`` and ``AutoDiffXd``.  The float law uses
@@ -69,77 +71,32 @@ from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces_
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from systems.resolved_acceleration.damping import GaussianShoulderDamping
 from systems.common.dynamics import computed_torque, model_for_scalar
 from systems.common.scratch import ModelLaw, declare_workspace
 from systems.common.kinematics import (
-    ORIENTATION_ERRORS,
     POSE_VECTOR_SIZE,
     check_frame,
     desired_pose_error,
     orientation_error_scale,
     pose_from_vector,
     pose_vector,
-    task_rows,
 )
 from systems.common.linalg import solve_generic, values
 from systems.resolved_acceleration.kernels import (
-    METHODS,
     commanded_task_acceleration,
     resolve_acceleration,
 )
-from systems.common.sampling import check_period, declare_law_outputs
-from systems.common.validation import (
-    ParameterError,
-    as_finite_vector,
-    one_of,
-    positive,
-    symmetric_positive_definite,
-)
+from systems.resolved_acceleration.params import ResolvedAccelerationParams, scalar_or_matrix
+from systems.common.sampling import declare_law_outputs
+from systems.common.validation import ParameterError
 
 __all__ = [
     "ResolvedAccelerationController_",
     "ResolvedAccelerationController",
+    "ResolvedAccelerationParams",
     "pose_vector",
     "pose_from_vector",
 ]
-
-
-def _check_hold(n, held_joints, hold_positions, hold_K_P, hold_K_D, K_P, K_D):
-    """``(held indices, hold angles, (k_p, k_d))`` checked for an n-joint arm."""
-    try:
-        held = [int(j) for j in held_joints]
-    except (TypeError, ValueError):
-        raise ParameterError("held_joints", f"expected joint indices, got {held_joints!r}")
-    if any(j < 0 or j >= n for j in held) or len(set(held)) != len(held):
-        raise ParameterError("held_joints", f"expected distinct indices in 0..{n - 1}, "
-                                            f"got {list(held_joints)}")
-    if len(held) == n:
-        raise ParameterError("held_joints", "at least one joint must serve the task")
-    if not held:
-        if hold_positions is not None:
-            raise ParameterError("hold_positions", "given without held_joints")
-        return [], None, (0.0, 0.0)
-    if hold_positions is None:
-        raise ParameterError("hold_positions", f"needs {len(held)} angles (rad), one per "
-                                               "held joint")
-    q = as_finite_vector("hold_positions", hold_positions, len(held))
-    gains = []
-    for name, value, task_gain in (("hold_K_P", hold_K_P, K_P), ("hold_K_D", hold_K_D, K_D)):
-        if value is None:
-            value = _scalar_or_matrix(task_gain)
-            if not isinstance(value, float):
-                raise ParameterError(name, "needed when the task gain is not a scalar")
-        gains.append(positive(name, value))
-    return held, q, tuple(gains)
-
-
-def _scalar_or_matrix(K):
-    """``k`` when the m×m gain ``K`` is ``k I`` (cheaper in the hot path), else ``K``."""
-    d = float(K[0, 0])
-    if np.array_equal(K, d * np.eye(K.shape[0])):
-        return d
-    return K
 
 
 def _rac_generic(J, a_star):
@@ -184,42 +141,28 @@ def ResolvedAccelerationController_(T):
             context holding its (possibly perturbed) parameters.
         end_effector : str
             Name of the controlled frame in ``model_plant``.
-        method : str
-            ``"rac"``, ``"darac"`` or ``"drrac"``.
-        task : str or sequence of int
-            Task rows of ``[ω; v]`` (see :data:`systems.common.kinematics.TASK_ROWS`).
-        K_P, K_D
-            Symmetric positive-definite m×m task gains (a scalar means ``k I``, a vector a
-            diagonal), m = number of task rows.  Paper: 64 and 16.
-        period : float
-            Sample period δt (s), zero-order hold; 0 = continuous (not for DRRAC).
-        damping
-            Schedule ``σ_min -> ρ`` with a ``threshold`` attribute
-            (:mod:`systems.resolved_acceleration.damping`); default eq. (26).  Unused by RAC.
-        orientation : str
-            Orientation error kind (:data:`systems.common.kinematics.ORIENTATION_ERRORS`).
-        orientation_scale : str
-            ``"unit_gain"`` (default) or ``"as_defined"``
-            (:func:`systems.common.kinematics.orientation_error_scale`): whether the half-angle
-            errors are doubled so that K_P is the small-angle rotational stiffness.
-        held_joints : sequence of int
-            0-based indices of joints held in place instead of used for the task (default
-            none: every joint serves the task, the wrist of a position-only task is free).
+        params : ResolvedAccelerationParams
+            The method, the task rows, the gains, the period, the damping schedule's
+            parameters, the orientation error and the held joints
+            (:class:`~systems.resolved_acceleration.params.ResolvedAccelerationParams`);
+            or give its fields as keywords instead (``method=..., task=..., K_P=...``),
+            never both.
         hold_positions : sequence of float
-            The angles (rad) the held joints are held at (one per held joint; required
-            with ``held_joints``, usually their initial angles).
-        hold_K_P, hold_K_D : float
-            Joint-space gains of the hold (default: the task's K_P and K_D when those are
-            scalars, i.e. the same double pole).
+            The angles (rad) the record's ``held_joints`` are held at (one per held joint;
+            required with ``held_joints``, usually their initial angles).
         """
 
-        def _construct(self, model_plant, model_context, end_effector, method="drrac",
-                       task="position", K_P=64.0, K_D=16.0, period=0.003, damping=None,
-                       orientation="quaternion", orientation_scale="unit_gain",
-                       held_joints=(), hold_positions=None, hold_K_P=None, hold_K_D=None,
-                       converter=None):
+        def _construct(self, model_plant, model_context, end_effector, params=None,
+                       hold_positions=None, converter=None, **fields):
             LeafSystem_[T].__init__(self, converter)
-            one_of("method", method, METHODS)
+            if params is None:
+                params = ResolvedAccelerationParams(**fields)
+            elif fields:
+                raise ParameterError(next(iter(fields)), "given beside params (give one)")
+            elif not isinstance(params, ResolvedAccelerationParams):
+                raise ParameterError(
+                    "params", f"expected a ResolvedAccelerationParams, got {params!r}")
+            method = params.method
             if T is AutoDiffXd and method != "rac":
                 raise NotImplementedError(
                     f"method: {method!r} uses the SVD and is float-only; only 'rac' "
@@ -231,30 +174,17 @@ def ResolvedAccelerationController_(T):
                     "model_plant", "needs num_positions == num_velocities "
                     f"(got {model_plant.num_positions()} and {n})"
                 )
-            rows = task_rows(task)
-            m = len(rows)
-            self._K_P = symmetric_positive_definite("K_P", K_P, m)
-            self._K_D = symmetric_positive_definite("K_D", K_D, m)
-            self._period = check_period(period)
-            if method == "drrac" and self._period <= 0.0:
-                raise ParameterError(
-                    "period", f"DRRAC needs a sample period > 0 s (δt of eq. 21), got {period!r}"
-                )
-            one_of("orientation", orientation, ORIENTATION_ERRORS)
-            self._e_scale = orientation_error_scale(orientation, orientation_scale)
-            held, hold_q, hold_gains = _check_hold(n, held_joints, hold_positions, hold_K_P,
-                                                   hold_K_D, self._K_P, self._K_D)
+            held, hold_q = params.hold(n, hold_positions)
             check_frame(model_plant, end_effector, "end_effector")
-            if damping is None:
-                damping = GaussianShoulderDamping()
-            if method != "rac" and not callable(damping):
-                raise ParameterError("damping",
-                                     f"expected a schedule sigma_min -> rho, got {damping!r}")
-            self._args = dict(end_effector=end_effector, method=method, task=task, K_P=K_P,
-                              K_D=K_D, period=period, damping=damping,
-                              orientation=orientation, orientation_scale=orientation_scale,
-                              held_joints=tuple(held), hold_positions=hold_q,
-                              hold_K_P=hold_K_P, hold_K_D=hold_K_D)
+            rows = params.rows()
+            m = len(rows)
+            self._params = params
+            self._end_effector = end_effector
+            self._K_P, self._K_D = params.gain_matrices()
+            self._period = float(params.period)
+            self._e_scale = orientation_error_scale(params.orientation_error,
+                                                    params.orientation_scale)
+            damping = params.damping_schedule()
             self._float_model = (model_plant, model_context)
             # Per-Context scratch (one cache entry): a copy of the model's Context to set
             # the state in and the applied-forces workspace of the inverse dynamics,
@@ -269,7 +199,7 @@ def ResolvedAccelerationController_(T):
             self._method = method
             self._rows = rows
             self._rows_list = list(rows)
-            self._orientation = orientation
+            self._orientation = params.orientation_error
             self._held = np.asarray(held, dtype=np.intp)
             self._active = np.asarray([j for j in range(n) if j not in set(held)],
                                       dtype=np.intp)
@@ -281,13 +211,13 @@ def ResolvedAccelerationController_(T):
             self._world = self._plant.world_frame()
             self._origin = np.zeros(3)
             self._hold_q = None if hold_q is None else np.asarray(hold_q, float)
-            self._hold_kp, self._hold_kd = hold_gains
+            self._hold_kp, self._hold_kd = params.hold_gains()
             self._damping = damping
             self._n = n
             self._m = m
             # Scalar gains stay scalars in the hot path (cheaper than m×m products).
-            self._kp = _scalar_or_matrix(self._K_P)
-            self._kd = _scalar_or_matrix(self._K_D)
+            self._kp = scalar_or_matrix(self._K_P)
+            self._kd = scalar_or_matrix(self._K_D)
             self.estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
             self.desired_pose = self.DeclareVectorInputPort("desired_pose", POSE_VECTOR_SIZE)
             self.desired_twist = self.DeclareVectorInputPort("desired_twist", 6)
@@ -297,7 +227,14 @@ def ResolvedAccelerationController_(T):
             declare_law_outputs(self, outputs, self._law, self._period)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, *other._float_model, converter=converter, **other._args)
+            Impl._construct(self, *other._float_model, other._end_effector, other._params,
+                            hold_positions=other._hold_q, converter=converter)
+
+        @property
+        def params(self) -> ResolvedAccelerationParams:
+            """The parameter record the block was made with (passed on to its
+            scalar-converted copies)."""
+            return self._params
 
         @property
         def held_joints(self) -> tuple:
