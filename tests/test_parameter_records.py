@@ -197,3 +197,14 @@ def load_scenario_text(name: str) -> str:
     from diagrams.scenario import shipped_scenarios
 
     return shipped_scenarios()[name].read_text()
+
+
+def test_a_schedule_of_ones_own_is_used_as_is():
+    from systems.resolved_acceleration.damping import GaussianShoulderDamping
+    from systems.resolved_acceleration.params import ResolvedAccelerationParams
+
+    mine = GaussianShoulderDamping(rho_max=0.05, sigma_0=0.03, width=2.0)
+    assert ResolvedAccelerationParams(damping=mine).damping_schedule() is mine
+    with pytest.raises(ParameterError) as info:
+        ResolvedAccelerationParams(damping=lambda sigma: 0.1)  # no threshold
+    assert info.value.parameter == "damping"

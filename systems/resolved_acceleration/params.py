@@ -74,7 +74,10 @@ class ResolvedAccelerationParams:
     ``damping``: the schedule ρ(σ_min), ``wu_lin_eq26`` (eq. 26 with ``rho_max`` and
     ``sigma_0``) or ``constant`` (``rho``; boundary touches counted against ``sigma_0``):
     :meth:`damping_schedule`. Every one of the three values is checked whichever schedule
-    is chosen (``rho_max``, ``sigma_0`` > 0, ``rho`` >= 0). Unused by RAC.
+    is chosen (``rho_max``, ``sigma_0`` > 0, ``rho`` >= 0). From Python, ``damping`` may
+    also be a schedule of one's own (a callable ``σ_min -> ρ`` with a ``threshold``
+    attribute, e.g. a ``GaussianShoulderDamping`` with another ``width``), used as is.
+    Unused by RAC.
 
     ``held_joints``: 0-based indices of joints held at their initial angles by a
     joint-space PD (gains ``hold_K_P``, ``hold_K_D``; omitted: the task's K_P and K_D,
@@ -109,7 +112,12 @@ class ResolvedAccelerationParams:
                 "period", "expected a period > 0 s for DRRAC: its rate damping is a step "
                 "over the sample period δt (Wu & Lin 1996, eq. 21), so the law has no "
                 "continuous form; a loop to linearise: method: darac (or rac) with period: 0")
-        one_of("damping", self.damping, DAMPING_SCHEDULES)
+        if isinstance(self.damping, str):
+            one_of("damping", self.damping, DAMPING_SCHEDULES)
+        elif not (callable(self.damping) and hasattr(self.damping, "threshold")):
+            raise ParameterError("damping", "expected a schedule name or, from Python, a "
+                                 "schedule sigma_min -> rho with a threshold attribute, got "
+                                 f"{self.damping!r}")
         # each schedule checks its own values (e.g. a sigma_0 too small to square)
         GaussianShoulderDamping(rho_max=self.rho_max, sigma_0=self.sigma_0)
         ConstantDamping(self.rho, threshold=self.sigma_0)
@@ -179,6 +187,8 @@ class ResolvedAccelerationParams:
         (:mod:`systems.resolved_acceleration.damping`): eq. (26) with ``rho_max`` and
         ``sigma_0``, or the constant ``rho``, which counts boundary touches against
         ``sigma_0`` (a constant has no plateau edge of its own)."""
+        if not isinstance(self.damping, str):  # a schedule of the user's own
+            return self.damping
         if self.damping == "constant":
             return ConstantDamping(self.rho, threshold=self.sigma_0)
         return GaussianShoulderDamping(rho_max=self.rho_max, sigma_0=self.sigma_0)
