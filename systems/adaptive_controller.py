@@ -23,7 +23,7 @@ from systems.adaptive_control import (
 )
 from systems.dynamics import model_for_scalar
 from systems.kinematics import jacobian, jdot_v, pose, task_error, task_rows
-from systems.linalg import solve_generic, values
+from systems.linalg import singular_values, solve_generic, values
 from systems.sampling import check_period
 from systems.scratch import ModelLaw, declare_workspace
 from systems.validation import (
@@ -94,6 +94,15 @@ def _motor_arrays(motor, n):
             raise ParameterError(f"motor.{name}",
                                  f"expected values >= 0, got {arrays[name].tolist()}")
     return arrays
+
+
+def _diagonal_or_none(M):
+    """The diagonal of ``M`` when every off-diagonal entry is exactly 0, else ``None``.
+    A matrix-vector product with such an ``M`` is the elementwise product with its
+    diagonal to the last bit (each row sums one product and exact zeros)."""
+    M = np.asarray(M, dtype=float)
+    d = np.diag(M).copy()
+    return d if np.array_equal(M, np.diag(d)) else None
 
 
 def _gain_triple(name, gains, n):
@@ -306,6 +315,17 @@ def ModelReferenceAdaptiveController_(T):
             self._K1 = np.diag(gain_scale * design.K1)
             self._K2 = np.diag(gain_scale * design.K2)
             self._K3 = None if design.K3 is None else np.diag(gain_scale * design.K3)
+            # The float law's constants: the (diagonal) feedback gains as vectors, and the
+            # adaptation matrices as their diagonals where they are diagonal (the
+            # per-unit gains are), else as matrices (see _diagonal_or_none).
+            self._k1 = gain_scale * design.K1
+            self._k2 = gain_scale * design.K2
+            self._k3 = None if design.K3 is None else gain_scale * design.K3
+            R_used, S_used = ((self._Rp, self._Sp) if self._adaptation == "pi"
+                              else (self._R, self._S))
+            self._adaptive_terms = tuple(
+                (_diagonal_or_none(Ri), Ri, _diagonal_or_none(Si), Si)
+                for Ri, Si in zip(R_used, S_used))
 
             self.estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
             self.reference_state = self.DeclareVectorInputPort("reference_state", 2 * n)
@@ -428,7 +448,7 @@ def ModelReferenceAdaptiveController_(T):
 
         def _emergency_stop(self, context, e, J_p):
             hand = self._hand
-            sigma = np.linalg.svd(values(J_p), compute_uv=False)
+            sigma = singular_values(values(J_p))
             if sigma[-1] < hand.min_singular_value:
                 raise RuntimeError(
                     f"emergency stop: hand Jacobian nearly singular (sigma_min = "
@@ -479,7 +499,72 @@ def ModelReferenceAdaptiveController_(T):
                 return structure4_control(v, x1, x2, u_r, self._R, self._S)
             return pi_control(self._pi_gains(context), v, x1, x2, u_r, self._Rp, self._Sp)
 
-        def _law(self, context):
+        def _law_float(self, context):
+            """The law for ``T = float``: the arithmetic of :meth:`_law_generic` (the same
+            operations in the same order, the diagonal gains' products elementwise: the
+            same numbers), with the choices resolved at construction and the pieces
+            inlined (each input and state read once, no per-sample dispatch); products are
+            ``ndarray.dot``, the BLAS call ``@`` makes for a third of its per-call cost."""
+            n = self._n
+            x_p = self.estimated_state.Eval(context)
+            hand = self._hand
+            if hand is None:
+                e = self.reference_state.Eval(context) - x_p
+            else:
+                e, J_p, bias_p, xdd_r = self._hand_kinematics(context)
+            xc = (context.get_continuous_state_vector().CopyToVector()
+                  if self._n_integral + self._n_pi else None)
+            feedback = self._k1 * e[:n] + self._k2 * e[n:]
+            if self._n_integral:
+                e_a = np.concatenate([e, xc[:n]])
+                feedback = feedback + self._k3 * e_a[2 * n:]
+            else:
+                e_a = e
+            if hand is None:
+                qdd_star = self.reference_acceleration.Eval(context) - feedback
+            else:
+                self._emergency_stop(context, e, J_p)
+                # θ̈* = J_p⁻¹ (ẍ_p* − J̇_p θ̇_p) with ẍ_p* = ẍ_r − feedback
+                qdd_star = np.linalg.solve(J_p, xdd_r - feedback - bias_p)
+            if self._held is not None:
+                h = context.get_discrete_state(self._held).get_value()
+                M, Cv, tau_g = h[:n * n].reshape(n, n), h[n * n:n * n + n], h[n * n + n:]
+            else:
+                plant, pc = self._plant, self._scratch(context)[0]
+                plant.SetPositionsAndVelocities(pc, x_p)
+                M = plant.CalcMassMatrix(pc)
+                Cv = plant.CalcBiasTerm(pc)
+                tau_g = plant.CalcGravityGeneralizedForces(pc)
+            qdot = x_p[n:]
+            torque = M.dot(qdd_star) + Cv - tau_g
+            if self._output == "voltage":
+                u = self._gain_V * (torque + self._damping * qdot)
+            else:
+                u = torque
+            adaptation = self._adaptation
+            if adaptation == "none":
+                return u
+            v = self._C.dot(e_a)
+            if hand is not None:  # the task-space v acts on the joints through J_pᵀ [G]
+                v = J_p.T.dot(v)
+            u_r = self.reference_input.Eval(context)
+            signals = (x_p[:n], qdot, u_r)
+            # structure 4 (structure4_control): Σᵢ (Rᵢ v)(xᵢᵀ Sᵢ xᵢ)
+            u2 = None
+            for (r, Ri, s, Si), x in zip(self._adaptive_terms, signals):
+                term = (Ri.dot(v) if r is None else r * v) * (
+                    x.dot(Si.dot(x) if s is None else s * x))
+                u2 = term if u2 is None else u2 + term
+            if adaptation == "pi":  # pi_control: + Σᵢ K_Iᵢ xᵢ
+                k = xc[self._n_integral:]
+                for i, x in enumerate(signals):
+                    u2 = u2 + k[i * n * n:(i + 1) * n * n].reshape(n, n).dot(x)
+            return u + u2
+
+        def _law_generic(self, context):
+            """The law for any scalar type built on the kernels (matrix gains,
+            :func:`structure4_control`, :func:`pi_control`): the law of ``AutoDiffXd``
+            blocks, and for floats the reference the float law is tested against."""
             n = self._n
             x_p, e, e_a = self._error_parts(context)
             e1, e2 = e[:n], e[n:]
@@ -508,6 +593,8 @@ def ModelReferenceAdaptiveController_(T):
             u2 = self._adaptive_part(context, x_p, v if J_p is None else J_p.T @ v)
             return u if u2 is None else u + u2
 
+        _law = _law_float if T is float else _law_generic
+
         # ------------------------------------------------------------ outputs
         def _calc_control(self, context, output):
             output.SetFromVector(self._law(context))
@@ -530,6 +617,15 @@ def ModelReferenceAdaptiveController_(T):
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             n = self._n
+            if self._n_integral and not self._n_pi:
+                # integral feedback alone: ė_a3 = −e₁ (no e_a, no list to join)
+                if self._hand is None:
+                    e1 = (self.reference_state.Eval(context)[:n]
+                          - self.estimated_state.Eval(context)[:n])
+                else:
+                    e1 = self._hand_kinematics(context)[0][:n]
+                derivatives.get_mutable_vector().SetFromVector(-e1)
+                return
             x_p, e, e_a = self._error_parts(context)
             parts = []
             if self._n_integral:

@@ -67,6 +67,7 @@ __all__ = [
     "POSE_VECTOR_SIZE",
     "check_frame",
     "desired_pose_error",
+    "float_pose_error",
     "pose_from_vector",
     "pose_vector",
     "ORIENTATION_ERRORS",
@@ -614,3 +615,46 @@ def desired_pose_error(pose_d, X_WE, rows, orientation: str,
             e_o = orientation_scale * np.asarray(e_o)
         return np.concatenate([np.asarray(e_o), e_p])[rows]
     return e_p[[r - 3 for r in rows]]
+
+
+def float_pose_error(rows, orientation: str, orientation_scale: float = 1.0):
+    """The float form of :func:`desired_pose_error` for one block, its choices resolved
+    once: returns ``error(pose_d, X_WE) -> (e, p_WE)``, the task error (the same numbers
+    as ``desired_pose_error(pose_d, X_WE, rows, orientation, orientation_scale)``, tested)
+    and the position ``p_WE`` (3) of ``X_WE`` (a ``RigidTransform``), for a
+    ``desired_pose`` 12-vector of floats.  ``rows`` and ``orientation`` are checked here;
+    the returned function checks nothing (it runs every controller sample)."""
+    rows = list(task_rows(rows))
+    one_of("orientation", orientation, ORIENTATION_ERRORS)
+    scale = float(orientation_scale)
+    if all(r >= 3 for r in rows):  # position rows only: no rotation is read
+        if rows == [3, 4, 5]:
+            def error(pose_d, X_WE):
+                p = X_WE.translation()
+                return pose_d[:3] - p, p
+        else:
+            index = [r - 3 for r in rows]
+
+            def error(pose_d, X_WE):
+                p = X_WE.translation()
+                return (pose_d[:3] - p)[index], p
+        return error
+    if orientation == "lwp":
+        def error(pose_d, X_WE):
+            return (desired_pose_error(pose_d, X_WE, rows, orientation, scale),
+                    X_WE.translation())
+        return error
+    every_row = rows == [0, 1, 2, 3, 4, 5]
+
+    def error(pose_d, X_WE):
+        H = X_WE.GetAsMatrix4()
+        p = H[:3, 3]
+        # R_e = R_d Rᵀ by np.dot: the BLAS product of ``@``, without its per-call overhead
+        w, v = _float_quaternion(np.dot(pose_d[3:12].reshape(3, 3, order="F"), H[:3, :3].T))
+        out = np.empty(6)
+        out[:3] = _error_from_quaternion(w, v, orientation)
+        if scale != 1.0:
+            out[:3] *= scale
+        out[3:] = pose_d[:3] - p
+        return (out if every_row else out[rows]), p
+    return error

@@ -41,12 +41,16 @@ Sampling
     (RAC/DARAC only: DRRAC's rate damping uses δt = ``period`` and needs ``period > 0``);
     the law then runs once per context for all five outputs (one cache entry,
     :func:`systems.sampling.declare_law_outputs`).  Choices (``method``, ``task``,
-    ``orientation``) are checked at construction, the per-sample kernels run with
-    ``check=False``.
+    ``orientation``, held joints) are checked and resolved at construction; per sample
+    nothing is checked.
 
 Scalar types
-    The block is a ``TemplateSystem`` over ``float`` and ``AutoDiffXd``.  The float law uses
-    the SVD kernels with ``check=False`` (validated once at construction).  SVD has no
+    The block is a ``TemplateSystem`` over ``float`` and ``AutoDiffXd``.  The float law
+    (``_law_float``) is the arithmetic of the kernels named above with ``check=False``
+    (:func:`~systems.kinematics.float_pose_error`, eq. 6, the one-SVD solve of
+    :func:`~systems.resolved_acceleration.resolve_acceleration`, the computed torque)
+    inlined, operation for operation, so it gives the kernels' numbers to the last bit
+    (tested against ``_law_generic``, the same law composed of the kernel calls).  SVD has no
     AutoDiff version, so for ``AutoDiffXd`` only ``method="rac"`` is supported (used to
     linearise continuous RAC loops); it solves ``J q̈* = a*`` with
     :func:`systems.linalg.solve_generic` (LAPACK on the values, exact derivatives from
@@ -77,12 +81,14 @@ from systems.kinematics import (
     POSE_VECTOR_SIZE,
     check_frame,
     desired_pose_error,
+    float_pose_error,
     orientation_error_scale,
     pose_from_vector,
     pose_vector,
     task_rows,
 )
-from systems.linalg import solve_generic, values
+from systems.inverses import pseudoinverse_gains
+from systems.linalg import solve_generic, thin_svd, values
 from systems.resolved_acceleration import (
     METHODS,
     commanded_task_acceleration,
@@ -140,6 +146,15 @@ def _scalar_or_matrix(K):
     if np.array_equal(K, d * np.eye(K.shape[0])):
         return d
     return K
+
+
+def _index_or_slice(indices):
+    """``slice(a, b)`` for the contiguous ascending indices ``a..b-1`` (a view when
+    indexing), else the indices as an integer array."""
+    indices = [int(i) for i in indices]
+    if indices == list(range(indices[0], indices[0] + len(indices))):
+        return slice(indices[0], indices[0] + len(indices))
+    return np.asarray(indices, dtype=np.intp)
 
 
 def _rac_generic(J, a_star):
@@ -288,6 +303,16 @@ def ResolvedAccelerationController_(T):
             # Scalar gains stay scalars in the hot path (cheaper than m×m products).
             self._kp = _scalar_or_matrix(self._K_P)
             self._kd = _scalar_or_matrix(self._K_D)
+            self._kp_scalar = isinstance(self._kp, float)
+            self._kd_scalar = isinstance(self._kd, float)
+            # The float law's constants: the error kernel of the task rows and orientation,
+            # the held and active joints as slices when contiguous (views, no copies), and
+            # the rank cut-off of the solve (max(m, n_active) eps, resolve_acceleration's).
+            self._pose_error = (float_pose_error(rows, orientation, self._e_scale)
+                                if T is float else None)
+            self._held_sel = _index_or_slice(held) if held else None
+            self._active_sel = _index_or_slice(self._active)
+            self._rcond = max(m, len(self._active)) * float(np.finfo(float).eps)
             self.estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
             self.desired_pose = self.DeclareVectorInputPort("desired_pose", POSE_VECTOR_SIZE)
             self.desired_twist = self.DeclareVectorInputPort("desired_twist", 6)
@@ -327,7 +352,90 @@ def ResolvedAccelerationController_(T):
                 return np.asarray(port.Eval(context))[self._rows_list]
             return None
 
-        def _law(self, context):
+        def _law_float(self, context):
+            """The law for ``T = float``: the arithmetic of :meth:`_law_generic` (and of the
+            kernels it calls with ``check=False``: the same operations in the same order, so
+            the same numbers, tested) with the choices resolved at construction and the
+            kernels' pieces inlined (no per-sample checks, dispatch or result tuples).
+            Products of contiguous operands (the SVD's factors) are ``ndarray.dot``: the
+            BLAS call ``@`` makes, for a third of its per-call cost on these small operands;
+            on the strided views of the Jacobian ``@`` stays (``dot`` copies them and calls
+            another kernel, whose sums can differ in the last bit)."""
+            n = self._n
+            x = self.estimated_state.Eval(context)
+            pose_d = self.desired_pose.Eval(context)
+            plant, frame, world, origin = self._plant, self._frame, self._world, self._origin
+            pc, forces = self._scratch(context)
+            plant.SetPositionsAndVelocities(pc, x)
+            qdot = x[n:]
+            e, p = self._pose_error(pose_d, frame.CalcPoseInWorld(pc))
+            sel = self._row_sel
+            J = plant.CalcJacobianSpatialVelocity(pc, JacobianWrtVariable.kV, frame,
+                                                  origin, world, world)[sel]
+            jdv = plant.CalcBiasSpatialAcceleration(
+                pc, JacobianWrtVariable.kV, frame, origin, world, world).get_coeffs()[sel]
+            # eq. (6): a* = a_d + K_D (v_d − v) + K_P e − J̇ q̇
+            v = J @ qdot
+            twist = self.desired_twist
+            dv = twist.Eval(context)[sel] - v if twist.HasValue(context) else -v
+            kp, kd = self._kp, self._kd
+            a_star = ((kd * dv if self._kd_scalar else kd.dot(dv))
+                      + (kp * e if self._kp_scalar else kp.dot(e)) - jdv)
+            accel = self.desired_acceleration
+            if accel.HasValue(context):
+                a_star = a_star + accel.Eval(context)[sel]
+            held = self._held_sel
+            if held is not None:
+                active = self._active_sel
+                qdd_h = (self._hold_kp * (self._hold_q - x[held])  # held ⊂ 0..n-1: q
+                         - self._hold_kd * qdot[held])
+                a_star = a_star - J[:, held] @ qdd_h
+                J, qdot_task = J[:, active], qdot[active]
+            else:
+                qdot_task = qdot
+            # one thin SVD for σ_min, the damping and the solve (resolve_acceleration)
+            U, s, Vt = thin_svd(J)
+            sigma_min = float(s[-1])
+            method = self._method
+            if method == "rac":
+                rho = 0.0
+                qdd = (pseudoinverse_gains(s, self._rcond) * a_star.dot(U)).dot(Vt)
+            else:
+                rho = float(self._damping(sigma_min))
+                rho2 = rho * rho
+                if rho2 > 0.0:  # σ/(σ²+ρ²), else the pseudoinverse's gains (dls_gains)
+                    s2 = s * s
+                    d = s2 + rho2
+                    gain = s / d
+                else:
+                    s2 = None
+                    gain = pseudoinverse_gains(s, self._rcond)
+                if method == "darac":
+                    qdd = (gain * a_star.dot(U)).dot(Vt)
+                else:
+                    # eq. (23)-(24) with the thin SVD (_drrac_from_svd)
+                    keep = (s2 / d if s2 is not None
+                            else (s > self._rcond * s[0]).astype(float))
+                    V = Vt.T
+                    kept = V.dot(keep * Vt.dot(qdot_task))
+                    qdd = V.dot(gain * U.T.dot(a_star)) - (qdot_task - kept) / self._period
+            if held is not None:
+                qdd_task = qdd
+                qdd = np.empty(n)
+                qdd[active] = qdd_task
+                qdd[held] = qdd_h
+            # Computed torque (eq. 4): recursive Newton–Euler with the model's force
+            # elements (gravity) as applied forces.
+            tau = computed_torque(plant, pc, qdd, forces)
+            out = np.empty(2 * n + 5)
+            out[:n], out[n:2 * n] = tau, qdd
+            out[2 * n], out[2 * n + 1], out[2 * n + 2:] = sigma_min, rho, p
+            return out
+
+        def _law_generic(self, context):
+            """The law for any scalar type composed of the kernel calls: the law of
+            ``AutoDiffXd`` blocks (RAC only), and for floats the reference the float law
+            is tested against."""
             n = self._n
             x = self.estimated_state.Eval(context)
             pose_d = self.desired_pose.Eval(context)
@@ -339,7 +447,6 @@ def ResolvedAccelerationController_(T):
             p = X_WE.translation()
             e = desired_pose_error(pose_d, X_WE, self._rows_list, self._orientation,
                                    self._e_scale)
-            # the Drake calls of systems.kinematics.jacobian / jdot_v, rows as a view
             world, sel = self._world, self._row_sel
             J = plant.CalcJacobianSpatialVelocity(pc, JacobianWrtVariable.kV, frame,
                                                   self._origin, world, world)[sel]
@@ -381,12 +488,9 @@ def ResolvedAccelerationController_(T):
             # Computed torque (eq. 4): τ = M q̈* + C q̇ − τ_g by recursive Newton–Euler, with
             # the force elements (gravity) of the model as the applied forces.
             tau = computed_torque(plant, pc, qdd, forces)
-            if T is float:
-                out = np.empty(2 * n + 5)
-                out[:n], out[n:2 * n] = tau, qdd
-                out[2 * n], out[2 * n + 1], out[2 * n + 2:] = sigma_min, rho, p
-                return out
             return np.concatenate([tau, qdd, [T(sigma_min), T(rho)], p])
+
+        _law = _law_float if T is float else _law_generic
 
     return Impl
 

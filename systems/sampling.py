@@ -84,7 +84,7 @@ def declare_law_outputs(
     def update(context, discrete_state):
         value = law(context)
         for index, start, stop in groups:
-            discrete_state.get_mutable_vector(index).SetFromVector(value[start:stop])
+            discrete_state.set_value(index, value[start:stop])  # one binding call a group
         return EventStatus.Succeeded()
 
     system.DeclarePeriodicDiscreteUpdateEvent(period_sec=period, offset_sec=0.0, update=update)

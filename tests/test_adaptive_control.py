@@ -468,3 +468,40 @@ def test_design_is_frozen():
         d.P = None
     with pytest.raises(ValueError, match="read-only"):
         d.P[0, 0] = 1.0
+
+
+@pytest.mark.parametrize("adaptation, output, augmented, refresh, R_gains, hand", [
+    ("structure4", "voltage", False, 0.0, (2.0, 3.0, 1.0), None),
+    ("structure4", "torque", True, 0.02, ([[2.0, 0.5], [0.5, 1.0]], 3.0, 1.0), None),
+    ("pi", "voltage", True, 0.0, (2.0, 3.0, 1.0), None),
+    ("none", "torque", False, 0.0, (2.0, 3.0, 1.0), None),
+    ("structure4", "voltage", False, 0.0, (2.0, 3.0, 1.0),
+     dict(frame="link2", rows=[1, 3], min_singular_value=1e-9)),
+])
+def test_float_law_is_the_generic_law(adaptation, output, augmented, refresh, R_gains, hand):
+    """The float law (diagonal gains applied elementwise, each input read once) gives the
+    scalar-generic law built on the kernels (matrix gains, structure4_control, pi_control)
+    to the last bit, at random plant, reference and controller states."""
+    design = (error_system_design(K1_2a, K2_2a, 0.5, K3=K3_2) if augmented
+              else error_system_design(K1_2, K2_2, 5.0))
+    model, model_ctx = _model()
+    ctrl = ModelReferenceAdaptiveController(
+        model, model_ctx, design, _Motor(), adaptation=adaptation, output=output,
+        refresh_period=refresh, R_gains=R_gains, hand=hand)
+    ctx = ctrl.CreateDefaultContext()
+    rng = np.random.default_rng(17)
+    for _ in range(10):
+        x_p, x_r = rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 4)
+        ctrl.GetInputPort("estimated_state").FixValue(ctx, x_p)
+        ctrl.GetInputPort("reference_state").FixValue(ctx, x_r)
+        ctrl.GetInputPort("reference_acceleration").FixValue(ctx, rng.normal(size=2))
+        ctrl.GetInputPort("reference_input").FixValue(ctx, rng.normal(size=2))
+        if ctx.num_continuous_states():
+            ctx.SetContinuousState(rng.normal(size=ctx.num_continuous_states()))
+        if refresh:
+            ctx.SetDiscreteState(rng.normal(size=ctx.get_discrete_state_vector().size()))
+        fast, generic = ctrl._law_float(ctx), ctrl._law_generic(ctx)
+        assert np.array_equal(fast, generic), (fast, generic)
+        if augmented and adaptation != "pi" and hand is None:  # ė_a3 = −e₁
+            derivatives = ctrl.EvalTimeDerivatives(ctx).get_vector().CopyToVector()
+            assert np.array_equal(derivatives, -(x_r - x_p)[:2])

@@ -18,6 +18,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
 from systems import kinematics as kin
+from systems.validation import ParameterError
 
 # ----------------------------------------------------------------------------- arms
 
@@ -498,6 +499,38 @@ def test_desired_pose_error_is_task_error_on_the_pose_vector(rows, kind):
         expected = task_error(X_WD, X_WE, rows, kind)
         got = desired_pose_error(pose_vector(X_WD), X_WE, list(task_rows(rows)), kind)
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-14)
+
+
+@pytest.mark.parametrize("rows", ["full", "position", "orientation", "xy", [5, 0, 3], [4, 3]])
+@pytest.mark.parametrize("kind", ["angle_axis", "quaternion", "lwp", "rodrigues"])
+@pytest.mark.parametrize("scale", [1.0, 2.0])
+def test_float_pose_error_is_desired_pose_error(rows, kind, scale):
+    """The kernel with its choices resolved once gives the general per-sample error to
+    the last bit, and the pose's translation."""
+    from pydrake.math import RigidTransform, RollPitchYaw
+
+    from systems.kinematics import (desired_pose_error, float_pose_error, pose_vector,
+                                    task_rows)
+
+    error = float_pose_error(rows, kind, scale)
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        X_WD = RigidTransform(RollPitchYaw(rng.uniform(-1, 1, 3)), rng.uniform(-1, 1, 3))
+        X_WE = RigidTransform(RollPitchYaw(rng.uniform(-1, 1, 3)), rng.uniform(-1, 1, 3))
+        pose_d = pose_vector(X_WD)
+        e, p = error(pose_d, X_WE)
+        expected = desired_pose_error(pose_d, X_WE, list(task_rows(rows)), kind, scale)
+        assert np.array_equal(e, expected)
+        assert np.array_equal(p, X_WE.translation())
+
+
+def test_float_pose_error_checks_its_choices():
+    from systems.kinematics import float_pose_error
+
+    with pytest.raises(ParameterError, match="orientation"):
+        float_pose_error("full", "euler")
+    with pytest.raises(ParameterError, match="rows"):
+        float_pose_error([7], "quaternion")
 
 
 def _random_rotations(count, seed):

@@ -91,3 +91,19 @@ def test_values_of_float_and_autodiff_arrays():
     assert values(a).dtype == float and values(a).shape == (1, 2)
     np.testing.assert_array_equal(values(np.arange(3)), [0.0, 1.0, 2.0])
     assert scalar_value(AutoDiffXd(1.5, [2.0])) == 1.5 and scalar_value(2) == 2.0
+
+
+def test_singular_values_are_numpys():
+    """Values-only LAPACK gesdd: the singular values numpy.linalg.svd computes (the same
+    routine), descending, for square, wide, tall and rank-deficient matrices."""
+    from systems.linalg import singular_values
+
+    rng = np.random.default_rng(31)
+    for shape in ((3, 3), (3, 6), (6, 2)):
+        A = rng.normal(size=shape)
+        s = singular_values(A)
+        np.testing.assert_allclose(s, np.linalg.svd(A, compute_uv=False), rtol=1e-14)
+        assert np.all(np.diff(s) <= 0)
+    rank_one = np.outer([1.0, 2.0, 3.0], [4.0, 5.0])
+    s = singular_values(rank_one)
+    np.testing.assert_allclose(s, [np.sqrt(14.0 * 41.0), 0.0], atol=1e-12)

@@ -247,3 +247,43 @@ def test_planar_two_link_boundary():
     assert dr["final_boundary_error_m"] < 2e-3
     assert dr["residual_joint_speed"] < 1e-3
     assert da["residual_joint_speed"] >= 10 * max(dr["residual_joint_speed"], 1e-6)
+
+
+@pytest.mark.parametrize("method, task, held, orientation, damping, desired", [
+    ("rac", "full", (), "angle_axis", None, False),
+    ("darac", "position", (3, 4, 5), "quaternion", None, True),
+    ("drrac", "position", (3, 4, 5), "quaternion", None, False),
+    ("drrac", "full", (), "rodrigues", None, True),
+    ("drrac", [3, 4], (0, 5), "lwp", None, True),
+    ("darac", "full", (), "lwp", 0.0, False),
+    ("drrac", "planar", (), "quaternion", 0.0, True),
+])
+def test_float_law_is_the_kernels_law(puma_model, method, task, held, orientation, damping,
+                                      desired):
+    """The float law (choices resolved at construction, the kernels' arithmetic inlined)
+    gives the law composed of the kernels (desired_pose_error, commanded_task_acceleration,
+    resolve_acceleration, computed_torque) to the last bit, at random states and desired
+    poses; wide, square and tall task Jacobians, held joints in and out of order, zero
+    damping (the rank cut-off branch) and the optional desired twist and acceleration."""
+    from pydrake.math import RigidTransform, RollPitchYaw
+
+    from systems.damping import ConstantDamping
+    from systems.kinematics import pose_vector
+
+    block = ResolvedAccelerationController(
+        puma_model.plant, puma_model.context, "wrist_center", method=method, task=task,
+        orientation=orientation, held_joints=held,
+        hold_positions=np.linspace(-0.5, 0.5, len(held)) if held else None,
+        damping=None if damping is None else ConstantDamping(damping))
+    ctx = block.CreateDefaultContext()
+    rng = np.random.default_rng(23)
+    for _ in range(40):
+        block.estimated_state.FixValue(ctx, np.concatenate([rng.uniform(-2, 2, 6),
+                                                            rng.normal(size=6)]))
+        X_WD = RigidTransform(RollPitchYaw(rng.uniform(-1, 1, 3)), rng.uniform(-0.5, 0.5, 3))
+        block.desired_pose.FixValue(ctx, pose_vector(X_WD))
+        if desired:
+            block.desired_twist.FixValue(ctx, rng.normal(size=6))
+            block.desired_acceleration.FixValue(ctx, rng.normal(size=6))
+        fast, kernels = block._law_float(ctx), block._law_generic(ctx)
+        assert np.array_equal(fast, kernels), (fast, kernels)
