@@ -359,3 +359,43 @@ def test_the_analysis_refuses_a_discrete_plant_naming_the_option():
     with pytest.raises(ValueError, match=r"simulation\.plant_time_step: 0") as info:
         linearize(built.diagram, built.context())
     assert f"time_step {T / 16:g} s" in str(info.value)
+
+
+@pytest.mark.parametrize("method, task, held, orientation, damping, desired", [
+    ("rac", "full", (), "angle_axis", None, False),
+    ("darac", "position", (3, 4, 5), "quaternion", None, True),
+    ("drrac", "position", (3, 4, 5), "quaternion", None, False),
+    ("drrac", "full", (), "rodrigues", None, True),
+    ("drrac", [3, 4], (0, 5), "lwp", None, True),
+    ("darac", "full", (), "lwp", 0.0, False),
+    ("drrac", "planar", (), "quaternion", 0.0, True),
+])
+def test_float_law_is_the_kernels_law(puma_model, method, task, held, orientation, damping,
+                                      desired):
+    """The float law (choices resolved at construction, the kernels' arithmetic inlined)
+    gives the law composed of the kernels (desired_pose_error, commanded_task_acceleration,
+    resolve_acceleration, computed_torque) to the last bit, at random states and desired
+    poses; wide, square and tall task Jacobians, held joints in and out of order, zero
+    damping (the rank cut-off branch) and the optional desired twist and acceleration."""
+    from pydrake.math import RigidTransform, RollPitchYaw
+
+    from systems.resolved_acceleration.damping import ConstantDamping
+    from systems.common.kinematics import pose_vector
+
+    schedule = {} if damping is None else {"damping": ConstantDamping(damping)}
+    block = ResolvedAccelerationController(
+        puma_model.plant, puma_model.context, "wrist_center", method=method, task=task,
+        orientation_error=orientation, held_joints=list(held),
+        hold_positions=np.linspace(-0.5, 0.5, len(held)) if held else None, **schedule)
+    ctx = block.CreateDefaultContext()
+    rng = np.random.default_rng(23)
+    for _ in range(40):
+        block.estimated_state.FixValue(ctx, np.concatenate([rng.uniform(-2, 2, 6),
+                                                            rng.normal(size=6)]))
+        X_WD = RigidTransform(RollPitchYaw(rng.uniform(-1, 1, 3)), rng.uniform(-0.5, 0.5, 3))
+        block.desired_pose.FixValue(ctx, pose_vector(X_WD))
+        if desired:
+            block.desired_twist.FixValue(ctx, rng.normal(size=6))
+            block.desired_acceleration.FixValue(ctx, rng.normal(size=6))
+        fast, kernels = block.evaluate_law(ctx), block.reference_law(ctx)
+        assert np.array_equal(fast, kernels), (fast, kernels)
