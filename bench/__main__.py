@@ -12,6 +12,9 @@ Sections (``--sections``, default all):
     (:func:`diagrams.simulation.simulate`, timed inside the run) and of the whole run
     (:func:`diagrams.runner.run_scenario` into a temporary folder: build, simulation,
     metrics, figures and, for spatial robots, the animation, as ``reproduce`` does).
+    For the inverse-kinematics comparisons (``puma_ik_*``, ``ur5_ik_*``) also the
+    simulation's wall time per strategy sample (strategies × samples, the initial one
+    included).
 ``blocks``
     The per-sample cost of each controller block's law (the ``_law`` its ports and
     updates evaluate) and of the raw Drake calls that sample needs, measured at the
@@ -36,7 +39,10 @@ Sections (``--sections``, default all):
     laws' share (every law evaluation of the run timed in place, and counted) and the
     rest (the plant's integration, Drake's event and port machinery, the loggers), with
     the real-time factor each share alone would allow.  A target is out of reach of
-    per-block speed-ups when the law alone, or the rest alone, is slower than it.
+    per-block speed-ups when the law alone, or the rest alone, is slower than it.  The
+    inverse-kinematics comparison samples all its strategies in one call of its bank's
+    law (:meth:`systems.differential_ik.StrategyBank.evaluate`): its row also gives the
+    law's and the simulation's time per strategy sample.
 ``reproduce``
     ``python -m diagrams reproduce --jobs 2`` of every shipped scenario into a temporary
     folder, in a subprocess, once: its wall time, the number of scenarios, the peak
@@ -128,11 +134,25 @@ def scenarios(repeat, only=""):
                           "simulation_wall_s": s, "run_wall_s": w,
                           "simulation_rtf": scenario.duration / s,
                           "run_rtf": scenario.duration / w}
+            per = ""
+            strategy_samples = _strategy_samples(scenario)
+            if strategy_samples:
+                rows[name]["simulation_us_per_strategy_sample"] = s / strategy_samples * 1e6
+                per = f", {s / strategy_samples * 1e6:.1f} us per strategy sample"
             print(f"  {name:36s} simulation {scenario.duration / s:8.2f}x  "
-                  f"run {scenario.duration / w:8.2f}x real time  ({status})", flush=True)
+                  f"run {scenario.duration / w:8.2f}x real time  ({status}){per}", flush=True)
     finally:
         execution.simulate = original
     return rows
+
+
+def _strategy_samples(scenario) -> int:
+    """Strategy samples of an inverse-kinematics comparison (``!DifferentialIk``, sampled):
+    strategies × (samples of the run, the initial one included); 0 for other scenarios."""
+    c = scenario.controller
+    if type(c).__name__ != "DifferentialIk" or not c.period > 0:
+        return 0
+    return len(c.strategies) * (int(round(scenario.duration / c.period)) + 1)
 
 
 # --------------------------------------------------------------------------------- blocks
@@ -380,15 +400,32 @@ BUDGET_SCENARIOS = ("wu_lin_ex1_drrac", "wu_lin_ex3_darac", "puma_ik_through_wri
 
 
 def _law_methods():
-    """The (class, method name) pairs that are a controller's law: what one sample (or
-    one evaluation of a continuous block) computes."""
+    """The (class, method name, samples) triples that are a controller's law: what one
+    sample (or one evaluation of a continuous block) computes, and how many strategy
+    samples one call is (``samples(args)``: 1 for a block with one law; for the
+    inverse-kinematics bank, which samples every strategy in one call, the number of
+    strategies, the rows of its ``Q``)."""
     from systems.adaptive_controller import ModelReferenceAdaptiveController_
-    from systems.differential_ik import TaskRateLaw
+    from systems.differential_ik import StrategyBank, TaskRateLaw
     from systems.resolved_acceleration_control import ResolvedAccelerationController_
 
-    return [(ResolvedAccelerationController_[float], "_law"),
-            (ModelReferenceAdaptiveController_[float], "_law"),
-            (TaskRateLaw, "evaluate")]
+    one = lambda args: 1  # noqa: E731
+    return [(ResolvedAccelerationController_[float], "_law", one),
+            (ModelReferenceAdaptiveController_[float], "_law", one),
+            (TaskRateLaw, "evaluate", one),
+            (StrategyBank, "evaluate", lambda args: len(args[1]))]
+
+
+def _timed_samples(original, record, samples):
+    """``original`` wrapped so that each call's wall time (s) and its number of strategy
+    samples (``samples(args)``) are passed to ``record``."""
+    def timed(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            record((time.perf_counter() - start, samples(args)))
+    return timed
 
 
 def budget(repeat):
@@ -398,10 +435,11 @@ def budget(repeat):
     rows = {}
     laws = []  # wall time of each law evaluation of the current run
 
-    saved = [(cls, attr, getattr(cls, attr)) for cls, attr in _law_methods()]
+    saved = [(cls, attr, getattr(cls, attr), samples)
+             for cls, attr, samples in _law_methods()]
     try:
-        for cls, attr, original in saved:
-            setattr(cls, attr, _timed(original, laws.append))
+        for cls, attr, original, samples in saved:
+            setattr(cls, attr, _timed_samples(original, laws.append, samples))
         for name in BUDGET_SCENARIOS:
             if name not in shipped:
                 continue
@@ -411,21 +449,26 @@ def budget(repeat):
                 laws.clear()
                 wall, _ = run()
                 if k:  # the first is the warm-up
-                    runs.append((wall, sum(laws), len(laws)))
+                    runs.append((wall, sum(t for t, _ in laws), len(laws),
+                                 sum(n for _, n in laws)))
             wall = statistics.median(r[0] for r in runs)
             law = statistics.median(r[1] for r in runs)
-            calls = runs[0][2]
+            calls, samples = runs[0][2], runs[0][3]
             rest = max(wall - law, 1e-12)
             d = scenario.duration
             rows[name] = {"duration_s": d, "simulation_wall_s": wall,
                           "simulation_rtf": d / wall, "law_s": law, "law_calls": calls,
-                          "law_us_per_call": law / calls * 1e6, "rest_s": rest,
+                          "law_us_per_call": law / calls * 1e6, "law_samples": samples,
+                          "law_us_per_sample": law / samples * 1e6,
+                          "simulation_us_per_sample": wall / samples * 1e6, "rest_s": rest,
                           "rtf_if_rest_were_free": d / law, "rtf_if_law_were_free": d / rest}
+            per = (f"; per strategy sample ({samples} of them) law {law / samples * 1e6:.1f} "
+                   f"us, simulation {wall / samples * 1e6:.1f} us" if samples != calls else "")
             print(f"  {name:32s} {d / wall:6.2f}x: laws {law:.3f} s ({calls} calls, "
                   f"{law / calls * 1e6:.0f} us each), rest {rest:.3f} s; each alone allows "
-                  f"{d / law:.1f}x and {d / rest:.1f}x", flush=True)
+                  f"{d / law:.1f}x and {d / rest:.1f}x{per}", flush=True)
     finally:
-        for cls, attr, original in saved:
+        for cls, attr, original, _ in saved:
             setattr(cls, attr, original)
     return rows
 

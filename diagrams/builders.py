@@ -28,7 +28,12 @@ import numpy as np
 from pydrake.geometry import MeshcatVisualizer, SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, PassThrough
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    LogVectorOutput,
+    PassThrough,
+    VectorLogSink,
+)
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from diagrams.robots import (
@@ -205,6 +210,29 @@ def add_logger(builder, port, name: str, period: float = 0.0, *, export: bool = 
     sink.set_name(name)
     if export:
         builder.ExportOutput(port, name)
+    return sink
+
+
+class SplitLogSink(VectorLogSink):
+    """A ``VectorLogSink`` of one port that carries several signals side by side:
+    ``signal_columns`` lists ``(signal name, column slice)``, and
+    :func:`diagrams.simulation.simulate` returns each signal under its own name, as a
+    logger of that signal alone records it. One logger instead of one per signal: each
+    logger costs the simulation an event and a port evaluation per sample."""
+
+    def __init__(self, size: int, publish_period: float, signal_columns):
+        VectorLogSink.__init__(self, size, publish_period)
+        self.signal_columns = [(str(name), part) for name, part in signal_columns]
+
+
+def add_split_logger(builder, port, signal_columns, name: str, period: float = 0.0):
+    """Log ``port`` into one :class:`SplitLogSink` named ``name`` (period 0 = every step)
+    whose signals are ``signal_columns`` (``(signal name, column slice)`` pairs of the
+    port's vector); nothing is exported (export the signals' own ports where the diagram
+    should offer them)."""
+    sink = builder.AddSystem(SplitLogSink(port.size(), period, signal_columns))
+    sink.set_name(name)
+    builder.Connect(port, sink.get_input_port())
     return sink
 
 

@@ -1,8 +1,9 @@
 """Simulate a block diagram and collect what its loggers recorded.
 
 :func:`simulate` runs a Drake ``Simulator`` on any Diagram, finds every ``VectorLogSink`` in
-it (by name) and returns their time series in a :class:`Result`, with a status that says how
-the run ended. A run whose state becomes non-finite or leaves a bound stops there, with a
+it (by name; a sink logging several signals side by side gives each under its own name,
+:func:`logged_signals`) and returns their time series in a :class:`Result`, with a status
+that says how the run ended. A run whose state becomes non-finite or leaves a bound stops there, with a
 status such as ``"diverged: non-finite state at t=1.234 s"``, and the logs end at that time:
 no NaN plots. A run also stops at its budgets, checked at every step (Drake's monitor): a
 number of steps (``budget: more than … steps``) and wall-clock time (``budget: wall clock
@@ -109,6 +110,32 @@ def leaf_systems(diagram):
             yield from leaf_systems(system)
         else:
             yield system
+
+
+def logged_signals(name: str, sink, data: np.ndarray) -> list:
+    """The signals ``(name, data)`` one logger's record holds: itself under its name, or,
+    for a sink that logs several signals side by side (one with ``signal_columns``, a list
+    of ``(signal name, column slice)``: :class:`diagrams.builders.SplitLogSink`), each
+    signal's columns under its own name, as a logger of that signal alone records them
+    (the same samples; a signal's record is cut at its own first non-finite sample)."""
+    columns = getattr(sink, "signal_columns", None)
+    if columns is None:
+        return [(name, data)]
+    # a sink inside a sub-diagram: its signals keep the sub-diagram's prefix ("loop/")
+    prefix = name[:len(name) - len(sink.get_name())]
+    return [(prefix + signal, np.ascontiguousarray(data[:, part]))
+            for signal, part in columns]
+
+
+def logged_names(diagram) -> list:
+    """The names of the signals :func:`simulate` returns for ``diagram`` (every logger's,
+    a split logger's signals each: :func:`logged_signals`), in the order it returns them."""
+    out = []
+    for name, sink in loggers(diagram).items():
+        columns = getattr(sink, "signal_columns", None)
+        prefix = name[:len(name) - len(sink.get_name())]
+        out.extend([name] if columns is None else [prefix + c for c, _ in columns])
+    return out
 
 
 def loggers(diagram) -> Dict[str, VectorLogSink]:
@@ -353,14 +380,18 @@ def simulate(
     signals = {}
     for name, sink in loggers(diagram).items():
         log = sink.FindLog(root)
-        t, data = log.sample_times().copy(), log.data().T.copy()
-        finite = np.all(np.isfinite(data), axis=1) if data.size else np.ones(len(t), bool)
-        if not np.all(finite):
-            cut = int(np.argmin(finite))
-            t, data = t[:cut], data[:cut]
-            if failure["status"] == "ok":
-                failure["status"] = f"diverged: non-finite {name} at t={log.sample_times()[cut]:.4f} s"
-        signals[name] = Signal(t, data)
+        times, logged = log.sample_times().copy(), log.data().T.copy()
+        parts = logged_signals(name, sink, logged)
+        for name, data in parts:
+            t = times.copy() if len(parts) > 1 else times  # each signal its own arrays
+            finite = np.all(np.isfinite(data), axis=1) if data.size else np.ones(len(t), bool)
+            if not np.all(finite):
+                cut = int(np.argmin(finite))
+                t, data = t[:cut], data[:cut]
+                if failure["status"] == "ok":
+                    failure["status"] = (f"diverged: non-finite {name} at "
+                                         f"t={log.sample_times()[cut]:.4f} s")
+            signals[name] = Signal(t, data)
     state = None
     if recorded_t:
         state = Signal(np.asarray(recorded_t), np.asarray(recorded_x))

@@ -41,6 +41,15 @@ a lag ≤ ``sup|V_d| / k`` without it.
     ``q̇`` the time derivative of the state) or discrete (``period = T > 0``:
     ``q_{k+1} = q_k + T q̇_k``, the discrete CLIK; stable for (2) when
     ``T λ_max(K) < 2``, since ``J J^# ≼ I`` for the pseudoinverse and DLS).
+:class:`ClosedLoopInverseKinematicsBank` (:class:`StrategyBank` inside)
+    The sampled :class:`ClosedLoopInverseKinematics` of several strategies along one
+    reference, all updated in one periodic event of one block: per sample the reference
+    is read once, each configuration's pose and Jacobian are evaluated once, each
+    strategy solves once, and the whole state (one discrete group) is written once; one
+    output port ``<label>.<signal>`` per strategy and signal. What it computes and logs
+    is bit for bit what one :class:`ClosedLoopInverseKinematics` per strategy computes
+    and logs (tested); it costs a fraction of their per-sample overhead (the comparison
+    of ``diagrams.experiments.singularity_robust`` uses it).
 :class:`ResolvedRateController`
     The same law as a controller of a plant whose measured state ``[q; v]`` is an input;
     its ``commanded_velocity`` feeds a joint-velocity servo (e.g. ``τ = K_v (q̇_c − v)``
@@ -62,24 +71,32 @@ disturbed and two Contexts of one diagram share nothing.
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import (
     BasicVector,
+    Diagram,
+    DiagramBuilder,
+    EventStatus,
     LeafSystem,
     ValueProducer,
 )
+from pydrake.systems.primitives import Demultiplexer
 
 from systems.kinematics import (
     ORIENTATION_ERRORS,
     POSE_VECTOR_SIZE,
     check_frame,
     desired_pose_error,
+    float_pose_errors,
     jacobian,
     task_rows,
 )
+from systems.linalg import singular_values
 from systems.sampling import check_period, declare_integrated_samples, declare_law_outputs
 from systems.scratch import declare_workspace
 from systems.validation import (
@@ -89,7 +106,28 @@ from systems.validation import (
     symmetric_positive_definite,
 )
 
-__all__ = ["ClosedLoopInverseKinematics", "ResolvedRateController", "TaskRateLaw"]
+__all__ = ["ClosedLoopInverseKinematics", "ResolvedRateController", "TaskRateLaw",
+           "StrategyBank", "ClosedLoopInverseKinematicsBank", "BANK_SIGNALS"]
+
+
+def _check_strategy_callable(strategy, name: str) -> None:
+    if not callable(getattr(strategy, "solve", None)):
+        raise ParameterError(
+            name, "expected an inverse strategy with a solve(J, xdot, q, "
+            f"jacobian_at=None) method (systems.inverses.make_strategy), got {strategy!r}")
+
+
+def _check_strategy_gain(strategy, m: int, name: str) -> bool:
+    """Whether ``strategy`` applies its own gain (eq. 3); its gain must then fit the m
+    task rows."""
+    uses_error_gain = bool(getattr(strategy, "uses_error_gain", False))
+    if uses_error_gain:
+        K_s = getattr(strategy, "K", None)
+        if np.ndim(K_s) >= 1 and np.shape(K_s)[0] != m:
+            raise ParameterError(
+                name, f"the {getattr(strategy, 'name', 'strategy')!r} gain K has "
+                f"size {np.shape(K_s)[0]}, the task has {m} rows")
+    return uses_error_gain
 
 
 class TaskRateLaw:
@@ -125,10 +163,7 @@ class TaskRateLaw:
             raise ParameterError("model_context",
                                  "expected a context of the model plant") from exc
         check_frame(model_plant, end_effector, "end_effector")
-        if not callable(getattr(strategy, "solve", None)):
-            raise ParameterError(
-                "strategy", "expected an inverse strategy with a solve(J, xdot, q, "
-                f"jacobian_at=None) method (systems.inverses.make_strategy), got {strategy!r}")
+        _check_strategy_callable(strategy, "strategy")
         try:
             rows = task_rows(task)
         except ParameterError as exc:
@@ -137,13 +172,7 @@ class TaskRateLaw:
         self.K = symmetric_positive_definite("K", K, m)
         one_of("orientation_error", orientation_error, ORIENTATION_ERRORS)
 
-        self.uses_error_gain = bool(getattr(strategy, "uses_error_gain", False))
-        if self.uses_error_gain:
-            K_s = getattr(strategy, "K", None)
-            if np.ndim(K_s) >= 1 and np.shape(K_s)[0] != m:
-                raise ParameterError(
-                    "strategy", f"the {getattr(strategy, 'name', 'strategy')!r} gain K has "
-                    f"size {np.shape(K_s)[0]}, the task has {m} rows")
+        self.uses_error_gain = _check_strategy_gain(strategy, m, "strategy")
         self.plant = model_plant
         self.n, self.m = n, m
         self.rows = rows
@@ -442,3 +471,355 @@ class ResolvedRateController(LeafSystem):
     @property
     def law(self) -> TaskRateLaw:
         return self._law
+
+
+#: The signals of every strategy of a :class:`ClosedLoopInverseKinematicsBank`, in the
+#: order of its state and output ports: ``q`` (n), then the law's outputs.
+BANK_SIGNALS = ("q", "qdot", "task_error", "damping", "sigma_min", "p_WE")
+
+
+def _take_rows(rows, J):
+    return J[rows, :]
+
+
+class StrategyBank(LeafSystem):
+    """The discrete CLIK (2)/(3) of several inverse strategies along one reference, all
+    sampled in one periodic event of this one block (float only).
+
+    .. pydrake_system::
+
+        name: StrategyBank
+        input_ports:
+        - desired_pose
+        - desired_twist (optional)
+        output_ports:
+        - state
+
+    What :class:`ClosedLoopInverseKinematics` (``period = T > 0``) computes for one
+    strategy, for ``k`` of them at once: strategy ``i`` integrates its own ``q_i``,
+    ``q_i⁺ = q_i + T q̇_i``, with ``q̇_i`` its strategy's rate at ``(q_i, inputs(t_k))``.
+    Per sample the reference is read once (it is the same for every strategy), each
+    configuration is evaluated once in the block's per-Context scratch Context of the model
+    (pose, task error, Jacobian: :meth:`evaluate`), each strategy solves once (an
+    SVD-based strategy decomposes ``J`` once and reports ``σ_min`` from it; for the others
+    the block computes the singular values alone, LAPACK ``gesdd`` without vectors), and
+    the whole state is written once. The samples and their timing are those of
+    :func:`systems.sampling.declare_integrated_samples` (initialization at ``q_0``; the
+    periodic event Drake also runs at the initial time does not step again).
+
+    State: one discrete group, signal by signal and within a signal strategy by strategy,
+    ``[Q (k·n); Q̇ (k·n); E (k·m); λ (k); σ_min (k); P (k·3); t_last]`` (``t_last`` the
+    time of the last sample, ``-inf`` before any), read by one state output port
+    ``state`` (computed by Drake, no Python call). :class:`ClosedLoopInverseKinematicsBank`
+    splits it into one port per strategy and signal.
+
+    Parameters are those of :class:`ClosedLoopInverseKinematics` with ``strategies`` (a
+    sequence of strategies, 1 or more) for ``strategy``, ``period > 0`` and ``q0`` an
+    n-vector (every strategy starts there) or a k×n array (one row per strategy); default
+    the positions in ``model_context``.
+    """
+
+    def __init__(self, model_plant, model_context, end_effector, strategies, task="full",
+                 K=10.0, orientation_error="angle_axis", period=0.001, q0=None):
+        super().__init__()
+        if isinstance(strategies, (str, bytes)) or not hasattr(strategies, "__len__"):
+            raise ParameterError("strategies", f"expected a sequence of inverse strategies, "
+                                 f"got {strategies!r}")
+        strategies = tuple(strategies)
+        if not strategies:
+            raise ParameterError("strategies", "expected at least one inverse strategy")
+        try:
+            m = len(task_rows(task))
+        except ParameterError as exc:
+            raise ParameterError("task", exc.detail) from exc
+        for i, strategy in enumerate(strategies):
+            _check_strategy_callable(strategy, f"strategies[{i}]")
+        self._uses_error_gain = tuple(_check_strategy_gain(s, m, f"strategies[{i}]")
+                                      for i, s in enumerate(strategies))
+        # the kernel validates the model, the frame, the task, the gain and the error kind
+        law = TaskRateLaw(model_plant, model_context, end_effector, strategies[0], task, K,
+                          orientation_error)
+        self._period = check_period(period, allow_zero=False)
+        n, k = law.n, len(strategies)
+        if q0 is None:
+            q0 = model_plant.GetPositions(model_context)
+        q0 = np.asarray(q0, dtype=float) if not isinstance(q0, np.ndarray) else q0
+        if np.ndim(q0) == 2:
+            if np.shape(q0) != (k, n) or not np.all(np.isfinite(q0)):
+                raise ParameterError("q0", f"expected an n-vector or a {k}x{n} array of "
+                                     f"finite joint positions, got shape {np.shape(q0)}")
+            Q0 = np.array(q0, dtype=float)
+        else:
+            Q0 = np.tile(as_finite_vector("q0", q0, n), (k, 1))
+        self._law = law
+        self._strategies = strategies
+        self._plant = model_plant
+        self._frame = law._frame
+        self._world = model_plant.world_frame()
+        self._origin = np.zeros(3)
+        self._rows = np.array(law.rows, dtype=np.intp)
+        self._full = tuple(law.rows) == tuple(range(6))
+        # the task rows of a Jacobian as a new row-major array (Drake returns a
+        # column-major one): the arrays, and so the products, of TaskRateLaw's
+        # ``J[rows, :]``, for less (a copy when every row is taken)
+        self._select = (np.ndarray.copy if self._full
+                        else functools.partial(_take_rows, self._rows))
+        # the float path of desired_pose_error (kinematics.float_pose_error) serves a task
+        # with an angular row and a quaternion-based error kind; the others take the
+        # general function
+        self._fast_error = orientation_error != "lwp" and any(r < 3 for r in law.rows)
+        self._orientation_error = orientation_error
+        self._k = law._k
+        self._n, self._m, self._count = n, m, k
+        kn = k * n
+        self._sizes = {"q": n, "qdot": n, "task_error": m, "damping": 1, "sigma_min": 1,
+                       "p_WE": 3}
+        # offsets of each signal's block in the state; the law's values start at kn
+        starts, at = {}, 0
+        for name in BANK_SIGNALS:
+            starts[name] = at
+            at += k * self._sizes[name]
+        self._starts = starts
+        self._values_size = at - kn
+        self._size = at + 1  # + the time of the last sample
+        x0 = np.zeros(self._size)
+        x0[:kn] = Q0.reshape(-1)
+        x0[-1] = -np.inf
+        self._state = self.DeclareDiscreteState(x0)
+        prototype = law.prototype
+        self._scratch = declare_workspace(
+            self, lambda: (prototype.Clone(), prototype.Clone()),
+            "model contexts at each strategy's q and for jacobian_at")
+        self.desired_pose = self.DeclareVectorInputPort("desired_pose", POSE_VECTOR_SIZE)
+        self.desired_twist = self.DeclareVectorInputPort("desired_twist", 6)
+        self.DeclareStateOutputPort("state", self._state)
+        self.DeclareInitializationDiscreteUpdateEvent(update=self._initialize)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._period, offset_sec=0.0,
+                                                update=self._step)
+
+    # ------------------------------------------------------------------ the sample
+
+    def evaluate(self, Q, pose_d, twist_d=None, contexts=None) -> np.ndarray:
+        """The law of every strategy at its own configuration: for ``Q`` (k×n, row ``i``
+        strategy ``i``'s joints), the desired 12-vector pose ``pose_d`` and twist
+        ``twist_d`` (``[ω; v]``, 6, or ``None``: no feedforward), the values
+        ``[Q̇ (k·n); E (k·m); λ (k); σ_min (k); P (k·3)]`` (row by row), what
+        :meth:`TaskRateLaw.evaluate` gives strategy by strategy. ``contexts``: the pair of
+        model Contexts to compute in (the block's per-Context scratch; the kernel's own
+        pair, shared, when ``None``)."""
+        plant, frame, world, origin = self._plant, self._frame, self._world, self._origin
+        ctx, ctx_at = self._law._unscoped if contexts is None else contexts
+        rows, gain, select = self._rows, self._k, self._select
+        kV = JacobianWrtVariable.kV
+        pose_d = np.asarray(pose_d, dtype=float)
+        # one evaluation of the model per configuration: pose and Jacobian (the row
+        # selection also copies the column-major array Drake returns into the row-major
+        # one the strategies' products were written, and tested, with)
+        poses, jacobians = [], []
+        for q in Q:
+            plant.SetPositions(ctx, q)
+            X_WE = frame.CalcPoseInWorld(ctx)
+            poses.append(X_WE.GetAsMatrix4() if self._fast_error else X_WE)
+            jacobians.append(select(plant.CalcJacobianSpatialVelocity(
+                ctx, kV, frame, origin, world, world)))
+        if self._fast_error:
+            H = np.array(poses)
+            P = H[:, :3, 3]
+            E = float_pose_errors(pose_d[3:12].reshape(3, 3, order="F"), pose_d[:3].tolist(),
+                                  H, self._orientation_error)
+            if not self._full:
+                E = E[:, rows]
+        else:
+            P = np.array([X.translation() for X in poses])
+            E = np.array([desired_pose_error(pose_d, X, rows, self._orientation_error)
+                          for X in poses])
+        # the task rates inverted (eq. 2; a strategy with its own gain takes e, eq. 3)
+        if isinstance(gain, float):
+            Xdot = gain * E
+        else:
+            Xdot = np.array([gain @ e for e in E])
+        if twist_d is not None:
+            Xdot = Xdot + np.asarray(twist_d)[rows]
+
+        def jacobian_at(q):
+            plant.SetPositions(ctx_at, q)
+            return select(plant.CalcJacobianSpatialVelocity(ctx_at, kV, frame, origin,
+                                                            world, world))
+
+        qdots, damping, sigma = [], [], []
+        for i, strategy in enumerate(self._strategies):
+            J = jacobians[i]
+            xdot = E[i] if self._uses_error_gain[i] else Xdot[i]
+            solution = strategy.solve(J, xdot, Q[i], jacobian_at=jacobian_at)
+            sigma_min = float(solution.sigma_min)
+            if not math.isfinite(sigma_min):
+                sigma_min = float(singular_values(J)[-1])
+            qdots.append(solution.qdot)
+            damping.append(solution.damping)
+            sigma.append(sigma_min)
+        return np.concatenate((np.concatenate(qdots), E.reshape(-1), damping, sigma,
+                               P.reshape(-1)))
+
+    def _write(self, context, discrete_state, Q):
+        twist = (self.desired_twist.Eval(context) if self.desired_twist.HasValue(context)
+                 else None)
+        q = Q.reshape(-1).copy()  # the state as sampled, whatever a strategy does with q
+        values = self.evaluate(Q, self.desired_pose.Eval(context), twist,
+                               self._scratch(context))
+        discrete_state.set_value(np.concatenate((q, values, (context.get_time(),))))
+
+    def _initialize(self, context, discrete_state):
+        x = context.get_discrete_state(self._state).value()
+        Q = np.array(x[:self._count * self._n]).reshape(self._count, self._n)
+        self._write(context, discrete_state, Q)
+        return EventStatus.Succeeded()
+
+    def _step(self, context, discrete_state):
+        x = context.get_discrete_state(self._state).value()
+        if context.get_time() > x[-1]:
+            kn = self._count * self._n
+            Q = x[:kn] + self._period * x[kn:2 * kn]
+            self._write(context, discrete_state, Q.reshape(self._count, self._n))
+        else:  # already sampled at this time (initialization): keep the state
+            discrete_state.SetFrom(context.get_discrete_state())
+        return EventStatus.Succeeded()
+
+    # ------------------------------------------------------------------ access
+
+    @property
+    def period(self) -> float:
+        return self._period
+
+    @property
+    def strategies(self) -> tuple:
+        return self._strategies
+
+    @property
+    def law(self) -> TaskRateLaw:
+        """The kernel of the first strategy (rows, gain, model), which validated the
+        block's arguments."""
+        return self._law
+
+    def signal_sizes(self) -> list:
+        """``(strategy index, signal, size)`` of every segment of the state output, in
+        order (the time of the last sample, the last value, is not listed)."""
+        return [(i, name, self._sizes[name]) for name in BANK_SIGNALS
+                for i in range(self._count)]
+
+    def set_q(self, context, Q) -> None:
+        """Set the joint positions of this block's ``context``: an n-vector for every
+        strategy or a k×n array (row ``i`` strategy ``i``). Do it before
+        ``Simulator.Initialize``, whose initialization event evaluates the laws there."""
+        Q = np.asarray(Q, dtype=float)
+        k, n = self._count, self._n
+        if Q.shape == (n,):
+            Q = np.tile(Q, (k, 1))
+        if Q.shape != (k, n) or not np.all(np.isfinite(Q)):
+            raise ParameterError("q", f"expected an n-vector or a {k}x{n} array of finite "
+                                 f"joint positions, got shape {Q.shape}")
+        x = context.get_discrete_state(self._state).CopyToVector()
+        x[:k * n] = Q.reshape(-1)
+        x[-1] = -np.inf
+        context.get_mutable_discrete_state(self._state).SetFromVector(x)
+
+    def get_q(self, context) -> np.ndarray:
+        """The joint positions held in this block's ``context`` (k×n, row by strategy)."""
+        x = context.get_discrete_state(self._state).value()
+        return np.array(x[:self._count * self._n]).reshape(self._count, self._n)
+
+
+class ClosedLoopInverseKinematicsBank(Diagram):
+    """:class:`StrategyBank` with its state split into one output port per strategy and
+    signal (a ``Demultiplexer``, in C++: reading a port calls no Python).
+
+    .. pydrake_system::
+
+        name: ClosedLoopInverseKinematicsBank
+        input_ports:
+        - desired_pose
+        - desired_twist (optional)
+        output_ports:
+        - <label>.q
+        - <label>.qdot
+        - <label>.task_error
+        - <label>.damping
+        - <label>.sigma_min
+        - <label>.p_WE
+        - state
+
+    ``labels`` names the strategies (distinct; default ``strategy.name``), the other
+    parameters are :class:`StrategyBank`'s. Port ``<label>.<signal>`` holds what port
+    ``<signal>`` of a :class:`ClosedLoopInverseKinematics` with that strategy (and the
+    same sampled ``period``) holds, sample for sample. Port ``state`` is the bank's whole
+    state; :meth:`signal_columns` says where each signal lies in it (one logger of it can
+    stand for one per signal: :class:`diagrams.builders.SplitLogSink`).
+    """
+
+    def __init__(self, model_plant, model_context, end_effector, strategies, labels=None,
+                 task="full", K=10.0, orientation_error="angle_axis", period=0.001,
+                 q0=None):
+        Diagram.__init__(self)
+        bank = StrategyBank(model_plant, model_context, end_effector, strategies, task, K,
+                            orientation_error, period, q0)
+        bank.set_name("strategies")
+        if labels is None:
+            labels = [getattr(s, "name", "") for s in bank.strategies]
+        labels = [str(label) for label in labels]
+        if len(labels) != len(bank.strategies):
+            raise ParameterError("labels", f"expected {len(bank.strategies)} labels, one per "
+                                 f"strategy, got {len(labels)}")
+        if len(set(labels)) != len(labels) or not all(labels):
+            raise ParameterError("labels", f"expected distinct, non-empty labels, got "
+                                 f"{labels}")
+        builder = DiagramBuilder()
+        builder.AddSystem(bank)
+        segments = bank.signal_sizes()
+        split = builder.AddSystem(Demultiplexer([size for _, _, size in segments] + [1]))
+        split.set_name("signals")
+        builder.Connect(bank.get_output_port(), split.get_input_port())
+        builder.ExportInput(bank.desired_pose, "desired_pose")
+        builder.ExportInput(bank.desired_twist, "desired_twist")
+        for j, (i, name, _) in enumerate(segments):
+            builder.ExportOutput(split.get_output_port(j), f"{labels[i]}.{name}")
+        builder.ExportOutput(bank.get_output_port(), "state")
+        self._bank = bank
+        self._labels = tuple(labels)
+        builder.BuildInto(self)
+
+    def signal_columns(self, signals=BANK_SIGNALS) -> list:
+        """``(f"{label}.{signal}", column slice)`` of each strategy's ``signals`` in the
+        vector of port ``state`` (:class:`StrategyBank`'s layout), strategy by strategy:
+        what a logger of ``state`` holds of port ``<label>.<signal>``."""
+        bank = self._bank
+        out = []
+        for i, label in enumerate(self._labels):
+            for signal in signals:
+                size = bank._sizes[signal]
+                start = bank._starts[signal] + i * size
+                out.append((f"{label}.{signal}", slice(start, start + size)))
+        return out
+
+    @property
+    def bank(self) -> StrategyBank:
+        """The leaf block holding the state and sampling every strategy."""
+        return self._bank
+
+    @property
+    def labels(self) -> tuple:
+        return self._labels
+
+    @property
+    def strategies(self) -> tuple:
+        return self._bank.strategies
+
+    @property
+    def period(self) -> float:
+        return self._bank.period
+
+    def set_q(self, context, Q) -> None:
+        """:meth:`StrategyBank.set_q` in this diagram's ``context``."""
+        self._bank.set_q(self.GetMutableSubsystemContext(self._bank, context), Q)
+
+    def get_q(self, context) -> np.ndarray:
+        """:meth:`StrategyBank.get_q` in this diagram's ``context`` (k×n)."""
+        return self._bank.get_q(self.GetSubsystemContext(self._bank, context))

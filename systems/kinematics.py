@@ -67,6 +67,8 @@ __all__ = [
     "POSE_VECTOR_SIZE",
     "check_frame",
     "desired_pose_error",
+    "float_pose_error",
+    "float_pose_errors",
     "pose_from_vector",
     "pose_vector",
     "ORIENTATION_ERRORS",
@@ -582,6 +584,65 @@ def pose_from_vector(x):
     """``(p_WD, R_WD)`` as arrays from a 12-vector of :func:`pose_vector`."""
     x = np.asarray(x)
     return x[:3], x[3:12].reshape(3, 3, order="F")
+
+
+def float_pose_errors(R_d: np.ndarray, p_d, H: np.ndarray, orientation: str) -> np.ndarray:
+    """The full task errors ``[e_o(R_d, R_i); p_d − p_i]`` (k×6) of k float poses given as
+    their 4×4 matrices ``H`` (k×4×4, each ``RigidTransform.GetAsMatrix4()``: ``R_i =
+    H[i, :3, :3]``, ``p_i = H[i, :3, 3]``) for one desired rotation ``R_d`` (3×3 float
+    array) and position ``p_d`` (3 floats); ``orientation`` one of ``"angle_axis"``,
+    ``"quaternion"``, ``"rodrigues"`` (not ``"lwp"``; unchecked).
+
+    Row ``i`` is what :func:`desired_pose_error` (full rows) gives for pose ``i``, to the
+    last bit (tested): the products ``R_d R_iᵀ`` in one stacked ``matmul`` (one BLAS
+    product per pose, as there), then the arithmetic of its float path
+    (:func:`_float_quaternion`, :func:`_angle_axis`) on plain Python floats, for less of
+    the interpreter's time per pose, which a bank of strategies pays once per strategy and
+    sample."""
+    products = (R_d @ H[:, :3, :3].transpose(0, 2, 1)).tolist()
+    rows = [_quaternion_error(m, orientation) for m in products]
+    out = np.empty((len(rows), 6))
+    out[:, :3] = rows
+    np.subtract(p_d, H[:, :3, 3], out=out[:, 3:])
+    return out
+
+
+def float_pose_error(R_d: np.ndarray, p_d, H: np.ndarray, orientation: str) -> np.ndarray:
+    """:func:`float_pose_errors` of one pose ``H`` (4×4): the 6-vector."""
+    return float_pose_errors(R_d, p_d, H[None], orientation)[0]
+
+
+def _quaternion_error(m, orientation: str) -> tuple:
+    """The orientation error (3 floats) of ``R_e`` given as nested lists ``m`` (3×3),
+    :func:`_float_quaternion` then :func:`_error_from_quaternion` on Python floats."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = m
+    trace = m00 + m11 + m22
+    if trace >= m00 and trace >= m11 and trace >= m22:
+        w, x, y, z = 1.0 + trace, m21 - m12, m02 - m20, m10 - m01
+    elif m00 >= m11 and m00 >= m22:
+        w, x, y, z = m21 - m12, 1.0 - (trace - 2.0 * m00), m01 + m10, m02 + m20
+    elif m11 >= m22:
+        w, x, y, z = m02 - m20, m01 + m10, 1.0 - (trace - 2.0 * m11), m12 + m21
+    else:
+        w, x, y, z = m10 - m01, m02 + m20, m12 + m21, 1.0 - (trace - 2.0 * m22)
+    scale = (-1.0 if w < 0.0 else 1.0) / math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w * scale, x * scale, y * scale, z * scale
+    if orientation == "quaternion":
+        return x, y, z
+    if orientation == "rodrigues":
+        if w < _RODRIGUES_MIN_QW:
+            raise ParameterError(
+                "kind", "'rodrigues' error u tan(θ/2) is unbounded at θ = π "
+                f"(q_w = {w:.3g}); use another kind for errors near π")
+        return x / w, y / w, z / w
+    s2 = x * x + y * y + z * z  # angle_axis, eqs. (8)-(9) of _angle_axis
+    if s2 < _SMALL_SIN_HALF_ANGLE**2:
+        t = s2 / (w * w)
+        f = (2.0 / w) * (1.0 - t / 3.0 + t * t / 5.0 - t * t * t / 7.0)
+    else:
+        s = math.sqrt(s2)
+        f = 2.0 * math.atan2(s, w) / s
+    return f * x, f * y, f * z
 
 
 def desired_pose_error(pose_d, X_WE, rows, orientation: str,

@@ -18,7 +18,7 @@ from diagrams.experiments import family
 from diagrams.experiments.joint_pd import build_joint_pd_loop
 from diagrams.robots import RobotSource
 from diagrams.scenario import load_scenario
-from diagrams.simulation import loggers, simulate
+from diagrams.simulation import logged_names, simulate
 from systems.joint_control import PdGravityController
 
 GUIDE = Path(__file__).resolve().parents[1] / "docs" / "guide_compose.md"
@@ -49,8 +49,8 @@ def test_outputs_are_the_logged_signals(name):
     built = family(scenario).build(scenario)
     diagram = built.diagram
     names = built.output_names()
-    # one output per logger, of the logger's name, and the main signals among them
-    assert sorted(names) == sorted(loggers(diagram))
+    # one output per logged signal, of the signal's name, and the main signals among them
+    assert sorted(names) == sorted(logged_names(diagram))
     assert set(MAIN_SIGNALS[name]) <= set(names)
     tag = "!" + type(scenario.controller).__name__
     assert set(MAIN_SIGNALS[name]) <= _documented_names(tag)

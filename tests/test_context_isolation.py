@@ -24,7 +24,11 @@ from diagrams.experiments import family
 from diagrams.robots import RobotSource, make_controller_model
 from diagrams.scenario import load_scenario, shipped_scenarios
 from diagrams.simulation import leaf_systems, loggers
-from systems.differential_ik import ClosedLoopInverseKinematics, ResolvedRateController
+from systems.differential_ik import (
+    ClosedLoopInverseKinematics,
+    ClosedLoopInverseKinematicsBank,
+    ResolvedRateController,
+)
 from systems.inverses import make_strategy
 from systems.kinematics import pose, pose_vector
 
@@ -137,25 +141,44 @@ def test_resolved_acceleration_and_pd_loop_contexts_simulate_interleaved(name):
 
 
 def test_clik_comparison_contexts_simulate_interleaved_as_each_alone():
-    """The nine CLIK blocks of the PUMA's through-the-wrist comparison (the modified
-    pseudoinverse among them, which evaluates ``J`` at other configurations in its
-    second scratch Context), started at ``q₀`` and at ``q₀ + 0.05 rad``."""
+    """The nine strategies of the PUMA's through-the-wrist comparison, all in one bank
+    block (the modified pseudoinverse among them, which evaluates ``J`` at other
+    configurations in the second scratch Context), started at ``q₀`` and at
+    ``q₀ + 0.05 rad``; and a per-strategy CLIK block alone, the same way."""
     scenario = _shortened("puma_ik_through_wrist", 0.2)
     built = family(scenario).build(scenario)
-    cliks = [s for s in built.diagram.GetSystems()
-             if isinstance(s, ClosedLoopInverseKinematics)]
-    assert len(cliks) > 1
+    bank = built.bank
+    assert isinstance(bank, ClosedLoopInverseKinematicsBank) and len(bank.labels) > 1
 
     def fresh(k):
         context = built.context()
-        for clik in cliks:
-            sub = clik.GetMyMutableContextFromRoot(context)
-            clik.set_q(sub, clik.get_q(sub) + 0.05 * k)
+        sub = bank.GetMyMutableContextFromRoot(context)
+        bank.set_q(sub, bank.get_q(sub) + 0.05 * k)
         return context
 
     sims = _interleaved_as_alone(built.diagram, fresh, 0.2, 0.05)
-    for clik in cliks:
-        _outputs_are_order_independent(clik, [s.get_context() for s in sims])
+    _outputs_are_order_independent(bank, [s.get_context() for s in sims])
+
+    model = make_controller_model(scenario.robot.source(), end_effector="wrist_center")
+    builder = DiagramBuilder()
+    goal = builder.AddSystem(ConstantVectorSource(np.asarray(
+        built.controller.evaluate(1.0)[:12], float)))
+    strategy = built.strategies[built.labels.index("modified_pseudoinverse")]
+    clik = builder.AddSystem(ClosedLoopInverseKinematics(
+        model.plant, model.context, "wrist_center", strategy, K=50.0, period=0.001,
+        q0=built.x0[:6]))
+    builder.Connect(goal.get_output_port(), clik.GetInputPort("desired_pose"))
+    add_logger(builder, clik.GetOutputPort("q"), "q", 0.001, export=False)
+    diagram = builder.Build()
+
+    def fresh_block(k):
+        context = diagram.CreateDefaultContext()
+        sub = clik.GetMyMutableContextFromRoot(context)
+        clik.set_q(sub, clik.get_q(sub) + 0.05 * k)
+        return context
+
+    sims = _interleaved_as_alone(diagram, fresh_block, 0.2, 0.05)
+    _outputs_are_order_independent(clik, [s.get_context() for s in sims])
 
 
 def test_resolved_rate_loop_contexts_simulate_interleaved_as_each_alone():

@@ -3,10 +3,15 @@
 Config ``!DifferentialIk``; loop :func:`build_differential_ik_comparison`: one straight-line
 task trajectory (:class:`systems.trajectories.CartesianLine`, from the start pose of
 ``initial.q`` to ``command.position``/``command.rpy``) fed to one closed-loop
-inverse-kinematics integrator per strategy
-(:class:`systems.differential_ik.ClosedLoopInverseKinematics`, each with its own
-:mod:`systems.inverses` strategy), all in one diagram and one simulation, so every strategy
-sees exactly the same reference. With a Meshcat, the arm is drawn at the joints of one of
+inverse-kinematics integrator per strategy, each with its own :mod:`systems.inverses`
+strategy, all in one diagram and one simulation, so every strategy sees exactly the same
+reference. Sampled (``period > 0``, every shipped comparison) the integrators are one
+block, :class:`systems.differential_ik.ClosedLoopInverseKinematicsBank`, which updates
+every strategy in one periodic event (the reference read once per sample, one pose and
+Jacobian evaluation per configuration, the whole state written once) and logs, bit for
+bit, what one :class:`systems.differential_ik.ClosedLoopInverseKinematics` per strategy
+logs (``tests/test_strategy_bank.py``); continuous (``period = 0``, from Python) it is
+one such block per strategy. With a Meshcat, the arm is drawn at the joints of one of
 them (``show``).
 
 Metrics (``strategies``: one row per strategy)
@@ -39,7 +44,13 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import DiagramBuilder
 
 from diagrams import plots
-from diagrams.builders import KinematicBuilt, add_command_inputs, add_kinematic_view, add_logger
+from diagrams.builders import (
+    KinematicBuilt,
+    add_command_inputs,
+    add_kinematic_view,
+    add_logger,
+    add_split_logger,
+)
 from diagrams.claims import Claim, Condition, Falsifier, Quantity, Tuning, noise, physical
 from diagrams.errors import ScenarioError, fields_of
 from diagrams.experiments.common import (
@@ -52,7 +63,7 @@ from diagrams.experiments.common import (
     verdict,
 )
 from diagrams.robots import RobotSource, make_controller_model
-from systems.differential_ik import ClosedLoopInverseKinematics
+from systems.differential_ik import ClosedLoopInverseKinematics, ClosedLoopInverseKinematicsBank
 from systems.inverses import STRATEGIES, make_strategy
 from systems.kinematics import ORIENTATION_ERRORS, TASK_ROWS, jacobian, task_rows
 from systems.trajectories import TIME_LAWS, CartesianLine
@@ -205,7 +216,8 @@ CONFIG = DifferentialIk
 
 @dc.dataclass(kw_only=True)
 class DifferentialIkBuilt(KinematicBuilt):
-    """The comparison diagram: the reference poses, the integrators by label, and the
+    """The comparison diagram: the reference poses, the strategies' block (the bank of a
+    sampled comparison, the integrators by label of a continuous one), and the
     strategies (the plant is the model used for kinematics; it is not simulated)."""
 
     X_0: RigidTransform
@@ -214,7 +226,12 @@ class DifferentialIkBuilt(KinematicBuilt):
     task: object
     labels: List[str]
     strategies: list
+    #: the per-strategy blocks by label (a continuous comparison, ``period = 0``; empty
+    #: when sampled, where ``bank`` holds every strategy)
     integrators: dict
+    #: the :class:`systems.differential_ik.ClosedLoopInverseKinematicsBank` of a sampled
+    #: comparison (``period > 0``), else ``None``
+    bank: object
     period: float
     singular_joint: int
     shown: str
@@ -286,29 +303,54 @@ def build_differential_ik_comparison(
     line.set_name("reference")
     reference = add_command_inputs(builder, line, ("desired_pose", "desired_twist"),
                                    export_command)
-    integrators = {}
-    for label, strategy in zip(labels, strategies):
-        clik = builder.AddSystem(ClosedLoopInverseKinematics(
-            model.plant, model.context, end_effector, strategy, task=task, K=K,
+    integrators, bank = {}, None
+    if period > 0:
+        # every strategy in one block, sampled in one event (one reference read, one SVD
+        # per strategy and sample); its ports are named "<label>.<signal>"
+        bank = builder.AddSystem(ClosedLoopInverseKinematicsBank(
+            model.plant, model.context, end_effector, strategies, labels, task=task, K=K,
             orientation_error=orientation_error, period=period, q0=q0))
-        clik.set_name(f"clik_{label}")
-        builder.Connect(reference["desired_pose"], clik.GetInputPort("desired_pose"))
-        builder.Connect(reference["desired_twist"], clik.GetInputPort("desired_twist"))
-        for port in ("q", "qdot", "task_error", "damping", "sigma_min"):
-            add_logger(builder, clik.GetOutputPort(port), f"{label}.{port}", period)
-        integrators[label] = clik
+        bank.set_name("clik_bank")
+        blocks = [(bank, f"{label}.") for label in labels]
+    else:
+        for label, strategy in zip(labels, strategies):
+            clik = builder.AddSystem(ClosedLoopInverseKinematics(
+                model.plant, model.context, end_effector, strategy, task=task, K=K,
+                orientation_error=orientation_error, period=period, q0=q0))
+            clik.set_name(f"clik_{label}")
+            integrators[label] = clik
+        blocks = [(integrators[label], "") for label in labels]
+    for block in dict.fromkeys(block for block, _ in blocks):
+        builder.Connect(reference["desired_pose"], block.GetInputPort("desired_pose"))
+        builder.Connect(reference["desired_twist"], block.GetInputPort("desired_twist"))
+    logged = ("q", "qdot", "task_error", "damping", "sigma_min")
+    if bank is not None:
+        # one logger of the bank's state stands for the 5 per strategy (the same records
+        # under the same names, diagrams.simulation.logged_signals); the ports are
+        # exported as the per-signal loggers export theirs
+        add_split_logger(builder, bank.GetOutputPort("state"), bank.signal_columns(logged),
+                         "strategy_signals", period)
+        for label in labels:
+            for port in logged:
+                builder.ExportOutput(bank.GetOutputPort(f"{label}.{port}"), f"{label}.{port}")
+    else:
+        for label, (block, prefix) in zip(labels, blocks):
+            for port in logged:
+                add_logger(builder, block.GetOutputPort(prefix + port), f"{label}.{port}",
+                           period)
     add_logger(builder, reference["desired_pose"], "desired_pose", period)
     scene_graph = None
     if meshcat is not None:
-        scene_graph = add_kinematic_view(
-            builder, robot, integrators[labels[show]].GetOutputPort("q"), meshcat)
+        block, prefix = blocks[show]
+        scene_graph = add_kinematic_view(builder, robot, block.GetOutputPort(prefix + "q"),
+                                         meshcat)
     diagram = builder.Build()
     diagram.set_name("differential_ik_comparison")
     return DifferentialIkBuilt(
         diagram=diagram, plant=plant, scene_graph=scene_graph, robot=model.robot,
         controller=line, model=model, x0=np.concatenate([q0, np.zeros(plant.num_velocities())]),
         X_0=X_0, X_1=X_1, end_effector=end_effector, task=task, labels=labels,
-        strategies=list(strategies), integrators=integrators, period=period,
+        strategies=list(strategies), integrators=integrators, bank=bank, period=period,
         singular_joint=singular_joint, shown=labels[show], source=robot,
         K=symmetric_positive_definite("K", K, len(task_rows(task))),
         command_source=line if export_command else None)
