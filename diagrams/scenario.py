@@ -33,6 +33,7 @@ from diagrams.errors import ScenarioError, excerpt, fields_of
 from diagrams.files import check_name
 from diagrams.robots import DISCRETE_APPROXIMATIONS, ROBOTS, RobotSource
 from diagrams.simulation import INTEGRATORS, leaf_systems
+from systems.common.validation import ParameterError
 
 
 #: What ``robot.joint_limits`` may say about joint positions (initial or commanded) outside
@@ -243,28 +244,72 @@ def _loadable(config: type) -> type:
     itself, or, for a frozen dataclass (a block's parameter record, which checks its
     fields once, on construction, and cannot be filled field by field), a mutable twin
     with the same name (the YAML tag), fields, types and defaults, turned into the record
-    by :func:`_records` once read."""
+    by :func:`_records` once read. A field whose type is a frozen record (or a list or an
+    ``Optional`` of one) is typed with the record's twin, and its default made a twin."""
     if not (dc.is_dataclass(config) and config.__dataclass_params__.frozen):
         return config
     hints = typing.get_type_hints(config)
     fields = []
     for f in dc.fields(config):
-        default = ({"default_factory": f.default_factory}
-                   if f.default_factory is not dc.MISSING else {"default": f.default})
-        fields.append((f.name, hints[f.name], dc.field(metadata=f.metadata, **default)))
+        if f.default_factory is not dc.MISSING:
+            default = {"default_factory": functools.partial(_twin_value, f.default_factory)}
+        else:
+            default = {"default": f.default}
+        fields.append((f.name, _loadable_type(hints[f.name]),
+                       dc.field(metadata=f.metadata, **default)))
     twin = dc.make_dataclass(config.__name__, fields)
     twin.__doc__ = config.__doc__
     _RECORDS[twin] = config
     return twin
 
 
-def _records(value):
+def _loadable_type(hint):
+    """``hint`` with every frozen record in it (alone, in a ``List``, in an ``Optional``)
+    replaced by its twin (:func:`_loadable`)."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (list, List) and args:
+        return List[_loadable_type(args[0])]
+    if origin is Union:
+        return Union[tuple(_loadable_type(a) for a in args)]
+    return _loadable(hint) if isinstance(hint, type) else hint
+
+
+def _twin_value(factory):
+    """The default ``factory()`` as the twin fills it: a record becomes its twin (a list's
+    records too)."""
+    value = factory()
+    if isinstance(value, list):
+        return [_as_twin(v) for v in value]
+    return _as_twin(value)
+
+
+def _as_twin(value):
+    if not (dc.is_dataclass(value) and not isinstance(value, type)
+            and type(value).__dataclass_params__.frozen):
+        return value
+    twin = _loadable(type(value))
+    return twin(**{f.name: _twin_value(lambda v=getattr(value, f.name): v)
+                   for f in dc.fields(value)})
+
+
+def _records(value, where: str = ""):
     """``value`` with every twin of :func:`_loadable` made into its record (whose
-    ``__post_init__`` checks it)."""
+    ``__post_init__`` checks it), nested ones first; a nested record's
+    ``ParameterError`` names its field by its path from ``value`` (``trajectory.duration``,
+    ``constraints[1].gain``)."""
+    if isinstance(value, list):
+        return [_records(v, f"{where}[{i}]") for i, v in enumerate(value)]
     record = _RECORDS.get(type(value))
     if record is None:
         return value
-    return record(**{f.name: _records(getattr(value, f.name)) for f in dc.fields(value)})
+    fields = {f.name: _records(getattr(value, f.name), f"{where}.{f.name}" if where else f.name)
+              for f in dc.fields(value)}
+    try:
+        return record(**fields)
+    except ParameterError as exc:
+        if not where:
+            raise
+        raise ParameterError(f"{where}.{exc.parameter}", exc.detail) from None
 
 
 def scenarios_dir() -> Path:

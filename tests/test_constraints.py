@@ -113,8 +113,8 @@ def test_link_distance_is_point_to_segment_minus_radii(four_link, link):
 
 
 def test_margin_gives_axis_to_centre_distance(four_link):
-    constraint = ObstacleAvoidance(four_link, "link4", "obstacle", 0.05,
-                                   margin=R_LINK + R_OBS)
+    constraint = ObstacleAvoidance(four_link, link="link4", obstacle="obstacle",
+                                   threshold=0.05, margin=R_LINK + R_OBS)
     for q in np.vstack([Q0, random_postures(7)]):
         p = joints(q)
         assert constraint.evaluate(q).quantity == pytest.approx(
@@ -160,7 +160,7 @@ def test_penetration_reports_a_negative_quantity_and_a_status():
     p = joints(Q0)
     inside = 0.5 * (p[3] + p[4])
     model = planar([("inside", Sphere(R_OBS), inside)])
-    constraint = ObstacleAvoidance(model, "link4", "inside", 0.05)
+    constraint = ObstacleAvoidance(model, link="link4", obstacle="inside", threshold=0.05)
     row = constraint.evaluate(Q0)
     assert row.quantity == pytest.approx(-(R_LINK + R_OBS), abs=1e-9)
     assert row.error > 0
@@ -174,9 +174,10 @@ def test_penetration_reports_a_negative_quantity_and_a_status():
 
 @pytest.mark.parametrize("link", [2, 3, 4])
 def test_obstacle_rows_are_minus_error_gradients(four_link, link):
-    linear = ObstacleAvoidance(four_link, f"link{link}", "obstacle", 0.05)
-    quadratic = ObstacleAvoidance(four_link, f"link{link}", "obstacle", 0.05,
-                                  form="quadratic", margin=0.01)
+    linear = ObstacleAvoidance(four_link, link=f"link{link}", obstacle="obstacle",
+                               threshold=0.05)
+    quadratic = ObstacleAvoidance(four_link, link=f"link{link}", obstacle="obstacle",
+                                  threshold=0.05, form="quadratic", margin=0.01)
     for q in np.vstack([Q0, random_postures(10 + link, 10)]):
         for constraint in (linear, quadratic):
             row = constraint.evaluate(q)
@@ -214,9 +215,9 @@ def test_point_jacobian_is_the_derivative_of_the_link_point(four_link):
 def test_active_row_pushes_the_distance_up(four_link):
     """A step q̇ = α k j e with e > 0 increases the distance (the sign convention)."""
     q = Q0.copy()
-    constraint = ObstacleAvoidance(four_link, "link4", "obstacle", 0.5, gain=2.0)
     for form in ("linear", "quadratic"):
-        constraint.form = form
+        constraint = ObstacleAvoidance(four_link, link="link4", obstacle="obstacle",
+                                       threshold=0.5, gain=2.0, form=form)
         row = constraint.evaluate(q)
         assert row.error > 0
         after = constraint.evaluate(q + 1e-4 * constraint.gain * row.row * row.error)
@@ -226,18 +227,21 @@ def test_active_row_pushes_the_distance_up(four_link):
 # -- (c) joint limits ----------------------------------------------------------------------
 
 def test_joint_limit_conventions():
-    upper = JointLimit(2, 1.0, "upper", 0.2, gain=3.0)
-    lower = JointLimit(2, -1.0, side="lower", threshold=0.2)
-    assert upper.name == "limit:q2:upper" and lower.name == "limit:q2:lower"
-    assert upper.gain == 3.0 and upper.threshold == 0.2
+    """The record's angles in degrees (60° limits, a 10° threshold), the rows in radians."""
+    upper = JointLimit(joint=2, limit_deg=60.0, side="upper", threshold=10.0, gain=3.0)
+    lower = JointLimit(joint=2, limit_deg=-60.0, side="lower", threshold=10.0)
+    L, th = np.pi / 3, np.pi / 18
+    assert upper.name == "joint_limit:2:upper" and lower.name == "joint_limit:2:lower"
+    assert upper.gain == 3.0 and upper.threshold == pytest.approx(th, rel=1e-15)
+    assert upper.limit == pytest.approx(L, rel=1e-15) and upper.params.limit_deg == 60.0
     for q2 in np.linspace(-1.5, 1.5, 31):
         q = np.array([0.3, -0.2, q2, 0.1])
         u, lo = upper.evaluate(q), lower.evaluate(q)
-        assert u.quantity == pytest.approx(1.0 - q2) and lo.quantity == pytest.approx(q2 + 1.0)
-        assert u.error == pytest.approx(0.2 - (1.0 - q2))
-        assert lo.error == pytest.approx(0.2 - (q2 + 1.0))
+        assert u.quantity == pytest.approx(L - q2) and lo.quantity == pytest.approx(q2 + L)
+        assert u.error == pytest.approx(th - (L - q2))
+        assert lo.error == pytest.approx(th - (q2 + L))
         # e > 0 exactly when the margin is inside the threshold
-        assert (u.error > 0) == (u.quantity < 0.2) and (lo.error > 0) == (lo.quantity < 0.2)
+        assert (u.error > 0) == (u.quantity < th) and (lo.error > 0) == (lo.quantity < th)
         np.testing.assert_array_equal(u.row, [0, 0, -1, 0])
         np.testing.assert_array_equal(lo.row, [0, 0, 1, 0])
         np.testing.assert_array_equal(upper.gradient(q), u.row)
@@ -248,7 +252,27 @@ def test_joint_limit_conventions():
             # and a step along the row with e > 0 moves q_i away from the limit
             assert c.evaluate(q + 0.01 * r.row).quantity > r.quantity
     # beyond the limit: a negative margin
-    assert upper.evaluate([0, 0, 1.1, 0]).quantity == pytest.approx(-0.1)
+    assert upper.evaluate([0, 0, L + 0.1, 0]).quantity == pytest.approx(-0.1)
+
+
+def test_a_joint_convention_maps_the_limit_and_swaps_a_mirrored_side():
+    """A convention ``q_model = offset + sign · q`` (the robot catalogue's): the limit is
+    mapped joint by joint and a joint with sign −1 has its upper limit as a lower one."""
+
+    class Mirrored:
+        offset_deg, sign = [0.0, 0.0, 90.0, 0.0], [1.0, 1.0, -1.0, 1.0]
+
+        def to_model(self, q):
+            return np.deg2rad(np.asarray(self.offset_deg)) + np.asarray(self.sign) * q
+
+    limit = JointLimit(joint=2, limit_deg=-80.0, side="upper", threshold=2.0,
+                       num_positions=4, convention=Mirrored())
+    assert limit.side == "lower" and limit.limit == pytest.approx(np.deg2rad(170.0))
+    # q3 = −82° in the convention (the threshold) is 172° in the model: error 0
+    q = np.array([0.0, 0.0, np.deg2rad(172.0), 0.0])
+    assert limit.evaluate(q).error == pytest.approx(0.0, abs=1e-12)
+    step = np.array([0.0, 0.0, 0.01, 0.0])
+    assert limit.evaluate(q + step).error < 0 < limit.evaluate(q - step).error
 
 
 # -- (d) the manager -----------------------------------------------------------------------
@@ -385,19 +409,23 @@ def test_constraint_release_margins_in_the_unit_of_their_error():
     s_o, r = 0.03, 0.004
     for form, error_at in (("linear", lambda s: s_o - s),
                            ("quadratic", lambda s: 0.5 * (s_o ** 2 - s ** 2))):
-        c = ObstacleAvoidance(model, "link4", "c", s_o, form=form, release_margin=r)
+        c = ObstacleAvoidance(model, link="link4", obstacle="c", threshold=s_o, form=form,
+                              release_margin=r)
         assert c.release_margin == r
         assert c.release_error_margin == pytest.approx(-error_at(s_o + r), rel=1e-12)
-    limit = JointLimit(2, 1.0, "upper", threshold=0.05, release_margin=0.01)
-    q = np.array([0.0, 0.0, 1.0 - 0.05 - 0.01, 0.0])        # threshold + margin inside
-    assert limit.evaluate(q).error == pytest.approx(-limit.release_error_margin, abs=1e-15)
-    assert ObstacleAvoidance(model, "link4", "c", s_o).release_error_margin == 0.0
+    limit = JointLimit(joint=2, limit_deg=60.0, side="upper", threshold=3.0, release_margin=0.5)
+    q = np.array([0.0, 0.0, np.deg2rad(60.0 - 3.0 - 0.5), 0.0])  # threshold + margin inside
+    assert limit.release_error_margin == pytest.approx(np.deg2rad(0.5), rel=1e-15)
+    assert limit.evaluate(q).error == pytest.approx(-limit.release_error_margin, abs=1e-14)
+    plain = ObstacleAvoidance(model, link="link4", obstacle="c", threshold=s_o)
+    assert plain.release_error_margin == 0.0
     for bad in (-1e-3, np.nan, "x"):
         with pytest.raises(ParameterError) as err:
-            ObstacleAvoidance(model, "link4", "c", s_o, release_margin=bad)
+            ObstacleAvoidance(model, link="link4", obstacle="c", threshold=s_o,
+                              release_margin=bad)
         assert err.value.parameter == "release_margin"
         with pytest.raises(ParameterError) as err:
-            JointLimit(2, 1.0, "upper", threshold=0.05, release_margin=bad)
+            JointLimit(joint=2, limit_deg=60.0, threshold=3.0, release_margin=bad)
         assert err.value.parameter == "release_margin"
 
 
@@ -466,7 +494,7 @@ def test_xarm7_link7_distance_and_row():
         X_WG = plant.EvalBodyPoseInWorld(context, link7) @ X_BG
         return exact_hull_distance(X_WG.multiply(vertices_G).T, centre, radius)
 
-    constraints = [ObstacleAvoidance(model, "link7", f"sphere{i}", 0.1)
+    constraints = [ObstacleAvoidance(model, link="link7", obstacle=f"sphere{i}", threshold=0.1)
                    for i in range(len(gaps))]
     rows = [c.evaluate(q) for c in constraints]
     distances = np.array([r.quantity for r in rows])
@@ -494,17 +522,18 @@ def test_xarm7_link7_distance_and_row():
 @pytest.mark.parametrize("kwargs, parameter", [
     ({"threshold": -0.1}, "threshold"),
     ({"threshold": 0.0}, "threshold"),
-    ({"body": "link9"}, "body"),
-    ({"body": "base"}, "body"),            # no collision geometry
+    ({"link": "link9"}, "link"),
+    ({"link": "base"}, "link"),            # no collision geometry
+    ({"link": ""}, "link"),
     ({"obstacle": "wall"}, "obstacle"),
     ({"form": "cubic"}, "form"),
     ({"gain": 0.0}, "gain"),
     ({"gain": -1.0}, "gain"),
     ({"margin": -0.01}, "margin"),
-    ({"name": ""}, "name"),
+    ({"name": 5}, "name"),                 # empty: the default label
 ])
 def test_obstacle_avoidance_bad_parameters(four_link, kwargs, parameter):
-    args = {"body": "link4", "obstacle": "obstacle", "threshold": 0.05} | kwargs
+    args = {"link": "link4", "obstacle": "obstacle", "threshold": 0.05} | kwargs
     with pytest.raises(ParameterError) as e:
         ObstacleAvoidance(four_link, **args)
     assert e.value.parameter == parameter
@@ -515,13 +544,14 @@ def test_obstacle_avoidance_bad_parameters(four_link, kwargs, parameter):
     ({"threshold": None}, "threshold"),
     ({"side": "middle"}, "side"),
     ({"gain": 0.0}, "gain"),
-    ({"joint_index": -1}, "joint_index"),
-    ({"joint_index": 1.5}, "joint_index"),
-    ({"joint_index": 4, "num_positions": 4}, "joint_index"),
-    ({"limit": float("inf")}, "limit"),
+    ({"joint": -1}, "joint"),
+    ({"joint": 1.5}, "joint"),
+    ({"joint": 4, "num_positions": 4}, "joint"),
+    ({"limit_deg": float("inf")}, "limit_deg"),
+    ({"kind": "obstacle"}, "kind"),
 ])
 def test_joint_limit_bad_parameters(kwargs, parameter):
-    args = {"joint_index": 0, "limit": 1.0, "side": "upper", "threshold": 0.1} | kwargs
+    args = {"joint": 0, "limit_deg": 60.0, "side": "upper", "threshold": 5.0} | kwargs
     with pytest.raises(ParameterError) as e:
         JointLimit(**args)
     assert e.value.parameter == parameter

@@ -1,7 +1,8 @@
 """A block's parameter record (docs/architecture.md, "Parameter records"): one frozen
 dataclass, checked once on construction with the error naming the field, which is the
 scenario's controller config (its YAML keys are the record's fields) and reaches the
-block unchanged through the builder. The joint-PD family follows the rule."""
+block unchanged through the builder. The joint-PD and redundant-CLIK families follow the
+rule."""
 
 from __future__ import annotations
 
@@ -11,10 +12,13 @@ import numpy as np
 import pytest
 
 from diagrams.errors import ScenarioError
-from diagrams.experiments import family, joint_pd
+from diagrams.experiments import family, joint_pd, redundant_clik
 from diagrams.scenario import load_scenario, parse_scenario
+from diagrams.sweep import plan_sweep
 from systems.common.validation import ParameterError
 from systems.joint_pd.blocks import PdGravityController, PdGravityParams
+from systems.redundant_clik.blocks import RedundantClik, RedundantClikParams
+from systems.redundant_clik.constraints import ConstraintParams, JointLimit, ObstacleParams
 
 
 
@@ -79,3 +83,160 @@ def load_scenario_text(name: str) -> str:
     from diagrams.scenario import shipped_scenarios
 
     return shipped_scenarios()[name].read_text()
+
+
+# ------------------------------------------------------------ the redundant-CLIK family
+
+
+def test_the_clik_records_check_their_fields_once_and_name_them():
+    RedundantClikParams(law="null_space", K=5.0, max_active=1, priority=["a"])
+    for fields, name in (({"law": "jacobian"}, "law"), ({"alpha": 0.0}, "alpha"),
+                         ({"K": -1.0}, "K"), ({"task": "xyz"}, "task"),
+                         ({"orientation_error": "euler"}, "orientation_error"),
+                         ({"period": 0.0}, "period"), ({"priority": "a"}, "priority"),
+                         ({"max_active": -1}, "max_active"), ({"max_active": True}, "max_active"),
+                         ({"deadlock_speed": 0.0}, "deadlock_speed"),
+                         ({"deadlock_time": -1.0}, "deadlock_time"),
+                         ({"null_space_gain": float("nan")}, "null_space_gain"),
+                         ({"raise_on_failure": "yes"}, "raise_on_failure")):
+        with pytest.raises(ParameterError) as info:
+            RedundantClikParams(**fields)
+        assert info.value.parameter == name, fields
+    # what needs the arm: max_active within the redundancy n − m
+    assert RedundantClikParams().max_active_for(4, 2) == 2
+    assert RedundantClikParams(max_active=1).max_active_for(4, 2) == 1
+    with pytest.raises(ParameterError) as info:
+        RedundantClikParams(max_active=3).max_active_for(4, 2)
+    assert info.value.parameter == "max_active"
+    assert RedundantClikParams(period=0.004).scalar_gain() == 1.0 / 0.004
+    obstacle = {"link": "link4", "obstacle": "c"}
+    limit = {"kind": "joint_limit", "joint": 2, "limit_deg": -80.0}
+    ConstraintParams(**obstacle), ConstraintParams(**limit)
+    for fields, name in (({"kind": "wall"}, "kind"), ({**obstacle, "threshold": 0.0}, "threshold"),
+                         ({"obstacle": "c"}, "link"), ({"link": "link4"}, "obstacle"),
+                         ({**obstacle, "form": "cubic"}, "form"),
+                         ({**obstacle, "margin": -0.1}, "margin"),
+                         ({**obstacle, "gain": 0.0}, "gain"),
+                         ({**obstacle, "release_margin": -1e-3}, "release_margin"),
+                         ({**limit, "joint": -1}, "joint"),
+                         ({**limit, "limit_deg": float("inf")}, "limit_deg"),
+                         ({**limit, "side": "middle"}, "side"),
+                         ({**limit, "threshold": float("nan")}, "threshold")):
+        with pytest.raises(ParameterError) as info:
+            ConstraintParams(**fields)
+        assert info.value.parameter == name, fields
+    # the fields of the other kind are not read: a joint limit has no link
+    assert ConstraintParams(**limit, form="cubic").label == "joint_limit:2:upper"
+    for fields, name in (({"shape": "cone"}, "shape"), ({"name": ""}, "name"),
+                         ({"radius": 0.0}, "radius"), ({"shape": "box", "size": [1, 2]}, "size"),
+                         ({"shape": "capsule", "length": 0.0}, "length"),
+                         ({"position": [0, 0]}, "position"),
+                         ({"rpy": [0, float("nan"), 0]}, "rpy")):
+        with pytest.raises(ParameterError) as info:
+            ObstacleParams(**fields)
+        assert info.value.parameter == name, fields
+    for record in (RedundantClikParams(), ConstraintParams(**obstacle), ObstacleParams()):
+        with pytest.raises(dc.FrozenInstanceError):
+            record.name = "x"
+
+
+def test_the_clik_config_is_the_blocks_record_and_each_entry_its_constraints():
+    scenario = load_scenario("planar_4link_clik_both")
+    c = scenario.controller
+    assert isinstance(c, redundant_clik.ConstrainedClik) and isinstance(c, RedundantClikParams)
+    # the config adds only what is not the block's: the lists, the line and the report
+    record_fields = [f.name for f in dc.fields(RedundantClikParams)]
+    assert [f.name for f in dc.fields(redundant_clik.ConstrainedClik)] == record_fields + [
+        "constraints", "obstacles", "trajectory", "report_convention", "watch_joint"]
+    assert [f.name for f in dc.fields(redundant_clik.ConstraintConfig)] == [
+        f.name for f in dc.fields(ConstraintParams)] + ["convention", "enabled"]
+    assert all(isinstance(o, ObstacleParams) for o in c.obstacles)
+    assert isinstance(c.trajectory, redundant_clik.LineTiming)
+    built = family(scenario).build(scenario)
+    blocks = [s for s in built.diagram.GetSystems() if isinstance(s, RedundantClik)]
+    assert len(blocks) == 1 and blocks[0].params is c   # the same object, not a copy
+    obstacle, limit = built.constraints
+    assert obstacle.params is c.constraints[0] and limit.params is c.constraints[1]
+    # the block's and the constraints' values are the records', in the model's units:
+    # q3 <= −80° in the paper's convention is a bound on the model's angle, mapped by the
+    # catalogue's convention, its side swapped where the convention's sign is −1
+    convention = built.robot.info.conventions["sciavicco_siciliano"]
+    expected = convention.to_model(np.where(np.arange(4) == 2, np.deg2rad(-80.0), 0.0))[2]
+    assert limit.limit == expected and limit.threshold == np.deg2rad(2.0)
+    assert limit.side == ("upper" if convention.sign[2] > 0 else "lower")
+    assert obstacle.threshold == 0.03 and obstacle.margin == 0.006
+    assert blocks[0].period == c.period and blocks[0].alpha == c.alpha
+    assert blocks[0].max_active == 2 and blocks[0].gain == 1.0 / c.period
+
+
+def test_a_new_clik_field_travels_from_the_file_to_the_block():
+    """``max_active`` and ``deadlock_time``: keys of the file because they are fields of
+    the block's record, read by the block (the manager's bound) with no other code."""
+    text = load_scenario_text("planar_4link_clik_both").replace(
+        "  period: 0.001\n", "  period: 0.001\n  max_active: 1\n  deadlock_time: 0.2\n")
+    scenario = parse_scenario(text, name="one_row")
+    assert scenario.controller.max_active == 1
+    block = family(scenario).build(scenario).controller
+    assert block.max_active == 1 and block.manager.max_active == 1
+    assert block.params.deadlock_time == 0.2
+
+
+@pytest.mark.parametrize("old, new, field", [
+    ("alpha: 1000", "alpha: 0", "controller.alpha"),
+    ("period: 0.001", "period: -0.001", "controller.period"),
+    ("side: upper", "side: above", "controller.constraints[1].side"),
+    ("form: linear", "form: cubic", "controller.constraints[0].form"),
+    ("radius: 0.001", "radius: -1", "controller.obstacles[0].radius"),
+    ("duration: 3.0", "duration: 0.0", "controller.trajectory.duration"),
+    ("time_law: trapezoidal", "time_law: cubic", "controller.trajectory.time_law"),
+    ("  watch_joint: 2", "  watch_joint: -2", "controller.watch_joint"),
+    ("  period: 0.001", "  period: 0.001\n  max_active: -1", "controller.max_active"),
+    ("name: joint_limit_q3", "name: obstacle_link4", "controller.constraints[1].name"),
+    ("obstacle: c,", "obstacle: d,", "controller.constraints[0].obstacle"),
+])
+def test_a_bad_clik_value_is_its_records_error_at_its_dotted_field(old, new, field):
+    text = load_scenario_text("planar_4link_clik_both")
+    assert old in text
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(text.replace(old, new, 1), name="bad")
+    assert info.value.field == field, str(info.value)
+
+
+def test_what_needs_the_robot_names_its_field_when_the_loop_is_built():
+    text = load_scenario_text("planar_4link_clik_both")
+    for old, new, field in (("joint: 2,", "joint: 7,", "controller.constraints[1].joint"),
+                            ("convention: sciavicco_siciliano, gain",
+                             "convention: nowhere, gain", "controller.constraints[1].convention"),
+                            ("link: link4,", "link: link9,", "controller.constraints[0].link")):
+        scenario = parse_scenario(text.replace(old, new), name="bad")
+        with pytest.raises(ScenarioError) as info:
+            family(scenario).build(scenario)
+        assert info.value.field == field, str(info.value)
+
+
+def test_nested_records_are_filled_from_defaults_and_edited_by_the_sweep():
+    """A file without ``trajectory:`` gets the record's default (made through the
+    loader's twin), and the sweep's editor reaches a field of a list's record."""
+    text = load_scenario_text("planar_4link_clik_both")
+    line = next(x for x in text.splitlines() if x.strip().startswith("trajectory:"))
+    scenario = parse_scenario(text.replace(line + "\n", ""), name="default_line")
+    assert scenario.controller.trajectory == redundant_clik.LineTiming()
+    assert type(scenario.controller.trajectory) is redundant_clik.LineTiming
+    plan = plan_sweep("planar_4link_clik_both", ["controller.constraints[1].threshold=4",
+                                                  "controller.trajectory.duration=2.5"])
+    edited = parse_scenario(plan.variants[0].text, name="edited")
+    assert edited.controller.constraints[1].threshold == 4.0
+    assert edited.controller.trajectory.duration == 2.5
+    assert edited.controller.constraints[0] == load_scenario(
+        "planar_4link_clik_both").controller.constraints[0]
+
+
+def test_a_constraint_takes_its_record_or_the_records_fields_never_both():
+    record = ConstraintParams(kind="joint_limit", joint=1, limit_deg=30.0, threshold=5.0)
+    assert JointLimit(joint=1, limit_deg=30.0, threshold=5.0).params == record
+    with pytest.raises(ParameterError) as info:
+        JointLimit(record, gain=2.0)
+    assert info.value.parameter == "gain"
+    with pytest.raises(ParameterError) as info:
+        JointLimit(ConstraintParams(link="link4", obstacle="c"))
+    assert info.value.parameter == "kind"

@@ -94,7 +94,7 @@ def samples(result, name):
 
 
 def limit(joint, deg, side="lower", threshold_deg=3.0, **kwargs):
-    return JointLimit(joint, np.deg2rad(deg), side, threshold=np.deg2rad(threshold_deg),
+    return JointLimit(joint=joint, limit_deg=deg, side=side, threshold=threshold_deg,
                       num_positions=4, **kwargs)
 
 
@@ -132,8 +132,8 @@ def proximity_model(obstacles):
 def obstacle(body="link3", at=(0.5, -0.5), threshold=0.1, margin=0.02, **kwargs):
     """A point obstacle: margin = link radius + sphere radius, so the quantity is the
     distance from the link's axis to the centre (margin 0: between the surfaces)."""
-    return ObstacleAvoidance(proximity_model({"ball": at}), body, "ball", threshold,
-                             margin=margin, **kwargs)
+    return ObstacleAvoidance(proximity_model({"ball": at}), link=body, obstacle="ball",
+                             threshold=threshold, margin=margin, **kwargs)
 
 
 def switching_rule_holds(errors, active):
@@ -392,7 +392,7 @@ def test_over_constrained_ends_the_run(model):
 def test_over_constrained_without_raising_sets_status(model):
     """θ3's limit activates first (t ≈ 0.49 s), θ2's wants in from t ≈ 0.71 s: with one
     slot it stays out and every such sample has status 2."""
-    names = [f"limit:q{j}:lower" for j, _ in DEADLOCK_LIMITS]
+    names = [f"joint_limit:{j}:lower" for j, _ in DEADLOCK_LIMITS]
     diagram, clik = _deadlock_case(model, max_active=1, raise_on_failure=False,
                                    priority=names[::-1])
     assert clik.manager.priority == tuple(names[::-1])
@@ -412,7 +412,7 @@ def test_over_constrained_without_raising_sets_status(model):
 def test_joint_beyond_its_limit_at_the_start(model):
     diagram, _ = build(model, [limit(2, 95.0)])  # θ3 = 90° < 95°
     result = simulate(diagram, 1.0)
-    assert result.status.startswith("failed: joint beyond its limit: 'limit:q2:lower'"), \
+    assert result.status.startswith("failed: joint beyond its limit: 'joint_limit:2:lower'"), \
         result.status
     assert result.end_time_s == 0.0
 
@@ -426,7 +426,8 @@ def test_a_failure_is_the_event_status_of_the_sample_not_an_exception(model):
         Simulator(diagram).Initialize()
     text = str(err.value)
     assert text.startswith("Simulator stopped at time 0 because System failed with "
-                           "message: \"joint beyond its limit: 'limit:q2:lower' margin = "), text
+                           "message: \"joint beyond its limit: 'joint_limit:2:lower' "
+                           "margin = "), text
     assert text.endswith(' <= 0 at the start in block clik (RedundantClik)"'), text
 
 
@@ -461,7 +462,7 @@ class NoEvaluate:
     (dict(q0=[0.0, 0.0, np.nan, 0.0]), "q0"),
     (dict(constraints=[NoEvaluate()]), "constraints"),
     (dict(constraints=5), "constraints"),
-    (dict(constraints=[JointLimit(5, 0.0, threshold=0.1)]), "constraints"),
+    (dict(constraints=[JointLimit(joint=5, limit_deg=0.0, threshold=5.0)]), "constraints"),
     (dict(priority=["nope"]), "priority"),
     (dict(task="bogus"), "task"),
     (dict(orientation_error="euler"), "orientation_error"),

@@ -3,6 +3,7 @@ constraints (:func:`constraint_events`, :func:`release_summary`) against indepen
 computations on synthetic flags and on shortened runs, and the release-ordering claim
 on the joint-limit-only run's metrics."""
 
+import dataclasses as dc
 import itertools
 
 import numpy as np
@@ -264,7 +265,7 @@ def test_a_zero_release_margin_logs_bit_for_bit_what_the_paper_rule_logs(monkeyp
 
 def _margin_run(alpha):
     scenario = load_scenario("planar_4link_clik_both_release_margin")  # 4 s, about 1 s
-    scenario.controller.alpha = alpha
+    scenario.controller = dc.replace(scenario.controller, alpha=alpha)
     return execute(scenario)
 
 

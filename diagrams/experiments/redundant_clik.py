@@ -94,7 +94,6 @@ import dataclasses as dc
 from typing import List, Optional
 
 import numpy as np
-from pydrake.geometry import Box, Capsule, Cylinder, Sphere
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import DiagramBuilder
 
@@ -104,27 +103,25 @@ from diagrams.claims import Claim, Condition, Falsifier, Quantity, document, phy
 from diagrams.errors import ScenarioError, fields_of
 from diagrams.experiments.common import (
     SourceDocument,
-    check_choice,
-    check_period,
     end_effector_name,
     fail,
     initial_state,
     joint_convention,
     verdict,
 )
-from diagrams.robots import RobotSource, add_robot_plant, make_controller_model
+from diagrams.robots import ControllerModel, RobotSource, add_robot_plant, make_controller_model
 from diagrams.tables import Column, SummaryTable
+from systems.common.trajectories import TIME_LAWS, CartesianLine, trapezoid_accel_fraction
+from systems.common.validation import ParameterError, one_of, positive
+from systems.redundant_clik.blocks import RedundantClik, RedundantClikParams
 from systems.redundant_clik.constraints import (
-    LIMIT_SIDES,
-    OBSTACLE_FORMS,
+    ConstraintParams,
     JointLimit,
     ObstacleAvoidance,
+    ObstacleParams,
     ProximityModel,
     add_obstacle,
 )
-from systems.common.kinematics import ORIENTATION_ERRORS, TASK_ROWS
-from systems.redundant_clik.blocks import LAWS, RedundantClik
-from systems.common.trajectories import TIME_LAWS, CartesianLine, trapezoid_accel_fraction
 
 SOURCE = SourceDocument(
     "redundant_clik",
@@ -134,185 +131,115 @@ SOURCE = SourceDocument(
     "problem for redundant manipulators\u201d, Proc. IEEE International Conference on "
     "Robotics and Automation, Raleigh, 1987.")
 
-SHAPES = ("sphere", "box", "capsule", "cylinder")
-CONSTRAINT_KINDS = ("obstacle", "joint_limit")
 #: The most obstacles (and constraint tasks) one scenario has.
 MAX_TASKS = 32
 
 
-@dc.dataclass
-class ObstacleConfig:
-    """A convex obstacle fixed in the world: ``shape`` (``sphere``: ``radius``; ``box``:
-    ``size`` (3); ``capsule``/``cylinder``: ``radius``, ``length``), its ``position`` (m)
-    and orientation ``rpy`` (deg)."""
+@dc.dataclass(frozen=True)
+class ConstraintConfig(ConstraintParams):
+    """One constraint task (``constraints:``): the constraint's record
+    (:class:`systems.redundant_clik.constraints.ConstraintParams`: ``kind``, ``name``; an
+    obstacle's ``link``, ``obstacle``, ``threshold`` m, ``form``, ``margin``; a joint
+    limit's ``joint``, ``limit_deg``, ``side``, ``threshold`` deg; ``gain``,
+    ``release_margin``, beyond the paper, 0 in every run of the case study), checked on
+    construction, and what is not the constraint's: ``convention``, the robot
+    catalogue's joint convention a joint limit's angles are in (empty: the model's angles),
+    and ``enabled`` (``false``: only monitored, for the metrics)."""
 
-    name: str = "obstacle"
-    shape: str = "sphere"
-    radius: float = 0.01
-    length: float = 0.0
-    size: List[float] = dc.field(default_factory=list)
-    position: List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
-    rpy: List[float] = dc.field(default_factory=list)
-
-    def drake_shape(self):
-        if self.shape == "sphere":
-            return Sphere(self.radius)
-        if self.shape == "box":
-            return Box(*self.size)
-        if self.shape == "capsule":
-            return Capsule(self.radius, self.length)
-        return Cylinder(self.radius, self.length)
-
-    def pose(self) -> RigidTransform:
-        R = RotationMatrix(RollPitchYaw(np.deg2rad(self.rpy))) if self.rpy else RotationMatrix()
-        return RigidTransform(R, np.asarray(self.position, float))
-
-
-@dc.dataclass
-class ConstraintConfig:
-    """One constraint task. ``kind: obstacle``: keep body ``link`` at least ``threshold``
-    m from ``obstacle`` (error ``form``: ``linear`` d_o − ‖d‖ or ``quadratic``
-    ½(d_o² − dᵀd), eqs. 13–15; ``margin`` m added to the geometric distance, e.g. the
-    radii of a thin link capsule and a small obstacle sphere to measure from the link's
-    axis to the obstacle's centre). ``kind: joint_limit``: joint ``joint`` (0-based) stays
-    ``threshold`` deg inside its ``limit_deg`` on ``side`` (``upper``/``lower``), both in
-    the robot convention ``convention`` (empty: the model's angles), eqs. 17–19.
-    ``gain`` weighs the constraint's row; ``enabled: false`` only monitors it (metrics).
-    ``release_margin`` (beyond the paper; 0, the paper's rule, in every run of the case
-    study): an active constraint is released only once its quantity is more than
-    ``release_margin`` above its threshold, in the threshold's unit (m of distance for an
-    obstacle, deg of joint angle for a joint limit), instead of as soon as its error is
-    negative (:mod:`systems.redundant_clik.constraints`, "Activation")."""
-
-    kind: str = "obstacle"
-    name: str = ""
-    link: str = ""
-    obstacle: str = ""
-    threshold: float = 0.03
-    form: str = "linear"
-    margin: float = 0.0
-    joint: int = -1
-    limit_deg: float = 0.0
-    side: str = "upper"
     convention: str = ""
-    gain: float = 1.0
     enabled: bool = True
-    release_margin: float = 0.0
 
-    def label(self) -> str:
-        if self.name:
-            return self.name
-        if self.kind == "obstacle":
-            return f"obstacle:{self.link}:{self.obstacle}"
-        return f"joint_limit:{self.joint}:{self.side}"
+    def __post_init__(self):
+        super().__post_init__()
+        if not isinstance(self.convention, str):
+            raise ParameterError("convention", f"expected a convention's name, got "
+                                               f"{self.convention!r}")
+        if not isinstance(self.enabled, (bool, np.bool_)):
+            raise ParameterError("enabled", f"expected true or false, got {self.enabled!r}")
 
 
-@dc.dataclass
+@dc.dataclass(frozen=True)
 class LineTiming:
     """Timing of the straight-line reference: ``duration`` (s) from ``start_time`` (s),
-    ``time_law`` (``trapezoidal``: constant acceleration, cruise at ``peak_speed`` m/s,
-    deceleration; ``quintic``; ``linear``)."""
+    ``time_law`` (:data:`systems.common.trajectories.TIME_LAWS`: ``trapezoidal``, constant
+    acceleration, cruise at ``peak_speed`` m/s, deceleration; ``quintic``; ``linear``),
+    checked on construction."""
 
     duration: float = 3.0
     start_time: float = 0.0
     time_law: str = "trapezoidal"
     peak_speed: float = 0.12
 
+    def __post_init__(self):
+        try:
+            positive("duration", self.duration)
+        except ParameterError:
+            raise ParameterError("duration", f"expected a time > 0 s, got "
+                                             f"{self.duration!r}") from None
+        try:
+            positive("start_time", self.start_time, allow_zero=True)
+        except ParameterError:
+            raise ParameterError("start_time", f"expected a time >= 0 s, got "
+                                               f"{self.start_time!r}") from None
+        one_of("time_law", self.time_law, TIME_LAWS)
+        if self.time_law == "trapezoidal":
+            positive("peak_speed", self.peak_speed)
 
-@dc.dataclass
-class ConstrainedClik:
+
+@dc.dataclass(frozen=True)
+class ConstrainedClik(RedundantClikParams):
     """Closed-loop inverse kinematics of a redundant arm with constraint tasks
-    (``!ConstrainedClik``).
-
-    ``law``: ``transpose`` (eq. 23, ``q̇ = α J_eᵀ W e_e``), ``pseudoinverse`` (law (10) on
-    the extended system) or ``null_space`` (``q̇ = J†(ẋ_d + K e) + (I − J†J) z``, the
-    constraints' distance gradients in the null space); ``alpha`` (1/s, paper: 1000 =
-    1/T_s), ``K`` (the gain of the other laws; default 1/period), ``period`` (s, paper:
-    1 ms), ``task`` rows, ``constraints``, ``obstacles``, ``priority`` (constraint names,
-    highest first; default their order), ``trajectory``, ``report_convention`` and
-    ``watch_joint`` (the joint reported in metrics and figures, in that convention).
+    (``!ConstrainedClik``): the block's parameter record
+    (:class:`systems.redundant_clik.blocks.RedundantClikParams`: ``law``, ``transpose``
+    eq. 23, ``pseudoinverse`` law (10) on the extended system or ``null_space``;
+    ``alpha``, 1/s, paper 1000 = 1/T; ``K``, the other laws' gain, default 1/period;
+    ``period``, s, paper 1 ms; ``task`` rows, ``orientation_error``, ``priority``
+    (constraint names, highest first; default their order), ``max_active``, the deadlock
+    test, ``null_space_gain``, ``raise_on_failure``), checked on construction, and what is
+    not the block's: ``constraints`` (:class:`ConstraintConfig`), ``obstacles``
+    (:class:`systems.redundant_clik.constraints.ObstacleParams`), the line's
+    ``trajectory`` (:class:`LineTiming`), ``report_convention`` and ``watch_joint`` (the
+    joint reported in metrics and figures, in that convention). Across the lists: at most
+    :data:`MAX_TASKS` entries each, unique obstacle and constraint names, every
+    constraint's obstacle and every priority name one of them.
     """
 
-    law: str = "transpose"
-    alpha: float = 1000.0
-    K: Optional[float] = None
-    task: str = "xy"
-    orientation_error: str = "angle_axis"
-    period: float = 0.001
     constraints: List[ConstraintConfig] = dc.field(default_factory=list)
-    obstacles: List[ObstacleConfig] = dc.field(default_factory=list)
-    priority: List[str] = dc.field(default_factory=list)
+    obstacles: List[ObstacleParams] = dc.field(default_factory=list)
     trajectory: LineTiming = dc.field(default_factory=LineTiming)
     report_convention: str = ""
     watch_joint: int = -1
 
-    def validate(self) -> None:
-        check_choice("law", self.law, LAWS)
-        check_choice("task", self.task, TASK_ROWS)
-        check_choice("orientation_error", self.orientation_error, ORIENTATION_ERRORS)
-        if not (np.isfinite(self.alpha) and self.alpha > 0):
-            fail("alpha", "a gain > 0 (1/s)", self.alpha)
-        if self.K is not None and not (np.isfinite(self.K) and self.K > 0):
-            fail("K", "a gain > 0 (1/s) or null", self.K)
-        check_period("period", self.period, allow_zero=False)
+    def __post_init__(self):
+        super().__post_init__()
         for field in ("obstacles", "constraints", "priority"):
             if len(getattr(self, field)) > MAX_TASKS:
-                fail(field, f"at most {MAX_TASKS} entries", len(getattr(self, field)))
-        if self.watch_joint < -1:
-            fail("watch_joint", "a joint index >= 0 (or -1 for none)", self.watch_joint)
+                raise ParameterError(field, f"expected at most {MAX_TASKS} entries, got "
+                                            f"{len(getattr(self, field))}")
+        if isinstance(self.watch_joint, (bool, np.bool_)) or not isinstance(
+                self.watch_joint, (int, np.integer)) or self.watch_joint < -1:
+            raise ParameterError("watch_joint", f"expected a joint index >= 0 (or -1 for "
+                                                f"none), got {self.watch_joint!r}")
         names = [o.name for o in self.obstacles]
-        for i, o in enumerate(self.obstacles):
-            where = f"obstacles[{i}]"
-            check_choice(f"{where}.shape", o.shape, SHAPES)
-            if names.count(o.name) > 1 or not o.name:
-                fail(f"{where}.name", "a unique, non-empty name", o.name)
-            if o.shape == "box":
-                if len(o.size) != 3 or not all(np.isfinite(s) and s > 0 for s in o.size):
-                    fail(f"{where}.size", "3 lengths > 0 (m)", o.size)
-            elif not (np.isfinite(o.radius) and o.radius > 0):
-                fail(f"{where}.radius", "a radius > 0 (m)", o.radius)
-            if o.shape in ("capsule", "cylinder") and not (np.isfinite(o.length) and o.length > 0):
-                fail(f"{where}.length", "a length > 0 (m)", o.length)
-            if len(o.position) != 3 or not all(np.isfinite(o.position)):
-                fail(f"{where}.position", "3 finite values (m)", o.position)
-            if o.rpy and (len(o.rpy) != 3 or not all(np.isfinite(o.rpy))):
-                fail(f"{where}.rpy", "3 finite angles (deg)", o.rpy)
-        labels = [c.label() for c in self.constraints]
+        for i, name in enumerate(names):
+            if name in names[:i]:
+                raise ParameterError(f"obstacles[{i}].name", f"expected a name no other "
+                                                             f"obstacle has, got {name!r}")
+        labels = [c.label for c in self.constraints]
         for i, c in enumerate(self.constraints):
-            where = f"constraints[{i}]"
-            check_choice(f"{where}.kind", c.kind, CONSTRAINT_KINDS)
-            if labels.count(c.label()) > 1:
-                fail(f"{where}.name", "a name no other constraint has", c.label())
-            if not (np.isfinite(c.threshold) and c.threshold > 0):
-                fail(f"{where}.threshold", "a threshold > 0", c.threshold)
-            if not (np.isfinite(c.gain) and c.gain > 0):
-                fail(f"{where}.gain", "a gain > 0", c.gain)
-            if not (np.isfinite(c.release_margin) and c.release_margin >= 0):
-                fail(f"{where}.release_margin", "a finite margin >= 0 (m for an obstacle, "
-                     "deg for a joint limit; 0: the paper's release rule)", c.release_margin)
-            if c.kind == "obstacle":
-                if c.obstacle not in names:
-                    fail(f"{where}.obstacle", f"one of the obstacles {names}", c.obstacle)
-                if not c.link:
-                    fail(f"{where}.link", "the name of a body of the robot", c.link)
-                check_choice(f"{where}.form", c.form, OBSTACLE_FORMS)
-                if not (np.isfinite(c.margin) and c.margin >= 0):
-                    fail(f"{where}.margin", "a margin >= 0 (m)", c.margin)
-            else:
-                if c.joint < 0:
-                    fail(f"{where}.joint", "a joint index >= 0", c.joint)
-                check_choice(f"{where}.side", c.side, LIMIT_SIDES)
+            if c.label in labels[:i]:
+                raise ParameterError(f"constraints[{i}].name", f"expected a name no other "
+                                                               f"constraint has, got {c.label!r}")
+            if c.kind == "obstacle" and c.obstacle not in names:
+                raise ParameterError(f"constraints[{i}].obstacle", f"expected one of the "
+                                     f"obstacles {names}, got {c.obstacle!r}")
         for i, name in enumerate(self.priority):
             if name not in labels:
-                fail(f"priority[{i}]", f"one of the constraint names {labels}", name)
-        t = self.trajectory
-        if not (np.isfinite(t.duration) and t.duration > 0):
-            fail("trajectory.duration", "a time > 0 s", t.duration)
-        if not (np.isfinite(t.start_time) and t.start_time >= 0):
-            fail("trajectory.start_time", "a time >= 0 s", t.start_time)
-        check_choice("trajectory.time_law", t.time_law, TIME_LAWS)
-        if t.time_law == "trapezoidal" and not (np.isfinite(t.peak_speed) and t.peak_speed > 0):
-            fail("trajectory.peak_speed", "a speed > 0 (m/s)", t.peak_speed)
+                raise ParameterError(f"priority[{i}]", f"expected one of the constraint "
+                                                       f"names {labels}, got {name!r}")
+
+    def validate(self) -> None:
+        """Nothing more: the records checked their fields when they were made."""
 
 
 CONFIG = ConstrainedClik
@@ -351,74 +278,66 @@ def _proximity(source: RobotSource, obstacles) -> Optional[ProximityModel]:
     return ProximityModel(builder.Build(), plant, scene_graph, ids)
 
 
-def _constraint(c, index, proximity, robot, n):
-    where = f"controller.constraints[{index}]"
+def _constraint(c: ConstraintConfig, where: str, proximity, robot, n: int):
+    """The constraint object of the entry ``c`` at field ``where`` (its record passed as
+    it is)."""
     with fields_of(where):
         if c.kind == "obstacle":
-            return ObstacleAvoidance(proximity, c.link, c.obstacle, c.threshold, form=c.form,
-                                     gain=c.gain, margin=c.margin, name=c.label(),
-                                     release_margin=c.release_margin)
-        if c.joint >= n:
-            raise ScenarioError(f"{where}.joint", f"expected a joint index < {n}, got {c.joint}")
-        limit, side, threshold = np.deg2rad(c.limit_deg), c.side, np.deg2rad(c.threshold)
-        if c.convention:
-            convention = joint_convention(robot, c.convention, f"{where}.convention")
-            limit = float(convention.to_model(
-                np.where(np.arange(n) == c.joint, limit, 0.0))[c.joint])
-            if convention.sign[c.joint] < 0:
-                side = "lower" if side == "upper" else "upper"
-        return JointLimit(c.joint, limit, side=side, threshold=threshold, gain=c.gain,
-                          name=c.label(), release_margin=np.deg2rad(c.release_margin))
+            return ObstacleAvoidance(proximity, c)
+        convention = (joint_convention(robot, c.convention, f"{where}.convention")
+                      if c.convention else None)
+        return JointLimit(c, num_positions=n, convention=convention)
 
 
-def build_constrained_clik(scenario, meshcat=None, *,
+def build_constrained_clik(source: RobotSource, params: ConstrainedClik, q0, position,
+                           rpy=(), *, end_effector: str = "",
+                           model: Optional[ControllerModel] = None, meshcat=None,
                            export_command: bool = False) -> ConstrainedClikBuilt:
-    """The loop of a ``!ConstrainedClik`` scenario (see the module docstring).
+    """The constrained-CLIK loop (module docstring) of the robot ``source`` under
+    ``params`` (a scenario's :class:`ConstrainedClik`, passed as it is to the block
+    :class:`~systems.redundant_clik.blocks.RedundantClik`, each entry of
+    ``params.constraints`` to its constraint object): from the joints ``q0`` (rad, the
+    model's convention) a straight line of the end-effector frame (``params``'s
+    ``trajectory``) to ``position`` (m) with the orientation ``rpy`` (deg; empty: the
+    start's), of the frame ``end_effector`` (empty: the robot's default). ``model``: the
+    controller's model of ``source`` when already made.
 
     ``export_command=True``: the reference line is left out of the diagram, which takes
     it on the input ports ``desired_pose`` (the 12-vector of
     :func:`systems.common.kinematics.pose_vector`) and ``desired_twist``
     (``[ω; v]``, 6); the line (a trajectory: no fixed value reproduces the run) is kept as
     ``built.command_source``, whose ports of the same names wired to them give the same
-    run."""
-    c = scenario.controller
-    source = scenario.robot.source()
-    model = make_controller_model(source)
+    run. A bad value raises the :class:`ScenarioError` of its ``controller.`` field."""
+    c = params
+    model = model or make_controller_model(source)
     plant, robot = model.plant, model.robot
-    ee = end_effector_name(scenario, robot)
+    ee = end_effector or robot.end_effector
     n = plant.num_positions()
-    q0 = initial_state(scenario, plant, robot)[:n]
+    q0 = np.asarray(q0, float)
     proximity = _proximity(source, c.obstacles)
-    made = [_constraint(k, i, proximity, robot, n) for i, k in enumerate(c.constraints)]
+    made = [_constraint(k, f"controller.constraints[{i}]", proximity, robot, n)
+            for i, k in enumerate(c.constraints)]
     enabled = [m for m, k in zip(made, c.constraints) if k.enabled]
     monitored = [m for m, k in zip(made, c.constraints) if not k.enabled]
     ctx = plant.CreateDefaultContext()
     plant.SetPositions(ctx, q0)
     X_0 = plant.GetFrameByName(ee).CalcPoseInWorld(ctx)
-    cmd = scenario.command
-    if not cmd.position:
-        raise ScenarioError("command.position", "this controller needs the end point of the "
-                                                "line (m)")
-    R = RotationMatrix(RollPitchYaw(np.deg2rad(cmd.rpy))) if cmd.rpy else X_0.rotation()
-    X_1 = RigidTransform(R, np.asarray(cmd.position, float))
+    R = RotationMatrix(RollPitchYaw(np.deg2rad(rpy))) if len(rpy) else X_0.rotation()
+    X_1 = RigidTransform(R, np.asarray(position, float))
     t = c.trajectory
     extra = {}
     if t.time_law == "trapezoidal":
         length = float(np.linalg.norm(X_1.translation() - X_0.translation()))
-        with fields_of("controller.trajectory", {"peak_speed": "peak_speed",
-                                                  "duration": "duration"}):
+        with fields_of("controller.trajectory"):
             extra["accel_fraction"] = trapezoid_accel_fraction(length, t.duration, t.peak_speed)
     builder = DiagramBuilder()
     line = CartesianLine(X_0, X_1, t.duration, t.start_time, t.time_law, **extra)
     line.set_name("reference")
     reference = add_command_inputs(builder, line, ("desired_pose", "desired_twist"),
                                    export_command)
-    priority = list(c.priority) or None
-    with fields_of("controller", {"rows": "task"}):
-        clik = builder.AddSystem(RedundantClik(
-            model.plant, model.context, ee, enabled, task=c.task, law=c.law, alpha=c.alpha,
-            K=c.K, orientation_error=c.orientation_error, period=c.period, q0=q0,
-            priority=priority))
+    with fields_of("controller"):
+        clik = builder.AddSystem(RedundantClik(model.plant, model.context, ee, enabled, c,
+                                               q0=q0))
     clik.set_name("controller")
     builder.Connect(reference["desired_pose"], clik.GetInputPort("desired_pose"))
     builder.Connect(reference["desired_twist"], clik.GetInputPort("desired_twist"))
@@ -447,7 +366,20 @@ def build_constrained_clik(scenario, meshcat=None, *,
 
 
 def build(scenario, meshcat=None, *, export_command: bool = False) -> ConstrainedClikBuilt:
-    return build_constrained_clik(scenario, meshcat, export_command=export_command)
+    """The loop of a ``!ConstrainedClik`` scenario: :func:`build_constrained_clik` from
+    the scenario's initial joints to its ``command.position`` (and ``command.rpy``)."""
+    source = scenario.robot.source()
+    model = make_controller_model(source)
+    ee = end_effector_name(scenario, model.robot)
+    n = model.plant.num_positions()
+    q0 = initial_state(scenario, model.plant, model.robot)[:n]
+    cmd = scenario.command
+    if not cmd.position:
+        raise ScenarioError("command.position", "this controller needs the end point of the "
+                                                "line (m)")
+    return build_constrained_clik(source, scenario.controller, q0, cmd.position, cmd.rpy,
+                                  end_effector=ee, model=model, meshcat=meshcat,
+                                  export_command=export_command)
 
 
 # --------------------------------------------------------------------------- metrics

@@ -53,9 +53,9 @@ With ``raise_on_failure=False`` the last two only set ``status`` (the saturated
 constraints stay inactive, the stalled run goes on).
 """
 
-from __future__ import annotations
-
+import dataclasses as dc
 import math
+from typing import List, Optional
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
@@ -64,11 +64,11 @@ from systems.redundant_clik.constraints import ConstraintManager, extended_syste
 from systems.common.scratch import declare_scratch
 from systems.singularity_robust.blocks import TaskRateLaw
 from systems.singularity_robust.kernels import make_strategy, pseudoinverse, pseudoinverse_matrix
-from systems.common.kinematics import POSE_VECTOR_SIZE
+from systems.common.kinematics import ORIENTATION_ERRORS, POSE_VECTOR_SIZE, TASK_ROWS
 from systems.common.sampling import check_period, declare_integrated_samples
 from systems.common.validation import ParameterError, as_finite_vector, one_of, positive
 
-__all__ = ["LAWS", "STATUS", "RedundantClik"]
+__all__ = ["LAWS", "STATUS", "RedundantClik", "RedundantClikParams"]
 
 #: Laws accepted by ``RedundantClik(law=...)``.
 LAWS: tuple[str, ...] = ("transpose", "pseudoinverse", "null_space")
@@ -115,6 +115,84 @@ def _start_violation(c, quantity) -> str:
     return f"constraint violated at the start: {c.name!r} quantity = {quantity:.4g} <= 0"
 
 
+@dc.dataclass(frozen=True)
+class RedundantClikParams:
+    """The parameters of :class:`RedundantClik`, checked once, on construction.
+
+    ``law`` (:data:`LAWS`, module docstring); ``alpha`` (1/s, > 0): α of
+    ``"transpose"`` (the paper's 1000 = 1/T); ``K`` (1/s, > 0, or ``None``: ``1/period``):
+    M of ``"pseudoinverse"``, K of ``"null_space"``; ``task`` (the rows,
+    :data:`systems.common.kinematics.TASK_ROWS`) and ``orientation_error``
+    (:data:`~systems.common.kinematics.ORIENTATION_ERRORS`) as
+    :class:`systems.singularity_robust.blocks.TaskRateLaw`; ``period`` (s, > 0, the
+    paper's 1 ms): ``q⁺ = q + T q̇``; ``priority``: constraint names, highest first
+    (:class:`~systems.redundant_clik.constraints.ConstraintManager`; empty: their order);
+    ``max_active``: at most this many active constraint rows, ``0 ≤ max_active ≤ n − m``
+    (``None``: ``n − m``, the redundancy; checked against the arm by
+    :meth:`max_active_for`); deadlock when ``‖q̇‖ < deadlock_speed`` (rad/s, > 0) and
+    ``‖e_e‖ > deadlock_error`` (>= 0) at every sample for ``deadlock_time`` s (>= 0)
+    (Remark 4; the defaults 1e-6, 1e-3 and 0.05 are readings of ours, configurable);
+    ``null_space_gain`` (> 0, rad/s per unit gradient): g of ``"null_space"`` (default 1, a
+    choice of ours); ``raise_on_failure``: deadlock and over-constraint end the run as
+    failures (``False``: they only set ``status``).
+
+    The scenario's ``!ConstrainedClik`` controller is this record plus the constraint
+    tasks, the obstacles and the line: its YAML keys are these fields.
+    """
+
+    law: str = "transpose"
+    alpha: float = 1000.0
+    K: Optional[float] = None
+    task: str = "xy"
+    orientation_error: str = "angle_axis"
+    period: float = 0.001
+    priority: List[str] = dc.field(default_factory=list)
+    max_active: Optional[int] = None
+    deadlock_speed: float = 1e-6
+    deadlock_error: float = 1e-3
+    deadlock_time: float = 0.05
+    null_space_gain: float = 1.0
+    raise_on_failure: bool = True
+
+    def __post_init__(self):
+        one_of("law", self.law, LAWS)
+        positive("alpha", self.alpha)
+        if self.K is not None:
+            positive("K", self.K)
+        one_of("task", self.task, TASK_ROWS)
+        one_of("orientation_error", self.orientation_error, ORIENTATION_ERRORS)
+        check_period(self.period, allow_zero=False)
+        if isinstance(self.priority, str) or not all(isinstance(p, str) for p in self.priority):
+            raise ParameterError("priority", f"expected a list of constraint names, got "
+                                             f"{self.priority!r}")
+        if self.max_active is not None and (
+                isinstance(self.max_active, (bool, np.bool_))
+                or not isinstance(self.max_active, (int, np.integer)) or self.max_active < 0):
+            raise ParameterError("max_active", f"expected an integer >= 0 or null (n − m), "
+                                               f"got {self.max_active!r}")
+        positive("deadlock_speed", self.deadlock_speed)
+        positive("deadlock_error", self.deadlock_error, allow_zero=True)
+        positive("deadlock_time", self.deadlock_time, allow_zero=True)
+        positive("null_space_gain", self.null_space_gain)
+        if not isinstance(self.raise_on_failure, (bool, np.bool_)):
+            raise ParameterError("raise_on_failure", f"expected True or False, got "
+                                 f"{self.raise_on_failure!r}")
+
+    def scalar_gain(self) -> float:
+        """The scalar K (M): ``K``, or ``1/period``."""
+        return 1.0 / self.period if self.K is None else float(self.K)
+
+    def max_active_for(self, n: int, m: int) -> int:
+        """``max_active`` for an arm of ``n`` joints and ``m`` task rows (``None``: ``n −
+        m``), which must be in ``[0, n − m]``."""
+        if self.max_active is None:
+            return n - m
+        if not self.max_active <= n - m:
+            raise ParameterError("max_active", f"expected an integer in [0, n − m = {n - m}], "
+                                               f"got {self.max_active!r}")
+        return int(self.max_active)
+
+
 class RedundantClik(LeafSystem):
     """Sampled CLIK of a redundant arm with obstacle / joint-limit rows (float only).
 
@@ -136,9 +214,9 @@ class RedundantClik(LeafSystem):
 
     Parameters
     ----------
-    model_plant, model_context, end_effector, task, orientation_error
+    model_plant, model_context, end_effector
         As :class:`systems.singularity_robust.blocks.ClosedLoopInverseKinematics` (validated by
-        :class:`~systems.singularity_robust.blocks.TaskRateLaw`); ``task`` default ``"xy"``.
+        :class:`~systems.singularity_robust.blocks.TaskRateLaw`).
     constraints : sequence
         k constraint objects (:class:`systems.redundant_clik.constraints.ObstacleAvoidance`,
         :class:`~systems.redundant_clik.constraints.JointLimit`, or the same interface): ``name``,
@@ -149,30 +227,12 @@ class RedundantClik(LeafSystem):
         the block keeps a copy of it per Context, :func:`systems.common.scratch.declare_scratch`,
         and calls ``evaluate(q, context)`` / ``gradient(q, context)`` with that copy, so
         no query state is shared between Contexts).  May be empty.
-    law : str
-        :data:`LAWS` (module docstring).
-    alpha : float
-        Gain α of ``"transpose"`` (> 0); default 1000.
-    K : float, optional
-        Scalar gain (1/s, > 0): M of ``"pseudoinverse"``, K of ``"null_space"``; default
-        ``1/period``.  Unused by ``"transpose"``.
-    period : float
-        Sample period T > 0 (s), default 1 ms: ``q⁺ = q + T q̇``.
+    params : RedundantClikParams
+        The law, its gains and period, the task rows, the activation's priority and
+        bound, the deadlock test; or give its fields as keywords instead (``law=...,
+        alpha=...``), never both.
     q0 : (n,), optional
         Initial joints (default: the positions in ``model_context``); also :meth:`set_q`.
-    max_active : int, optional
-        At most this many active constraint rows, ``0 ≤ max_active ≤ n − m`` (default
-        ``n − m``).
-    priority : sequence of str, optional
-        Constraint names, highest priority first (:class:`ConstraintManager`).
-    deadlock_speed, deadlock_error, deadlock_time : float
-        Deadlock when ``‖q̇‖ < deadlock_speed`` (rad/s) and ``‖e_e‖ > deadlock_error`` at
-        every sample for ``deadlock_time`` s (defaults 1e-6, 1e-3, 0.05).
-    null_space_gain : float
-        g of ``"null_space"`` (rad/s per unit gradient, > 0), default 1.
-    raise_on_failure : bool
-        True (default): deadlock and over-constraint end the simulation as failures
-        (module docstring); False: they only set ``status``.
 
     Ports
     -----
@@ -195,28 +255,28 @@ class RedundantClik(LeafSystem):
         step again.
     """
 
-    def __init__(self, model_plant, model_context, end_effector, constraints, task="xy",
-                 law="transpose", alpha=1000.0, K=None, orientation_error="angle_axis",
-                 period=0.001, q0=None, max_active=None, priority=None,
-                 deadlock_speed=1e-6, deadlock_error=1e-3, deadlock_time=0.05,
-                 null_space_gain=1.0, raise_on_failure=True):
+    def __init__(self, model_plant, model_context, end_effector, constraints, params=None, *,
+                 q0=None, **fields):
         super().__init__()
-        self._law_name = one_of("law", law, LAWS)
+        if params is None:
+            params = RedundantClikParams(**fields)
+        elif fields:
+            raise ParameterError(next(iter(fields)), "given beside params (give one)")
+        elif not isinstance(params, RedundantClikParams):
+            raise ParameterError("params", f"expected a RedundantClikParams, got {params!r}")
+        self._params = params
+        self._law_name = params.law
         # The kinematics (pose, J rows, e) and the validation of the model arguments; the
         # strategy and K of the kernel are unused.
         kin = TaskRateLaw(model_plant, model_context, end_effector,
-                          make_strategy("pseudoinverse"), task, 1.0, orientation_error)
-        self._period = T = check_period(period, allow_zero=False)
-        self._alpha = positive("alpha", alpha)
-        self._K = 1.0 / T if K is None else positive("K", K)
+                          make_strategy("pseudoinverse"), params.task, 1.0,
+                          params.orientation_error)
+        self._period = T = float(params.period)
+        self._alpha = float(params.alpha)
+        self._K = params.scalar_gain()
         n, m = kin.n, kin.m
-        if max_active is None:
-            max_active = n - m
-        if isinstance(max_active, (bool, np.bool_)) or not isinstance(
-                max_active, (int, np.integer)) or not 0 <= max_active <= n - m:
-            raise ParameterError(
-                "max_active", f"expected an integer in [0, n − m = {n - m}], got {max_active!r}")
-        constraints = _check_constraints(constraints, law)
+        max_active = params.max_active_for(n, m)
+        constraints = _check_constraints(constraints, params.law)
         margins = []
         for i, c in enumerate(constraints):
             r = getattr(c, "release_error_margin", 0.0)
@@ -225,15 +285,13 @@ class RedundantClik(LeafSystem):
             except ParameterError:
                 raise ParameterError("constraints", f"constraints[{i}] ({c.name!r}): expected "
                                      f"a release_error_margin >= 0, got {r!r}") from None
-        self._manager = ConstraintManager(constraints, int(max_active), priority, margins)
-        self._deadlock_speed = positive("deadlock_speed", deadlock_speed)
-        self._deadlock_error = positive("deadlock_error", deadlock_error, allow_zero=True)
-        self._deadlock_time = positive("deadlock_time", deadlock_time, allow_zero=True)
-        self._null_gain = positive("null_space_gain", null_space_gain)
-        if not isinstance(raise_on_failure, (bool, np.bool_)):
-            raise ParameterError("raise_on_failure", f"expected True or False, got "
-                                 f"{raise_on_failure!r}")
-        self._raise = bool(raise_on_failure)
+        self._manager = ConstraintManager(constraints, max_active, list(params.priority) or None,
+                                          margins)
+        self._deadlock_speed = float(params.deadlock_speed)
+        self._deadlock_error = float(params.deadlock_error)
+        self._deadlock_time = float(params.deadlock_time)
+        self._null_gain = float(params.null_space_gain)
+        self._raise = bool(params.raise_on_failure)
         if q0 is None:
             q0 = model_plant.GetPositions(model_context)
         q0 = as_finite_vector("q0", q0, n)
@@ -367,6 +425,11 @@ class RedundantClik(LeafSystem):
             [1.0 if stalled else 0.0, since])
 
     # ------------------------------------------------------------------ accessors
+
+    @property
+    def params(self) -> RedundantClikParams:
+        """The parameter record the block was built with."""
+        return self._params
 
     @property
     def period(self) -> float:

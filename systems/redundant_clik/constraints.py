@@ -14,10 +14,15 @@ Contents
   with a ``SceneGraph``: ``set_positions(q, context)``, ``closest(body, obstacle, context)
   -> Closest`` (the minimum signed distance over the body's collision geometries),
   ``point_jacobian``.
-- :class:`ObstacleAvoidance` and :class:`JointLimit`: ``evaluate(q, context=None) ->
-  ConstraintRow`` and ``gradient(q, context=None)`` (``context``: the proximity model's
-  Context to query in, which a block keeps per Context; a joint limit needs none);
-  attributes ``name``, ``gain``, ``threshold``.
+- :class:`ObstacleParams`: an obstacle's shape and pose (``drake_shape()``, ``pose()``),
+  the record a scenario's ``obstacles:`` entry is.
+- :class:`ConstraintParams`: one constraint task's parameter record (``kind: obstacle`` or
+  ``joint_limit``), checked once on construction; the record a scenario's
+  ``constraints:`` entry is.
+- :class:`ObstacleAvoidance` and :class:`JointLimit`, made from a ``ConstraintParams``:
+  ``evaluate(q, context=None) -> ConstraintRow`` and ``gradient(q, context=None)``
+  (``context``: the proximity model's Context to query in, which a block keeps per
+  Context; a joint limit needs none); attributes ``name``, ``gain``, ``threshold``.
 - :class:`ConstraintManager`: the activation rule (at most ``n − m`` active rows), a pure
   function of the current flags and errors (:class:`Activation`); the flags are the
   caller's state.
@@ -78,8 +83,9 @@ unit of the constraint's error) delays the release to ``e < −r``: a hysteresis
 ``−r ≤ e ≤ 0`` in which an active constraint stays active (and an inactive one stays
 inactive). ``r = 0`` is the paper's rule exactly (``e < −0.0`` is ``e < 0``). The
 constraints take the margin in the unit of their quantity (``release_margin``: m of
-distance, rad of joint margin: the constraint is released once the quantity is more than
-``r`` above the threshold) and give it in the unit of their error as
+distance, rad of joint margin, which a joint limit's record gives in degrees: the
+constraint is released once the quantity is more than ``r`` above the threshold) and give
+it in the unit of their error as
 ``release_error_margin`` (the same number for the linear forms; ``½((s_o + r)² − s_o²)``
 for the quadratic obstacle form). Releases are
 applied first, then activations in priority order while fewer than ``max_active`` (the
@@ -89,11 +95,9 @@ in ``saturated``. The manager has no clock: a block logs the flags and the
 activation/release times are read from the log.
 """
 
-from __future__ import annotations
-
 import dataclasses as dc
 from collections.abc import Mapping, Sequence
-from typing import NamedTuple
+from typing import List, NamedTuple
 
 import numpy as np
 from pydrake.geometry import (
@@ -106,32 +110,39 @@ from pydrake.geometry import (
     Role,
     Sphere,
 )
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
 
 from systems.common.validation import ParameterError, as_finite_vector, one_of, positive
 
 __all__ = [
+    "CONSTRAINT_KINDS",
     "LIMIT_SIDES",
     "OBSTACLE_FORMS",
     "OBSTACLE_SHAPES",
     "Activation",
     "Closest",
     "ConstraintManager",
+    "ConstraintParams",
     "ConstraintRow",
     "JointLimit",
     "ObstacleAvoidance",
+    "ObstacleParams",
     "ProximityModel",
     "add_obstacle",
     "extended_system",
 ]
 
-#: the pydrake shapes :func:`add_obstacle` accepts
-OBSTACLE_SHAPES = (Sphere, Box, Capsule, Cylinder)
+#: the obstacle shapes, by the name :class:`ObstacleParams` gives them: the pydrake shapes
+#: :func:`add_obstacle` accepts
+OBSTACLE_SHAPES = {"sphere": Sphere, "box": Box, "capsule": Capsule, "cylinder": Cylinder}
 #: the obstacle-avoidance error forms
 OBSTACLE_FORMS = ("linear", "quadratic")
 #: the joint-limit sides
 LIMIT_SIDES = ("lower", "upper")
+#: the kinds of constraint task (:attr:`ConstraintParams.kind`): the class each is made as
+#: is :class:`ObstacleAvoidance` or :class:`JointLimit`
+CONSTRAINT_KINDS = ("obstacle", "joint_limit")
 
 
 # -- results ------------------------------------------------------------------------------
@@ -189,9 +200,10 @@ def add_obstacle(plant, scene_graph, name: str, shape, X_WO, rgba=(0.8, 0.2, 0.2
     """
     if not isinstance(name, str) or not name:
         raise ParameterError("name", f"expected a non-empty string, got {name!r}")
-    if not isinstance(shape, OBSTACLE_SHAPES):
+    if not isinstance(shape, tuple(OBSTACLE_SHAPES.values())):
         raise ParameterError(
-            "shape", f"expected one of {[s.__name__ for s in OBSTACLE_SHAPES]}, got {shape!r}")
+            "shape", f"expected one of {[s.__name__ for s in OBSTACLE_SHAPES.values()]}, "
+                     f"got {shape!r}")
     X_WO = _as_pose("X_WO", X_WO)
     if not plant.geometry_source_is_registered():
         raise ParameterError("plant", "the plant is not registered with a SceneGraph")
@@ -210,6 +222,64 @@ def add_obstacle(plant, scene_graph, name: str, shape, X_WO, rgba=(0.8, 0.2, 0.2
     instance.set_proximity_properties(ProximityProperties())
     instance.set_illustration_properties(MakePhongIllustrationProperties(np.asarray(rgba)))
     return scene_graph.RegisterAnchoredGeometry(plant.get_source_id(), instance)
+
+
+def _finite(name: str, values, size: int, what: str) -> None:
+    try:
+        a = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        a = np.full(0, np.nan)
+    if a.shape != (size,) or not np.all(np.isfinite(a)):
+        raise ParameterError(name, f"expected {what}, got {values!r}")
+
+
+@dc.dataclass(frozen=True)
+class ObstacleParams:
+    """A convex obstacle fixed in the world, checked once, on construction: its ``name``
+    (the geometry's, which constraints refer to), ``shape`` (:data:`OBSTACLE_SHAPES`;
+    ``sphere``: ``radius``; ``box``: ``size``, 3 lengths; ``capsule`` / ``cylinder``:
+    ``radius`` and ``length``; m), its ``position`` (m) and orientation ``rpy`` (deg,
+    roll-pitch-yaw; empty: the world's). :meth:`drake_shape` and :meth:`pose` are what
+    :func:`add_obstacle` takes. A scenario's ``obstacles:`` entries are this record."""
+
+    name: str = "obstacle"
+    shape: str = "sphere"
+    radius: float = 0.01
+    length: float = 0.0
+    size: List[float] = dc.field(default_factory=list)
+    position: List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rpy: List[float] = dc.field(default_factory=list)
+
+    def __post_init__(self):
+        one_of("shape", self.shape, OBSTACLE_SHAPES)
+        if not isinstance(self.name, str) or not self.name:
+            raise ParameterError("name", f"expected a non-empty name, got {self.name!r}")
+        if self.shape == "box":
+            _finite("size", self.size, 3, "3 lengths > 0 (m)")
+            if not all(s > 0 for s in self.size):
+                raise ParameterError("size", f"expected 3 lengths > 0 (m), got {self.size!r}")
+        else:
+            positive("radius", self.radius)
+        if self.shape in ("capsule", "cylinder"):
+            positive("length", self.length)
+        _finite("position", self.position, 3, "3 finite values (m)")
+        if len(self.rpy):
+            _finite("rpy", self.rpy, 3, "3 finite angles (deg)")
+
+    def drake_shape(self):
+        """The pydrake shape (:data:`OBSTACLE_SHAPES`)."""
+        if self.shape == "sphere":
+            return Sphere(self.radius)
+        if self.shape == "box":
+            return Box(*self.size)
+        if self.shape == "capsule":
+            return Capsule(self.radius, self.length)
+        return Cylinder(self.radius, self.length)
+
+    def pose(self) -> RigidTransform:
+        """``X_WO``: the position, rotated by ``rpy`` (deg) when given."""
+        R = RotationMatrix(RollPitchYaw(np.deg2rad(self.rpy))) if self.rpy else RotationMatrix()
+        return RigidTransform(R, np.asarray(self.position, float))
 
 
 class ProximityModel:
@@ -338,28 +408,130 @@ class ProximityModel:
 
 # -- constraints ---------------------------------------------------------------------------
 
-class ObstacleAvoidance:
-    """Keep ``body`` at least ``threshold`` (m) from ``obstacle`` (module docstring).
+@dc.dataclass(frozen=True)
+class ConstraintParams:
+    """One constraint task's parameters, checked once, on construction (the fields of the
+    other kind are not read).
 
-    ``ObstacleAvoidance(proximity, body, obstacle, threshold, form="linear", gain=1.0,
-    margin=0.0, name=None, release_margin=0.0)``; the quantity is ``signed distance +
-    margin``. ``name`` defaults to ``"obstacle:<body>:<obstacle>"``. ``release_margin``
-    (m, ``>= 0``): an active constraint is released only once the distance exceeds
-    ``threshold + release_margin`` (module docstring, "Activation"; 0: the paper's rule).
+    ``kind`` (:data:`CONSTRAINT_KINDS`): ``obstacle`` keeps body ``link`` at least
+    ``threshold`` m from the obstacle named ``obstacle``, with the error ``form``
+    (:data:`OBSTACLE_FORMS`: ``linear`` ``s_o − s`` or ``quadratic`` ``½(s_o² − s²)``,
+    eqs. 13–15) and ``margin`` (m, ``>= 0``) added to the signed distance (e.g. the radii of
+    a thin link capsule and a small sphere, to measure from the link's axis to the
+    sphere's centre); ``joint_limit`` keeps joint ``joint`` (0-based index into ``q``)
+    ``threshold`` deg inside ``limit_deg`` on ``side`` (:data:`LIMIT_SIDES`), eqs. 17–19,
+    the angles in the convention :class:`JointLimit` is given (default: the model's).
+    ``gain`` (> 0) weighs the row; ``release_margin`` (``>= 0``, the threshold's unit: m or
+    deg; 0, the paper's rule): an active constraint is released only once its quantity is
+    more than this beyond its threshold (module docstring, "Activation"). ``name`` (empty:
+    :attr:`label`'s default). The threshold's default, 0.03, is the paper's d_o = 3 cm of
+    an obstacle (a reading of its case study; configurable).
+
+    A scenario's ``constraints:`` entries are this record (plus what is not the
+    constraint's: the joint convention's name and whether it is enabled).
     """
 
-    def __init__(self, proximity: ProximityModel, body: str, obstacle: str, threshold: float,
-                 form: str = "linear", gain: float = 1.0, margin: float = 0.0,
-                 name: str | None = None, release_margin: float = 0.0):
+    kind: str = "obstacle"
+    name: str = ""
+    link: str = ""
+    obstacle: str = ""
+    threshold: float = 0.03
+    form: str = "linear"
+    margin: float = 0.0
+    joint: int = -1
+    limit_deg: float = 0.0
+    side: str = "upper"
+    gain: float = 1.0
+    release_margin: float = 0.0
+
+    def __post_init__(self):
+        one_of("kind", self.kind, CONSTRAINT_KINDS)
+        if not isinstance(self.name, str):
+            raise ParameterError("name", f"expected a string, got {self.name!r}")
+        positive("threshold", self.threshold)
+        positive("gain", self.gain)
+        try:
+            positive("release_margin", self.release_margin, allow_zero=True)
+        except ParameterError:
+            raise ParameterError("release_margin", "expected a finite margin >= 0 (m for an "
+                                 "obstacle, deg for a joint limit; 0: the paper's release "
+                                 f"rule), got {self.release_margin!r}") from None
+        if self.kind == "obstacle":
+            if not isinstance(self.link, str) or not self.link:
+                raise ParameterError("link", f"expected the name of a body of the robot, got "
+                                             f"{self.link!r}")
+            if not isinstance(self.obstacle, str) or not self.obstacle:
+                raise ParameterError("obstacle", f"expected an obstacle's name, got "
+                                                 f"{self.obstacle!r}")
+            one_of("form", self.form, OBSTACLE_FORMS)
+            positive("margin", self.margin, allow_zero=True)
+        else:
+            if isinstance(self.joint, (bool, np.bool_)) or not isinstance(
+                    self.joint, (int, np.integer)) or self.joint < 0:
+                raise ParameterError("joint", f"expected a joint index >= 0, got "
+                                              f"{self.joint!r}")
+            try:
+                limit = float(self.limit_deg)
+            except (TypeError, ValueError):
+                limit = np.nan
+            if not np.isfinite(limit):
+                raise ParameterError("limit_deg", f"expected a finite angle (deg), got "
+                                                  f"{self.limit_deg!r}")
+            one_of("side", self.side, LIMIT_SIDES)
+
+    @property
+    def label(self) -> str:
+        """``name``, or ``obstacle:<link>:<obstacle>`` / ``joint_limit:<joint>:<side>``."""
+        if self.name:
+            return self.name
+        if self.kind == "obstacle":
+            return f"obstacle:{self.link}:{self.obstacle}"
+        return f"joint_limit:{self.joint}:{self.side}"
+
+
+def _record(params, fields, kind: str) -> ConstraintParams:
+    """The record of a constraint of ``kind``: ``params``, or one made of ``fields``."""
+    if params is None:
+        if fields.get("kind", kind) != kind:
+            raise ParameterError("kind", f"expected {kind!r} for this constraint, got "
+                                         f"{fields['kind']!r}")
+        return ConstraintParams(**{"kind": kind, **fields})
+    if fields:
+        raise ParameterError(next(iter(fields)), "given beside params (give one)")
+    if not isinstance(params, ConstraintParams):
+        raise ParameterError("params", f"expected a ConstraintParams, got {params!r}")
+    if params.kind != kind:
+        raise ParameterError("kind", f"expected {kind!r} for this constraint, got "
+                                     f"{params.kind!r}")
+    return params
+
+
+class ObstacleAvoidance:
+    """Keep body ``link`` at least ``threshold`` (m) from ``obstacle`` (module docstring).
+
+    ``ObstacleAvoidance(proximity, params)`` with a :class:`ConstraintParams` of kind
+    ``obstacle``, or ``ObstacleAvoidance(proximity, link=..., obstacle=..., threshold=...,
+    form=..., gain=..., margin=..., name=..., release_margin=...)`` (its fields, never
+    both); the body and the obstacle must be the proximity model's. The quantity is
+    ``signed distance + margin``; ``release_margin`` (m): an active constraint is released
+    only once the distance exceeds ``threshold + release_margin``. Attributes: ``body``,
+    ``obstacle``, ``threshold``, ``form``, ``gain``, ``margin``, ``release_margin``,
+    ``name`` (:attr:`ConstraintParams.label`), ``params``.
+    """
+
+    def __init__(self, proximity: ProximityModel, params: ConstraintParams | None = None,
+                 **fields):
+        params = _record(params, fields, "obstacle")
+        self.params = params
         self.proximity = proximity
-        self.body = proximity.check_body(body, "body")
-        self.obstacle = proximity.check_obstacle(obstacle, "obstacle")
-        self.threshold = positive("threshold", threshold)
-        self.form = one_of("form", form, OBSTACLE_FORMS)
-        self.gain = positive("gain", gain)
-        self.margin = positive("margin", margin, allow_zero=True)
-        self.release_margin = positive("release_margin", release_margin, allow_zero=True)
-        self.name = _name("name", name, f"obstacle:{body}:{obstacle}")
+        self.body = proximity.check_body(params.link, "link")
+        self.obstacle = proximity.check_obstacle(params.obstacle, "obstacle")
+        self.threshold = float(params.threshold)
+        self.form = params.form
+        self.gain = float(params.gain)
+        self.margin = float(params.margin)
+        self.release_margin = float(params.release_margin)
+        self.name = params.label
 
     def _distance_and_gradient(self, q, context):
         """``(s, ∂s/∂q)`` at ``q`` in the proximity model's ``context``."""
@@ -401,42 +573,52 @@ class ObstacleAvoidance:
 
 
 class JointLimit:
-    """Keep joint ``joint_index`` (an index into ``q``) at least ``threshold`` (rad) inside
-    ``limit`` (rad) on ``side`` (``"upper"`` or ``"lower"``; module docstring).
+    """Keep joint ``joint`` (an index into ``q``) at least ``threshold`` inside its limit on
+    ``side`` (module docstring).
 
-    ``JointLimit(joint_index, limit, side="upper", threshold=..., gain=1.0, name=None,
-    num_positions=None, release_margin=0.0)``: ``evaluate``/``gradient`` rows have
-    ``len(q)`` entries (checked against ``num_positions`` when given). ``name`` defaults to
-    ``"limit:q<i>:<side>"``. ``release_margin`` (rad, ``>= 0``): an active constraint is
-    released only once the joint is more than ``threshold + release_margin`` inside its
-    limit (module docstring, "Activation"; 0: the paper's rule); the error is linear in
-    the margin, so ``release_error_margin`` is the same number.
+    ``JointLimit(params, num_positions=None, convention=None)`` with a
+    :class:`ConstraintParams` of kind ``joint_limit``, or ``JointLimit(joint=...,
+    limit_deg=..., side=..., threshold=..., gain=..., name=..., release_margin=...)`` (its
+    fields, never both). The record's angles are in degrees (``limit_deg``, ``threshold``,
+    ``release_margin``) in the joint convention ``convention``: an object with
+    ``to_model(q)`` (radians of that convention → the model's, joint by joint
+    ``offset + sign · q``) and ``sign`` (±1 per joint); none: the model's angles. A joint
+    whose ``sign`` is −1 has its side swapped (an upper limit there is a lower one in the
+    model). ``evaluate``/``gradient`` rows have ``len(q)`` entries (checked against
+    ``num_positions`` when given, which also bounds ``joint``). ``release_margin``: an
+    active constraint is released only once the joint is more than ``threshold +
+    release_margin`` inside its limit; the error is linear in the margin, so
+    ``release_error_margin`` is the same number (rad).
+
+    Attributes, in the model's radians: ``joint_index``, ``limit``, ``side`` (the model's),
+    ``threshold``, ``release_margin``; ``gain``, ``name`` (:attr:`ConstraintParams.label`),
+    ``num_positions``, ``params``.
     """
 
-    def __init__(self, joint_index: int, limit: float, side: str = "upper",
-                 threshold: float | None = None, gain: float = 1.0, name: str | None = None,
-                 num_positions: int | None = None, release_margin: float = 0.0):
-        if isinstance(joint_index, bool) or not isinstance(joint_index, (int, np.integer)) \
-                or joint_index < 0:
-            raise ParameterError("joint_index", f"expected an integer >= 0, got {joint_index!r}")
-        if num_positions is not None and joint_index >= num_positions:
-            raise ParameterError("joint_index",
-                                 f"expected < {num_positions} (the positions), got {joint_index}")
-        self.joint_index = int(joint_index)
+    def __init__(self, params: ConstraintParams | None = None, num_positions: int | None = None,
+                 convention=None, **fields):
+        params = _record(params, fields, "joint_limit")
+        self.params = params
+        j = params.joint
+        if num_positions is not None and j >= num_positions:
+            raise ParameterError("joint", f"expected a joint index < {num_positions}, got {j}")
+        self.joint_index = int(j)
         self.num_positions = num_positions
-        try:
-            self.limit = float(limit)
-        except (TypeError, ValueError):
-            raise ParameterError("limit", f"expected a number, got {limit!r}") from None
-        if not np.isfinite(self.limit):
-            raise ParameterError("limit", f"expected a finite number, got {limit!r}")
-        self.side = one_of("side", side, LIMIT_SIDES)
-        if threshold is None:
-            raise ParameterError("threshold", "required (rad, > 0)")
-        self.threshold = positive("threshold", threshold)
-        self.gain = positive("gain", gain)
-        self.release_margin = positive("release_margin", release_margin, allow_zero=True)
-        self.name = _name("name", name, f"limit:q{self.joint_index}:{side}")
+        limit, side = np.deg2rad(params.limit_deg), params.side
+        if convention is not None:
+            n = len(convention.sign)
+            if j >= n:
+                raise ParameterError("joint", f"expected a joint index < {n} (the "
+                                              f"convention's joints), got {j}")
+            limit = float(convention.to_model(np.where(np.arange(n) == j, limit, 0.0))[j])
+            if convention.sign[j] < 0:
+                side = "lower" if side == "upper" else "upper"
+        self.limit = float(limit)
+        self.side = side
+        self.threshold = float(np.deg2rad(params.threshold))
+        self.gain = float(params.gain)
+        self.release_margin = float(np.deg2rad(params.release_margin))
+        self.name = params.label
         self._sign = 1.0 if self.side == "lower" else -1.0
 
     def _q(self, q) -> np.ndarray:
@@ -470,14 +652,6 @@ class JointLimit:
     def __repr__(self):
         return (f"JointLimit({self.name!r}, limit={self.limit}, side={self.side!r}, "
                 f"threshold={self.threshold}, gain={self.gain})")
-
-
-def _name(parameter: str, name, default: str) -> str:
-    if name is None:
-        return default
-    if not isinstance(name, str) or not name:
-        raise ParameterError(parameter, f"expected a non-empty string, got {name!r}")
-    return name
 
 
 # -- activation ----------------------------------------------------------------------------
