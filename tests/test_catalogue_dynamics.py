@@ -12,6 +12,7 @@ duration edited; runs are 0.3 s (the xArm7's DRRAC 0.1 s: its 0.3 ms period and 
 damping make it the slowest).
 """
 
+import dataclasses as dc
 import re
 
 import numpy as np
@@ -127,7 +128,7 @@ def test_joint_pd_gravity_holds_each_arm(name):
     _robot(s, name)
     s.initial.q, s.command.q = list(q0), list(q0)
     s.initial.v = [V0_DEG_S] * len(q0)
-    s.controller.K_P, s.controller.K_D = K_P.tolist(), K_D.tolist()
+    s.controller = dc.replace(s.controller, K_P=K_P.tolist(), K_D=K_D.tolist())
     s.duration = 0.3
     validate(s)
     built, result, metrics = execute(s)

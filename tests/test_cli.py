@@ -34,7 +34,7 @@ def write(tmp_path, text, name="s.yaml"):
     (("{name: planar_2link}", "{name: planar_2link, colour: red}"), "robot.colour: unknown field"),
     (("!JointPd", "!Magic"), "controller: unknown tag .!Magic.; expected one of !JointPd"),
     (("initial: {q: [10, 20]}", "initial: {q: [10, 20, 30]}"), "initial.q: expected 2 joint values"),
-    (("period: 0.0", "period: -0.1"), "controller.period: expected a period >= 0"),
+    (("period: 0.0", "period: -0.1"), "controller.period: expected a finite period >= 0"),
 ])
 def test_bad_yaml_exits_2_naming_the_field(tmp_path, capsys, edit, field):
     path = write(tmp_path, GOOD.replace(*edit))
