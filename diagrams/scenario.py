@@ -33,6 +33,7 @@ from diagrams.errors import ScenarioError, excerpt, fields_of
 from diagrams.files import check_name
 from diagrams.robots import DISCRETE_APPROXIMATIONS, ROBOTS, RobotSource
 from diagrams.simulation import INTEGRATORS, leaf_systems
+from systems.common.validation import ParameterError
 
 
 #: What ``robot.joint_limits`` may say about joint positions (initial or commanded) outside
@@ -226,7 +227,7 @@ def scenario_schema() -> type:
 
 @functools.lru_cache(maxsize=8)
 def _schema(configs: tuple) -> type:
-    configs = tuple(_loadable(c) for c in configs)
+    configs = tuple(loadable(c) for c in configs)
     controller = Union[configs] if len(configs) > 1 else configs[0]
     return dc.make_dataclass(
         "Scenario", [("controller", controller, dc.field(default_factory=configs[0]))],
@@ -237,34 +238,83 @@ def _schema(configs: tuple) -> type:
 _RECORDS: Dict[type, type] = {}
 
 
+def _is_record(kind) -> bool:
+    return isinstance(kind, type) and dc.is_dataclass(kind) and kind.__dataclass_params__.frozen
+
+
 @functools.lru_cache(maxsize=None)
-def _loadable(config: type) -> type:
+def loadable(config: type) -> type:
     """What ``yaml_load_typed`` fills for the controller config ``config``: the config
     itself, or, for a frozen dataclass (a block's parameter record, which checks its
     fields once, on construction, and cannot be filled field by field), a mutable twin
     with the same name (the YAML tag), fields, types and defaults, turned into the record
-    by :func:`_records` once read."""
-    if not (dc.is_dataclass(config) and config.__dataclass_params__.frozen):
+    by :func:`records_of` once read. A field whose type is a record (or a list or an
+    ``Optional`` of one: a record nested in a record) is typed, and defaults to, that
+    record's twin, recursively."""
+    if not _is_record(config):
         return config
     hints = typing.get_type_hints(config)
     fields = []
     for f in dc.fields(config):
-        default = ({"default_factory": f.default_factory}
-                   if f.default_factory is not dc.MISSING else {"default": f.default})
-        fields.append((f.name, hints[f.name], dc.field(metadata=f.metadata, **default)))
+        if f.default_factory is not dc.MISSING:
+            default = {"default_factory": functools.partial(_twin_of_default,
+                                                            f.default_factory)}
+        elif dc.is_dataclass(f.default) or isinstance(f.default, (list, tuple)):
+            default = {"default_factory": functools.partial(_twin_value, f.default)}
+        else:
+            default = {"default": f.default}
+        fields.append((f.name, _loadable_type(hints[f.name]),
+                       dc.field(metadata=f.metadata, **default)))
     twin = dc.make_dataclass(config.__name__, fields)
     twin.__doc__ = config.__doc__
     _RECORDS[twin] = config
     return twin
 
 
-def _records(value):
-    """``value`` with every twin of :func:`_loadable` made into its record (whose
-    ``__post_init__`` checks it)."""
+def _loadable_type(kind):
+    """``kind`` with every record in it replaced by its twin (:func:`loadable`)."""
+    if _is_record(kind):
+        return loadable(kind)
+    origin, args = typing.get_origin(kind), typing.get_args(kind)
+    if origin in (list, List) and args:
+        return List[_loadable_type(args[0])]
+    if origin is Union:
+        return Union[tuple(_loadable_type(a) for a in args)]
+    return kind
+
+
+def _twin_value(value):
+    """A record's default ``value`` as the twin reads it: a record as its twin, filled
+    with the record's values (recursively)."""
+    if _is_record(type(value)):
+        return loadable(type(value))(**{f.name: _twin_value(getattr(value, f.name))
+                                         for f in dc.fields(value)})
+    if isinstance(value, (list, tuple)):
+        return type(value)(_twin_value(v) for v in value)
+    return value
+
+
+def _twin_of_default(factory):
+    return _twin_value(factory())
+
+
+def records_of(value, field: str = ""):
+    """``value`` with every twin of :func:`loadable` made into its record (whose
+    ``__post_init__`` checks it), nested records first; a nested record's
+    :class:`~systems.common.validation.ParameterError` names its field below ``field``
+    (``fine.gain``: the record at ``fine`` refused its ``gain``)."""
+    if isinstance(value, list):
+        return [records_of(v, f"{field}[{i}]") for i, v in enumerate(value)]
     record = _RECORDS.get(type(value))
     if record is None:
         return value
-    return record(**{f.name: _records(getattr(value, f.name)) for f in dc.fields(value)})
+    try:
+        return record(**{f.name: records_of(getattr(value, f.name), f.name)
+                         for f in dc.fields(value)})
+    except ParameterError as exc:
+        if not field:
+            raise
+        raise ParameterError(f"{field}.{exc.parameter}", exc.detail) from None
 
 
 def scenarios_dir() -> Path:
@@ -556,7 +606,7 @@ def _parse(text: str, name: str, base_dir: str, positions) -> Scenario:
         raise ScenarioError("controller" if "controller" in str(exc) else "scenario",
                             _drake_message(str(exc))[:300]) from None
     with fields_of("controller"):  # a record's ParameterError names its controller field
-        scenario.controller = _records(scenario.controller)
+        scenario.controller = records_of(scenario.controller)
     if not scenario.name:
         scenario.name = name
     scenario.base_dir = base_dir
@@ -757,7 +807,7 @@ def check_run_size(scenario: Scenario, diagram) -> None:
         raise ScenarioError(field, over_budget(period, steps, scenario.duration, budget))
 
 
-#: Controller fields that are times or rates (``period``, ``fine_period``,
+#: Controller fields that are times or rates (``period``, ``fine.period``,
 #: ``refresh_rate_hz``, ``measurement_delay_s``, …): the candidates for a block's period.
 _TIME_FIELD = re.compile(r"period|delay|rate|_s$|_hz$")
 

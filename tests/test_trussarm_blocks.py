@@ -58,7 +58,7 @@ def test_circle_control_points_lie_on_the_circle():
 
 
 def test_circular_reference_velocity_is_the_derivative_and_the_hold_samples_it():
-    ref = CircularReference([0.0, 0.0, 1.75], 0.4, rate=1.0, points=20)
+    ref = CircularReference(centre=[0.0, 0.0, 1.75], radius=0.4, rate=1.0, points=20)
     t = np.linspace(0.1, 6.0, 7)
     h = 1e-6
     fd = (ref.position_at(t + h) - ref.position_at(t - h)) / (2 * h)
@@ -82,7 +82,7 @@ def test_paths_reject_bad_arguments_by_name():
     with pytest.raises(ParameterError, match="radius"):
         circle_control_points([0, 0, 1], radius=-1.0)
     with pytest.raises(ParameterError, match="centre"):
-        CircularReference([0, 0], 0.4)
+        CircularReference(centre=[0, 0], radius=0.4)
 
 
 # ---------------------------------------------------------------------- small pieces
@@ -207,7 +207,7 @@ def _tracking(points, times, fine, error, duration, modules=2):
         command = coarse.GetOutputPort("command")
         if fine:
             sensor = builder.AddSystem(PositionSensor())
-            layer = builder.AddSystem(FinePositioning(modules, 0.1, cost=cost))
+            layer = builder.AddSystem(FinePositioning(modules, period=0.1, cost=cost))
             builder.Connect(arm.GetOutputPort("tip_position"), sensor.get_input_port())
             builder.Connect(command, layer.GetInputPort("coarse_command"))
             builder.Connect(coarse.GetOutputPort("desired_position"),
@@ -271,7 +271,7 @@ def test_coarse_positioning_alone_keeps_the_model_error_and_fine_positioning_rem
 
 def test_fine_positioning_rejects_a_step_above_one():
     with pytest.raises(ParameterError, match="gain"):
-        FinePositioning(2, 0.1, gain=1.5)
+        FinePositioning(2, period=0.1, gain=1.5)
 
 
 def test_fine_positioning_ends_the_run_as_its_failure_on_a_non_finite_measurement():
@@ -279,7 +279,7 @@ def test_fine_positioning_ends_the_run_as_its_failure_on_a_non_finite_measuremen
     refusal as ``EventStatus.Failed`` (the simulator's report of a failed event, not the
     kernel's ``ParameterError`` raised through it), the block named."""
     modules = 2
-    layer = FinePositioning(modules, 0.1, tool=ZERO_TOOL)
+    layer = FinePositioning(modules, period=0.1, tool=ZERO_TOOL)
     layer.set_name("fine")
     context = layer.CreateDefaultContext()
     q = np.tile(geometry.home_configuration(geometry.TRUSSARM_II), modules)
@@ -367,12 +367,10 @@ def test_two_contexts_of_one_tracking_loop_simulate_interleaved_as_each_alone():
     from diagrams.simulation import loggers
 
     scenario = load_scenario("trussarm_square_fine")
-    c = dc.replace(scenario.controller, sensor_noise=2e-5)
-    times, points, start = family.control_points(c)
-    built = family.build_tracking_loop(times, points, c.modules, tool=c.tool,
-                                       imperfections=family.imperfections_of(c), fine=True,
-                                       sensor_noise=c.sensor_noise, cost=family.cost_of(c),
-                                       path_start=start)
+    c = dc.replace(scenario.controller, sensor=dc.replace(scenario.controller.sensor,
+                                                          noise=2e-5))
+    assert c.fine.enabled
+    built = family.build_tracking_loop(c)
     diagram = built.diagram
     sinks = loggers(diagram)
     servos = diagram.GetSubsystemByName("actuator_servos")

@@ -69,7 +69,7 @@ def test_the_coarse_error_is_the_built_arm_at_the_control_points(tracking_runs):
     scenario, built, result, _ = tracking_runs["trussarm_square_coarse"]
     assert built.imperfections is not None and built.imperfections.zero_tolerance == 5e-4
     arm = realise(built.imperfections, built.modules, built.geometry)
-    times, points, _ = trussarm.control_points(scenario.controller)
+    times, points, _ = scenario.controller.path.control_points()
     tip, model_tip = result["tip"], result["model_tip"]
     for t_j, x_j in zip(times[1:], points[1:]):
         assert np.linalg.norm(model_tip.at(t_j) - x_j) < 2e-5
@@ -92,7 +92,8 @@ def test_tracking_claims_hold_and_a_weak_fine_layer_makes_them_fail(tracking_run
     assert len(rows) == 2 and all(r["verdict"] == "holds" for r in rows), rows
     # perturb: a fine layer that only takes 1 % steps cannot follow the path
     scenario = load_scenario("trussarm_square_fine")
-    weak = dc.replace(scenario, controller=dc.replace(scenario.controller, fine_gain=0.01))
+    weak = dc.replace(scenario, controller=dc.replace(
+        scenario.controller, fine=dc.replace(scenario.controller.fine, gain=0.01)))
     _, result, metrics = execute(weak)
     assert result.status == "ok"
     outcomes = [o for o in outcomes if o.scenario != "trussarm_square_fine"]
@@ -151,7 +152,14 @@ robot: {name: puma560}
     ("{study: walking}", "controller.study"),
     ("{modules: 0}", "controller.modules"),
     ("{path: {shape: square, points: 6}}", "controller.path.points"),
-    ("{fine_gain: 2.0}", "controller.fine_gain"),
+    ("{fine: {gain: 2.0}}", "controller.fine.gain"),
+    ("{fine: {period: 0.0}}", "controller.fine.period"),
+    ("{sensor: {noise: -1.0}}", "controller.sensor.noise"),
+    ("{servos: {gain: 0.0}}", "controller.servos.gain"),
+    ("{imperfections: {seed: -1}}", "controller.imperfections.seed"),
+    ("{modules: 5, imperfections: {enabled: true}}", "controller.imperfections.counts_per_metre"),
+    ("{fine_gain: 0.5}", "controller.fine_gain"),  # an old key: unknown
+    ("{fine: true}", "controller.fine"),  # the old switch: fine is a record now
     ("{error_model: {gain: [1, 0, 0, 1]}}", "controller.error_model.gain"),
     ("{velocity: {radius: -0.4}}", "controller.velocity.radius"),
     ("{performance: {section_samples: 100000}}", "controller.performance.section_samples"),

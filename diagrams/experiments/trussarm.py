@@ -10,8 +10,9 @@ Config ``!Trussarm``. The arm is built from its truss modules
     actuator servos of a kinematic arm built with imperfections (``imperfections``: module
     dimensions, actuator zeros, encoder counts, :mod:`systems.trussarm.imperfections`;
     optionally a linear ``error_model`` on top) that the model does not know; with
-    ``fine: true`` a Cartesian position sensor feeds fine positioning
-    (``δq = W_e⁻¹[v − v̂; 0]`` every ``fine_period``, 0.1 s by default). The path is the thesis's square or
+    ``fine: {enabled: true}`` a Cartesian position sensor (``sensor``) feeds fine
+    positioning (``δq = W_e⁻¹[v − v̂; 0]`` every ``fine.period``, 0.1 s by default). The
+    path is the thesis's square or
     circle in the xz-plane (10 cm, 1.25 cm/s), after a dwell at its first point.
 ``velocity`` (thesis section 5.6) — :func:`build_velocity_loop`
     Resolved-motion-rate control ``q̇ = W_e⁻¹[v̇; 0]`` of the equivalent discrete model
@@ -53,29 +54,33 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from diagrams import plots
 from diagrams.builders import Built, add_command_inputs, add_logger
-from diagrams.errors import ScenarioError, fields_of
+from diagrams.errors import fields_of
 from diagrams.claims import (
     Claim, Comparison, Condition, Falsifier, Quantity, document, noise, physical)
-from diagrams.experiments.common import SourceDocument, check_choice, fail, verdict
+from diagrams.experiments.common import SourceDocument, verdict
 from systems.trussarm import chain, geometry, measures, redundancy
 from systems.trussarm.measures import actuator_speed_limits
 from systems.trussarm.blocks import (
     ActuatorServos,
     CoarsePositioning,
+    FineParams,
     FinePositioning,
     LinearErrorModel,
     PositionSensor,
     RateResolution,
+    SensorParams,
+    ServoParams,
     TrussarmArm,
 )
 from systems.trussarm.imperfections import Imperfections, realise
 from systems.trussarm.paths import (
+    CircleParams,
     CircularReference,
     circle_control_points,
     square_control_points,
 )
 from systems.trussarm.view import TrussarmVisualizer
-from systems.common.validation import ParameterError
+from systems.common.validation import ParameterError, as_finite_vector, one_of
 
 SOURCE = SourceDocument(
     "trussarm",
@@ -93,45 +98,100 @@ MAX_PERFORMANCE_MODULES = 4
 SHAPES = ("square", "circle")
 
 
-@dc.dataclass
+def _whole(name: str, value, low: int, high: int) -> int:
+    """``value`` as a whole number in ``low..high`` (booleans refused)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
+            or not low <= value <= high:
+        raise ParameterError(name, f"expected a whole number in {low}..{high}, got {value!r}")
+    return int(value)
+
+
+def _number_above(name: str, value, low: float = 0.0) -> float:
+    """``value`` as a finite number > ``low``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
+            or not (np.isfinite(value) and value > low):
+        raise ParameterError(name, f"expected a finite number > {low:g}, got {value!r}")
+    return float(value)
+
+
+def _flag(name: str, value) -> None:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ParameterError(name, f"expected true or false, got {value!r}")
+
+
+def _below(field: str, check):
+    """Run ``check``; a :class:`ParameterError` it raises names its field below ``field``
+    (a check of a nested record that needs the rest of the config)."""
+    try:
+        return check()
+    except ParameterError as exc:
+        raise ParameterError(f"{field}.{exc.parameter}", exc.detail) from None
+
+
+@dc.dataclass(frozen=True)
 class ErrorModelConfig:
     """The real arm's difference from its model, ``x_real = x + G (x − x_ref) + b``
-    (:class:`systems.trussarm.blocks.LinearErrorModel`): ``gain`` G (3×3, its 9 entries
-    row by row), ``offset`` b
-    (m) and ``reference`` x_ref (m; empty = the path's centre), on top of the built arm's
-    imperfections. The thesis's fitted model is not in its text; the shipped scenarios
-    leave this at zero (for a user who has measured one)."""
+    (:class:`systems.trussarm.blocks.LinearErrorModel`, the arm block's record, made by
+    :meth:`model`): ``gain`` G (3×3, its 9 entries row by row), ``offset`` b (m) and
+    ``reference`` x_ref (m; empty = the path's centre), on top of the built arm's
+    imperfections, checked once, on construction (by the block's record). The thesis's
+    fitted model is not in its text; the shipped scenarios leave this at zero (for a user
+    who has measured one)."""
 
     gain: List[float] = dc.field(default_factory=lambda: [0.0] * 9)
     offset: List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
     reference: List[float] = dc.field(default_factory=list)
 
+    def __post_init__(self):
+        self.model((0.0, 0.0, 0.0))
 
-@dc.dataclass
-class ImperfectionConfig:
-    """The real arm's imperfections (:mod:`systems.trussarm.imperfections`): with
-    ``enabled``, each module's dimensions ``h1``, ``lm``, ``δ1``, ``δ2`` drawn within
-    ``±dimension_tolerance`` (m), each actuator's zero length within ``±zero_tolerance``
-    (m), the extensions rounded to the encoder count (``counts_per_metre``, one per module;
-    empty: the thesis's ratios of the first ``modules`` modules, as the actuator speed
-    limits), all from ``seed``. The
-    defaults read the precision the thesis gives the constants in as their tolerance
-    (0.1 mm → ±0.05 mm, the actuator length's 1 mm → ±0.5 mm): a reading, since no
-    tolerance is stated [G]. Off by default (the model's own arm)."""
+    def model(self, centre) -> LinearErrorModel:
+        """The arm's error model, its reference ``centre`` when none is given."""
+        gain = as_finite_vector("gain", self.gain, 9).reshape(3, 3)
+        return LinearErrorModel(gain=tuple(map(tuple, gain)), offset=tuple(self.offset),
+                                reference=tuple(self.reference or centre))
+
+
+@dc.dataclass(frozen=True)
+class ImperfectionConfig(Imperfections):
+    """The real arm's imperfections: the record
+    :class:`systems.trussarm.imperfections.Imperfections` (each module's dimensions
+    ``h1``, ``lm``, ``δ1``, ``δ2`` drawn within ``±dimension_tolerance`` (m), each
+    actuator's zero length within ``±zero_tolerance`` (m), the extensions rounded to the
+    encoder count (``counts_per_metre``, one per module; empty: the thesis's ratios of the
+    first ``modules`` modules, as the actuator speed limits), all from ``seed``) and
+    ``enabled``: whether the built arm has them. The defaults read the precision the
+    thesis gives the constants in as their tolerance (0.1 mm → ±0.05 mm, the actuator
+    length's 1 mm → ±0.5 mm): a reading, since no tolerance is stated [G]. Off by default
+    (the model's own arm)."""
 
     enabled: bool = False
-    dimension_tolerance: float = 5e-5
-    zero_tolerance: float = 5e-4
-    counts_per_metre: List[float] = dc.field(default_factory=list)
-    seed: int = 0
+
+    def __post_init__(self):
+        super().__post_init__()
+        _flag("enabled", self.enabled)
 
 
-@dc.dataclass
+@dc.dataclass(frozen=True)
+class FineConfig(FineParams):
+    """Fine positioning: the layer's record :class:`systems.trussarm.blocks.FineParams`
+    (``period``, s, 0.1 the thesis's; ``gain``, the step fraction in (0, 1], 1 the
+    thesis's full step) and ``enabled``: whether the loop has the layer and its sensor."""
+
+    enabled: bool = False
+
+    def __post_init__(self):
+        super().__post_init__()
+        _flag("enabled", self.enabled)
+
+
+@dc.dataclass(frozen=True)
 class PathConfig:
     """The tracking path in the xz-plane: ``shape`` (``square``: side ``size``;
     ``circle``: radius ``size``, m) about ``centre`` (m), at ``speed`` (m/s), with
-    ``points`` control points per lap (the thesis: 8, 4 s apart), after a ``dwell`` (s) at
-    the first point."""
+    ``points`` control points per lap (the thesis: 8, 4 s apart; at most 10,000, which
+    keeps a run to minutes; a multiple of 4 for a square), after a ``dwell`` (s) at the
+    first point; checked once, on construction."""
 
     shape: str = "square"
     centre: List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.9])
@@ -140,19 +200,33 @@ class PathConfig:
     points: int = 8
     dwell: float = 4.0
 
+    def __post_init__(self):
+        one_of("shape", self.shape, SHAPES)
+        as_finite_vector("centre", self.centre, 3)
+        _number_above("size", self.size)
+        _number_above("speed", self.speed)
+        if isinstance(self.dwell, bool) or not (np.isfinite(self.dwell) and self.dwell >= 0):
+            raise ParameterError("dwell", f"expected a finite time >= 0 s, got {self.dwell!r}")
+        _whole("points", self.points, 3, 10_000)
+        if self.shape == "square" and self.points % 4:
+            raise ParameterError("points", "expected a multiple of 4 for a square (points "
+                                           f"per side), got {self.points!r}")
 
-@dc.dataclass
-class VelocityStudyConfig:
-    """The velocity-tracking circle ``c + r (cos Ωt, 0, sin Ωt)``: ``centre`` (m),
-    ``radius`` (m), ``rate`` Ω̇ (rad/s) and the number of trajectory ``points`` (n_t)."""
+    def control_points(self):
+        """``(times, points, path_start)``: the control points of the path and their
+        times, the first repeated over the dwell, and the time the path leaves it."""
+        if self.shape == "square":
+            times, points = square_control_points(self.centre, self.size, self.speed,
+                                                  self.points // 4, self.dwell)
+        else:
+            times, points = circle_control_points(self.centre, self.size, self.speed,
+                                                  self.points, self.dwell)
+        same = np.all(points == points[0], axis=1)
+        repeats = int(np.argmin(same)) - 1  # the leading copies of the first point: the dwell
+        return times, points, float(times[max(repeats, 0)])
 
-    centre: List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 1.75])
-    radius: float = 0.4
-    rate: float = 1.0
-    points: int = 20
 
-
-@dc.dataclass
+@dc.dataclass(frozen=True)
 class WorkspaceStudyConfig:
     """The free choices of the controllable and reach-hierarchy fractions (thesis
     5.1.4–5.1.5; :func:`systems.trussarm.measures.section_reach`, whose docstrings say
@@ -174,7 +248,7 @@ class WorkspaceStudyConfig:
     (the thesis's remedy for its missing 8 %): ``accurate_last_levels`` extension
     settings of the last module, the extension points added, ``accurate_branching``
     settings tried per module; the exact-model claim reads that one, the reach-hierarchy
-    claim the thesis's single pass.
+    claim the thesis's single pass.  Checked once, on construction.
 
     The shipped reading (measures module docstring, "Which reading"): extension goals,
     spread, the full stroke, the solver from home at its defaults, and the thesis's
@@ -202,42 +276,38 @@ class WorkspaceStudyConfig:
     accurate_last_levels: int = 31
     accurate_branching: int = 4
 
-    def solver_options(self) -> dict:
-        """The keyword arguments of ``redundancy.solve_within_limits``."""
-        return dict(tol=float(self.tol), max_iterations=int(self.max_iterations),
-                    r_p=float(self.r_p), gamma=float(self.gamma),
-                    max_stages=int(self.max_stages), r_p_max=float(self.r_p_max))
-
-    def validate(self, prefix: str = "performance.workspace") -> None:
-        check_choice(f"{prefix}.goals", self.goals, measures.GOAL_SETS)
-        check_choice(f"{prefix}.sampling", self.sampling, measures.SAMPLINGS)
-        check_choice(f"{prefix}.start", self.start, measures.STARTS)
+    def __post_init__(self):
+        one_of("goals", self.goals, measures.GOAL_SETS)
+        one_of("sampling", self.sampling, measures.SAMPLINGS)
+        one_of("start", self.start, measures.STARTS)
         stroke = geometry.TRUSSARM_II.stroke
-        if not (isinstance(self.limit, (int, float)) and np.isfinite(self.limit)
-                and 0 < self.limit <= stroke):
-            fail(f"{prefix}.limit", f"an actuator limit in (0, {stroke:g}] m", self.limit)
+        if not (_number_above("limit", self.limit) <= stroke):
+            raise ParameterError("limit", f"expected an actuator limit in (0, {stroke:g}] m, "
+                                          f"got {self.limit!r}")
         for name, low in (("grid_step", 0.0), ("tol", 0.0), ("r_p", 0.0), ("r_p_max", 0.0),
                           ("gamma", 1.0)):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > low):
-                fail(f"{prefix}.{name}", f"a finite number > {low:g}", value)
+            _number_above(name, getattr(self, name), low)
         if not self.grid_step >= 0.002:
-            fail(f"{prefix}.grid_step", "a grid spacing >= 0.002 m (finer grids have "
-                 "millions of points)", self.grid_step)
+            raise ParameterError("grid_step", "expected a grid spacing >= 0.002 m (finer "
+                                              f"grids have millions of points), got "
+                                              f"{self.grid_step!r}")
         for name, low, high in (("seed", 0, 2 ** 32 - 1), ("max_iterations", 1, 10_000),
                                 ("max_stages", 1, 1_000), ("search_levels", 2, 201),
                                 ("branching", 1, 100), ("last_levels", 2, 101),
                                 ("sweep_levels", 2, 51), ("bins", 1, 3_600),
                                 ("accurate_last_levels", 2, 101),
                                 ("accurate_branching", 1, 100)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-                fail(f"{prefix}.{name}", f"a whole number in {low}..{high}", value)
-        if not isinstance(self.with_extension, bool):
-            fail(f"{prefix}.with_extension", "true or false", self.with_extension)
+            _whole(name, getattr(self, name), low, high)
+        _flag("with_extension", self.with_extension)
+
+    def solver_options(self) -> dict:
+        """The keyword arguments of ``redundancy.solve_within_limits``."""
+        return dict(tol=float(self.tol), max_iterations=int(self.max_iterations),
+                    r_p=float(self.r_p), gamma=float(self.gamma),
+                    max_stages=int(self.max_stages), r_p_max=float(self.r_p_max))
 
 
-@dc.dataclass
+@dc.dataclass(frozen=True)
 class PerformanceConfig:
     """Sizes of the performance measures: the number of xz-section points on which the
     controllable and reach-hierarchy fractions are measured (an even, deterministic
@@ -247,7 +317,9 @@ class PerformanceConfig:
     Broyden run of that comparison (scipy gets 5× as many); ``amplifier_limit``
     (counts/s), the amplifiers' limit that sets the actuator speeds of the tip-speed
     measure (thesis 5.4.1: 37,440); ``workspace``, the choices of the two workspace
-    fractions (:class:`WorkspaceStudyConfig`)."""
+    fractions (:class:`WorkspaceStudyConfig`). Checked once, on construction; the upper
+    bounds keep the analysis of one run to minutes (a limited IK solve takes up to a few
+    tenths of a second; the section has 9⁴ points)."""
 
     section_samples: int = 120
     dexterity_samples: int = 41
@@ -256,17 +328,33 @@ class PerformanceConfig:
     amplifier_limit: float = measures.AMPLIFIER_LIMIT_COUNTS_PER_SECOND
     workspace: WorkspaceStudyConfig = dc.field(default_factory=WorkspaceStudyConfig)
 
+    def __post_init__(self):
+        for name, low, high in (("section_samples", 1, 500), ("dexterity_samples", 2, 10_000),
+                                ("optimisation_goals", 1, 200),
+                                ("optimisation_iterations", 1, 10_000)):
+            _whole(name, getattr(self, name), low, high)
+        _number_above("amplifier_limit", self.amplifier_limit)
+        if not isinstance(self.workspace, WorkspaceStudyConfig):
+            raise ParameterError("workspace", f"expected a WorkspaceStudyConfig, got "
+                                              f"{self.workspace!r}")
 
-@dc.dataclass
+
+@dc.dataclass(frozen=True)
 class Trussarm:
-    """A Trussarm experiment (module docstring). ``modules``: number of truss modules;
-    ``tool``: tool offset in the last module's top frame (m; the thesis's pen is
-    (−0.15, 0.28, 0), the shipped studies use the tip, 0); ``cost_weights``: the diagonal
-    of the configuration-optimisation cost per module joint (θ, φ, l), repeated on every
-    module (empty: the kernel's default; the thesis's cost (3.7) is lost, so this is a
-    guess); ``servo_gain`` (1/s) of the actuator servos; ``sensor_noise`` (m, drawn
-    afresh every ``sensor_period`` s) of the position sensor; ``fine`` switches fine positioning on,
-    every ``fine_period`` s with step ``fine_gain`` (1 = the thesis's full step)."""
+    """A Trussarm experiment (module docstring), checked once, on construction. The
+    blocks' records, each as its block takes it: ``servos``
+    (:class:`~systems.trussarm.blocks.ServoParams`: ``gain``, 1/s), ``sensor``
+    (:class:`~systems.trussarm.blocks.SensorParams`: ``period``, ``noise``, ``seed``),
+    ``fine`` (:class:`FineConfig`: the fine layer's ``period`` and ``gain``, and whether
+    it is ``enabled``), ``velocity`` (:class:`~systems.trussarm.paths.CircleParams`, the
+    velocity study's circle), ``error_model`` and ``imperfections`` (the built arm's,
+    :class:`ErrorModelConfig`, :class:`ImperfectionConfig`); and what no block holds
+    alone: ``study``; ``modules``, the number of truss modules; ``tool``, the tool offset
+    in the last module's top frame (m; the thesis's pen is (−0.15, 0.28, 0), the shipped
+    studies use the tip, 0); ``cost_weights``, the diagonal of the
+    configuration-optimisation cost per module joint (θ, φ, l), repeated on every module
+    (empty: the kernel's default; the thesis's cost (3.7) is lost, so this is a guess);
+    the tracking ``path`` and the ``performance`` study's sizes."""
 
     study: str = "tracking"
     modules: int = 2
@@ -275,74 +363,52 @@ class Trussarm:
     path: PathConfig = dc.field(default_factory=PathConfig)
     error_model: ErrorModelConfig = dc.field(default_factory=ErrorModelConfig)
     imperfections: ImperfectionConfig = dc.field(default_factory=ImperfectionConfig)
-    servo_gain: float = 50.0
-    sensor_period: float = 0.1
-    sensor_noise: float = 0.0
-    fine: bool = False
-    fine_period: float = 0.1
-    fine_gain: float = 1.0
-    velocity: VelocityStudyConfig = dc.field(default_factory=VelocityStudyConfig)
+    servos: ServoParams = dc.field(default_factory=ServoParams)
+    sensor: SensorParams = dc.field(default_factory=SensorParams)
+    fine: FineConfig = dc.field(default_factory=FineConfig)
+    velocity: CircleParams = dc.field(default_factory=CircleParams)
     performance: PerformanceConfig = dc.field(default_factory=PerformanceConfig)
 
-    def validate(self) -> None:
-        check_choice("study", self.study, STUDIES)
-        check_choice("path.shape", self.path.shape, SHAPES)
-        if int(self.modules) != self.modules or not 1 <= self.modules <= 8:
-            fail("modules", "a whole number of modules in 1..8", self.modules)
+    def __post_init__(self):
+        one_of("study", self.study, STUDIES)
+        _whole("modules", self.modules, 1, 8)
         if self.study == "performance" and self.modules > MAX_PERFORMANCE_MODULES:
-            fail("modules", f"1..{MAX_PERFORMANCE_MODULES} modules for the performance study "
-                 "(its workspace enumerates 27^n configurations: 531,441 at n = 4, 14 "
-                 "million at 5)", self.modules)
-        for name in ("tool", "path.centre", "velocity.centre", "error_model.offset"):
-            _vector(self, name, 3)
-        if self.error_model.reference:
-            _vector(self, "error_model.reference", 3)
-        _vector(self, "error_model.gain", 9)
+            raise ParameterError(
+                "modules", f"expected 1..{MAX_PERFORMANCE_MODULES} modules for the "
+                "performance study (its workspace enumerates 27^n configurations: 531,441 "
+                f"at n = 4, 14 million at 5), got {self.modules!r}")
+        as_finite_vector("tool", self.tool, 3)
         if self.cost_weights:
             w = np.asarray(self.cost_weights, float)
             if w.shape != (3,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
-                fail("cost_weights", "3 positive weights (θ, φ, l)", self.cost_weights)
-        for name in ("path.size", "path.speed", "servo_gain", "sensor_period", "fine_period",
-                     "velocity.radius", "velocity.rate", "performance.amplifier_limit"):
-            value = _get(self, name)
-            if not (np.isfinite(value) and value > 0):
-                fail(name, "a finite value > 0", value)
-        if not (np.isfinite(self.path.dwell) and self.path.dwell >= 0):
-            fail("path.dwell", "a finite time >= 0 s", self.path.dwell)
-        if not (np.isfinite(self.sensor_noise) and self.sensor_noise >= 0):
-            fail("sensor_noise", "a standard deviation >= 0 m", self.sensor_noise)
-        if not (np.isfinite(self.fine_gain) and 0 < self.fine_gain <= 1):
-            fail("fine_gain", "a step fraction in (0, 1]", self.fine_gain)
-        # upper bounds keep the analysis of one run to minutes (a limited IK solve takes
-        # up to a few tenths of a second; the section has 9^4 points)
-        for name, low, high in (("path.points", 3, 10_000), ("velocity.points", 3, 10_000),
-                                ("performance.section_samples", 1, 500),
-                                ("performance.dexterity_samples", 2, 10_000),
-                                ("performance.optimisation_goals", 1, 200),
-                                ("performance.optimisation_iterations", 1, 10_000)):
-            value = _get(self, name)
-            if int(value) != value or value < low or value > high:
-                fail(name, f"a whole number in {low}..{high}", value)
-        imperfections_of(self)  # the built arm's record, validated by its fields
-        self.performance.workspace.validate()
-        if self.path.shape == "square" and self.path.points % 4:
-            fail("path.points", "a multiple of 4 for a square (points per side)",
-                 self.path.points)
+                raise ParameterError("cost_weights", "expected 3 positive weights (θ, φ, l), "
+                                                     f"got {self.cost_weights!r}")
+        for name, kind in (("path", PathConfig), ("error_model", ErrorModelConfig),
+                           ("imperfections", ImperfectionConfig), ("servos", ServoParams),
+                           ("sensor", SensorParams), ("fine", FineConfig),
+                           ("velocity", CircleParams), ("performance", PerformanceConfig)):
+            if not isinstance(getattr(self, name), kind):
+                raise ParameterError(name, f"expected a {kind.__name__}, got "
+                                           f"{getattr(self, name)!r}")
+        if self.imperfections.enabled:  # the encoders of this many modules
+            _below("imperfections", lambda: self.imperfections.counts_for(self.modules))
 
+    def validate(self) -> None:
+        """Nothing more: the record and its records checked their fields when made."""
 
-def _get(config, dotted: str):
-    value = config
-    for part in dotted.split("."):
-        value = getattr(value, part)
-    return value
+    def cost(self) -> "redundancy.QuadraticCost":
+        """The redundancy cost of the arm (:class:`~systems.trussarm.redundancy.QuadraticCost`):
+        ``cost_weights`` repeated for every module about the default home, or, without
+        weights, the default cost of ``modules`` Trussarm II modules."""
+        if self.cost_weights:
+            return redundancy.QuadraticCost(
+                weights=np.tile(np.asarray(self.cost_weights, float), self.modules),
+                modules=self.modules)
+        return redundancy.QuadraticCost.home(self.modules, geometry.TRUSSARM_II)
 
-
-def _vector(config, dotted: str, size: int) -> np.ndarray:
-    value = _get(config, dotted)
-    x = np.asarray(value, float)
-    if x.shape != (size,) or not np.all(np.isfinite(x)):
-        fail(dotted, f"{size} finite numbers", value)
-    return x
+    def built_imperfections(self) -> Optional[ImperfectionConfig]:
+        """The imperfections of the built arm, or None (the model's own arm)."""
+        return self.imperfections if self.imperfections.enabled else None
 
 
 CONFIG = Trussarm
@@ -394,64 +460,15 @@ class TrussarmBuilt(Built):
         return view
 
 
-def cost_of(c: Trussarm):
-    """The redundancy cost of ``c``'s arm (:class:`~systems.trussarm.redundancy.QuadraticCost`):
-    ``c.cost_weights`` repeated for every module about the default home, or, without
-    weights, the default cost of ``c.modules`` Trussarm II modules."""
-    if c.cost_weights:
-        return redundancy.QuadraticCost(
-            weights=np.tile(np.asarray(c.cost_weights, float), c.modules), modules=c.modules)
-    return redundancy.QuadraticCost.home(c.modules, geometry.TRUSSARM_II)
-
-
-def _error_model(c: Trussarm) -> LinearErrorModel:
-    e = c.error_model
-    reference = e.reference or c.path.centre
-    with fields_of("controller.error_model", {"gain": "gain", "offset": "offset",
-                                              "reference": "reference"}):
-        gain = np.asarray(e.gain, float).reshape(3, 3)
-        return LinearErrorModel(gain=tuple(map(tuple, gain)), offset=tuple(e.offset),
-                                reference=tuple(reference))
-
-
-def imperfections_of(c: Trussarm) -> Optional[Imperfections]:
-    """The imperfections of ``c``'s built arm (:class:`ImperfectionConfig`), or None (the
-    model's own arm)."""
-    i = c.imperfections
-    names = {name: name for name in ("dimension_tolerance", "zero_tolerance",
-                                     "counts_per_metre", "seed")}
-    with fields_of("controller.imperfections", names):
-        record = Imperfections(i.dimension_tolerance, i.zero_tolerance,
-                               tuple(i.counts_per_metre), i.seed)
-        if i.enabled:
-            record.counts_for(c.modules)
-    return record if i.enabled else None
-
-
-def control_points(c: Trussarm):
-    """``(times, points, path_start)`` of the tracking path of ``c``."""
-    p = c.path
-    if p.shape == "square":
-        times, points = square_control_points(p.centre, p.size, p.speed, p.points // 4,
-                                              p.dwell)
-    else:
-        times, points = circle_control_points(p.centre, p.size, p.speed, p.points, p.dwell)
-    same = np.all(points == points[0], axis=1)
-    repeats = int(np.argmin(same)) - 1  # the leading copies of the first point: the dwell
-    return times, points, float(times[max(repeats, 0)])
-
-
-def build_tracking_loop(times, points, modules: int = 2, module_geometry=geometry.TRUSSARM_II,
-                        tool=(0.0, 0.0, 0.0), error_model: Optional[LinearErrorModel] = None,
-                        imperfections: Optional[Imperfections] = None, fine: bool = False, fine_period: float = 0.1, fine_gain: float = 1.0,
-                        sensor_period: float = 0.1, sensor_noise: float = 0.0,
-                        servo_gain: float = 50.0, cost=None, log_period: float = 0.05,
-                        meshcat=None, path_start: float = 0.0,
+def build_tracking_loop(config: Trussarm, *, log_period: float = 0.05, meshcat=None,
                         export_command: bool = False) -> TrussarmBuilt:
-    """The two-layer tracking loop (module docstring) for control points ``(times,
-    points)``; coarse positioning only unless ``fine``. Loggers: ``desired``, ``tip``
-    (the real arm), ``model_tip``, ``lengths``, ``command``, ``configuration``,
-    ``coarse_status`` and, with fine positioning, ``measured`` and ``correction``.
+    """The two-layer tracking loop (module docstring) of ``config`` (a :class:`Trussarm`:
+    its ``path``'s control points, its arm, and its blocks' records, each passed to its
+    block as is); coarse positioning only unless ``config.fine.enabled``. Loggers:
+    ``desired``, ``tip`` (the real arm), ``model_tip``, ``lengths``, ``command``,
+    ``configuration``, ``coarse_status`` and, with fine positioning, ``measured`` and
+    ``correction``. Raises :class:`~systems.common.validation.ParameterError` (``path``)
+    when the path's first point cannot be reached within the actuator limits.
 
     ``export_command=True``: the coarse positioning (the path, resolved into actuator
     commands open loop: it reads nothing from the arm) is left out of the diagram, which
@@ -459,17 +476,25 @@ def build_tracking_loop(times, points, modules: int = 2, module_geometry=geometr
     ``command_rate`` (m/s, 3n) and ``desired_position`` (the path, m); the block is kept
     as ``built.command_source`` (and ``built.coarse``), whose ports of the same names wired
     to them give the same run; the loop then has no ``coarse_status`` output."""
+    modules, module_geometry, tool = config.modules, geometry.TRUSSARM_II, config.tool
+    times, points, path_start = config.path.control_points()
+    cost = config.cost()
     builder = DiagramBuilder()
-    coarse = CoarsePositioning(times, points, modules, module_geometry, tool, cost)
+    try:
+        coarse = CoarsePositioning(times, points, modules, module_geometry, tool, cost)
+    except ParameterError as exc:  # the control points are the path's
+        raise ParameterError("path", exc.detail) from None
     coarse.set_name("coarse_positioning")
     path = add_command_inputs(builder, coarse, ("command", "command_rate", "desired_position"),
                               export_command)
     limits = actuator_speed_limits(modules)
-    servos = builder.AddSystem(ActuatorServos(coarse.initial_lengths(), limits, servo_gain))
+    servos = builder.AddSystem(ActuatorServos(coarse.initial_lengths(), limits, config.servos))
     servos.set_name("actuator_servos")
+    imperfections = config.built_imperfections()
     real_arm = None if imperfections is None else realise(imperfections, modules,
                                                           module_geometry)
-    arm = builder.AddSystem(TrussarmArm(modules, module_geometry, tool, error_model,
+    arm = builder.AddSystem(TrussarmArm(modules, module_geometry, tool,
+                                        config.error_model.model(config.path.centre),
                                         real_arm))
     arm.set_name("trussarm")
     builder.Connect(servos.GetOutputPort("lengths"), arm.GetInputPort("actuator_lengths"))
@@ -482,11 +507,12 @@ def build_tracking_loop(times, points, modules: int = 2, module_geometry=geometr
     if not export_command:
         loggers["coarse_status"] = coarse.GetOutputPort("status")
     controller = coarse
+    fine = bool(config.fine.enabled)
     if fine:
-        sensor = builder.AddSystem(PositionSensor(sensor_period, sensor_noise))
+        sensor = builder.AddSystem(PositionSensor(config.sensor))
         sensor.set_name("position_sensor")
-        layer = builder.AddSystem(FinePositioning(modules, fine_period, module_geometry, tool,
-                                                  fine_gain, cost))
+        layer = builder.AddSystem(FinePositioning(modules, config.fine, module_geometry, tool,
+                                                  cost))
         layer.set_name("fine_positioning")
         builder.Connect(arm.GetOutputPort("tip_position"), sensor.get_input_port())
         builder.Connect(path["command"], layer.GetInputPort("coarse_command"))
@@ -527,26 +553,27 @@ def _finish(builder, plant, controller, q0, meshcat, q_port, name, fields) -> Tr
                          **fields)
 
 
-def build_velocity_loop(centre, radius: float, rate: float, points: int, modules: int = 4,
-                        module_geometry=geometry.TRUSSARM_II, tool=(0.0, 0.0, 0.0), cost=None,
-                        log_period: float = 0.01, meshcat=None,
+def build_velocity_loop(config: Trussarm, *, log_period: float = 0.01, meshcat=None,
                         export_command: bool = False) -> TrussarmBuilt:
-    """The velocity-tracking study (module docstring): a :class:`CircularReference`
-    whose held velocity drives a :class:`RateResolution` integrator started at the
-    optimal configuration at the circle's first point. Loggers ``desired``, ``tip``,
-    ``configuration``. Raises :class:`~systems.common.validation.ParameterError` (``centre``)
-    when the first point cannot be reached. ``export_command=True``: the circle is left
-    out of the diagram, which takes its ``held_velocity`` (m/s) and ``position`` (m) on
-    input ports of those names; it is kept as ``built.command_source``."""
-    reference = CircularReference(centre, radius, rate, points)
+    """The velocity-tracking study (module docstring) of ``config`` (a :class:`Trussarm`):
+    a :class:`CircularReference` of ``config.velocity`` (passed as is) whose held
+    velocity drives a :class:`RateResolution` integrator started at the optimal
+    configuration at the circle's first point. Loggers ``desired``, ``tip``,
+    ``configuration``. Raises :class:`~systems.common.validation.ParameterError`
+    (``velocity.centre``) when the first point cannot be reached. ``export_command=True``:
+    the circle is left out of the diagram, which takes its ``held_velocity`` (m/s) and
+    ``position`` (m) on input ports of those names; it is kept as
+    ``built.command_source``."""
+    modules, module_geometry, tool = config.modules, geometry.TRUSSARM_II, config.tool
+    reference = CircularReference(config.velocity)
     task = chain.Task(modules=modules, tool=tuple(np.asarray(tool, float)))
-    cost = cost if cost is not None else redundancy.QuadraticCost.home(modules, module_geometry)
+    cost = config.cost()
     start = reference.position_at(0.0)
     solution = redundancy.solve_configuration(start, task, cost, cost.home)
     if solution.status != "ok":
         raise ParameterError(
-            "centre", f"the circle's first point {start.tolist()} is not reachable "
-                      f"({solution.status}: {solution.message})")
+            "velocity.centre", f"the circle's first point {start.tolist()} is not reachable "
+                               f"({solution.status}: {solution.message})")
     builder = DiagramBuilder()
     reference.set_name("circle")
     circle = add_command_inputs(builder, reference, ("held_velocity", "position"),
@@ -560,26 +587,28 @@ def build_velocity_loop(centre, radius: float, rate: float, points: int, modules
         add_logger(builder, port, logger, log_period)
     fields = dict(study="velocity", modules=modules, geometry=module_geometry,
                   tool=np.asarray(tool, float), reference=reference,
-                  trajectory_points=int(points),
+                  trajectory_points=int(config.velocity.points),
                   command_source=reference if export_command else None)
     return _finish(builder, rmrc, rmrc, solution.q, meshcat,
                    rmrc.GetOutputPort("configuration"), "trussarm_velocity", fields)
 
 
-def build_performance(modules: int = 4, module_geometry=geometry.TRUSSARM_II,
-                      tool=(0.0, 0.0, 0.0), log_period: float = 0.05,
-                      meshcat=None, export_command: bool = False) -> TrussarmBuilt:
-    """The arm of the performance study held at its home posture: servos commanded to
+def build_performance(config: Trussarm, *, log_period: float = 0.05, meshcat=None,
+                      export_command: bool = False) -> TrussarmBuilt:
+    """The arm of the performance study of ``config`` (a :class:`Trussarm`: its
+    ``modules``, ``tool`` and ``servos``) held at its home posture: servos commanded to
     the home actuator lengths (every extension 0) and the kinematic arm. The measures
     are computed on the same model by :func:`performance_metrics`. ``export_command=True``:
     the servos' ``command`` (actuator lengths, m) is an input port of that name, fixed at
     the home lengths by ``built.context()`` (``built.commands``)."""
+    modules, module_geometry, tool = config.modules, geometry.TRUSSARM_II, config.tool
     home = np.tile(geometry.home_configuration(module_geometry), modules)
     builder = DiagramBuilder()
     lengths = geometry.actuator_lengths(home.reshape(modules, 3), module_geometry).reshape(-1)
     command = builder.AddSystem(ConstantVectorSource(lengths))
     command.set_name("home_command")
-    servos = builder.AddSystem(ActuatorServos(lengths, actuator_speed_limits(modules)))
+    servos = builder.AddSystem(ActuatorServos(lengths, actuator_speed_limits(modules),
+                                              config.servos))
     arm = builder.AddSystem(TrussarmArm(modules, module_geometry, tool))
     arm.set_name("trussarm")
     commands = {}
@@ -599,34 +628,22 @@ def build_performance(modules: int = 4, module_geometry=geometry.TRUSSARM_II,
                    "trussarm_performance", fields)
 
 
+#: The loop of each study (:func:`build`).
+BUILDERS = {"tracking": build_tracking_loop, "velocity": build_velocity_loop,
+            "performance": build_performance}
+
+
 def build(scenario, meshcat=None, *, export_command: bool = False) -> TrussarmBuilt:
-    """The loop of the scenario's study; ``export_command``: the path (tracking: inputs
-    ``command``, ``command_rate``, ``desired_position``), the circle (velocity:
-    ``held_velocity``, ``position``) or the home command (performance: ``command``) on
-    input ports (:func:`build_tracking_loop`, :func:`build_velocity_loop`,
-    :func:`build_performance`)."""
+    """The loop of the scenario's study, built from ``scenario.controller`` as is;
+    ``export_command``: the path (tracking: inputs ``command``, ``command_rate``,
+    ``desired_position``), the circle (velocity: ``held_velocity``, ``position``) or the
+    home command (performance: ``command``) on input ports (:func:`build_tracking_loop`,
+    :func:`build_velocity_loop`, :func:`build_performance`); a builder's
+    :class:`~systems.common.validation.ParameterError` names its controller field."""
     c = scenario.controller
-    log_period = scenario.simulation.log_period
-    if c.study == "tracking":
-        times, points, start = control_points(c)
-        with fields_of("controller", {"points": "path", "times": "path",
-                                      "initial_lengths": "path", "period": "fine_period",
-                                      "gain": "fine_gain", "noise": "sensor_noise"}):
-            return build_tracking_loop(
-                times, points, c.modules, tool=c.tool, error_model=_error_model(c),
-                imperfections=imperfections_of(c), fine=c.fine, fine_period=c.fine_period, fine_gain=c.fine_gain,
-                sensor_period=c.sensor_period, sensor_noise=c.sensor_noise,
-                servo_gain=c.servo_gain, cost=cost_of(c), log_period=log_period,
-                meshcat=meshcat, path_start=start, export_command=export_command)
-    if c.study == "velocity":
-        v = c.velocity
-        with fields_of("controller.velocity", {"centre": "centre", "radius": "radius",
-                                               "rate": "rate", "points": "points"}):
-            return build_velocity_loop(v.centre, v.radius, v.rate, v.points, c.modules,
-                                       tool=c.tool, cost=cost_of(c), log_period=log_period,
-                                       meshcat=meshcat, export_command=export_command)
-    return build_performance(c.modules, tool=c.tool, log_period=log_period, meshcat=meshcat,
-                             export_command=export_command)
+    with fields_of("controller"):
+        return BUILDERS[c.study](c, log_period=scenario.simulation.log_period,
+                                 meshcat=meshcat, export_command=export_command)
 
 
 # --------------------------------------------------------------------------- metrics
@@ -1203,9 +1220,9 @@ def _tracking_claim(shape: str) -> Claim:
                           f"{m['coarse']['max_arm_error_mm']:.3g} mm"),
         falsifiers=(
             Falsifier("the fine layer and its sensor removed from the fine run",
-                      {"fine": ("controller.fine=false",)}),
-            Falsifier("the fine layer's step cut to 1 % (fine_gain = 0.01)",
-                      {"fine": ("controller.fine_gain=0.01",)})))
+                      {"fine": ("controller.fine.enabled=false",)}),
+            Falsifier("the fine layer's step cut to 1 % (fine.gain = 0.01)",
+                      {"fine": ("controller.fine.gain=0.01",)})))
 
 
 def _pair_ratio(a: int, b: int):

@@ -16,7 +16,6 @@ controller: !Trussarm
   # first two modules' counts per metre, whose speed limits the servos have); one arm, seed 0
   imperfections: {enabled: true, dimension_tolerance: 5.0e-5, zero_tolerance: 5.0e-4,
                   seed: 0}
-  fine: true
-  fine_period: 0.1
+  fine: {enabled: true, period: 0.1}
 duration: 30.0
 simulation: {log_period: 0.05, max_step: 0.05}

@@ -17,6 +17,6 @@ controller: !Trussarm
          dwell: 4.0}
   imperfections: {enabled: true, dimension_tolerance: 5.0e-5, zero_tolerance: 5.0e-4,
                   seed: 0}
-  fine: false
+  fine: {enabled: false}
 duration: 36.0
 simulation: {log_period: 0.05, max_step: 0.05}

@@ -20,12 +20,14 @@ the path by that difference. Fine positioning measures the tip and corrects the 
 same extended Jacobian as the velocity-level redundancy resolution.
 
 Every block is float only and validates its arguments at construction
-(:class:`~systems.common.validation.ParameterError` naming the parameter). Joint coordinates are
+(:class:`~systems.common.validation.ParameterError` naming the parameter); a block's tuning
+parameters are one frozen record beside it (:class:`ServoParams`, :class:`SensorParams`,
+:class:`FineParams`; the error model :class:`LinearErrorModel`), checked once when the
+record is made, which the block takes as it is (or its fields as keywords, never both) and
+keeps as ``block.params``. Joint coordinates are
 stacked per module, ``q = [θ₁, φ₁, l₁, θ₂, …]`` (:mod:`systems.trussarm.chain`); actuator
 lengths likewise, three per module (:mod:`systems.trussarm.geometry`).
 """
-
-from __future__ import annotations
 
 import dataclasses as dc
 from typing import Optional
@@ -47,6 +49,9 @@ from systems.common.validation import (
 
 __all__ = [
     "LinearErrorModel",
+    "ServoParams",
+    "SensorParams",
+    "FineParams",
     "TrussarmArm",
     "ActuatorServos",
     "PositionSensor",
@@ -86,6 +91,72 @@ class LinearErrorModel:
         x = np.asarray(x, float)
         G = np.asarray(self.gain, float)
         return x + (x - np.asarray(self.reference, float)) @ G.T + np.asarray(self.offset, float)
+
+
+@dc.dataclass(frozen=True)
+class ServoParams:
+    """The parameters of :class:`ActuatorServos`, checked once, on construction: ``gain``
+    ``K`` (1/s), the bandwidth of each actuator's position loop. The thesis's DMC servo
+    loops are not modelled beyond a first-order loop, so the default 50 1/s is a guess
+    (fast beside the 4 s between control points; configurable)."""
+
+    gain: float = 50.0
+
+    def __post_init__(self):
+        positive("gain", self.gain)
+
+
+@dc.dataclass(frozen=True)
+class SensorParams:
+    """The parameters of :class:`PositionSensor`, checked once, on construction:
+    ``period`` (s) between noise draws, ``noise`` (m, standard deviation per axis; 0 = an
+    exact sensor, the thesis's simulation's assumption) and the ``seed`` of the draws
+    (the same seed, the same samples). The 0.1 s default is the fine layer's period (the
+    thesis's 10 Hz reading); the thesis had no such sensor on the real arm."""
+
+    period: float = 0.1
+    noise: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self):
+        positive("period", self.period)
+        try:
+            noise = float(self.noise)
+        except (TypeError, ValueError):
+            noise = float("nan")
+        if not (np.isfinite(noise) and noise >= 0):
+            raise ParameterError("noise", f"expected a standard deviation >= 0 m, got "
+                                          f"{self.noise!r}")
+        whole_number("seed", self.seed, 0)
+
+
+@dc.dataclass(frozen=True)
+class FineParams:
+    """The parameters of :class:`FinePositioning`, checked once, on construction:
+    ``period`` (s) between corrections (the thesis's 0.1 s) and ``gain``, the fraction of
+    the correction ``δk`` applied per sample, in (0, 1] (1 = the thesis's full step
+    ``q ← q + δq``)."""
+
+    period: float = 0.1
+    gain: float = 1.0
+
+    def __post_init__(self):
+        positive("period", self.period)
+        if not positive("gain", self.gain) <= 1.0:
+            raise ParameterError("gain", f"expected a step fraction in (0, 1], got "
+                                         f"{self.gain!r}")
+
+
+def _record(kind: type, params, fields: dict):
+    """The block's parameter record: ``params`` (a ``kind``), or one made of ``fields``
+    (never both)."""
+    if params is None:
+        return kind(**fields)
+    if fields:
+        raise ParameterError(next(iter(fields)), "given beside params (give one)")
+    if not isinstance(params, kind):
+        raise ParameterError("params", f"expected a {kind.__name__}, got {params!r}")
+    return params
 
 
 class _ChainModel:
@@ -218,18 +289,20 @@ class ActuatorServos(LeafSystem):
     bandwidth ``gain`` ``K`` (1/s) with the command's rate as feed-forward (zero when
     ``command_rate`` is not connected), saturated at ``speed_limits`` (m/s; the
     encoder-speed limits of :func:`systems.trussarm.measures.actuator_speed_limits`,
-    for example). The thesis's DMC
-    servo loops are not modelled beyond this; ``gain`` is a guess (default 50 1/s).
+    for example). ``params``: the :class:`ServoParams` (``gain``), or its fields as
+    keywords (``gain=...``). The thesis's DMC servo loops are not modelled beyond this.
     """
 
-    def __init__(self, initial_lengths, speed_limits, gain: float = 50.0):
+    def __init__(self, initial_lengths, speed_limits, params: Optional[ServoParams] = None,
+                 **fields):
         super().__init__()
+        self._params = _record(ServoParams, params, fields)
         k0 = as_finite_vector("initial_lengths", initial_lengths)
         self._limits = as_finite_vector("speed_limits", speed_limits, k0.size)
         if np.any(self._limits <= 0):
             raise ParameterError("speed_limits", "expected speeds > 0 m/s, got "
                                                  f"{self._limits.tolist()}")
-        self._gain = positive("gain", gain)
+        self._gain = float(self._params.gain)
         p = k0.size
         self._command = self.DeclareVectorInputPort("command", p)
         self._rate = self.DeclareVectorInputPort("command_rate", p)
@@ -248,6 +321,11 @@ class ActuatorServos(LeafSystem):
         np.clip(rate, -self._limits, self._limits, out=rate)
         derivatives.get_mutable_vector().SetFromVector(rate)
 
+    @property
+    def params(self) -> ServoParams:
+        """The parameter record the block was built with."""
+        return self._params
+
 
 class PositionSensor(LeafSystem):
     """A global Cartesian position sensor: ``measured = position + noise``.
@@ -262,20 +340,19 @@ class PositionSensor(LeafSystem):
 
     ``measured`` is direct feedthrough of ``position`` (the sampling is done by the block
     that reads it, e.g. :class:`FinePositioning`, so a measurement and the reference it is
-    compared with are taken at the same instant). ``noise`` (m, standard deviation per
-    axis, default 0) adds Gaussian noise drawn afresh every ``period`` s from a fixed
-    ``seed`` (the same run gives the same samples). The thesis had no such sensor on the
-    real arm (chapter 6.3 computed the tip from the arm model instead); its simulation
-    assumed an exact one.
+    compared with are taken at the same instant). ``params``, the :class:`SensorParams`
+    (or its fields as keywords): ``noise`` (m, standard deviation per axis, default 0)
+    adds Gaussian noise drawn afresh every ``period`` s from a fixed ``seed`` (the same
+    run gives the same samples). The thesis had no such sensor on the real arm (chapter
+    6.3 computed the tip from the arm model instead); its simulation assumed an exact one.
     """
 
-    def __init__(self, period: float = 0.1, noise: float = 0.0, seed: int = 0):
+    def __init__(self, params: Optional[SensorParams] = None, **fields):
         super().__init__()
-        self._period = positive("period", period)
-        self._noise = float(noise)
-        if not np.isfinite(self._noise) or self._noise < 0:
-            raise ParameterError("noise", f"expected a standard deviation >= 0 m, got {noise!r}")
-        self._seed = int(seed)
+        self._params = _record(SensorParams, params, fields)
+        self._period = float(self._params.period)
+        self._noise = float(self._params.noise)
+        self._seed = int(self._params.seed)
         self._input = self.DeclareVectorInputPort("position", 3)
         self._held = self.DeclareDiscreteState(3)
         if self._noise > 0:
@@ -290,6 +367,11 @@ class PositionSensor(LeafSystem):
                 self._input.Eval(c) + c.get_discrete_state(self._held).value()),
             prerequisites_of_calc={self._input.ticket(),
                                    self.discrete_state_ticket(self._held)})
+
+    @property
+    def params(self) -> SensorParams:
+        """The parameter record the block was built with."""
+        return self._params
 
 
 class CoarsePositioning(LeafSystem):
@@ -448,22 +530,22 @@ class FinePositioning(LeafSystem):
     (:func:`redundancy.fine_correction` at the arm's measured ``configuration``), mapped to
     the actuators ``δk = (∂k/∂q) δq``, and accumulated, ``Δk ← Δk + gain·δk``: the
     thesis's iterated ``q ← q + δq`` applied once per sample while the coarse layer moves
-    on. ``command = coarse_command + Δk``. ``gain`` 1 is the thesis's full step.
+    on. ``command = coarse_command + Δk``. ``params``: the :class:`FineParams` (``period``,
+    ``gain``; 1 is the thesis's full step), or its fields as keywords.
     ``correction_norm`` is ‖Δk‖ (m). A sample whose correction cannot be computed (``W₁``
     singular at the measured configuration, or a non-finite measurement: the
     :class:`~systems.common.validation.ParameterError` of the kernel) ends the simulation as a
     failure of this block (:func:`systems.common.sampling.declare_samples`).
     """
 
-    def __init__(self, modules: int, period: float = 0.1, module_geometry=geometry.TRUSSARM_II,
-                 tool=(0.0, 0.0, 0.0), gain: float = 1.0,
-                 cost: Optional["redundancy.QuadraticCost"] = None):
+    def __init__(self, modules: int, params: Optional[FineParams] = None,
+                 module_geometry=geometry.TRUSSARM_II, tool=(0.0, 0.0, 0.0),
+                 cost: Optional["redundancy.QuadraticCost"] = None, **fields):
         super().__init__()
+        self._params = _record(FineParams, params, fields)
         self._model = _ChainModel(modules, module_geometry, tool)
-        self._period = positive("period", period)
-        self._gain = positive("gain", gain)
-        if self._gain > 1.0:
-            raise ParameterError("gain", f"expected a step fraction in (0, 1], got {gain!r}")
+        self._period = float(self._params.period)
+        self._gain = float(self._params.gain)
         self._task = chain.Task(modules=self._model.modules, tool=tuple(self._model.tool))
         self._cost = cost if cost is not None else redundancy.QuadraticCost.home(
             self._model.modules, module_geometry)
@@ -501,6 +583,11 @@ class FinePositioning(LeafSystem):
             "correction_norm", 1, lambda c, o: o.SetAtIndex(
                 0, float(np.linalg.norm(c.get_discrete_state(self._offset).value()))),
             prerequisites_of_calc={self.discrete_state_ticket(self._offset)})
+
+    @property
+    def params(self) -> FineParams:
+        """The parameter record the block was built with."""
+        return self._params
 
 
 class RateResolution(LeafSystem):

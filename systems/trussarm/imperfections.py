@@ -33,10 +33,9 @@ The draws come from one ``seed`` (one built arm per seed); the same seed gives t
 arm.  :func:`realise` turns the parameters into a :class:`RealArm` of a given size.
 """
 
-from __future__ import annotations
-
 import dataclasses as dc
 import math
+from typing import List
 
 import numpy as np
 
@@ -68,11 +67,13 @@ class Imperfections:
     module, or empty: the thesis's ratios of the first ``n`` modules, the convention of
     the actuator speed limits (:func:`systems.trussarm.measures.actuator_speed_limits`),
     so one arm has one set of encoders; 0 for a module
-    switches its rounding off) and the ``seed`` of the draws."""
+    switches its rounding off; kept as a tuple) and the ``seed`` of the draws, checked
+    once, on construction. The scenario's ``imperfections`` (a Trussarm controller's) is
+    this record plus whether the built arm has them."""
 
     dimension_tolerance: float = 5e-5
     zero_tolerance: float = 5e-4
-    counts_per_metre: tuple = ()
+    counts_per_metre: List[float] = dc.field(default_factory=tuple)
     seed: int = 0
 
     def __post_init__(self):
@@ -80,7 +81,12 @@ class Imperfections:
                            _tolerance("dimension_tolerance", self.dimension_tolerance))
         object.__setattr__(self, "zero_tolerance",
                            _tolerance("zero_tolerance", self.zero_tolerance))
-        counts = tuple(float(c) for c in np.asarray(self.counts_per_metre, float).reshape(-1))
+        try:
+            counts = tuple(float(c) for c in
+                           np.asarray(self.counts_per_metre, float).reshape(-1))
+        except (TypeError, ValueError):
+            raise ParameterError("counts_per_metre", "expected numbers (counts per metre), "
+                                 f"got {self.counts_per_metre!r}") from None
         if any(not math.isfinite(c) or c < 0 for c in counts):
             raise ParameterError("counts_per_metre", "expected counts per metre >= 0 (0: no "
                                                      f"rounding), got {list(counts)}")

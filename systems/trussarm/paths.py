@@ -24,7 +24,8 @@ start, where the fine layer converges before the path begins (thesis chapter 6: 
 positioning acts once coarse positioning has brought the tip close to the target).
 """
 
-from __future__ import annotations
+import dataclasses as dc
+from typing import List, Optional
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
@@ -32,7 +33,8 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from systems.common.sampling import declare_samples
 from systems.common.validation import ParameterError, as_finite_vector, positive, whole_number
 
-__all__ = ["square_control_points", "circle_control_points", "CircularReference"]
+__all__ = ["square_control_points", "circle_control_points", "CircleParams",
+           "CircularReference"]
 
 
 def _with_dwell(points: np.ndarray, step: float, dwell: float):
@@ -81,6 +83,33 @@ def circle_control_points(centre, radius: float = 0.10, speed: float = 0.0125,
     return _with_dwell(xyz, step, dwell)
 
 
+#: The most trajectory points of a :class:`CircularReference`: one sample per point, and
+#: the thesis's largest n_t is 1,000; the bound keeps a run to minutes (a choice).
+MAX_POINTS = 10_000
+
+
+@dc.dataclass(frozen=True)
+class CircleParams:
+    """The parameters of :class:`CircularReference`, checked once, on construction: the
+    circle ``c + r (cos Ωt, 0, sin Ωt)`` with ``centre`` c (m), ``radius`` r (m), ``rate``
+    Ω̇ (rad/s) and the number of trajectory ``points`` n_t (3 to :data:`MAX_POINTS`). The
+    defaults are the thesis's velocity-tracking circle (section 5.6: c = (0, 0, 1.75) m,
+    r = 0.4 m, 1 rad/s) at its smallest n_t, 20."""
+
+    centre: List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 1.75])
+    radius: float = 0.4
+    rate: float = 1.0
+    points: int = 20
+
+    def __post_init__(self):
+        as_finite_vector("centre", self.centre, 3)
+        positive("radius", self.radius)
+        positive("rate", self.rate)
+        if whole_number("points", self.points, 3) > MAX_POINTS:
+            raise ParameterError("points", f"expected a whole number in 3..{MAX_POINTS}, got "
+                                           f"{self.points!r}")
+
+
 class CircularReference(LeafSystem):
     """The velocity-tracking reference: ``x_d(t) = c + r (cos Ωt, 0, sin Ωt)``.
 
@@ -95,14 +124,22 @@ class CircularReference(LeafSystem):
     ``position`` and ``velocity`` are exact at ``t``; ``held_velocity`` is the velocity at
     the last of the ``points`` trajectory points passed, ``Ωᵢ = 2πi/points ≤ Ωt``
     (a zero-order hold in Ω; the thesis's ``n_t``). ``rate`` is ``Ω̇`` (rad/s).
+    ``params``: the :class:`CircleParams`, or its fields as keywords (never both).
     """
 
-    def __init__(self, centre, radius: float, rate: float = 1.0, points: int = 20):
+    def __init__(self, params: Optional[CircleParams] = None, **fields):
         super().__init__()
-        self._c = as_finite_vector("centre", centre, 3)
-        self._r = positive("radius", radius)
-        self._w = positive("rate", rate)
-        self._n = whole_number("points", points, 3)
+        if params is None:
+            params = CircleParams(**fields)
+        elif fields:
+            raise ParameterError(next(iter(fields)), "given beside params (give one)")
+        elif not isinstance(params, CircleParams):
+            raise ParameterError("params", f"expected a CircleParams, got {params!r}")
+        self._params = params
+        self._c = np.asarray(params.centre, float)
+        self._r = float(params.radius)
+        self._w = float(params.rate)
+        self._n = int(params.points)
         self.DeclareVectorOutputPort("position", 3, self._position,
                                      prerequisites_of_calc={self.time_ticket()})
         self.DeclareVectorOutputPort("velocity", 3, self._velocity,
@@ -112,6 +149,11 @@ class CircularReference(LeafSystem):
         self._held_index = self.DeclareDiscreteState(3)
         declare_samples(self, self.period, self._sample)
         self.DeclareStateOutputPort("held_velocity", self._held_index)
+
+    @property
+    def params(self) -> CircleParams:
+        """The parameter record the block was built with."""
+        return self._params
 
     @property
     def period(self) -> float:
