@@ -33,6 +33,7 @@ from diagrams.errors import ScenarioError, excerpt, fields_of
 from diagrams.files import check_name
 from diagrams.robots import DISCRETE_APPROXIMATIONS, ROBOTS, RobotSource
 from diagrams.simulation import INTEGRATORS, leaf_systems
+from systems.common.validation import ParameterError
 
 
 #: What ``robot.joint_limits`` may say about joint positions (initial or commanded) outside
@@ -243,28 +244,57 @@ def _loadable(config: type) -> type:
     itself, or, for a frozen dataclass (a block's parameter record, which checks its
     fields once, on construction, and cannot be filled field by field), a mutable twin
     with the same name (the YAML tag), fields, types and defaults, turned into the record
-    by :func:`_records` once read."""
+    by :func:`_records` once read. A field whose type is a frozen record (or an
+    ``Optional`` or ``List`` of one) gets the twin of that record, recursively."""
     if not (dc.is_dataclass(config) and config.__dataclass_params__.frozen):
         return config
     hints = typing.get_type_hints(config)
     fields = []
     for f in dc.fields(config):
-        default = ({"default_factory": f.default_factory}
-                   if f.default_factory is not dc.MISSING else {"default": f.default})
-        fields.append((f.name, hints[f.name], dc.field(metadata=f.metadata, **default)))
+        factory = f.default_factory
+        if isinstance(factory, type):  # a nested record's default: its twin's
+            factory = _loadable(factory)
+        default = ({"default_factory": factory}
+                   if factory is not dc.MISSING else {"default": f.default})
+        fields.append((f.name, _loadable_type(hints[f.name]),
+                       dc.field(metadata=f.metadata, **default)))
     twin = dc.make_dataclass(config.__name__, fields)
     twin.__doc__ = config.__doc__
     _RECORDS[twin] = config
     return twin
 
 
+def _loadable_type(hint):
+    """``hint`` with a frozen record in it (itself, ``Optional[...]``, ``List[...]``)
+    replaced by its twin (:func:`_loadable`)."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin is Union:
+        return Union[tuple(_loadable_type(a) for a in args)]
+    if origin in (list, List):
+        return List[_loadable_type(args[0])]
+    return _loadable(hint) if isinstance(hint, type) else hint
+
+
 def _records(value):
     """``value`` with every twin of :func:`_loadable` made into its record (whose
-    ``__post_init__`` checks it)."""
+    ``__post_init__`` checks it), nested ones first; a nested record's
+    :class:`~systems.common.validation.ParameterError` names its field under the field
+    that holds it (``reference.payload_step.mass_kg``)."""
+    if isinstance(value, list):
+        return [_nested(f"[{i}]", item) for i, item in enumerate(value)]
     record = _RECORDS.get(type(value))
     if record is None:
         return value
-    return record(**{f.name: _records(getattr(value, f.name)) for f in dc.fields(value)})
+    return record(**{f.name: _nested(f.name, getattr(value, f.name))
+                     for f in dc.fields(value)})
+
+
+def _nested(name: str, value):
+    try:
+        return _records(value)
+    except ParameterError as exc:
+        joint = "" if exc.parameter.startswith("[") else "."
+        raise ParameterError(f"{name}{joint}{exc.parameter}", exc.detail) from None
 
 
 def scenarios_dir() -> Path:

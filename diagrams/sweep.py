@@ -4,7 +4,7 @@
 [--out FILE] [--map PNG]`` (:func:`sweep`, :func:`stability_map`).
 
 **Names.** ``NAME`` is a dotted path into the scenario, as the YAML file spells it:
-``controller.sigma_0``, ``controller.reference.payload_step_kg``, ``command.position``,
+``controller.sigma_0``, ``controller.reference.payload_step.mass_kg``, ``command.position``,
 ``duration``; ``[i]`` picks one value of a list (``initial.q[1]``), the list being the
 file's (or the field's default when the file leaves it out). The path is checked against
 the scenario schema of the file's controller family before anything runs. Several

@@ -13,6 +13,8 @@
 Runs are shortened (fractions of a second to 1 s) to keep the suite fast.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -20,7 +22,9 @@ from diagrams.actuator_data import three_link_plant_motors, three_link_reference
 from diagrams.claims import Runs, evaluate
 from diagrams.experiments import adaptive_control as fam
 from diagrams.experiments.adaptive_control import (
+    ModelReferenceAdaptive,
     ReferenceModel,
+    ReferenceRobot,
     build_adaptive_loop,
     designed_mismatch,
     lyapunov_check,
@@ -45,8 +49,7 @@ THREE = RobotSource(name="three_link")
 def _run(name, duration, **controller):
     scenario = load_scenario(name)
     scenario.duration = duration
-    for field, value in controller.items():
-        setattr(scenario.controller, field, value)
+    scenario.controller = dataclasses.replace(scenario.controller, **controller)
     built, result, metrics = execute(scenario)
     assert_ok(result)
     return scenario, built, result, metrics
@@ -158,15 +161,16 @@ def test_designed_mismatch_is_the_thesis_mismatch_term_on_a_small_case():
     ``M_p⁻¹[(M_p − B_p B̂⁻¹ M̂) θ̈* + (h_p − B_p B̂⁻¹ ĥ) + (D′_p − B_p B̂⁻¹ D̂′) θ̇]`` (the plant
     and the model differ in their motors and a payload): no acceleration of the plant
     enters it."""
-    design = error_system_design([-13.5, -13.5, -20], [-10.5, -10.5, -12], 5.0)
+    params = ModelReferenceAdaptive(K1=[-13.5, -13.5, -20], K2=[-10.5, -10.5, -12], Q=5.0,
+                                    adaptation="none", plant_actuator="second_order",
+                                    voltage_base_V=[1500.0])
+    design = params.design()
     plant_motors, model_motors = three_link_plant_motors(), three_link_reference_motors()
     q_c = np.deg2rad([-5.0, 70.0, -25.0])
-    reference = ReferenceModel(model_motors, q_c, K_P=np.array([2000.0, 2000, 1000]),
-                               K_D=np.array([1000.0, 1000, 500]), payload_kg=5.0,
-                               q0=np.deg2rad([0.0, 50.0, 10.0]))
-    built = build_adaptive_loop(THREE, design, plant_motors, reference,
-                                np.deg2rad([10.0, 40.0, 20.0]), plant_actuator="second_order",
-                                adaptation="none", log_period=0.01)
+    reference = ReferenceModel(model_motors, q_c, ReferenceRobot(
+        K_P=[2000.0, 2000, 1000], K_D=[1000.0, 1000, 500], payload_kg=5.0, q0=[0.0, 50.0, 10.0]))
+    built = build_adaptive_loop(THREE, params, plant_motors, reference,
+                                np.deg2rad([10.0, 40.0, 20.0]), log_period=0.01)
     result = simulate(built.diagram, 0.3, built.context())
     assert_ok(result)
     z = designed_mismatch(built, result)
@@ -223,15 +227,13 @@ def test_lyapunov_identity_holds_for_the_design_and_fails_for_other_gains(fixed_
 
 
 def test_gain_scale_one_is_the_design_and_other_gains_must_stay_hurwitz():
-    from diagrams.scenario import ScenarioError
+    from systems.common.validation import ParameterError
 
     scenario = load_scenario("t3_776_mrac_50hz")
-    scenario.controller.implemented_gain_scale = 0.05   # K1 K2 s^2 < K3 s on joints 1-3
-    with pytest.raises(ScenarioError, match="implemented_gain_scale"):
-        fam.build(scenario)
-    scenario.controller.implemented_gain_scale = -1.0
-    with pytest.raises(ScenarioError, match="implemented_gain_scale"):
-        scenario.controller.validate()
+    for scale in (0.05, -1.0):  # 0.05: K1 K2 s^2 < K3 s on joints 1-3, not Hurwitz
+        with pytest.raises(ParameterError) as info:
+            dataclasses.replace(scenario.controller, implemented_gain_scale=scale)
+        assert info.value.parameter == "implemented_gain_scale"
 
 
 # ----------------------------------------------------------------- motor inverse

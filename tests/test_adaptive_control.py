@@ -33,6 +33,7 @@ from systems.adaptive_control.kernels import (
 from systems.adaptive_control.blocks import (
     ModelReferenceAdaptiveController,
     ModelReferenceAdaptiveController_,
+    MracParams,
 )
 
 # ----------------------------------------------------------------------------- designs
@@ -244,6 +245,23 @@ def _model():
     return plant, plant.CreateDefaultContext()
 
 
+def _record(design, **fields):
+    """The block's record of ``design``'s gains, with a unit of 1 for ``u_r`` and the
+    output (``voltage_base_V``), so that its default per-unit gains ``R = (2, 3, 1)``,
+    ``S = (2, 2, 1)`` are the SI matrices of :func:`_si_gains`."""
+    return MracParams(K1=design.K1.tolist(), K2=design.K2.tolist(),
+                      K3=[] if design.K3 is None else design.K3.tolist(),
+                      Q=float(design.Q[0, 0]), voltage_base_V=[1.0], **fields)
+
+
+def _si_gains(design, n=2):
+    """The SI ``R``, ``S`` of the default per-unit gains on unit signals: ``Rᵢ = rᵢ I /
+    σ_max(C)`` (``v`` per the ``v`` of a unit error), ``Sᵢ = sᵢ I`` (per_unit_gains)."""
+    sigma = float(np.linalg.svd(design.C, compute_uv=False).max())
+    return (tuple(r * np.eye(n) / sigma for r in (2.0, 3.0, 1.0)),
+            tuple(s_ * np.eye(n) for s_ in (2.0, 2.0, 1.0)))
+
+
 def test_rotor_inertia_is_in_the_model_mass_matrix():
     plant, ctx = _model()
     ref = MultibodyPlant(0.0)
@@ -264,9 +282,10 @@ def _loop(design, output="torque", refresh_period=0.0, adaptation="none"):
     builder = DiagramBuilder()
     plant = _arm(builder)
     model, model_ctx = _model()
+    rate = 1.0 / refresh_period if refresh_period else None
     ctrl = builder.AddSystem(ModelReferenceAdaptiveController(
-        model, model_ctx, design, _Motor(), adaptation=adaptation,
-        refresh_period=refresh_period, output=output))
+        model, model_ctx, _record(design, adaptation=adaptation, refresh_rate_hz=rate),
+        motor=_Motor(), output=output))
     for port, value in (("reference_state", X_R), ("reference_acceleration", np.zeros(2)),
                         ("reference_input", np.zeros(2))):
         src = builder.AddSystem(ConstantVectorSource(value))
@@ -348,8 +367,7 @@ def test_control_law_matches_direct_formula_voltage_structure4():
     qd = X_P0[2:]
     u1 = m.R / m.K_T * (M @ qdd + (m.D + m.K_T * m.K_b / m.R) * qd + Cv - g)
     v = design.v(e)
-    R = (2 * np.eye(2), 3 * np.eye(2), np.eye(2))
-    S = (2 * np.eye(2), 2 * np.eye(2), np.eye(2))
+    R, S = _si_gains(design)
     x1, x2, ur = X_P0[:2], X_P0[2:], np.zeros(2)
     u2 = sum(Ri @ np.outer(v, x) @ Si @ x for Ri, Si, x in zip(R, S, (x1, x2, ur)))
     np.testing.assert_allclose(u, u1 + u2, rtol=1e-12, atol=1e-12)
@@ -366,8 +384,7 @@ def test_pi_adaptation_states():
     e = X_R - X_P0
     v = design.v(e)
     x1, x2, ur = X_P0[:2], X_P0[2:], np.zeros(2)
-    R = (2 * np.eye(2), 3 * np.eye(2), np.eye(2))
-    S = (2 * np.eye(2), 2 * np.eye(2), np.eye(2))
+    R, S = _si_gains(design)
     deriv = ctrl.EvalTimeDerivatives(cctx).get_vector().CopyToVector()
     np.testing.assert_allclose(
         deriv, np.concatenate([(Ri @ np.outer(v, x) @ Si).ravel()
@@ -415,9 +432,10 @@ def test_autodiff_conversion_and_scalar_generic_law():
     design = error_system_design(K1_2a, K2_2a, 0.5, K3=K3_2)
     model, mctx = _model()
     for adaptation, refresh in (("structure4", 0.0), ("pi", 0.01), ("none", 0.0)):
-        ctrl = ModelReferenceAdaptiveController(model, mctx, design, _Motor(),
-                                                adaptation=adaptation,
-                                                refresh_period=refresh)
+        ctrl = ModelReferenceAdaptiveController(
+            model, mctx, _record(design, adaptation=adaptation,
+                                 refresh_rate_hz=1.0 / refresh if refresh else None),
+            motor=_Motor())
         ad = ctrl.ToAutoDiffXd()
         assert isinstance(ad, ModelReferenceAdaptiveController_[AutoDiffXd])
         ctx_f, ctx_a = ctrl.CreateDefaultContext(), ad.CreateDefaultContext()
@@ -435,30 +453,35 @@ def test_autodiff_conversion_and_scalar_generic_law():
 
 
 @pytest.mark.parametrize(
-    "kwargs, field",
+    "fields, kwargs, field",
     [
-        (dict(refresh_period=-0.1), "refresh_period"),
-        (dict(adaptation="mit"), "adaptation"),
-        (dict(output="current"), "output"),
-        (dict(R_gains=(1, -1, 1)), "R_gains[1]"),
-        (dict(S_gains=(1, 1)), "S_gains"),
-        (dict(motor=object()), "motor"),
-        (dict(motor=None), "motor"),
+        (dict(refresh_rate_hz=-10.0), {}, "refresh_rate_hz"),
+        (dict(adaptation="mit"), {}, "adaptation"),
+        ({}, dict(output="current"), "output"),
+        (dict(R_gains=[1.0, -1.0, 1.0]), {}, "R_gains"),
+        (dict(S_gains=[1.0, 1.0]), {}, "S_gains"),
+        ({}, dict(motor=object()), "motor"),
+        ({}, dict(motor=None), "motor"),
+        (dict(coordinates="hand", task="xy"), dict(hand_frame="no_such_frame"), "hand_frame"),
+        (dict(coordinates="hand"), dict(hand_frame="link2"), "task"),  # 3 rows, 2 joints
+        (dict(voltage_base_V=[]), {}, "voltage_base_V"),  # and no rating
     ],
 )
-def test_invalid_block_parameters_raise(kwargs, field):
+def test_invalid_block_parameters_raise(fields, kwargs, field):
     model, mctx = _model()
-    args = dict(design=error_system_design(K1_2, K2_2, 5.0), motor=_Motor())
+    args = dict(motor=_Motor())
     args.update(kwargs)
-    with pytest.raises(ValueError, match=field.replace("[", r"\[").replace("]", r"\]")):
-        ModelReferenceAdaptiveController(model, mctx, **args)
+    with pytest.raises(ValueError) as info:
+        record = dataclasses.replace(_record(error_system_design(K1_2, K2_2, 5.0)), **fields)
+        ModelReferenceAdaptiveController(model, mctx, record, **args)
+    assert info.value.parameter == field
 
 
 def test_design_joint_count_must_match_model():
     model, mctx = _model()
-    with pytest.raises(ValueError, match="design"):
-        ModelReferenceAdaptiveController(model, mctx, error_system_design(K1_3, K2_3, 5.0),
-                                         _Motor())
+    with pytest.raises(ValueError, match="K1"):
+        ModelReferenceAdaptiveController(model, mctx, _record(error_system_design(K1_3, K2_3, 5.0)),
+                                         motor=_Motor())
 
 
 def test_design_is_frozen():

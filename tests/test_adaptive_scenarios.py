@@ -24,6 +24,7 @@ from diagrams.experiments.adaptive_control import (
     T3_STEADY_STATE_MAX_DEG,
     ModelReferenceAdaptive,
     ReferenceModel,
+    ReferenceRobot,
     beyond_the_thesis,
     build,
     build_adaptive_loop,
@@ -36,23 +37,27 @@ from diagrams.scenario import ScenarioError, load_scenario
 from diagrams.testing import assert_ok
 from diagrams.simulation import simulate
 from systems.adaptive_control.kernels import error_system_design
-from systems.adaptive_control.blocks import HandCoordinates
 
 THREE = RobotSource(name="three_link")
 Q_REST = np.deg2rad([10.0, 60.0, -10.0])
-K_P_REF, K_D_REF = np.array([2000.0, 2000, 1000]), np.array([1000.0, 1000, 500])
+K_P_REF, K_D_REF = [2000.0, 2000, 1000], [1000.0, 1000, 500]
+REFERENCE = ReferenceRobot(K_P=K_P_REF, K_D=K_D_REF)
 
 
-def _matched_loop(design, hand=None, q0=Q_REST):
-    """Plant = reference model = controller model (same motors, no payload), at rest."""
+def _matched_loop(gains, q0=Q_REST, **fields):
+    """Plant = reference model = controller model (same motors, no payload), at rest;
+    ``gains`` and ``fields``: of the controller's record (no adaptation; a voltage unit,
+    unused without adaptation, since the motors have no rating)."""
     motors = three_link_plant_motors()
-    reference = ReferenceModel(motors, Q_REST, K_P=K_P_REF, K_D=K_D_REF)
-    return build_adaptive_loop(THREE, design, motors, reference, q0,
-                               plant_actuator="second_order", adaptation="none", hand=hand)
+    reference = ReferenceModel(motors, Q_REST, REFERENCE)
+    params = ModelReferenceAdaptive(**gains, adaptation="none", plant_actuator="second_order",
+                                    voltage_base_V=[1500.0], **fields)
+    return build_adaptive_loop(THREE, params, motors, reference, q0,
+                               hand_frame="tip" if params.coordinates == "hand" else None)
 
 
 def _reference_poles(motors):
-    reference, _ = build_reference_model(THREE, ReferenceModel(motors, Q_REST, K_P_REF, K_D_REF))
+    reference, _ = build_reference_model(THREE, ReferenceModel(motors, Q_REST, REFERENCE))
     ctx = reference.CreateDefaultContext()
     plant = reference.GetSubsystemByName("reference_plant")
     plant.SetPositions(plant.GetMyMutableContextFromRoot(ctx), Q_REST)
@@ -70,18 +75,17 @@ def _match(actual, expected, tol):
     assert worst < tol, worst
 
 
-@pytest.mark.parametrize("gains,hand", [
-    (dict(K1=[-13.5, -13.5, -20], K2=[-10.5, -10.5, -12], Q=5.0), None),
-    (dict(K1=[-79, -79, -79], K2=[-17, -17, -17], K3=[63, 63, 63], Q=0.5), None),
-    (dict(K1=[-79, -79, -79], K2=[-17, -17, -17], K3=[63, 63, 63], Q=0.5),
-     HandCoordinates(frame="tip", rows="position")),
+@pytest.mark.parametrize("gains,coordinates", [
+    (dict(K1=[-13.5, -13.5, -20], K2=[-10.5, -10.5, -12], Q=5.0), "joint"),
+    (dict(K1=[-79, -79, -79], K2=[-17, -17, -17], K3=[63, 63, 63], Q=0.5), "joint"),
+    (dict(K1=[-79, -79, -79], K2=[-17, -17, -17], K3=[63, 63, 63], Q=0.5), "hand"),
 ], ids=["three_link", "three_link_integral", "three_link_integral_hand"])
-def test_linearised_error_poles_are_the_designed_eigenvalues(gains, hand):
+def test_linearised_error_poles_are_the_designed_eigenvalues(gains, coordinates):
     """Closed loop (plant + motors + reference model + controller), matched, at rest: its
     spectrum is the designed error poles plus the reference robot's own poles (in joint
     or in hand coordinates: the change of coordinates keeps the eigenvalues)."""
     design = error_system_design(**gains)
-    built = _matched_loop(design, hand)
+    built = _matched_loop(gains, coordinates=coordinates, task="position")
     lin = linearize(built.diagram, built.context(), method="autodiff")
     assert lin.method == "autodiff"
     expected = np.concatenate([np.asarray(design.designed_eigenvalues, complex),
@@ -357,17 +361,15 @@ def test_bad_designs_are_clear_errors(tmp_path, edit, field):
 
 
 def test_hand_coordinates_emergency_stop_ends_the_run_with_a_status():
-    design = error_system_design([-79] * 3, [-17] * 3, 0.5, K3=[63] * 3)
+    gains = dict(K1=[-79] * 3, K2=[-17] * 3, K3=[63] * 3, Q=0.5)
     # the hand error (tens of cm at the start) is not within 1 mm after 0.2 s: stop
-    built = _matched_loop(design, HandCoordinates(frame="tip", rows="position",
-                                                  stop_after_s=0.2, stop_tolerance=1e-3),
-                          q0=Q_REST + np.deg2rad([20, -20, 20]))
+    built = _matched_loop(gains, q0=Q_REST + np.deg2rad([20, -20, 20]), coordinates="hand",
+                          task="position", stop_after_s=0.2, stop_tolerance=1e-3)
     result = simulate(built.diagram, 2.0, built.context())
     assert result.status.startswith("failed: emergency stop: hand error"), result.status
     assert 0.2 <= result.end_time_s < 0.3
     # near a singular configuration (σ_min below the threshold) it stops at once
-    built = _matched_loop(design, HandCoordinates(frame="tip", rows="position",
-                                                  min_singular_value=1e3))
+    built = _matched_loop(gains, coordinates="hand", task="position", min_singular_value=1e3)
     result = simulate(built.diagram, 1.0, built.context())
     assert "nearly singular" in result.status and result.end_time_s < 0.01
 
@@ -388,8 +390,7 @@ def test_reference_input_law_is_replaceable():
     K = np.array([2.0e5, 2.0e5, 1.0e5])
     law = lambda model: PdGravityController(model.plant, model.context, K_P=K,  # noqa: E731
                                             K_D=0.5 * K, gravity_compensation=False)
-    reference, plant = build_reference_model(THREE, ReferenceModel(motors, Q_REST, K, 0.5 * K,
-                                                                   law=law))
+    reference, plant = build_reference_model(THREE, ReferenceModel(motors, Q_REST, law=law))
     ctx = reference.CreateDefaultContext()
     plant.SetPositions(plant.GetMyMutableContextFromRoot(ctx), Q_REST)
     result = simulate(reference, 3.0, ctx)

@@ -311,10 +311,10 @@ def test_t3_776_payload_example_on_a_short_run(tmp_path, capsys):
     """Example 2 (README) with --param duration=0.8: the payload step at 0.7 s is in."""
     out = tmp_path / "payload.csv"
     assert main(["sweep", "t3_776_mrac_200hz", "--jobs", "0", "--out", str(out),
-                 "--param", "controller.reference.payload_step_kg=0,4.53592",
+                 "--param", "controller.reference.payload_step.mass_kg=0,4.53592",
                  "--param", "duration=0.8"]) == 0
     rows = read_rows(out)
-    assert [r["controller.reference.payload_step_kg"] for r in rows] == ["0", "4.53592"]
+    assert [r["controller.reference.payload_step.mass_kg"] for r in rows] == ["0", "4.53592"]
     assert [r["status"] for r in rows] == ["ok", "ok"]
     assert [float(r["duration_s"]) for r in rows] == [0.8, 0.8]
 

@@ -105,7 +105,8 @@ def test_the_reference_robots_poles_are_those_of_its_pd_law_on_the_arm_and_rotor
     q = np.deg2rad([10.0, 60.0, -10.0])
     K_P, K_D = np.array([2000.0, 2000, 1000]), np.array([1000.0, 1000, 500])
     reference, plant = fam.build_reference_model(
-        THREE, fam.ReferenceModel(motors, q, K_P=K_P, K_D=K_D))
+        THREE, fam.ReferenceModel(motors, q, fam.ReferenceRobot(K_P=K_P.tolist(),
+                                                                K_D=K_D.tolist())))
     ctx = reference.CreateDefaultContext()
     plant.SetPositions(plant.GetMyMutableContextFromRoot(ctx), q)
     poles = np.linalg.eigvals(linearize(reference, ctx, method="autodiff").A)

@@ -107,21 +107,16 @@ from diagrams.robots import (
     ModelPerturbation, RobotSource, ScenarioWarning, make_controller_model)
 from systems.adaptive_control.kernels import (
     error_system_design, lyapunov_weight_of, p_blocks, p_from_blocks, per_unit_gains)
-from systems.adaptive_control.blocks import (
-    ADAPTATIONS,
-    COORDINATES,
-    HandCoordinates,
-    ModelReferenceAdaptiveController,
-)
+from systems.adaptive_control.blocks import ModelReferenceAdaptiveController, MracParams
 from systems.adaptive_control.dc_motor import (
     ACTUATOR_MODELS,
     DcMotorSimplified,
     MotorVoltageForTorque,
     motor_block,
 )
-from systems.joint_pd.blocks import PdGravityController
-from systems.common.kinematics import TASK_ROWS, jacobian, jdot_v
-from systems.adaptive_control.payload import PayloadStep
+from systems.joint_pd.blocks import PdGravityController, PdGravityParams
+from systems.common.kinematics import jacobian, jdot_v
+from systems.adaptive_control.payload import PayloadStep, PayloadStepParams
 from systems.common.validation import ParameterError
 
 SOURCE = SourceDocument(
@@ -135,51 +130,52 @@ STEADY_STATE_WINDOW_S = 0.5
 
 
 
-@dc.dataclass
-class ReferenceRobot:
-    """The reference-model robot of :class:`ModelReferenceAdaptive`: PD + gravity gains of
-    its own reference-input law ``u_r`` (one value or one per joint, N·m/rad, N·m·s/rad),
-    its payload (kg, at ``payload_frame``, default the end effector) and a payload step
-    (kg, added at ``payload_step_time_s``). Its start joints are ``command.q`` (at rest)
-    unless ``q0`` (degrees) is given."""
+@dc.dataclass(frozen=True)
+class ReferenceRobot(PdGravityParams):
+    """The reference-model robot of :class:`ModelReferenceAdaptive`, checked on
+    construction: the record of its own reference-input law ``u_r``
+    (:class:`~systems.joint_pd.blocks.PdGravityParams`: the PD + gravity gains ``K_P``,
+    ``K_D``, one value or one per joint, N·m/rad, N·m·s/rad, defaults ours [G]; ``period``,
+    ``gravity_compensation``), its payload (``payload_kg``, kg, at ``payload_frame``,
+    default the end effector), a payload step (``payload_step``, the record of
+    :class:`~systems.adaptive_control.payload.PayloadStep`: ``mass_kg`` added at
+    ``t_step`` s, its weight only [G]; null or 0 kg = none) and its start joints ``q0``
+    (degrees; empty: ``command.q``, at rest)."""
 
     K_P: List[float] = dc.field(default_factory=lambda: [2000.0])
     K_D: List[float] = dc.field(default_factory=lambda: [1000.0])
     payload_kg: float = 0.0
     payload_frame: str = ""
-    payload_step_kg: float = 0.0
-    payload_step_time_s: float = 0.0
+    payload_step: Optional[PayloadStepParams] = None
     q0: List[float] = dc.field(default_factory=list)
 
+    def __post_init__(self):
+        super().__post_init__()
+        if not (np.isfinite(self.payload_kg) and self.payload_kg >= 0):
+            raise ParameterError("payload_kg", f"expected a mass >= 0 kg, got {self.payload_kg!r}")
+        if self.payload_step is not None and not isinstance(self.payload_step,
+                                                            PayloadStepParams):
+            raise ParameterError("payload_step", "expected a PayloadStepParams (mass_kg, "
+                                 f"t_step) or none, got {self.payload_step!r}")
 
-@dc.dataclass
-class ModelReferenceAdaptive:
+
+@dc.dataclass(frozen=True)
+class ModelReferenceAdaptive(MracParams):
     """Lyapunov-based model-reference adaptive control, Tosunoglu 1986
-    (``!ModelReferenceAdaptive``).
+    (``!ModelReferenceAdaptive``): the controller's parameter record
+    (:class:`~systems.adaptive_control.blocks.MracParams`: the design ``K1``, ``K2``,
+    ``K3``, ``Q``; ``adaptation`` with its per-unit ``R_gains``, ``S_gains``,
+    ``adaptation_exponent`` and ``voltage_base_V``; ``refresh_rate_hz``; ``coordinates``,
+    ``task`` and the emergency stop; ``implemented_gain_scale``), checked on construction,
+    plus what is not the controller's:
 
-    ``K1``, ``K2`` (negative, per joint) and optional ``K3`` (integral feedback, positive)
-    place the error poles; ``Q`` (times I) is the Lyapunov weight. ``adaptation``:
-    ``structure4``, ``pi`` or ``none``; ``R_gains``, ``S_gains``: three dimensionless
-    per-unit gains each (the thesis's listed values), turned into SI matrices by
-    :func:`systems.adaptive_control.kernels.per_unit_gains` from the units of the signals: angles
-    per rad, rates per rad/s, ``u_r`` and the adaptive voltage per ``voltage_base_V``,
-    ``v`` per ``σ_max(C)`` (the ``v`` of a unit error) [G: the thesis's units are lost].
-    ``adaptation_exponent`` ``k``: the adaptation matrices are ``10^k`` times those of
-    ``R_gains`` and ``S_gains`` (the thesis's ``Sᵢ = Rᵢ = 10^k I`` of the T3-776 runs, its
-    ``k`` lost in the scan [G]; default 0).
-    ``voltage_limit``: the motors' voltage rating (V, one value or one per motor), a
-    Drake ``Saturation`` block between the controller and the motors (empty: the motors'
-    ``rating``; none there either: no limit, as in the thesis, which states no rating).
-    ``voltage_base_V``: the voltage unit of the per-unit adaptation gains (V, one value or
-    one per motor; empty: the rating). Not a limit: a scale of the gains, which ``k``
-    absorbs (a base ×10 is the same loop as ``k`` + 0.5 with ``u_r`` per unit alike).
-    ``implemented_gain_scale``: factor on K1, K2, K3 in the law the
-    controller implements, while ``P`` (so ``v`` and ``V``) keeps the design of K1, K2, K3
-    (default 1: the controller is its design; another value is a controller that departs
-    from the design, the falsifier of the Lyapunov identity (3.72)).
-    ``refresh_rate_hz``: rate of the model-based terms (null = continuous; > 0).
     ``measurement_delay_s``, ``implementation_delay_s``: one-sample delays (0 = none).
     ``plant_actuator``: ``third_order`` or ``second_order`` motors on the plant.
+    ``voltage_limit``: the motors' voltage rating (V, one value or one per motor), a
+    Drake ``Saturation`` block between the controller and the motors (empty: the motors'
+    ``rating``; none there either: no limit, as in the thesis, which states no rating);
+    it overrides the ratings, and is the unit of the gains where ``voltage_base_V`` is
+    empty.
     Motors, per joint (:class:`diagrams.actuator_data.Motors`: motor-side SI values, gear
     ratio, rating): ``motors`` names a preset (``t3_776`` or ``three_link``: tables
     6.8/6.9, plant and reference model; empty = ``three_link``), or the scenario gives
@@ -191,22 +187,9 @@ class ModelReferenceAdaptive:
     the robot file's ``rotor_inertia · gear_ratio²`` differs from it by more than 1e-9
     (relative), so a preset on its own robot runs on the file's values; the reference
     robot and the controller's model get ``J N²`` as their rotor inertias.
-    ``voltage_limit`` (empty = the motors' ``rating``) overrides the ratings.
-    ``coordinates``: ``joint`` or ``hand`` (chapter 4: the error in the end-effector
-    frame's ``task`` rows, as many as joints; emergency stop when ``σ_min(J)`` falls below
-    ``min_singular_value`` or the hand error exceeds ``stop_tolerance`` after
-    ``stop_after_s`` s, 0 = never).
+    ``reference``: the reference-model robot (:class:`ReferenceRobot`).
     """
 
-    K1: List[float] = dc.field(default_factory=list)
-    K2: List[float] = dc.field(default_factory=list)
-    K3: List[float] = dc.field(default_factory=list)
-    Q: float = 1.0
-    adaptation: str = "structure4"
-    R_gains: List[float] = dc.field(default_factory=lambda: [2.0, 3.0, 1.0])
-    S_gains: List[float] = dc.field(default_factory=lambda: [2.0, 2.0, 1.0])
-    adaptation_exponent: float = 0.0
-    refresh_rate_hz: Optional[float] = None
     measurement_delay_s: float = 0.0
     implementation_delay_s: float = 0.0
     plant_actuator: str = "third_order"
@@ -214,51 +197,19 @@ class ModelReferenceAdaptive:
     plant_motors: Optional[Motors] = None
     reference_motors: Optional[Motors] = None
     reference: ReferenceRobot = dc.field(default_factory=ReferenceRobot)
-    coordinates: str = "joint"
-    task: str = "position"
-    min_singular_value: float = 1e-3
-    stop_after_s: float = 0.0
-    stop_tolerance: float = 1e-2
     voltage_limit: List[float] = dc.field(default_factory=list)
-    voltage_base_V: List[float] = dc.field(default_factory=list)
-    implemented_gain_scale: float = 1.0
 
-    def validate(self) -> None:
-        check_choice("coordinates", self.coordinates, COORDINATES)
-        check_choice("task", self.task, TASK_ROWS)
-        for field in ("min_singular_value", "stop_after_s", "stop_tolerance"):
-            if not getattr(self, field) >= 0:
-                fail(field, "a value >= 0", getattr(self, field))
-        if not self.K1 or len(self.K1) != len(self.K2):
-            fail("K2", f"as many gains as K1 ({len(self.K1)})", self.K2)
-        if self.K3 and len(self.K3) != len(self.K1):
-            fail("K3", f"none or as many gains as K1 ({len(self.K1)})", self.K3)
-        if not self.Q > 0:
-            fail("Q", "a weight > 0 (Q = weight x I)", self.Q)
-        check_choice("adaptation", self.adaptation, ADAPTATIONS)
-        for field in ("R_gains", "S_gains"):
-            values = getattr(self, field)
-            if len(values) != 3 or not all(v > 0 for v in values):
-                fail(field, "three gains > 0", values)
-        for field, what in (("voltage_limit", "rating"), ("voltage_base_V", "voltage")):
-            values = getattr(self, field)
-            if values and (len(values) not in (1, len(self.K1))
-                           or not all(np.isfinite(v) and v > 0 for v in values)):
-                fail(field, f"one {what} > 0 V or one per motor ({len(self.K1)})", values)
-        if not (np.isfinite(self.adaptation_exponent)
-                and -12.0 <= self.adaptation_exponent <= 12.0):
-            fail("adaptation_exponent", "a finite exponent k within [-12, 12] (gains x 10^k)",
-                 self.adaptation_exponent)
-        if not (np.isfinite(self.implemented_gain_scale) and self.implemented_gain_scale > 0):
-            fail("implemented_gain_scale", "a factor > 0 (1 = the controller is its design)",
-                 self.implemented_gain_scale)
-        if self.refresh_rate_hz is not None and not (
-                np.isfinite(self.refresh_rate_hz) and self.refresh_rate_hz > 0):
-            fail("refresh_rate_hz", "a rate > 0 Hz (or null for continuous)",
-                 self.refresh_rate_hz)
+    def __post_init__(self):
+        super().__post_init__()
+        n = len(self.K1)
+        values = self.voltage_limit
+        if len(values) and (len(values) not in (1, n)
+                            or not all(np.isfinite(v) and v > 0 for v in values)):
+            fail("voltage_limit", f"one rating > 0 V or one per motor ({n})", values)
         for field in ("measurement_delay_s", "implementation_delay_s"):
-            if not getattr(self, field) >= 0:
-                fail(field, "a delay >= 0 s", getattr(self, field))
+            value = getattr(self, field)
+            if not (np.isfinite(value) and value >= 0):
+                fail(field, "a delay >= 0 s", value)
         check_choice("plant_actuator", self.plant_actuator, ACTUATOR_MODELS)
         if self.motors:
             check_choice("motors", self.motors, MOTOR_TABLES)
@@ -271,37 +222,26 @@ class ModelReferenceAdaptive:
         for field in ("plant_motors", "reference_motors"):
             data = getattr(self, field)
             if data is not None:
-                data.check(f"controller.{field}", len(self.K1),
-                           count="one per joint, as many as K1")
-        ref = self.reference
-        for field in ("payload_kg", "payload_step_kg", "payload_step_time_s"):
-            if not getattr(ref, field) >= 0:
-                fail(f"reference.{field}", "a value >= 0", getattr(ref, field))
-        for field in ("K_P", "K_D"):
-            gains = getattr(ref, field)
-            if len(gains) == 0 or min(gains) < 0:
-                fail(f"reference.{field}", "one gain >= 0 or one per joint", gains)
-        self.design()  # the error system's own checks of K1, K2, K3 and Q
+                data.check(f"controller.{field}", n, count="one per joint, as many as K1")
+        if not isinstance(self.reference, ReferenceRobot):
+            fail("reference", "the reference robot's settings (K_P, K_D, payload_kg, ...)",
+                 self.reference)
 
-    def design(self):
-        """The :class:`~systems.adaptive_control.kernels.ErrorSystemDesign` of the gains."""
-        with fields_of("controller"):
-            return error_system_design(self.K1, self.K2, self.Q, K3=self.K3 or None)
+    def validate(self) -> None:
+        """Nothing more: the record checked its fields when it was made."""
 
 
 CONFIG = ModelReferenceAdaptive
 
 
-@dc.dataclass
+@dc.dataclass(frozen=True)
 class ReferenceModel:
-    """The reference-model robot of :func:`build_adaptive_loop`.
-
-    ``motors``: its (simplified) DC motors, whose rotor inertias ``motors.J`` are in its
-    plant; ``q_command``: the commanded joints (rad); ``K_P``, ``K_D``: gains of its own
-    reference-input law (per joint); ``q0``: its start joints (default ``q_command``, at
-    rest); a payload of ``payload_kg`` at ``payload_frame`` (default: the end effector)
-    and a further ``payload_step_kg`` from ``payload_step_time_s`` (its weight only [G]);
-    ``law``: replaces the reference-input law (see :func:`build_reference_model`);
+    """The reference-model robot of :func:`build_adaptive_loop`: its settings ``params``
+    (:class:`ReferenceRobot`, as the scenario gives them: its law's gains, payload, step,
+    start) and what the builder resolves: ``motors``, its (simplified) DC motors
+    (:class:`~systems.adaptive_control.dc_motor.DcMotorParameters` at the joints, whose
+    rotor inertias ``motors.J`` are in its plant); ``q_command``: the commanded joints
+    (rad); ``law``: replaces the reference-input law (see :func:`build_reference_model`);
     ``voltage_limit``: the rating of its motors (V, one value or one per joint; ``None`` =
     unlimited), a ``Saturation`` of ``u_r`` so that the ideal robot only asks for motions
     its (and the plant's) motors can make.
@@ -309,15 +249,14 @@ class ReferenceModel:
 
     motors: object
     q_command: Sequence[float]
-    K_P: object = 1.0
-    K_D: object = 1.0
-    q0: Optional[Sequence[float]] = None
-    payload_kg: float = 0.0
-    payload_frame: str = ""
-    payload_step_kg: float = 0.0
-    payload_step_time_s: float = 0.0
+    params: ReferenceRobot = dc.field(default_factory=ReferenceRobot)
     law: Optional[Callable] = None
     voltage_limit: Optional[Sequence[float]] = None
+
+    def start(self) -> np.ndarray:
+        """The reference robot's start joints (rad): ``params.q0`` (deg) or the command."""
+        q0 = self.params.q0
+        return np.asarray(np.deg2rad(q0) if len(q0) else self.q_command, float)
 
 
 def build_reference_model(robot: RobotSource, reference: ReferenceModel,
@@ -328,8 +267,11 @@ def build_reference_model(robot: RobotSource, reference: ReferenceModel,
     rotor inertias ``motors.J``, an optional payload), simplified DC motors with the
     reference parameters, and the reference input ``u_r`` that makes the ideal robot
     perform the commanded motion. The thesis leaves ``u_r`` to the task [G]; here it is the
-    ideal robot's own PD + gravity law towards the commanded joints ``q_command``, turned
-    into voltages for its motors (``MotorVoltageForTorque``). Replace it with
+    ideal robot's own PD + gravity law (:class:`~systems.joint_pd.blocks.PdGravityController`
+    with the record ``reference.params``, passed as is) towards the commanded joints
+    ``q_command``, turned into voltages for its motors (``MotorVoltageForTorque``); the
+    payload step is a :class:`~systems.adaptive_control.payload.PayloadStep` with the
+    record ``reference.params.payload_step``. Replace the law with
     ``reference.law``: a function ``law(model) -> LeafSystem`` given the ideal robot's own
     :class:`~diagrams.robots.ControllerModel`, returning a block with inputs
     ``estimated_state`` and ``desired_state`` (``[q_command; 0]``) and output
@@ -340,7 +282,7 @@ def build_reference_model(robot: RobotSource, reference: ReferenceModel,
     no ``command`` constant inside; the law's ``desired_state`` input (``[q_command; 0]``)
     is the sub-diagram's input port ``desired_state``.
     """
-    ref, motors = reference, reference.motors
+    ref, motors = reference.params, reference.motors
     perturbation = ModelPerturbation(payload_kg=ref.payload_kg, payload_frame=ref.payload_frame)
     ideal = make_controller_model(robot, perturbation, gravity=gravity, rotor_inertia=motors.J)
     own_model = make_controller_model(robot, perturbation, gravity=gravity,
@@ -350,13 +292,13 @@ def build_reference_model(robot: RobotSource, reference: ReferenceModel,
     plant.set_name("reference_plant")
     n = plant.num_velocities()
     law = builder.AddSystem(
-        PdGravityController(own_model.plant, own_model.context, K_P=ref.K_P, K_D=ref.K_D)
-        if ref.law is None else ref.law(own_model))
+        PdGravityController(own_model.plant, own_model.context, ref)
+        if reference.law is None else reference.law(own_model))
     law.set_name("reference_law")
     to_voltage = builder.AddSystem(MotorVoltageForTorque(motors))
     u_r = to_voltage.GetOutputPort("voltage")
-    if ref.voltage_limit is not None:
-        limit = np.asarray(ref.voltage_limit, float).reshape(-1)
+    if reference.voltage_limit is not None:
+        limit = np.asarray(reference.voltage_limit, float).reshape(-1)
         limit = np.full(n, limit[0]) if limit.size == 1 else limit
         if limit.size != n or not np.all(np.isfinite(limit)) or np.any(limit <= 0):
             raise ParameterError("reference.voltage_limit", "expected one rating > 0 V or "
@@ -372,7 +314,7 @@ def build_reference_model(robot: RobotSource, reference: ReferenceModel,
     if export_command:
         builder.ExportInput(law.GetInputPort("desired_state"), "desired_state")
     else:
-        command = add_constant(builder, np.concatenate([np.asarray(ref.q_command, float),
+        command = add_constant(builder, np.concatenate([np.asarray(reference.q_command, float),
                                                         np.zeros(n)]), "command")
         builder.Connect(command.get_output_port(), law.GetInputPort("desired_state"))
     builder.Connect(law.GetOutputPort("generalized_force"), to_voltage.GetInputPort("desired_force"))
@@ -381,12 +323,12 @@ def build_reference_model(robot: RobotSource, reference: ReferenceModel,
     builder.Connect(state, motor.GetInputPort("estimated_state"))
     builder.Connect(motor.GetOutputPort("generalized_force"),
                     plant.get_applied_generalized_force_input_port())
-    if ref.payload_step_kg > 0:
+    if ref.payload_step is not None and ref.payload_step.mass_kg > 0:  # 0 kg: no step
         frame = ideal.robot.frame(ref.payload_frame or ideal.robot.end_effector,
                                   "reference.payload_frame")
         step = builder.AddSystem(PayloadStep(
             frame.body().index(), frame.GetFixedPoseInBodyFrame().translation(),
-            ref.payload_step_kg, ref.payload_step_time_s, gravity))
+            ref.payload_step, gravity))
         builder.Connect(step.get_output_port(), plant.get_applied_spatial_force_input_port())
     builder.ExportOutput(state, "state")
     builder.ExportOutput(plant.get_generalized_acceleration_output_port(), "acceleration")
@@ -398,17 +340,19 @@ def build_reference_model(robot: RobotSource, reference: ReferenceModel,
 
 @dc.dataclass(kw_only=True)
 class AdaptiveBuilt(Built):
-    """The adaptive loop: the error-system design, the reference-model sub-diagram and its
-    plant, the plant's motors, the hand-coordinate settings (``None``: joint space) and
-    the motors' voltage ratings (V per motor, ``None``: no limit); for the Lyapunov check
-    (:func:`designed_mismatch`): the plant's motor parameters, the controller's model of
-    the arm with its motors, and the controller's options (``controller_options``)."""
+    """The adaptive loop: the controller's record (``params``) and its error-system design,
+    the reference-model sub-diagram and its plant, the plant's motors, the hand frame
+    (``None``: joint space) and the motors' voltage ratings (V per motor, ``None``: no
+    limit); for the Lyapunov check (:func:`designed_mismatch`): the plant's motor
+    parameters, the controller's model of the arm with its motors, and the block's other
+    arguments (``controller_options``: ``motor``, ``rating``, ``hand_frame``, ``output``)."""
 
+    params: object
     design: object
     reference: object
     reference_plant: object
     motor: object
-    hand: Optional[HandCoordinates]
+    hand_frame: Optional[str]
     voltage_limit: Optional[np.ndarray] = None
     plant_motors: object = None
     controller_model: object = None
@@ -418,45 +362,50 @@ class AdaptiveBuilt(Built):
 
 def build_adaptive_loop(
     robot: RobotSource,
-    design,
+    params: ModelReferenceAdaptive,
     plant_motors,
     reference: ReferenceModel,
     q0: Sequence[float],
     *,
-    plant_actuator: str = "third_order",
-    measurement_delay_s: float = 0.0,
-    implementation_delay_s: float = 0.0,
     voltage_limit=None,
+    hand_frame: Optional[str] = None,
     gravity=(0.0, 0.0, -9.81),
     log_period: float = 0.0,
     meshcat=None,
     start: Optional[LoopStart] = None,
-    **controller_options,
 ) -> AdaptiveBuilt:
     """Model-reference adaptive control with DC-motor actuators (Tosunoglu 1986).
 
+    ``params``: a :class:`ModelReferenceAdaptive` (a scenario's controller is one): the
+    controller's record, passed as is to the block, and the loop's ``plant_actuator`` and
+    delays; its motor data, ``reference`` and ``voltage_limit`` are the caller's to
+    resolve (:func:`build` does) into ``plant_motors`` (joint-side
+    :class:`~systems.adaptive_control.dc_motor.DcMotorParameters`), ``reference`` (a
+    :class:`ReferenceModel`) and ``voltage_limit`` (V, one value or one per motor;
+    ``None`` = none: the motors' rating, a Drake ``Saturation`` block ``|V| ≤ V̄`` right
+    after the controller, and the unit of the per-unit gains where
+    ``params.voltage_base_V`` is empty). ``hand_frame``: the hand frame in hand
+    coordinates.
+
     Blocks: the arm plant (its reflected rotor inertias ``rotor_inertia · gear_ratio²``
     must be ``plant_motors.J``: :func:`fit_rotor_inertia`) driven by its motors
-    (``plant_actuator``, one of :data:`systems.adaptive_control.dc_motor.ACTUATOR_MODELS`); the
-    reference-model robot (:func:`build_reference_model` of ``reference``); the adaptive
-    controller (:class:`systems.adaptive_control.blocks.ModelReferenceAdaptiveController`,
-    keyword ``controller_options``: ``adaptation``, ``R_gains``, ``S_gains``,
-    ``refresh_period``, ``hand``) whose model of the arm is the reference robot's nominal
-    description (the ideal manipulator it is asked to imitate: same payload and motors,
-    without the later step). Optional measurement delay (plant state → controller) and
-    implementation delay (controller → motors), as Drake ``DiscreteTimeDelay`` blocks of
-    one sample. ``voltage_limit`` (V, one value or one per motor; ``None`` = none): the
-    motors' rating, a Drake ``Saturation`` block ``|V| ≤ V̄`` right after the controller.
+    (``params.plant_actuator``, one of
+    :data:`systems.adaptive_control.dc_motor.ACTUATOR_MODELS`); the reference-model robot
+    (:func:`build_reference_model` of ``reference``); the adaptive controller
+    (:class:`systems.adaptive_control.blocks.ModelReferenceAdaptiveController` with
+    ``params``) whose model of the arm is the reference robot's nominal description (the
+    ideal manipulator it is asked to imitate: same payload and motors, without the later
+    step). Optional measurement delay (plant state → controller) and implementation delay
+    (controller → motors), as Drake ``DiscreteTimeDelay`` blocks of one sample.
 
     Loggers: ``state``, ``reference_state``, ``reference_acceleration``,
     ``plant_acceleration``, ``voltage`` (applied, after the saturation),
     ``voltage_command`` (the controller's output), ``torque``, ``error`` (the augmented
     error with integral feedback), ``v``, ``lyapunov``.
     """
-    for name, value in (("measurement_delay_s", measurement_delay_s),
-                        ("implementation_delay_s", implementation_delay_s)):
-        if not (np.isfinite(value) and value >= 0):
-            raise ParameterError(name, f"expected a delay >= 0 s, got {value!r}")
+    if not isinstance(params, ModelReferenceAdaptive):
+        raise ParameterError("params", "expected a ModelReferenceAdaptive (the controller's "
+                             f"record and the loop's settings), got {type(params).__name__}")
     start = start or begin_loop(robot, gravity=gravity, with_model=False)
     builder, plant = start.builder, start.plant
     n = plant.num_velocities()
@@ -470,7 +419,7 @@ def build_adaptive_loop(
         raise ParameterError("plant_motors.J", "expected the plant's reflected rotor "
                              f"inertias {np.round(J_plant, 6).tolist()} (kg m^2), got "
                              f"{np.round(plant_motors.J, 6).tolist()}")
-    motor = builder.AddSystem(motor_block(plant_motors, plant_actuator))
+    motor = builder.AddSystem(motor_block(plant_motors, params.plant_actuator))
     motor.set_name("plant_motors")
     reference_diagram, reference_plant = build_reference_model(
         robot, reference, gravity, export_command=start.export_command)
@@ -481,22 +430,9 @@ def build_adaptive_loop(
         commands["desired_state"] = np.concatenate([np.asarray(reference.q_command, float),
                                                     np.zeros(n)])
     model = make_controller_model(
-        robot, ModelPerturbation(payload_kg=reference.payload_kg,
-                                 payload_frame=reference.payload_frame),
+        robot, ModelPerturbation(payload_kg=reference.params.payload_kg,
+                                 payload_frame=reference.params.payload_frame),
         gravity=gravity, rotor_inertia=reference_motors.J)
-    controller = builder.AddSystem(ModelReferenceAdaptiveController(
-        model.plant, model.context, design, motor=reference_motors, output="voltage",
-        **controller_options))
-    controller.set_name("controller")
-    delays = []
-    measured = plant.get_state_output_port()
-    if measurement_delay_s > 0:
-        delay = builder.AddSystem(DiscreteTimeDelay(measurement_delay_s, 1, 2 * n))
-        delay.set_name("measurement_delay")
-        builder.Connect(measured, delay.get_input_port())
-        measured = delay.get_output_port()
-        delays.append(delay)
-    command = controller.GetOutputPort("control")
     limit = None
     if voltage_limit is not None:
         limit = np.asarray(voltage_limit, float).reshape(-1)
@@ -505,13 +441,29 @@ def build_adaptive_loop(
         if limit.size != n or not np.all(np.isfinite(limit)) or np.any(limit <= 0):
             raise ParameterError("voltage_limit", f"expected one rating > 0 V or {n}, got "
                                  f"{limit.tolist()}")
+    options = dict(motor=reference_motors, rating=limit, hand_frame=hand_frame,
+                   output="voltage")
+    controller = builder.AddSystem(ModelReferenceAdaptiveController(
+        model.plant, model.context, params, **options))
+    controller.set_name("controller")
+    design = controller.design
+    delays = []
+    measured = plant.get_state_output_port()
+    if params.measurement_delay_s > 0:
+        delay = builder.AddSystem(DiscreteTimeDelay(params.measurement_delay_s, 1, 2 * n))
+        delay.set_name("measurement_delay")
+        builder.Connect(measured, delay.get_input_port())
+        measured = delay.get_output_port()
+        delays.append(delay)
+    command = controller.GetOutputPort("control")
+    if limit is not None:
         saturation = builder.AddSystem(Saturation(-limit, limit))
         saturation.set_name("voltage_limit")
         builder.Connect(command, saturation.get_input_port())
         command = saturation.get_output_port()
     applied = command
-    if implementation_delay_s > 0:
-        delay = builder.AddSystem(DiscreteTimeDelay(implementation_delay_s, 1, n))
+    if params.implementation_delay_s > 0:
+        delay = builder.AddSystem(DiscreteTimeDelay(params.implementation_delay_s, 1, n))
         delay.set_name("implementation_delay")
         builder.Connect(command, delay.get_input_port())
         command = delay.get_output_port()
@@ -545,7 +497,7 @@ def build_adaptive_loop(
     if controller.HasOutputPort("controller_state"):
         loggers["controller_state"] = controller.GetOutputPort("controller_state")
     x0 = np.concatenate([np.asarray(q0, float), np.zeros(n)])
-    r0 = np.asarray(reference.q_command if reference.q0 is None else reference.q0, float)
+    r0 = reference.start()
     xr0 = check_state("reference initial", np.concatenate([r0, np.zeros(n)]), plant)
     x0 = check_state("initial", x0, plant)
     return finish_loop(
@@ -553,10 +505,10 @@ def build_adaptive_loop(
         name="adaptive_loop", built_type=AdaptiveBuilt, commands=commands,
         other_initial_states=[(reference_plant, xr0)]
         + [(d, np.concatenate([x0, x0])) for d in delays],
-        design=design, reference=reference_diagram, reference_plant=reference_plant,
-        motor=motor, hand=controller_options.get("hand"), voltage_limit=limit,
-        plant_motors=plant_motors, controller_model=model, reference_motors=reference_motors,
-        controller_options=dict(controller_options))
+        params=params, design=design, reference=reference_diagram,
+        reference_plant=reference_plant, motor=motor, hand_frame=controller.hand_frame,
+        voltage_limit=limit, plant_motors=plant_motors, controller_model=model,
+        reference_motors=reference_motors, controller_options=options)
 
 
 def _per_joint(values, n, field):
@@ -566,23 +518,6 @@ def _per_joint(values, n, field):
     if values.size != n:
         fail(field, f"1 or {n} values", values.tolist())
     return values
-
-
-#: Block parameter → config field, where the names differ.
-_FIELDS = {"refresh_period": "refresh_rate_hz", "rows": "task", "hand.rows": "task",
-           "actuator_model": "plant_actuator", "gain_scale": "implemented_gain_scale"}
-
-
-def adaptation_gains(c, design, voltage_base):
-    """SI ``(R₁, R₂, R₃), (S₁, S₂, S₃)`` of config ``c``'s per-unit ``R_gains``,
-    ``S_gains`` times ``10^k`` (``k`` = ``adaptation_exponent``)
-    (:func:`systems.adaptive_control.kernels.per_unit_gains`): ``v`` per ``σ_max(C)``, angles per
-    rad, rates per rad/s, ``u_r`` and the output per ``voltage_base`` (V per joint)."""
-    v_unit = float(np.linalg.svd(design.C, compute_uv=False).max())
-    scale = 10.0 ** float(c.adaptation_exponent)
-    with fields_of("controller", {"u_unit": "voltage_base_V"}):
-        return per_unit_gains([scale * r for r in c.R_gains], [scale * g for g in c.S_gains],
-                              v_unit=v_unit, u_unit=voltage_base)
 
 
 def motor_data(c, n: int):
@@ -639,8 +574,7 @@ def build(scenario, meshcat=None, *, export_command: bool = False) -> AdaptiveBu
     x0 = initial_state(scenario, plant, robot)
     n = plant.num_velocities()
     q_command = joint_target(scenario, plant, robot)
-    design = c.design()
-    if design.n_joints != n:
+    if len(c.K1) != n:
         fail("K1", f"{n} gains (one per joint)", list(c.K1))
     plant_data, reference_data = motor_data(c, n)
     plant_motors, reference_motors = (d.joint_parameters() for d in (plant_data, reference_data))
@@ -665,17 +599,10 @@ def build(scenario, meshcat=None, *, export_command: bool = False) -> AdaptiveBu
     fit_rotor_inertia(plant, plant_data, "plant_motors" if c.plant_motors is not None
                       else "motors")
     ref = c.reference
-    reference_q0 = None
     if ref.q0:
         if len(ref.q0) != n:
             fail("reference.q0", f"{n} joint values", list(ref.q0))
-        reference_q0 = np.deg2rad(ref.q0)
-        check_joint_limits(reference_q0, plant, "controller.reference.q0", scenario)
-    hand = None
-    if c.coordinates == "hand":
-        hand = HandCoordinates(frame=end_effector_name(scenario, robot), rows=c.task,
-                               min_singular_value=c.min_singular_value,
-                               stop_after_s=c.stop_after_s, stop_tolerance=c.stop_tolerance)
+        check_joint_limits(np.deg2rad(ref.q0), plant, "controller.reference.q0", scenario)
     if c.voltage_limit:
         limit = reference_limit = _per_joint(c.voltage_limit, n, "voltage_limit")
     elif plant_data.rating:
@@ -684,32 +611,15 @@ def build(scenario, meshcat=None, *, export_command: bool = False) -> AdaptiveBu
                            else limit)
     else:
         limit = reference_limit = None  # no rating (the thesis states none): no Saturation
-    if c.voltage_base_V:
-        base = _per_joint(c.voltage_base_V, n, "voltage_base_V")
-    elif limit is not None:
-        base = limit
-    else:
-        fail("voltage_base_V", "the voltage unit of the per-unit adaptation gains (V) when "
-             "the motors have no rating (voltage_limit or the motors' rating)", [])
-    reference = ReferenceModel(
-        motors=reference_motors, q_command=q_command, q0=reference_q0,
-        K_P=_per_joint(ref.K_P, n, "reference.K_P"), K_D=_per_joint(ref.K_D, n, "reference.K_D"),
-        payload_kg=ref.payload_kg, payload_frame=ref.payload_frame,
-        payload_step_kg=ref.payload_step_kg, payload_step_time_s=ref.payload_step_time_s,
-        voltage_limit=reference_limit)
-    R_si, S_si = adaptation_gains(c, design, base)
-    with fields_of("controller", _FIELDS):
+    reference = ReferenceModel(motors=reference_motors, q_command=q_command, params=ref,
+                               voltage_limit=reference_limit)
+    with fields_of("controller"):
         return build_adaptive_loop(
-            source, design, plant_motors, reference, x0[:n],
-            plant_actuator=c.plant_actuator,
-            measurement_delay_s=c.measurement_delay_s,
-            implementation_delay_s=c.implementation_delay_s,
-            voltage_limit=limit,
+            source, c, plant_motors, reference, x0[:n], voltage_limit=limit,
+            hand_frame=(end_effector_name(scenario, robot) if c.coordinates == "hand"
+                        else None),
             gravity=scenario.robot.gravity, log_period=scenario.simulation.log_period,
             meshcat=meshcat, start=start,
-            adaptation=c.adaptation, R_gains=R_si, S_gains=S_si,
-            refresh_period=0.0 if c.refresh_rate_hz is None else 1.0 / c.refresh_rate_hz,
-            hand=hand, gain_scale=c.implemented_gain_scale,
         )
 
 
@@ -751,8 +661,8 @@ def designed_mismatch(built, result):
       state ``x_r`` and time (the reference sub-diagram's ``acceleration`` in a fresh
       context), with ``u_r`` the same evaluation's ``reference_input``;
     * ``V_d``: the *designed* controller's voltage: a copy of the controller block built
-      from the scenario's design (``gain_scale`` 1, the other options as in the loop),
-      evaluated at the sampled inputs (the measured plant state, ``x_r``, ``θ̈_r``,
+      from the scenario's design (``implemented_gain_scale`` 1, the other arguments as in
+      the loop), evaluated at the sampled inputs (the measured plant state, ``x_r``, ``θ̈_r``,
       ``u_r``), with the loop controller's logged integral/adaptation state and held model
       terms, limited by the rating;
     * ``θ̈_p = M_p⁻¹(τ + τ_g − C v − d v)`` of the plant's ``M``, ``C``, ``g`` (and joint
@@ -764,8 +674,8 @@ def designed_mismatch(built, result):
     When the controller implements its design, ``V_d = V`` and ``z′ = ė₂ − K e`` of the
     simulated motion, so ``V̇ = −eᵀQe + 2vᵀz′`` (3.72) agrees with the numerical
     derivative of the logged ``V`` to the accuracy of the differentiation; when its gains
-    differ from the design ``P`` came from (``gain_scale`` ≠ 1), ``V_d ≠ V`` and the
-    identity fails by ``≈ 2vᵀ(K_d − K_c)e``. In hand coordinates (chapter 4)
+    differ from the design ``P`` came from (``implemented_gain_scale`` ≠ 1), ``V_d ≠ V``
+    and the identity fails by ``≈ 2vᵀ(K_d − K_c)e``. In hand coordinates (chapter 4)
     ``z′ = ẍ*_d − ẍ_p`` with ``ẍ = J θ̈ + J̇ θ̇`` of the hand frame."""
     design, n = built.design, built.design.n_joints
     e = result["error"].data
@@ -778,10 +688,9 @@ def designed_mismatch(built, result):
     terms = result["model_terms"].data if "model_terms" in result.signals else None
     xc = result["controller_state"].data if "controller_state" in result.signals else None
     model = built.controller_model
-    options = dict(built.controller_options, gain_scale=1.0)
     twin = ModelReferenceAdaptiveController(
-        model.plant, model.context, design, motor=built.reference_motors, output="voltage",
-        **options)
+        model.plant, model.context, dc.replace(built.params, implemented_gain_scale=1.0),
+        **built.controller_options)
     tctx = twin.CreateDefaultContext()
     ports = {name: twin.GetInputPort(name) for name in
              ("estimated_state", "reference_state", "reference_acceleration",
@@ -825,26 +734,26 @@ def designed_mismatch(built, result):
         rhs = (tau + plant.CalcGravityGeneralizedForces(pctx) - plant.CalcBiasTerm(pctx)
                - damping * x_p[k, n:])
         qdd_p[k] = np.linalg.solve(M, rhs)
-    if built.hand is None:
+    if built.hand_frame is None:
         z = qdd_r - qdd_p
     else:
-        z = (_task_acceleration(built, built.hand, x_r, qdd_r)
-             - _task_acceleration(built, built.hand, x_p, qdd_p))
+        z = (_task_acceleration(built, x_r, qdd_r) - _task_acceleration(built, x_p, qdd_p))
     K = [design.K1, design.K2] + ([design.K3] if design.augmented else [])
     for j, g in enumerate(K):
         z = z - e[:, j * n:(j + 1) * n] * np.asarray(g, float)
     return z
 
 
-def _task_acceleration(built, hand, states, accelerations):
+def _task_acceleration(built, states, accelerations):
     """``ẍ = J θ̈ + J̇ θ̇`` of the hand frame along logged joint states (hand coordinates)."""
     plant = built.plant
     ctx = plant.CreateDefaultContext()
-    frame = built.robot.frame(hand.frame)
+    frame = built.robot.frame(built.hand_frame)
+    rows = built.params.task
     out = np.empty((len(states), accelerations.shape[1]))
     for k, (x, qdd) in enumerate(zip(states, accelerations)):
         plant.SetPositionsAndVelocities(ctx, x)
-        out[k] = jacobian(plant, ctx, frame, hand.rows) @ qdd + jdot_v(plant, ctx, frame, hand.rows)
+        out[k] = jacobian(plant, ctx, frame, rows) @ qdd + jdot_v(plant, ctx, frame, rows)
     return out
 
 
@@ -987,9 +896,9 @@ def discrepancy(c) -> str:
     parts = []
     if ref.payload_kg > 0:
         parts.append(f"model payload {ref.payload_kg:.4g} kg, plant none")
-    if ref.payload_step_kg > 0:
-        parts.append(f"+{ref.payload_step_kg:.4g} kg on the reference robot from "
-                     f"t = {ref.payload_step_time_s:g} s")
+    if ref.payload_step is not None and ref.payload_step.mass_kg > 0:
+        parts.append(f"+{ref.payload_step.mass_kg:.4g} kg on the reference robot from "
+                     f"t = {ref.payload_step.t_step:g} s")
     if c.plant_motors is None:
         parts.append("motors table 6.9 (model) vs 6.8 (plant)")  # the presets (thesis)
     elif c.reference_motors is not None and c.reference_motors != c.plant_motors:

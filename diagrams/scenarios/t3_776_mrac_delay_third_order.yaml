@@ -52,8 +52,7 @@ controller: !ModelReferenceAdaptive
     K_D: [5000, 5000, 2500, 500, 500, 250]
     q0: [0, 50, 10, 50, 0, -40]
     payload_kg: 2.26796
-    payload_step_kg: 2.26796
-    payload_step_time_s: 0.7
+    payload_step: {mass_kg: 2.26796, t_step: 0.7}
 initial: {configuration: initial}
 command: {q: [-5, 70, -25, 100, 50, -90]}
 duration: 8.0

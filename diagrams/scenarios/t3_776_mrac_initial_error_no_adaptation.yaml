@@ -43,8 +43,7 @@ controller: !ModelReferenceAdaptive
     K_D: [5000, 5000, 2500, 500, 500, 250]
     q0: [0, 50, 10, 50, 0, -40]
     payload_kg: 2.26796
-    payload_step_kg: 2.26796
-    payload_step_time_s: 0.7
+    payload_step: {mass_kg: 2.26796, t_step: 0.7}
 # the thesis's "different initial positions" disturbance (amount lost [G]): the plant
 # starts 5 deg from the reference robot's start on every joint
 initial: {q: [5, 55, 15, 55, 5, -35], unit: deg}

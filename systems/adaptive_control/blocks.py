@@ -3,10 +3,9 @@
 See :class:`ModelReferenceAdaptiveController_` and :mod:`systems.adaptive_control.kernels`.
 """
 
-from __future__ import annotations
-
 import dataclasses as dc
 import sys
+from typing import List, Optional
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
@@ -17,12 +16,13 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from systems.adaptive_control.kernels import (
     ErrorSystemDesign,
     error_system_design,
+    per_unit_gains,
     pi_control,
     pi_gain_derivatives,
     structure4_control,
 )
 from systems.common.dynamics import model_for_scalar
-from systems.common.kinematics import jacobian, jdot_v, pose, task_error, task_rows
+from systems.common.kinematics import TASK_ROWS, jacobian, jdot_v, pose, task_error, task_rows
 from systems.common.linalg import solve_generic, values
 from systems.common.sampling import check_period, declare_samples
 from systems.common.scratch import ModelLaw, declare_workspace
@@ -37,7 +37,7 @@ __all__ = [
     "ADAPTATIONS",
     "COORDINATES",
     "OUTPUTS",
-    "HandCoordinates",
+    "MracParams",
     "ModelReferenceAdaptiveController_",
     "ModelReferenceAdaptiveController",
 ]
@@ -47,31 +47,161 @@ __all__ = [
 #: Model Reference Approach*, Marcel Dekker, 1979), beyond the thesis (its structures 1–3
 #: are lost); none.
 ADAPTATIONS = ("structure4", "pi", "none")
-#: Coordinates of the error system: joint space, or the hand (chapter 4,
-#: :class:`HandCoordinates`).
+#: Coordinates of the error system: joint space, or the hand (chapter 4; the block's
+#: ``params.coordinates``).
 COORDINATES = ("joint", "hand")
 #: What the ``control`` output is (``output``): motor voltages or joint torques.
 OUTPUTS = ("voltage", "torque")
 
 
-@dc.dataclass(frozen=True)
-class HandCoordinates:
-    """Hand-coordinate version (thesis chapter 4): the error system in task space.
+def _fail(field: str, expected: str, got) -> None:
+    raise ParameterError(field, f"expected {expected}, got {got!r}")
 
-    ``frame``: the hand frame of the controller's model; ``rows``: task rows (a name of
-    :data:`systems.common.kinematics.TASK_ROWS` such as ``"position"`` or ``"full"``, or indices)
-    — as many as joints, so ``J`` is square; the orientation error is
-    ``½ Σ u_p × u_r`` (the ``"lwp"`` error). Emergency stop [V: the thesis stops the arm]:
-    a ``RuntimeError`` (the simulation ends with a ``failed: emergency stop`` status) when
-    ``σ_min(J) < min_singular_value`` or, with ``stop_after_s > 0``, when the hand error
-    still exceeds ``stop_tolerance`` (m or rad) after ``stop_after_s`` seconds.
+
+def _choice(field: str, value, allowed) -> None:
+    if value not in allowed:
+        _fail(field, f"one of {sorted(allowed)}", value)
+
+
+@dc.dataclass(frozen=True)
+class MracParams:
+    """The parameters of :class:`ModelReferenceAdaptiveController`, checked once, on
+    construction (a :class:`~systems.common.validation.ParameterError` naming the field).
+
+    Design: ``K1``, ``K2`` (negative, one per joint) and optional ``K3`` (integral
+    feedback, positive; empty = none) place the error poles; ``Q`` (times I, > 0) is the
+    Lyapunov weight (:func:`systems.adaptive_control.kernels.error_system_design`).
+
+    Adaptation: ``adaptation`` (one of :data:`ADAPTATIONS`); ``R_gains``, ``S_gains``:
+    three dimensionless per-unit gains each (the thesis's listed values, default the
+    3-link simulation's ``R = (2, 3, 1)``, ``S = (2, 2, 1)`` [RM]), turned into SI
+    matrices by :meth:`adaptation_gains` from the units of the signals: angles per rad,
+    rates per rad/s, ``u_r`` and the adaptive output per ``voltage_base_V``, ``v`` per
+    ``σ_max(C)`` (the ``v`` of a unit error) [G: the thesis's units are lost].
+    ``adaptation_exponent`` ``k`` (within [-12, 12]): the adaptation matrices are ``10^k``
+    times those of the gains (the thesis's ``Sᵢ = Rᵢ = 10^k I`` of the T3-776 runs, its
+    ``k`` lost in the scan [G]; default 0). ``voltage_base_V``: the unit of ``u_r`` and
+    the adaptive output (V, one value or one per motor, > 0; N·m for a torque output;
+    empty: the motors' rating the block is given). Not a limit: a scale of the gains,
+    which ``k`` absorbs (a base ×10 is the same loop as ``k`` + 0.5 with ``u_r`` per unit
+    alike). A PI adaptation uses the same gains for its proportional part.
+
+    Refresh: ``refresh_rate_hz``, the rate (> 0) of the model-based terms, null =
+    continuous (the thesis's simulations: 6, 50, 200 Hz [V]).
+
+    Hand: ``coordinates`` ``joint`` or ``hand`` (chapter 4: the error in the hand
+    frame's ``task`` rows, a name of :data:`systems.common.kinematics.TASK_ROWS`, as many
+    as joints; emergency stop when ``σ_min(J)`` falls below ``min_singular_value`` or the
+    hand error exceeds ``stop_tolerance`` (m or rad) after ``stop_after_s`` s, 0 = never;
+    the defaults are ours [G], the thesis stops the arm [V]).
+
+    ``implemented_gain_scale``: factor (> 0) on K1, K2, K3 in the law the controller
+    implements, while ``P`` (so ``v`` and ``V``) keeps the design (default 1: the
+    controller is its design; another value is a controller that departs from the
+    design, the falsifier of the Lyapunov identity (3.72)); the scaled gains must keep
+    the error dynamics Hurwitz.
+
+    The scenario's ``!ModelReferenceAdaptive`` controller is this record plus the loop's
+    own settings: its YAML keys are these fields. What needs the arm or the motors (the
+    number of joints, the hand frame, the rating) is checked by the block.
     """
 
-    frame: str
-    rows: object = "position"
+    K1: List[float] = dc.field(default_factory=list)
+    K2: List[float] = dc.field(default_factory=list)
+    K3: List[float] = dc.field(default_factory=list)
+    Q: float = 1.0
+    adaptation: str = "structure4"
+    R_gains: List[float] = dc.field(default_factory=lambda: [2.0, 3.0, 1.0])
+    S_gains: List[float] = dc.field(default_factory=lambda: [2.0, 2.0, 1.0])
+    adaptation_exponent: float = 0.0
+    voltage_base_V: List[float] = dc.field(default_factory=list)
+    refresh_rate_hz: Optional[float] = None
+    coordinates: str = "joint"
+    task: str = "position"
     min_singular_value: float = 1e-3
     stop_after_s: float = 0.0
     stop_tolerance: float = 1e-2
+    implemented_gain_scale: float = 1.0
+
+    def __post_init__(self):
+        _choice("coordinates", self.coordinates, COORDINATES)
+        _choice("task", self.task, TASK_ROWS)
+        for field in ("min_singular_value", "stop_after_s", "stop_tolerance"):
+            if not getattr(self, field) >= 0:
+                _fail(field, "a value >= 0", getattr(self, field))
+        n = len(self.K1)
+        if not n or n != len(self.K2):
+            _fail("K2", f"as many gains as K1 ({n})", self.K2)
+        if len(self.K3) and len(self.K3) != n:
+            _fail("K3", f"none or as many gains as K1 ({n})", self.K3)
+        if not self.Q > 0:
+            _fail("Q", "a weight > 0 (Q = weight x I)", self.Q)
+        _choice("adaptation", self.adaptation, ADAPTATIONS)
+        for field in ("R_gains", "S_gains"):
+            values = getattr(self, field)
+            if len(values) != 3 or not all(v > 0 for v in values):
+                _fail(field, "three gains > 0", values)
+        values = self.voltage_base_V
+        if len(values) and (len(values) not in (1, n)
+                            or not all(np.isfinite(v) and v > 0 for v in values)):
+            _fail("voltage_base_V", f"one voltage > 0 V or one per motor ({n})", values)
+        if not (np.isfinite(self.adaptation_exponent)
+                and -12.0 <= self.adaptation_exponent <= 12.0):
+            _fail("adaptation_exponent", "a finite exponent k within [-12, 12] (gains x 10^k)",
+                  self.adaptation_exponent)
+        scale = self.implemented_gain_scale
+        if not (np.isfinite(scale) and scale > 0):
+            _fail("implemented_gain_scale", "a factor > 0 (1 = the controller is its design)",
+                  scale)
+        if self.refresh_rate_hz is not None and not (
+                np.isfinite(self.refresh_rate_hz) and self.refresh_rate_hz > 0):
+            _fail("refresh_rate_hz", "a rate > 0 Hz (or null for continuous)",
+                  self.refresh_rate_hz)
+        design = self.design()  # the error system's own checks of K1, K2, K3 and Q
+        if scale != 1.0:
+            # the implemented gains must still give Hurwitz error dynamics
+            try:
+                error_system_design(scale * design.K1, scale * design.K2, design.Q,
+                                    K3=None if design.K3 is None else scale * design.K3)
+            except ParameterError as exc:
+                raise ParameterError("implemented_gain_scale",
+                                     f"{scale:g} x the design's gains: {exc}") from None
+
+    def design(self) -> ErrorSystemDesign:
+        """The :class:`~systems.adaptive_control.kernels.ErrorSystemDesign` of the gains."""
+        return error_system_design(self.K1, self.K2, self.Q,
+                                   K3=self.K3 if len(self.K3) else None)
+
+    @property
+    def refresh_period(self) -> float:
+        """Seconds between refreshes of the model terms (0 = continuous)."""
+        return 0.0 if self.refresh_rate_hz is None else 1.0 / self.refresh_rate_hz
+
+    def voltage_base(self, n: int, rating=None) -> np.ndarray:
+        """The unit of ``u_r`` and the adaptive output per motor (n values):
+        ``voltage_base_V``, or where it is empty the motors' ``rating`` (one value or n;
+        ``None``: none, an error naming ``voltage_base_V``)."""
+        values = self.voltage_base_V if len(self.voltage_base_V) else rating
+        if values is None or np.size(values) == 0:
+            _fail("voltage_base_V", "the voltage unit of the per-unit adaptation gains (V) "
+                  "when the motors have no rating (voltage_limit or the motors' rating)", [])
+        values = np.asarray(values, float).reshape(-1)
+        if values.size == 1:
+            return np.full(n, values[0])
+        if values.size != n:
+            _fail("voltage_base_V", f"1 or {n} values", values.tolist())
+        return values
+
+    def adaptation_gains(self, design: ErrorSystemDesign, voltage_base):
+        """SI ``(R₁, R₂, R₃), (S₁, S₂, S₃)`` of the per-unit ``R_gains``, ``S_gains``
+        times ``10^k`` (``k`` = ``adaptation_exponent``)
+        (:func:`systems.adaptive_control.kernels.per_unit_gains`): ``v`` per
+        ``σ_max(C)`` of ``design``, angles per rad, rates per rad/s, ``u_r`` and the
+        output per ``voltage_base`` (one per joint: :meth:`voltage_base`)."""
+        v_unit = float(np.linalg.svd(design.C, compute_uv=False).max())
+        scale = 10.0 ** float(self.adaptation_exponent)
+        return per_unit_gains([scale * r for r in self.R_gains], [scale * g for g in self.S_gains],
+                              v_unit=v_unit, u_unit=voltage_base)
 
 
 def _motor_arrays(motor, n):
@@ -135,7 +265,7 @@ def ModelReferenceAdaptiveController_(T):
             - model_terms
             - controller_state
 
-        (``augmented_error`` only with integral feedback, ``design.K3`` given;
+        (``augmented_error`` only with integral feedback, ``params.K3`` given;
         ``model_terms``, the held ``[vec M; Cv; τ_g]``, only with ``refresh_period > 0``;
         ``controller_state``, the continuous state, only when there is one.)
 
@@ -192,75 +322,72 @@ def ModelReferenceAdaptiveController_(T):
         model_plant, model_context
             The controller's model of the arm (float ``MultibodyPlant``, n positions =
             n velocities) and a context holding its parameters.
-        design
-            :class:`~systems.adaptive_control.kernels.ErrorSystemDesign` with ``n_joints == n``.
+        params : MracParams
+            The design (``K1``, ``K2``, ``K3``, ``Q``: an n-joint
+            :class:`~systems.adaptive_control.kernels.ErrorSystemDesign`), the adaptation
+            and its per-unit gains, the refresh rate of the model terms, the coordinates
+            (joint or hand, with the emergency-stop settings) and the implemented gain
+            scale; or give its fields as keywords instead (``K1=..., K2=...``), never both.
+            The law's ``R``, ``S`` are :meth:`MracParams.adaptation_gains` (SI); with
+            ``refresh_rate_hz`` the model terms are held ``1 / refresh_rate_hz`` s; with
+            ``implemented_gain_scale`` ≠ 1 the law implements that factor on ``K₁, K₂
+            (, K₃)`` while ``P``, ``v`` and ``V`` keep the design; in hand coordinates
+            ``e`` is the task-space error ``[e_x; ẋ_r − ẋ_p]`` of the hand frame between
+            the reference robot's and the plant's joint states, ``θ̈* = J_p⁻¹(ẍ_r − K e −
+            J̇_p θ̇_p)`` replaces ``θ̈_r − K e``, and the adaptive part uses ``J_pᵀ v`` [G].
         motor
             Any object with per-joint arrays ``D``, ``K_T``, ``R``, ``K_b`` (e.g.
-            :class:`systems.adaptive_control.dc_motor.DcMotorParameters`); required for ``output="voltage"``,
-            ignored for ``"torque"``.
-        adaptation
-            ``"structure4"`` (default), ``"pi"`` or ``"none"``.
-        R_gains, S_gains
-            ``(R₁, R₂, R₃)``, ``(S₁, S₂, S₃)``: symmetric positive-definite n×n (a scalar is
-            a multiple of I), in SI (volts out for SI signals).  Default: the 3-link
-            simulation's ``R = (2, 3, 1)``, ``S = (2, 2, 1)`` [RM] taken as SI; for gains on
-            per-unit signals (the scenarios' ``R_gains``, ``S_gains``) convert them with
-            :func:`systems.adaptive_control.kernels.per_unit_gains`.
-        Rp_gains, Sp_gains
-            Proportional gains ``Rᵢ′``, ``Sᵢ′`` of the PI adaptation (default: ``R_gains``,
-            ``S_gains``).
-        refresh_period
-            Seconds between refreshes of the model terms (≥ 0; 0 = continuous).
+            :class:`systems.adaptive_control.dc_motor.DcMotorParameters`); required for
+            ``output="voltage"``, ignored for ``"torque"``.
+        rating
+            The motors' voltage rating (V, one value or one per motor; ``None``: none):
+            the unit of the per-unit gains where ``params.voltage_base_V`` is empty
+            (:meth:`MracParams.voltage_base`).
+        hand_frame
+            The hand frame of the controller's model (a frame name), required in hand
+            coordinates, ignored in joint space.
         output
             ``"voltage"`` (default) or ``"torque"``.
-        gain_scale
-            Factor (> 0) on the gains ``K₁, K₂ (, K₃)`` the law *implements*; ``P``, ``v``
-            and ``V`` keep ``design`` (default 1: the controller is its design). A value
-            ≠ 1 is a controller that departs from the design its ``P`` came from (the
-            falsifier of the Lyapunov identity (3.72)); the scaled gains must keep the
-            error dynamics Hurwitz (checked).
-        hand
-            ``None`` (joint space) or a :class:`HandCoordinates` (or a dict of its fields):
-            the hand-coordinate version. ``e`` is then the task-space error
-            ``[e_x; ẋ_r − ẋ_p]`` of the hand frame between the reference robot's and the
-            plant's joint states, ``θ̈* = J_p⁻¹(ẍ_r − K e − J̇_p θ̇_p)`` replaces
-            ``θ̈_r − K e``, and the adaptive part uses ``J_pᵀ v`` [G].
         """
 
-        def _construct(self, model_plant, model_context, design, motor=None,
-                       adaptation="structure4", R_gains=(2.0, 3.0, 1.0),
-                       S_gains=(2.0, 2.0, 1.0), refresh_period=0.0, output="voltage",
-                       Rp_gains=None, Sp_gains=None, hand=None, gain_scale=1.0,
-                       converter=None):
+        def _construct(self, model_plant, model_context, params=None, *, motor=None,
+                       rating=None, hand_frame=None, output="voltage", converter=None,
+                       **fields):
             LeafSystem_[T].__init__(self, converter)
+            if params is None:
+                params = MracParams(**fields)
+            elif fields:
+                raise ParameterError(next(iter(fields)), "given beside params (give one)")
+            elif not isinstance(params, MracParams):
+                raise ParameterError("params", f"expected an MracParams, got {params!r}")
+            self._params = params
+            self._rating = rating
+            self._hand_frame = hand_frame
             n = model_plant.num_velocities()
-            if hand is None or isinstance(hand, HandCoordinates):
-                self._hand = hand
-            else:
-                self._hand = HandCoordinates(**dict(hand))
+            # the hand settings (frame, rows, emergency stop) are the record's
+            self._hand = params if params.coordinates == "hand" else None
             if model_plant.num_positions() != n:
                 raise ParameterError(
                     "model_plant", "joint-space control needs num_positions == num_velocities "
                     f"(got {model_plant.num_positions()} and {n})")
-            if not isinstance(design, ErrorSystemDesign):
-                raise ParameterError(
-                    "design", f"expected an ErrorSystemDesign, got {type(design).__name__}")
-            self._hand_rows = None if self._hand is None else list(task_rows(self._hand.rows))
+            design = params.design()
+            self._hand_rows = None if self._hand is None else list(task_rows(params.task))
             m_task = n if self._hand is None else len(self._hand_rows)
             if self._hand is not None and m_task != n:
                 raise ParameterError(
-                    "hand.rows", f"hand coordinates need as many task rows as joints ({n}), "
+                    "task", f"hand coordinates need as many task rows as joints ({n}), "
                     f"got {m_task}")
             if design.n_joints != n:
                 raise ParameterError(
-                    "design", f"has {design.n_joints} joints, the model plant has {n}")
-            self._adaptation = one_of("adaptation", adaptation, ADAPTATIONS)
+                    "K1", f"has {design.n_joints} gains, the model plant has {n} joints")
+            self._adaptation = params.adaptation
             self._output = one_of("output", output, OUTPUTS)
-            self._refresh = check_period(refresh_period, "refresh_period")
-            self._R = _gain_triple("R_gains", R_gains, n)
-            self._S = _gain_triple("S_gains", S_gains, n)
-            self._Rp = self._R if Rp_gains is None else _gain_triple("Rp_gains", Rp_gains, n)
-            self._Sp = self._S if Sp_gains is None else _gain_triple("Sp_gains", Sp_gains, n)
+            self._refresh = check_period(params.refresh_period, "refresh_rate_hz")
+            R_si, S_si = params.adaptation_gains(design, params.voltage_base(n, rating))
+            self._R = _gain_triple("R_gains", R_si, n)
+            self._S = _gain_triple("S_gains", S_si, n)
+            self._Rp = self._R  # the PI adaptation's proportional gains: the same
+            self._Sp = self._S
             if self._output == "voltage":
                 if motor is None:
                     raise ParameterError("motor", 'required for output="voltage"')
@@ -281,27 +408,17 @@ def ModelReferenceAdaptiveController_(T):
             self._n = n
             copies = 1
             if self._hand is not None:
-                if not self._plant.HasFrameNamed(self._hand.frame):
-                    raise ParameterError("hand.frame", f"unknown frame {self._hand.frame!r}")
-                self._frame = self._plant.GetFrameByName(self._hand.frame)
+                if not (isinstance(hand_frame, str) and self._plant.HasFrameNamed(hand_frame)):
+                    raise ParameterError("hand_frame", f"unknown frame {hand_frame!r} (hand "
+                                         "coordinates need the hand frame of the model)")
+                self._frame = self._plant.GetFrameByName(hand_frame)
                 copies = 2
             self._scratch = declare_workspace(
                 self, lambda: tuple(prototype.Clone() for _ in range(copies)),
                 "model contexts at x_p (and x_r)")
             self._C = design.C
             self._P = design.P
-            gain_scale = float(gain_scale)
-            if not (np.isfinite(gain_scale) and gain_scale > 0):
-                raise ParameterError("gain_scale", f"expected a factor > 0, got {gain_scale!r}")
-            if gain_scale != 1.0:
-                # the implemented gains must still give Hurwitz error dynamics
-                try:
-                    error_system_design(gain_scale * design.K1, gain_scale * design.K2,
-                                        design.Q, K3=None if design.K3 is None
-                                        else gain_scale * design.K3)
-                except ParameterError as exc:
-                    raise ParameterError("gain_scale", f"{gain_scale:g} x the design's gains: "
-                                         f"{exc}") from None
+            gain_scale = float(params.implemented_gain_scale)
             self._gain_scale = gain_scale
             self._K1 = np.diag(gain_scale * design.K1)
             self._K2 = np.diag(gain_scale * design.K2)
@@ -356,14 +473,24 @@ def ModelReferenceAdaptiveController_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(
-                self, *other._float_model, other._design, other._motor, other._adaptation,
-                other._R, other._S, other._refresh, other._output, other._Rp, other._Sp,
-                other._hand, other._gain_scale, converter=converter)
+                self, *other._float_model, other._params, motor=other._motor,
+                rating=other._rating, hand_frame=other._hand_frame, output=other._output,
+                converter=converter)
 
         # ------------------------------------------------------------ accessors
         @property
+        def params(self) -> MracParams:
+            """The parameter record the block was built with."""
+            return self._params
+
+        @property
         def design(self) -> ErrorSystemDesign:
             return self._design
+
+        @property
+        def hand_frame(self):
+            """The hand frame's name in hand coordinates, ``None`` in joint space."""
+            return None if self._hand is None else self._hand_frame
 
         @property
         def gain_scale(self) -> float:

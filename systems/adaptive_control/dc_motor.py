@@ -160,7 +160,13 @@ def voltage_for_torque(p: DcMotorParameters, tau, qdot):
     return p.R / p.K_T * (tau + p.D * qdot) + p.K_b * qdot
 
 
-def _check_parameters(parameters) -> DcMotorParameters:
+def _check_parameters(parameters=None, fields=None) -> DcMotorParameters:
+    """The block's record: ``parameters`` (a :class:`DcMotorParameters`) or one made of
+    its ``fields`` (keywords ``J=..., D=..., ...``), never both."""
+    if parameters is None and fields:
+        return DcMotorParameters(**fields)
+    if fields:
+        raise ParameterError(next(iter(fields)), "given beside parameters (give one)")
     if not isinstance(parameters, DcMotorParameters):
         raise ParameterError(
             "parameters", f"expected a DcMotorParameters, got {type(parameters).__name__}"
@@ -201,12 +207,12 @@ def DcMotor_(T):
         ----------
         parameters
             :class:`DcMotorParameters` with every ``L > 0`` (for ``L = 0`` use
-            :class:`DcMotorSimplified`).
+            :class:`DcMotorSimplified`), or its fields as keywords instead.
         """
 
-        def _construct(self, parameters, converter=None):
+        def _construct(self, parameters=None, converter=None, **fields):
             LeafSystem_[T].__init__(self, converter)
-            p = _check_parameters(parameters)
+            p = _check_parameters(parameters, fields)
             if np.any(p.L <= 0):
                 raise ParameterError(
                     "L", f"DcMotor needs inductances > 0, got {p.L.tolist()}; "
@@ -233,7 +239,10 @@ def DcMotor_(T):
 
         @property
         def parameters(self) -> DcMotorParameters:
+            """The parameter record the block was built with (also :attr:`params`)."""
             return self._p
+
+        params = parameters
 
         def _velocity(self, context):
             return self.estimated_state.Eval(context)[self._n:]
@@ -283,12 +292,12 @@ def DcMotorSimplified_(T):
         Parameters
         ----------
         parameters
-            :class:`DcMotorParameters`.
+            :class:`DcMotorParameters`, or its fields as keywords instead.
         """
 
-        def _construct(self, parameters, converter=None):
+        def _construct(self, parameters=None, converter=None, **fields):
             LeafSystem_[T].__init__(self, converter)
-            p = _check_parameters(parameters)
+            p = _check_parameters(parameters, fields)
             self._p = p
             n = p.n
             self._n = n
@@ -307,7 +316,10 @@ def DcMotorSimplified_(T):
 
         @property
         def parameters(self) -> DcMotorParameters:
+            """The parameter record the block was built with (also :attr:`params`)."""
             return self._p
+
+        params = parameters
 
         def _inputs(self, context):
             return self.voltage.Eval(context), self.estimated_state.Eval(context)[self._n:]
@@ -355,9 +367,9 @@ def MotorVoltageForTorque_(T):
             - voltage
         """
 
-        def _construct(self, parameters, converter=None):
+        def _construct(self, parameters=None, converter=None, **fields):
             LeafSystem_[T].__init__(self, converter)
-            self._p = _check_parameters(parameters)
+            self._p = _check_parameters(parameters, fields)
             n = self._p.n
             self.desired_force = self.DeclareVectorInputPort("desired_force", n)
             self.estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * n)
@@ -365,6 +377,11 @@ def MotorVoltageForTorque_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._p, converter=converter)
+
+        @property
+        def params(self) -> DcMotorParameters:
+            """The parameter record the block was built with."""
+            return self._p
 
         def _calc(self, context, output):
             n = self._p.n

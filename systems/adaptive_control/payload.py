@@ -5,7 +5,7 @@ step is modelled by its weight ``m g`` only (its inertia is neglected) [G], appl
 through the plant's ``applied_spatial_force`` input.
 """
 
-from __future__ import annotations
+import dataclasses as dc
 
 import numpy as np
 from pydrake.common.value import Value
@@ -14,9 +14,29 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
 from systems.common.sampling import declare_samples
-from systems.common.validation import as_finite_vector, positive
+from systems.common.validation import ParameterError, as_finite_vector, positive
 
-__all__ = ["PayloadStep"]
+__all__ = ["PayloadStep", "PayloadStepParams"]
+
+
+@dc.dataclass(frozen=True)
+class PayloadStepParams:
+    """The parameters of :class:`PayloadStep`, checked once, on construction: the mass
+    ``mass_kg`` (kg, >= 0; 0 adds no weight) whose weight is applied from ``t_step``
+    (s, >= 0) on.
+
+    The reference robot's ``payload_step`` of a ``!ModelReferenceAdaptive`` scenario is
+    this record (YAML keys ``mass_kg``, ``t_step``). The T3-776 runs use 5 lbm
+    (2.26796 kg) from 0.7 s, the thesis's study; the point it acts at is the payload
+    frame's, given to the block beside the record.
+    """
+
+    mass_kg: float = 0.0
+    t_step: float = 0.0
+
+    def __post_init__(self):
+        positive("mass_kg", self.mass_kg, allow_zero=True)
+        positive("t_step", self.t_step, allow_zero=True)
 
 
 def _force_list(body_index, p_BoBq_B, f_W):
@@ -32,8 +52,9 @@ _ONCE_S = 1e9
 
 
 class PayloadStep(LeafSystem):
-    """Weight of a mass ``mass_kg`` at point ``p_BoBq_B`` of body ``body_index``, from
-    ``t_step`` on (float only).
+    """Weight of a mass ``params.mass_kg`` at point ``p_BoBq_B`` of body ``body_index``,
+    from ``params.t_step`` on (float only): ``params`` a :class:`PayloadStepParams`, or its
+    fields as keywords (``mass_kg=..., t_step=...``), never both.
 
     .. pydrake_system::
 
@@ -54,17 +75,24 @@ class PayloadStep(LeafSystem):
     construction; the output is whichever the discrete state selects (the same two list
     objects every time: no force is built per evaluation; the port's value, a C++
     ``std::vector``, receives a copy of the chosen one).
-    Raises :class:`~systems.common.validation.ParameterError` naming ``mass_kg`` (> 0),
+    Raises :class:`~systems.common.validation.ParameterError` naming ``mass_kg`` (>= 0),
     ``t_step`` (>= 0), ``p_BoBq_B`` or ``gravity`` (3 finite values).
     """
 
-    def __init__(self, body_index, p_BoBq_B, mass_kg: float, t_step: float,
-                 gravity=(0.0, 0.0, -9.81)):
+    def __init__(self, body_index, p_BoBq_B, params: PayloadStepParams = None,
+                 gravity=(0.0, 0.0, -9.81), **fields):
         super().__init__()
+        if params is None:
+            params = PayloadStepParams(**fields)
+        elif fields:
+            raise ParameterError(next(iter(fields)), "given beside params (give one)")
+        elif not isinstance(params, PayloadStepParams):
+            raise ParameterError("params", f"expected a PayloadStepParams, got {params!r}")
+        self._params = params
         self._body = body_index
         self._p = as_finite_vector("p_BoBq_B", p_BoBq_B, 3)
-        self._weight = positive("mass_kg", mass_kg) * as_finite_vector("gravity", gravity, 3)
-        self._t = positive("t_step", t_step, allow_zero=True)
+        self._weight = float(params.mass_kg) * as_finite_vector("gravity", gravity, 3)
+        self._t = float(params.t_step)
         self._off = _force_list(body_index, self._p, np.zeros(3))
         self._on = _force_list(body_index, self._p, self._weight)
         self._state = self.DeclareDiscreteState(1)
@@ -72,6 +100,11 @@ class PayloadStep(LeafSystem):
         self.DeclareAbstractOutputPort(
             "applied_spatial_force", lambda: Value(self._off), self._calc,
             prerequisites_of_calc={self.discrete_state_ticket(self._state)})
+
+    @property
+    def params(self) -> PayloadStepParams:
+        """The parameter record the block was built with."""
+        return self._params
 
     @property
     def t_step(self) -> float:
