@@ -1,5 +1,6 @@
 """The Meshcat animation export: one self-contained HTML page per spatial scenario."""
 
+import dataclasses as dc
 import re
 
 import pytest
@@ -94,7 +95,8 @@ def test_kinematic_loops_are_animated_from_their_integrator(tmp_path, name, mark
     scenario = load_scenario(name)
     scenario.duration = 0.3
     if name.startswith("puma_ik"):
-        scenario.controller.strategies = scenario.controller.strategies[:2]
+        scenario.controller = dc.replace(scenario.controller,
+                                         strategies=scenario.controller.strategies[:2])
     built, result, _ = execute(scenario)
     page = record_animation(scenario, tmp_path / "a.html", built=built, result=result)
     commands = embedded_commands(page.read_text(encoding="utf-8"))

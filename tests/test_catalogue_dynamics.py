@@ -185,10 +185,11 @@ def test_differential_ik_runs_the_seven_joint_panda():
     s = load_scenario("ur5_ik_near_wrist")
     _robot(s, "panda")
     s.initial.q = list(STARTS["panda"])
-    s.controller.strategies = [st for st in s.controller.strategies
-                               if st.kind in ("pseudoinverse", "dls")]
-    s.controller.singular_joint = 6
-    s.controller.trajectory.duration, s.controller.trajectory.start_time = 0.3, 0.0
+    s.controller = dc.replace(
+        s.controller, strategies=[st for st in s.controller.strategies
+                                  if st.kind in ("pseudoinverse", "dls")],
+        singular_joint=6,
+        trajectory=dc.replace(s.controller.trajectory, duration=0.3, start_time=0.0))
     s.command.position, s.command.rpy = [0.35, 0.05, 0.55], [180.0, 0.0, 0.0]
     s.duration = 0.4
     validate(s)

@@ -12,7 +12,9 @@ import numpy as np
 import pytest
 
 from diagrams.errors import ScenarioError
-from diagrams.experiments import family, joint_pd, redundant_clik, resolved_acceleration
+from diagrams.experiments import (family, joint_pd, redundant_clik, resolved_acceleration,
+                                  singularity_robust)
+from diagrams.robots import make_controller_model
 from diagrams.scenario import load_scenario, parse_scenario
 from diagrams.sweep import plan_sweep
 from systems.common.validation import ParameterError
@@ -24,6 +26,13 @@ from systems.resolved_acceleration.blocks import (
 from systems.resolved_acceleration.damping import ConstantDamping, GaussianShoulderDamping
 from systems.redundant_clik.blocks import RedundantClik, RedundantClikParams
 from systems.redundant_clik.constraints import ConstraintParams, JointLimit, ObstacleParams
+from systems.singularity_robust.blocks import (
+    ClikParams,
+    ClosedLoopInverseKinematics,
+    ClosedLoopInverseKinematicsBank,
+    ResolvedRateController,
+)
+from systems.singularity_robust.kernels import StrategyParams, make_strategy
 
 
 
@@ -368,3 +377,126 @@ def test_a_constraint_takes_its_record_or_the_records_fields_never_both():
     with pytest.raises(ParameterError) as info:
         JointLimit(ConstraintParams(link="link4", obstacle="c"))
     assert info.value.parameter == "kind"
+
+
+# ------------------------------------------------ inverse differential kinematics
+
+
+def test_the_ik_records_check_their_fields_once_and_name_them():
+    for fields, name in (({"task": "xyz"}, "task"), ({"orientation_error": "euler"},
+                                                      "orientation_error"),
+                         ({"K": 0.0}, "K"), ({"K": float("nan")}, "K"),
+                         ({"period": -1e-3}, "period")):
+        with pytest.raises(ParameterError) as info:
+            ClikParams(**fields)
+        assert info.value.parameter == name, fields
+    for fields, name in (({"kind": "magic"}, "kind"),
+                         ({"kind": "pseudoinverse", "epsilon": 1.0}, "epsilon"),
+                         ({"kind": "dls"}, "damping"), ({"kind": "dls", "damping": -0.1}, "damping"),
+                         ({"kind": "transpose", "K": 0.0}, "K"),
+                         ({"kind": "modified_pseudoinverse", "joint": 4, "border_deg": -1.0},
+                          "border_deg"),
+                         ({"kind": "modified_pseudoinverse", "joint": -1, "border_deg": 10.0},
+                          "joint"),
+                         ({"kind": "dls_region", "joint": 4, "epsilon": 0.1, "damping_max": 0.05,
+                           "use_sine": "yes"}, "use_sine"),
+                         ({"label": "a b"}, "label")):
+        with pytest.raises(ParameterError) as info:
+            StrategyParams(**fields)
+        assert info.value.parameter == name, fields
+    for fields, name in (({"duration": 0.0}, "duration"), ({"start_time": -1.0}, "start_time"),
+                         ({"time_law": "cubic"}, "time_law")):
+        with pytest.raises(ParameterError) as info:
+            singularity_robust.TrajectoryTiming(**fields)
+        assert info.value.parameter == name, fields
+    two = [StrategyParams("dls", damping=0.1), StrategyParams("dls", damping=0.2)]
+    for fields, name in (({"period": 0.0}, "period"), ({"strategies": []}, "strategies"),
+                         ({"strategies": two}, "strategies[1].label"),
+                         ({"show": "dls"}, "show"), ({"singular_joint": -2}, "singular_joint"),
+                         ({"K": -1.0}, "K")):
+        with pytest.raises(ParameterError) as info:
+            singularity_robust.DifferentialIk(**fields)
+        assert info.value.parameter == name, fields
+    for record in (ClikParams(), StrategyParams(), singularity_robust.TrajectoryTiming(),
+                   singularity_robust.DifferentialIk()):
+        with pytest.raises(dc.FrozenInstanceError):
+            record.period = 1.0
+
+
+def test_the_strategy_is_made_from_its_entry_in_one_place():
+    """``make_strategy`` reads the entry: its fields are the strategy's parameters, a
+    ``_deg`` field in radians (10° = π/18 rad)."""
+    entry = StrategyParams("modified_pseudoinverse", joint=4, border_deg=10.0)
+    strategy = make_strategy(entry)
+    assert strategy == make_strategy("modified_pseudoinverse", joint=4, border=np.pi / 18)
+    assert strategy.border == pytest.approx(np.pi / 18, rel=1e-15)
+    assert make_strategy(StrategyParams("dls", damping=0.05)).damping == 0.05
+    assert StrategyParams("dls", "dls_0.05", damping=0.05).name() == "dls_0.05"
+    assert StrategyParams("dls", damping=0.05).name() == "dls"
+    with pytest.raises(ParameterError):
+        make_strategy(entry, joint=3)
+
+
+def test_the_ik_config_is_the_records_and_reaches_the_blocks_unchanged():
+    """The DLS entry's ``damping: 0.05`` of the file: a field of its entry record, which
+    the bank's strategy is made from; the config itself is the bank's CLIK record."""
+    scenario = load_scenario("puma_ik_through_wrist")
+    c = scenario.controller
+    assert isinstance(c, ClikParams) and isinstance(c.trajectory, singularity_robust.TrajectoryTiming)
+    assert all(isinstance(s, StrategyParams) for s in c.strategies)
+    built = family(scenario).build(scenario)
+    assert built.bank.params is c
+    assert all(a is b for a, b in zip(built.bank.entries, c.strategies))
+    dls = c.labels().index("dls")
+    assert c.strategies[dls].damping == 0.05 == built.bank.strategies[dls].damping
+    np.testing.assert_array_equal(built.bank.bank.law.K, 50.0 * np.eye(6))
+    assert built.bank.period == c.period == 0.001
+    assert built.controller.duration == c.trajectory.duration
+    # continuous from Python: one integrator per entry, each with the record as given
+    params = ClikParams(K=5.0, period=0.0)
+    continuous = singularity_robust.build_differential_ik_comparison(
+        scenario.robot.source(), built.end_effector, built.x0[:6], built.X_1, params,
+        c.strategies[:2])
+    assert [b.params for b in continuous.integrators.values()] == [params, params]
+    assert continuous.integrators["pseudoinverse"].law.strategy == make_strategy("pseudoinverse")
+
+
+@pytest.mark.parametrize("old, new, field", [
+    ("  task: full", "  task: xyz", "controller.task"),
+    ("  K: 50\n", "  K: 0\n", "controller.K"),
+    ("  period: 0.001", "  period: 0", "controller.period"),
+    ("time_law: quintic", "time_law: cubic", "controller.trajectory.time_law"),
+    ("{kind: transpose, K: 50}", "{kind: transpose, K: -1}", "controller.strategies[3].K"),
+    ("border_deg: 10", "border_deg: -1", "controller.strategies[2].border_deg"),
+    ("{kind: pseudoinverse_rows}", "{kind: pseudoinverse_rows, label: pseudoinverse}",
+     "controller.strategies[1].label"),
+    ("{kind: pseudoinverse}", "{kind: pseudoinverse, damping: 1}",
+     "controller.strategies[0].damping"),
+    ("  singular_joint: 4", "  singular_joint: 4\n  show: none", "controller.show"),
+])
+def test_a_bad_ik_value_is_its_records_error_at_its_dotted_field(old, new, field):
+    text = load_scenario_text("puma_ik_through_wrist")
+    assert old in text
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(text.replace(old, new), name="bad")
+    assert info.value.field == field
+
+
+def test_a_clik_block_takes_its_record_or_its_fields_never_both():
+    scenario = load_scenario("puma_ik_through_wrist")
+    model = make_controller_model(scenario.robot.source())
+    args = (model.plant, model.context, "wrist_center", StrategyParams("dls", damping=0.05))
+    block = ClosedLoopInverseKinematics(*args, K=5.0, period=0.002)
+    assert block.params == ClikParams(K=5.0, period=0.002) and block.period == 0.002
+    assert ResolvedRateController(*args, ClikParams(task="position")).law.m == 3
+    with pytest.raises(ParameterError) as info:
+        ClosedLoopInverseKinematics(*args, ClikParams(), K=5.0)
+    assert info.value.parameter == "K"
+    with pytest.raises(ParameterError) as info:
+        ClosedLoopInverseKinematics(*args, {"K": 5.0})
+    assert info.value.parameter == "params"
+    with pytest.raises(ParameterError) as info:  # an entry that is no strategy, by index
+        ClosedLoopInverseKinematicsBank(*args[:3], [args[3], object()])
+    assert info.value.parameter == "strategies[1]"
+    bank = ClosedLoopInverseKinematicsBank(*args[:3], [args[3]])
+    assert bank.labels == ("dls",) and bank.period == 0.001  # BANK_PERIOD without a record

@@ -26,7 +26,7 @@ def _only(name, kinds, duration=None):
     """A shipped scenario restricted to some strategies (and optionally shortened)."""
     scenario = load_scenario(name)
     c = scenario.controller
-    c.strategies = [s for s in c.strategies if s.kind in kinds]
+    scenario.controller = dc.replace(c, strategies=[s for s in c.strategies if s.kind in kinds])
     if duration is not None:
         scenario.duration = duration
     return scenario

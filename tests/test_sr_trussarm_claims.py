@@ -4,6 +4,7 @@ independent computation, the claims' structure (every falsifier edits the row it
 and each condition judged on hand-made metrics (the known mutations: comparing against the
 slowest damped inverse, dropping the actuator-limit condition)."""
 
+import dataclasses as dc
 import types
 
 import numpy as np
@@ -17,7 +18,8 @@ from diagrams.experiments import trussarm
 from diagrams.robots import make_controller_model
 from diagrams.scenario import load_scenario
 from diagrams.simulation import Signal
-from systems.singularity_robust.kernels import make_strategy
+from systems.singularity_robust.blocks import ClikParams
+from systems.singularity_robust.kernels import StrategyParams
 
 DAMPED = ("modified_pseudoinverse", "dls", "dls_manipulability",
           "dls_smallest_singular_value", "dls_selective", "dls_region")
@@ -75,11 +77,11 @@ def test_rate_residual_away_matches_an_independent_computation():
     q0 = np.deg2rad(np.asarray(scenario.initial.q, float))
     X_1 = RigidTransform(RollPitchYaw(np.deg2rad(scenario.command.rpy)),
                          np.asarray(scenario.command.position, float))
-    strategies = [make_strategy("pseudoinverse"), make_strategy("transpose", K=50.0)]
+    strategies = [StrategyParams("pseudoinverse"), StrategyParams("transpose", K=50.0)]
     T, K = 0.001, 7.0
     built = sr.build_differential_ik_comparison(
-        source, "wrist_center", q0, X_1, strategies, ["pseudoinverse", "transpose"],
-        K=K, period=T, singular_joint=4)
+        source, "wrist_center", q0, X_1, ClikParams(K=K, period=T), strategies,
+        singular_joint=4)
     model = make_controller_model(source, end_effector="wrist_center")
     plant = model.plant
     frame = plant.GetFrameByName("wrist_center")
@@ -114,8 +116,9 @@ def test_rate_residual_away_matches_an_independent_computation():
 
 def test_the_pseudoinverse_is_exact_and_dls_is_not_on_a_short_line():
     scenario = load_scenario("puma_ik_through_wrist")
-    scenario.controller.strategies = [s for s in scenario.controller.strategies
-                                      if s.kind in ("pseudoinverse", "dls")]
+    scenario.controller = dc.replace(
+        scenario.controller, strategies=[s for s in scenario.controller.strategies
+                                         if s.kind in ("pseudoinverse", "dls")])
     scenario.duration = 1.5
     _, _, metrics = execute(scenario)
     table = metrics["strategies"]

@@ -47,10 +47,9 @@ def _per_strategy_blocks(scenario, built, q0):
     t = c.trajectory
     line = CartesianLine(built.X_0, built.X_1, t.duration, t.start_time, t.time_law)
     reference = add_command_inputs(builder, line, ("desired_pose", "desired_twist"), False)
-    for label, strategy in zip(built.labels, c.make_strategies()):
+    for label, entry in zip(built.labels, c.strategies):
         clik = builder.AddSystem(ClosedLoopInverseKinematics(
-            model.plant, model.context, built.end_effector, strategy, task=c.task, K=c.K,
-            orientation_error=c.orientation_error, period=c.period, q0=q0))
+            model.plant, model.context, built.end_effector, entry, c, q0=q0))
         clik.set_name(f"clik_{label}")
         builder.Connect(reference["desired_pose"], clik.GetInputPort("desired_pose"))
         builder.Connect(reference["desired_twist"], clik.GetInputPort("desired_twist"))

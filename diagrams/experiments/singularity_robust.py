@@ -37,7 +37,7 @@ is not achieved. ``period`` must be > 0 (:class:`DifferentialIk`).
 
 import dataclasses as dc
 import time
-from typing import List, Optional
+from typing import List
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
@@ -55,19 +55,21 @@ from diagrams.claims import Claim, Condition, Falsifier, Quantity, Tuning, noise
 from diagrams.errors import ScenarioError, fields_of
 from diagrams.experiments.common import (
     SourceDocument,
-    check_choice,
-    check_period,
     end_effector_name,
     fail,
     initial_state,
     verdict,
 )
 from diagrams.robots import RobotSource, make_controller_model
-from systems.singularity_robust.blocks import ClosedLoopInverseKinematics, ClosedLoopInverseKinematicsBank
-from systems.singularity_robust.kernels import STRATEGIES, make_strategy
-from systems.common.kinematics import ORIENTATION_ERRORS, TASK_ROWS, jacobian, task_rows
+from systems.singularity_robust.blocks import (
+    ClikParams,
+    ClosedLoopInverseKinematics,
+    ClosedLoopInverseKinematicsBank,
+)
+from systems.singularity_robust.kernels import StrategyParams
+from systems.common.kinematics import jacobian, task_rows
 from systems.common.trajectories import TIME_LAWS, CartesianLine
-from systems.common.validation import symmetric_positive_definite
+from systems.common.validation import ParameterError, one_of
 
 SOURCE = SourceDocument(
     "singularity_robust",
@@ -89,126 +91,79 @@ AWAY_DEG = 10.0
 #: The most strategies one comparison runs (each is an integrator of its own).
 MAX_STRATEGIES = 32
 
-#: Config fields → strategy parameters (with the unit conversion of angles in degrees).
-_PARAMETER_OF = {"K": "K", "rcond": "rcond", "damping": "damping", "w0": "w0",
-                 "damping_max": "damping_max", "epsilon": "epsilon", "joint": "joint",
-                 "border_deg": "border", "use_sine": "use_sine"}
-
-
-@dc.dataclass
-class Strategy:
-    """One inverse strategy of the comparison (``kind``: a name of
-    :data:`systems.singularity_robust.kernels.STRATEGIES`), with the parameters that kind takes: ``K``
-    (transpose gain), ``rcond`` (pseudoinverse rank tolerance), ``damping`` (λ of ``dls``,
-    or the constant λ of ``dls_selective``), ``w0`` and ``damping_max`` (manipulability
-    threshold and λ₀), ``epsilon`` (σ_min threshold; for ``dls_region`` the threshold on
-    the joint estimate σ̂ = |θ|, rad), ``joint`` (index of the singular joint, 0-based),
-    ``border_deg`` (half-width of the singular region, degrees), ``use_sine`` (σ̂ =
-    |sin θ|). ``label`` names its row (default: ``kind``)."""
-
-    kind: str = "pseudoinverse"
-    label: str = ""
-    K: Optional[float] = None
-    rcond: Optional[float] = None
-    damping: Optional[float] = None
-    w0: Optional[float] = None
-    damping_max: Optional[float] = None
-    epsilon: Optional[float] = None
-    joint: Optional[int] = None
-    border_deg: Optional[float] = None
-    use_sine: Optional[bool] = None
-
-    def name(self) -> str:
-        return self.label or self.kind
-
-    def parameters(self) -> dict:
-        """The strategy's keyword parameters (SI units)."""
-        out = {}
-        for field, parameter in _PARAMETER_OF.items():
-            value = getattr(self, field)
-            if value is not None:
-                out[parameter] = np.deg2rad(value) if field == "border_deg" else value
-        return out
-
-
-@dc.dataclass
+@dc.dataclass(frozen=True)
 class TrajectoryTiming:
-    """Timing of the straight-line reference: it starts at ``start_time`` (s), lasts
-    ``duration`` (s) and follows ``time_law`` (``quintic`` or ``linear``)."""
+    """Timing of the straight-line reference, checked on construction: it starts at
+    ``start_time`` (s, >= 0), lasts ``duration`` (s, > 0) and follows ``time_law``
+    (:data:`systems.common.trajectories.TIME_LAWS`: ``quintic``, ``linear``, …)."""
 
     duration: float = 4.0
     start_time: float = 0.5
     time_law: str = "quintic"
 
+    def __post_init__(self):
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise ParameterError("duration", f"expected a time > 0 s, got {self.duration!r}")
+        if not (np.isfinite(self.start_time) and self.start_time >= 0):
+            raise ParameterError("start_time", f"expected a time >= 0 s, got "
+                                               f"{self.start_time!r}")
+        one_of("time_law", self.time_law, TIME_LAWS)
 
-@dc.dataclass
-class DifferentialIk:
+
+@dc.dataclass(frozen=True)
+class DifferentialIk(ClikParams):
     """Inverse differential kinematics compared strategy by strategy (``!DifferentialIk``).
 
     Each strategy drives its own closed-loop inverse-kinematics integrator
     ``q̇ = J⁻¹(v_d + K e)`` (the transpose: ``q̇ = Jᵀ K_t e``) along the same reference.
-    ``task`` (rows), ``orientation_error`` (kind), ``K`` (CLIK gain, 1/s), ``period`` (s,
-    the discrete CLIK sample, > 0: the strategies share one simulation, and a continuous
-    one would end at the first strategy that blows up; from Python,
-    :func:`build_differential_ik_comparison` still takes 0), ``trajectory`` (timing),
-    ``strategies`` (the list compared), ``singular_joint`` (index of the joint whose zero
+    The CLIK law's record (:class:`systems.singularity_robust.blocks.ClikParams`:
+    ``task`` (rows), ``orientation_error`` (kind), ``K`` (CLIK gain, 1/s, default here
+    50), ``period`` (s, the discrete CLIK sample, default here 0.001; > 0 here: the
+    strategies share one simulation, and a continuous one would end at the first strategy
+    that blows up; from Python, :func:`build_differential_ik_comparison` still takes 0)),
+    checked on construction, and what is not the block's: ``strategies`` (the list
+    compared, 1 to :data:`MAX_STRATEGIES` entries with distinct labels, each a
+    :class:`systems.singularity_robust.kernels.StrategyParams`), ``trajectory`` (the
+    line's :class:`TrajectoryTiming`), ``singular_joint`` (index of the joint whose zero
     is the singularity of interest, e.g. 4 for the PUMA's θ5; -1 = none), ``show`` (the
     label drawn in an animation; default the first).
     """
 
-    strategies: List[Strategy] = dc.field(default_factory=lambda: [Strategy()])
-    task: str = "full"
-    orientation_error: str = "angle_axis"
     K: float = 50.0
     period: float = 0.001
+    strategies: List[StrategyParams] = dc.field(default_factory=lambda: [StrategyParams()])
     trajectory: TrajectoryTiming = dc.field(default_factory=TrajectoryTiming)
     singular_joint: int = -1
     show: str = ""
 
-    def validate(self) -> None:
-        if not 1 <= len(self.strategies) <= MAX_STRATEGIES:
-            fail("strategies", f"1 to {MAX_STRATEGIES} strategies", len(self.strategies))
-        labels = [s.name() for s in self.strategies]
-        for i, s in enumerate(self.strategies):
-            check_choice(f"strategies[{i}].kind", s.kind, STRATEGIES)
-            allowed = set(STRATEGIES[s.kind].parameter_names)
-            for field, parameter in _PARAMETER_OF.items():
-                if getattr(s, field) is not None and parameter not in allowed:
-                    fail(f"strategies[{i}].{field}",
-                         f"no value: {s.kind} takes {sorted(allowed)}", getattr(s, field))
-            if labels.count(s.name()) > 1:
-                fail(f"strategies[{i}].label", "a label no other strategy has", s.name())
-            if not s.name().replace("_", "").replace("-", "").replace(".", "").isalnum():
-                fail(f"strategies[{i}].label", "letters, digits, '_', '-' or '.'", s.name())
-        check_choice("task", self.task, TASK_ROWS)
-        check_choice("orientation_error", self.orientation_error, ORIENTATION_ERRORS)
-        if not (np.isfinite(self.K) and self.K > 0):
-            fail("K", "a gain > 0 (1/s)", self.K)
+    def __post_init__(self):
+        super().__post_init__()
         if self.period == 0:
-            fail("period", "a sample period > 0 s (e.g. 0.001): the strategies share one "
-                 "simulation, and a continuous one ends at the first strategy whose rate "
-                 "blows up (sampled, that strategy is marked diverged)", self.period)
-        check_period("period", self.period, allow_zero=False)
-        t = self.trajectory
-        if not (np.isfinite(t.duration) and t.duration > 0):
-            fail("trajectory.duration", "a time > 0 s", t.duration)
-        if not (np.isfinite(t.start_time) and t.start_time >= 0):
-            fail("trajectory.start_time", "a time >= 0 s", t.start_time)
-        check_choice("trajectory.time_law", t.time_law, TIME_LAWS)
+            raise ParameterError(
+                "period", "expected a sample period > 0 s (e.g. 0.001): the strategies share "
+                "one simulation, and a continuous one ends at the first strategy whose rate "
+                f"blows up (sampled, that strategy is marked diverged), got {self.period!r}")
+        if not 1 <= len(self.strategies) <= MAX_STRATEGIES:
+            raise ParameterError("strategies", f"expected 1 to {MAX_STRATEGIES} strategies, "
+                                               f"got {len(self.strategies)}")
+        labels = self.labels()
+        for i, label in enumerate(labels):
+            if label in labels[:i]:
+                raise ParameterError(f"strategies[{i}].label", f"expected a label no other "
+                                                               f"strategy has, got {label!r}")
         if self.show and self.show not in labels:
-            fail("show", f"one of the strategy labels {labels}", self.show)
+            raise ParameterError("show", f"expected one of the strategy labels {labels}, got "
+                                         f"{self.show!r}")
         if self.singular_joint < -1:
-            fail("singular_joint", "a joint index >= 0 (or -1 for none)", self.singular_joint)
-        self.make_strategies()  # the strategies' own checks of their parameters
+            raise ParameterError("singular_joint", f"expected a joint index >= 0 (or -1 for "
+                                                   f"none), got {self.singular_joint!r}")
 
-    def make_strategies(self) -> list:
-        """The strategy objects, in order (parameter errors name their field)."""
-        out = []
-        for i, s in enumerate(self.strategies):
-            fields = {p: f for f, p in _PARAMETER_OF.items()}
-            with fields_of(f"controller.strategies[{i}]", fields):
-                out.append(make_strategy(s.kind, **s.parameters()))
-        return out
+    def labels(self) -> List[str]:
+        """The strategies' labels, in order."""
+        return [s.name() for s in self.strategies]
+
+    def validate(self) -> None:
+        """Nothing more: the records checked their fields when they were made."""
 
 
 CONFIG = DifferentialIk
@@ -262,28 +217,26 @@ def build_differential_ik_comparison(
     end_effector: str,
     q0,
     X_1: RigidTransform,
+    params: ClikParams,
     strategies,
-    labels=None,
+    timing: TrajectoryTiming = TrajectoryTiming(),
     *,
-    task="full",
-    K=50.0,
-    orientation_error: str = "angle_axis",
-    period: float = 0.001,
-    duration: float = 4.0,
-    start_time: float = 0.5,
-    time_law: str = "quintic",
     singular_joint: int = -1,
-    meshcat=None,
     show: int = 0,
+    meshcat=None,
     export_command: bool = False,
 ) -> DifferentialIkBuilt:
-    """One straight-line reference from the pose at ``q0`` to ``X_1``, tracked by one CLIK
-    integrator per strategy (``strategies``: :mod:`systems.singularity_robust.kernels` objects; ``labels``:
-    their names, default the strategies' ``name``).
+    """One straight-line reference (``timing``) from the pose at ``q0`` to ``X_1``, tracked
+    by one CLIK integrator per strategy (``strategies``: records,
+    :class:`systems.singularity_robust.kernels.StrategyParams`, labelled by their
+    :meth:`~systems.singularity_robust.kernels.StrategyParams.name`) under the CLIK law's
+    record ``params`` (a :class:`~systems.singularity_robust.blocks.ClikParams`, e.g. a
+    scenario's :class:`DifferentialIk`), both passed as they are to the block.
 
     Loggers per label ``L``: ``L.q``, ``L.qdot``, ``L.task_error``, ``L.damping``,
-    ``L.sigma_min`` (sampled every ``period``, or every step when continuous); and
-    ``desired_pose``. With ``meshcat``, the arm is drawn at the joints of strategy ``show``.
+    ``L.sigma_min`` (sampled every ``params.period``, or every step when continuous); and
+    ``desired_pose``. With ``meshcat``, the arm is drawn at the joints of strategy ``show``
+    (an index). ``singular_joint``: as :class:`DifferentialIk`'s (-1: none).
 
     ``export_command=True``: the line is left out of the diagram, which takes the reference
     on two input ports instead, ``desired_pose`` (the 12-vector of
@@ -297,9 +250,11 @@ def build_differential_ik_comparison(
     q0 = np.asarray(q0, float)
     plant.SetPositions(ctx, q0)
     X_0 = plant.GetFrameByName(end_effector).CalcPoseInWorld(ctx)
-    labels = list(labels) if labels is not None else [s.name for s in strategies]
+    strategies = list(strategies)
+    labels = [s.name() for s in strategies]
+    period = params.period
     builder = DiagramBuilder()
-    line = CartesianLine(X_0, X_1, duration, start_time, time_law)
+    line = CartesianLine(X_0, X_1, timing.duration, timing.start_time, timing.time_law)
     line.set_name("reference")
     reference = add_command_inputs(builder, line, ("desired_pose", "desired_twist"),
                                    export_command)
@@ -308,17 +263,18 @@ def build_differential_ik_comparison(
         # every strategy in one block, sampled in one event (one reference read, one SVD
         # per strategy and sample); its ports are named "<label>.<signal>"
         bank = builder.AddSystem(ClosedLoopInverseKinematicsBank(
-            model.plant, model.context, end_effector, strategies, labels, task=task, K=K,
-            orientation_error=orientation_error, period=period, q0=q0))
+            model.plant, model.context, end_effector, strategies, params, q0=q0))
         bank.set_name("clik_bank")
         blocks = [(bank, f"{label}.") for label in labels]
+        made = list(bank.strategies)
     else:
+        made = []
         for label, strategy in zip(labels, strategies):
             clik = builder.AddSystem(ClosedLoopInverseKinematics(
-                model.plant, model.context, end_effector, strategy, task=task, K=K,
-                orientation_error=orientation_error, period=period, q0=q0))
+                model.plant, model.context, end_effector, strategy, params, q0=q0))
             clik.set_name(f"clik_{label}")
             integrators[label] = clik
+            made.append(clik.law.strategy)
         blocks = [(integrators[label], "") for label in labels]
     for block in dict.fromkeys(block for block, _ in blocks):
         builder.Connect(reference["desired_pose"], block.GetInputPort("desired_pose"))
@@ -349,11 +305,10 @@ def build_differential_ik_comparison(
     return DifferentialIkBuilt(
         diagram=diagram, plant=plant, scene_graph=scene_graph, robot=model.robot,
         controller=line, model=model, x0=np.concatenate([q0, np.zeros(plant.num_velocities())]),
-        X_0=X_0, X_1=X_1, end_effector=end_effector, task=task, labels=labels,
-        strategies=list(strategies), integrators=integrators, bank=bank, period=period,
+        X_0=X_0, X_1=X_1, end_effector=end_effector, task=params.task, labels=labels,
+        strategies=made, integrators=integrators, bank=bank, period=period,
         singular_joint=singular_joint, shown=labels[show], source=robot,
-        K=symmetric_positive_definite("K", K, len(task_rows(task))),
-        command_source=line if export_command else None)
+        K=params.gain_matrix(), command_source=line if export_command else None)
 
 
 def build(scenario, meshcat=None, *, export_command: bool = False) -> DifferentialIkBuilt:
@@ -368,15 +323,11 @@ def build(scenario, meshcat=None, *, export_command: bool = False) -> Differenti
     n = model.plant.num_positions()
     if c.singular_joint >= n:
         fail("singular_joint", f"a joint index < {n} (or -1)", c.singular_joint)
-    strategies = c.make_strategies()
-    labels = [s.name() for s in c.strategies]
-    with fields_of("controller", {"rows": "task", "orientation_error": "orientation_error"}):
+    with fields_of("controller"):
         return build_differential_ik_comparison(
-            source, ee, x0[:n], end_pose(scenario), strategies, labels, task=c.task, K=c.K,
-            orientation_error=c.orientation_error, period=c.period,
-            duration=c.trajectory.duration, start_time=c.trajectory.start_time,
-            time_law=c.trajectory.time_law, singular_joint=c.singular_joint,
-            meshcat=meshcat, show=labels.index(c.show) if c.show else 0,
+            source, ee, x0[:n], end_pose(scenario), c, c.strategies, c.trajectory,
+            singular_joint=c.singular_joint,
+            show=c.labels().index(c.show) if c.show else 0, meshcat=meshcat,
             export_command=export_command)
 
 

@@ -267,10 +267,10 @@ class RedundantClik(LeafSystem):
         self._params = params
         self._law_name = params.law
         # The kinematics (pose, J rows, e) and the validation of the model arguments; the
-        # strategy and K of the kernel are unused.
+        # strategy, K and period of the kernel are unused.
         kin = TaskRateLaw(model_plant, model_context, end_effector,
-                          make_strategy("pseudoinverse"), params.task, 1.0,
-                          params.orientation_error)
+                          make_strategy("pseudoinverse"), task=params.task,
+                          orientation_error=params.orientation_error)
         self._period = T = float(params.period)
         self._alpha = float(params.alpha)
         self._K = params.scalar_gain()

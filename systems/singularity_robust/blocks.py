@@ -68,8 +68,7 @@ disturbed and two Contexts of one diagram share nothing.
 ``J`` by the block.
 """
 
-from __future__ import annotations
-
+import dataclasses as dc
 import functools
 import math
 
@@ -106,9 +105,76 @@ from systems.common.validation import (
     one_of,
     symmetric_positive_definite,
 )
+from systems.singularity_robust.kernels import StrategyParams, make_strategy
 
-__all__ = ["ClosedLoopInverseKinematics", "ResolvedRateController", "TaskRateLaw",
-           "StrategyBank", "ClosedLoopInverseKinematicsBank", "BANK_SIGNALS"]
+__all__ = ["ClikParams", "ClosedLoopInverseKinematics", "ResolvedRateController",
+           "TaskRateLaw", "StrategyBank", "ClosedLoopInverseKinematicsBank", "BANK_SIGNALS"]
+
+
+@dc.dataclass(frozen=True)
+class ClikParams:
+    """The parameters of the CLIK law (1)-(3) and of its sampling, checked once, on
+    construction: what :class:`TaskRateLaw` and every block of this module take.
+
+    ``task``: the rows of ``[ω; v]`` (a name of :data:`systems.common.kinematics.TASK_ROWS`,
+    or from Python a sequence of row indices), m of them; ``orientation_error``: a name
+    of :data:`systems.common.kinematics.ORIENTATION_ERRORS`; ``K``: the error gain of (2),
+    symmetric positive definite m×m (1/s): a number means ``k I``, from Python also a
+    vector (a diagonal) or a matrix (unused by a strategy with its own gain, eq. 3);
+    ``period``: 0 = continuous, ``T > 0`` = sampled every ``T`` s
+    (:class:`StrategyBank` needs ``T > 0``). The defaults (``K = 10`` 1/s, continuous)
+    are choices of ours, configurable.
+
+    The scenario's ``!DifferentialIk`` controller is this record plus the strategies and
+    the line: its YAML keys ``task``, ``orientation_error``, ``K``, ``period`` are these
+    fields.
+    """
+
+    task: str = "full"
+    orientation_error: str = "angle_axis"
+    K: float = 10.0
+    period: float = 0.0
+
+    def __post_init__(self):
+        self.rows()
+        one_of("orientation_error", self.orientation_error, ORIENTATION_ERRORS)
+        self.gain_matrix()
+        check_period(self.period)
+
+    def rows(self) -> tuple:
+        """The task's row indices (:func:`systems.common.kinematics.task_rows`)."""
+        try:
+            return task_rows(self.task)
+        except ParameterError as exc:
+            raise ParameterError("task", exc.detail) from None
+
+    def gain_matrix(self) -> np.ndarray:
+        """``K`` as the symmetric positive-definite m×m matrix of the task's m rows."""
+        return symmetric_positive_definite("K", self.K, len(self.rows()))
+
+
+def _clik_params(params, fields) -> ClikParams:
+    """A block's record: ``params``, or one made of its fields given as keywords."""
+    if params is None:
+        return ClikParams(**fields)
+    if fields:
+        raise ParameterError(next(iter(fields)), "given beside params (give one)")
+    if not isinstance(params, ClikParams):
+        raise ParameterError("params", f"expected a ClikParams, got {params!r}")
+    return params
+
+
+def _strategy(entry, name: str):
+    """The inverse strategy of ``entry``: a :class:`~systems.singularity_robust.kernels.StrategyParams`
+    record (built by :func:`~systems.singularity_robust.kernels.make_strategy`, its errors
+    named ``<name>.<field>``) or a strategy object itself."""
+    if isinstance(entry, StrategyParams):
+        try:
+            return make_strategy(entry)
+        except ParameterError as exc:
+            raise ParameterError(f"{name}.{exc.parameter}", exc.detail) from None
+    _check_strategy_callable(entry, name)
+    return entry
 
 
 def _check_strategy_callable(strategy, name: str) -> None:
@@ -134,9 +200,11 @@ def _check_strategy_gain(strategy, m: int, name: str) -> bool:
 class TaskRateLaw:
     """The kernel shared by both blocks: eqs. (1)-(3) at a given ``q`` on a model plant.
 
-    ``TaskRateLaw(model_plant, model_context, end_effector, strategy, task, K,
-    orientation_error)`` validates its arguments (see :class:`ClosedLoopInverseKinematics`);
-    :meth:`evaluate` returns ``[q̇ (n); e (m); damping; σ_min; p_WE (3)]``.
+    ``TaskRateLaw(model_plant, model_context, end_effector, strategy, params)`` (or the
+    fields of ``params``, a :class:`ClikParams`, as keywords; its ``period`` is the
+    block's, unused here) validates the model arguments and the strategy (see
+    :class:`ClosedLoopInverseKinematics`); :meth:`evaluate` returns ``[q̇ (n); e (m);
+    damping; σ_min; p_WE (3)]``.
 
     The kernel computes in Contexts of the model plant its caller passes (``context``,
     ``context_at``): in a block, the block's per-Context scratch from
@@ -146,8 +214,9 @@ class TaskRateLaw:
     (a fresh copy per call would cost a Context clone, some 70 µs, per sample).
     """
 
-    def __init__(self, model_plant, model_context, end_effector, strategy, task="full",
-                 K=10.0, orientation_error="angle_axis"):
+    def __init__(self, model_plant, model_context, end_effector, strategy, params=None,
+                 **fields):
+        params = _clik_params(params, fields)
         if not isinstance(model_plant, MultibodyPlant):
             raise ParameterError(
                 "model_plant", f"expected a float MultibodyPlant, got {type(model_plant).__name__}")
@@ -164,21 +233,17 @@ class TaskRateLaw:
             raise ParameterError("model_context",
                                  "expected a context of the model plant") from exc
         check_frame(model_plant, end_effector, "end_effector")
-        _check_strategy_callable(strategy, "strategy")
-        try:
-            rows = task_rows(task)
-        except ParameterError as exc:
-            raise ParameterError("task", exc.detail) from exc
+        strategy = _strategy(strategy, "strategy")
+        rows = params.rows()
         m = len(rows)
-        self.K = symmetric_positive_definite("K", K, m)
-        one_of("orientation_error", orientation_error, ORIENTATION_ERRORS)
-
+        self.K = params.gain_matrix()
         self.uses_error_gain = _check_strategy_gain(strategy, m, "strategy")
+        self.params = params
         self.plant = model_plant
         self.n, self.m = n, m
         self.rows = rows
         self.strategy = strategy
-        self.orientation_error = orientation_error
+        self.orientation_error = params.orientation_error
         self._rows = list(rows)
         d = float(self.K[0, 0])
         self._k = d if np.array_equal(self.K, d * np.eye(m)) else self.K
@@ -277,17 +342,14 @@ class ClosedLoopInverseKinematics(LeafSystem):
     strategy
         An inverse strategy (:func:`systems.singularity_robust.kernels.make_strategy`): ``solve(J, xdot, q,
         jacobian_at=None)`` returning ``qdot``, ``damping``, ``sigma_min`` (nan when not
-        computed), and ``uses_error_gain``.
-    task : str or sequence of int
-        Task rows of ``[ω; v]`` (:data:`systems.common.kinematics.TASK_ROWS`), m of them.
-    K
-        Symmetric positive-definite m×m error gain (1/s); a scalar means ``k I``, a vector
-        a diagonal.  Unused by a ``uses_error_gain`` strategy (eq. 3).
-    orientation_error : str
-        :data:`systems.common.kinematics.ORIENTATION_ERRORS`, default ``"angle_axis"``.
-    period : float
-        0: continuous state ``q`` with ``dq/dt = q̇``.  ``T > 0``: discrete state updated
-        ``q⁺ = q + T q̇`` every ``T`` s.
+        computed), and ``uses_error_gain``; or its record,
+        :class:`~systems.singularity_robust.kernels.StrategyParams`.
+    params : ClikParams
+        ``task`` (the m rows of ``[ω; v]``), ``K`` (the m×m error gain, 1/s; unused by a
+        ``uses_error_gain`` strategy, eq. 3), ``orientation_error`` and ``period`` (0:
+        continuous state ``q`` with ``dq/dt = q̇``; ``T > 0``: discrete state updated
+        ``q⁺ = q + T q̇`` every ``T`` s); or give its fields as keywords instead
+        (``task=..., K=...``), never both.
     q0
         Initial joint positions (n); default: the positions in ``model_context``.  Also
         settable per context with :meth:`set_q` (before ``Simulator.Initialize``).
@@ -311,12 +373,12 @@ class ClosedLoopInverseKinematics(LeafSystem):
         periodic event Drake also runs at the initial time does not step again.
     """
 
-    def __init__(self, model_plant, model_context, end_effector, strategy, task="full",
-                 K=10.0, orientation_error="angle_axis", period=0.0, q0=None):
+    def __init__(self, model_plant, model_context, end_effector, strategy, params=None, *,
+                 q0=None, **fields):
         super().__init__()
-        law = TaskRateLaw(model_plant, model_context, end_effector, strategy, task, K,
-                          orientation_error)
-        self._period = check_period(period)
+        law = TaskRateLaw(model_plant, model_context, end_effector, strategy,
+                          _clik_params(params, fields))
+        self._period = float(law.params.period)
         n, m = law.n, law.m
         if q0 is None:
             q0 = model_plant.GetPositions(model_context)
@@ -395,6 +457,11 @@ class ClosedLoopInverseKinematics(LeafSystem):
         """The kernel (rows, gain, strategy, :meth:`TaskRateLaw.evaluate`)."""
         return self._law
 
+    @property
+    def params(self) -> ClikParams:
+        """The block's record, as given."""
+        return self._law.params
+
     def set_q(self, context, q) -> None:
         """Set the joint positions of this block's ``context`` (its own, e.g. from
         ``GetMyMutableContextFromRoot``).  Sampled: do it before ``Simulator.Initialize``,
@@ -431,7 +498,7 @@ class ResolvedRateController(LeafSystem):
         - p_WE
 
     Parameters are those of :class:`ClosedLoopInverseKinematics` without ``q0``
-    (``period`` > 0: zero-order hold, the law runs at initialization and every ``period``
+    (``params.period`` > 0: zero-order hold, the law runs at initialization and every ``period``
     s; 0: continuous, direct feedthrough, one evaluation per context —
     :func:`systems.common.sampling.declare_law_outputs`).
 
@@ -443,12 +510,12 @@ class ResolvedRateController(LeafSystem):
     ``sigma_min`` (1), ``p_WE`` (3, of the model at the measured ``q``).
     """
 
-    def __init__(self, model_plant, model_context, end_effector, strategy, task="full",
-                 K=10.0, orientation_error="angle_axis", period=0.0):
+    def __init__(self, model_plant, model_context, end_effector, strategy, params=None,
+                 **fields):
         super().__init__()
-        law = TaskRateLaw(model_plant, model_context, end_effector, strategy, task, K,
-                          orientation_error)
-        self._period = check_period(period)
+        law = TaskRateLaw(model_plant, model_context, end_effector, strategy,
+                          _clik_params(params, fields))
+        self._period = float(law.params.period)
         self._law = law
         self._scratch = law.declare_scratch(self)
         n, m = law.n, law.m
@@ -473,10 +540,18 @@ class ResolvedRateController(LeafSystem):
     def law(self) -> TaskRateLaw:
         return self._law
 
+    @property
+    def params(self) -> ClikParams:
+        """The block's record, as given."""
+        return self._law.params
+
 
 #: The signals of every strategy of a :class:`ClosedLoopInverseKinematicsBank`, in the
 #: order of its state and output ports: ``q`` (n), then the law's outputs.
 BANK_SIGNALS = ("q", "qdot", "task_error", "damping", "sigma_min", "p_WE")
+#: The sample period (s) of a bank whose record's fields are given as keywords without
+#: ``period`` (a bank is sampled; 1 ms, the shipped comparisons' period, a choice of ours).
+BANK_PERIOD = 0.001
 
 
 def _take_rows(rows, J):
@@ -515,32 +590,32 @@ class StrategyBank(LeafSystem):
     splits it into one port per strategy and signal.
 
     Parameters are those of :class:`ClosedLoopInverseKinematics` with ``strategies`` (a
-    sequence of strategies, 1 or more) for ``strategy``, ``period > 0`` and ``q0`` an
-    n-vector (every strategy starts there) or a k×n array (one row per strategy); default
-    the positions in ``model_context``.
+    sequence of strategies or their records, 1 or more) for ``strategy``, a
+    ``params.period > 0`` (fields given as keywords: :data:`BANK_PERIOD` unless given),
+    and ``q0`` an n-vector (every strategy starts there) or a k×n array (one row per
+    strategy); default the positions in ``model_context``.
     """
 
-    def __init__(self, model_plant, model_context, end_effector, strategies, task="full",
-                 K=10.0, orientation_error="angle_axis", period=0.001, q0=None):
+    def __init__(self, model_plant, model_context, end_effector, strategies, params=None, *,
+                 q0=None, **fields):
         super().__init__()
+        if params is None:
+            fields = {"period": BANK_PERIOD, **fields}
+        params = _clik_params(params, fields)
         if isinstance(strategies, (str, bytes)) or not hasattr(strategies, "__len__"):
             raise ParameterError("strategies", f"expected a sequence of inverse strategies, "
                                  f"got {strategies!r}")
-        strategies = tuple(strategies)
-        if not strategies:
+        entries = tuple(strategies)
+        if not entries:
             raise ParameterError("strategies", "expected at least one inverse strategy")
-        try:
-            m = len(task_rows(task))
-        except ParameterError as exc:
-            raise ParameterError("task", exc.detail) from exc
-        for i, strategy in enumerate(strategies):
-            _check_strategy_callable(strategy, f"strategies[{i}]")
+        strategies = tuple(_strategy(s, f"strategies[{i}]") for i, s in enumerate(entries))
+        m = len(params.rows())
         self._uses_error_gain = tuple(_check_strategy_gain(s, m, f"strategies[{i}]")
                                       for i, s in enumerate(strategies))
-        # the kernel validates the model, the frame, the task, the gain and the error kind
-        law = TaskRateLaw(model_plant, model_context, end_effector, strategies[0], task, K,
-                          orientation_error)
-        self._period = check_period(period, allow_zero=False)
+        # the kernel validates the model and the frame
+        law = TaskRateLaw(model_plant, model_context, end_effector, strategies[0], params)
+        self._period = check_period(params.period, allow_zero=False)
+        self._entries = entries
         n, k = law.n, len(strategies)
         if q0 is None:
             q0 = model_plant.GetPositions(model_context)
@@ -568,8 +643,8 @@ class StrategyBank(LeafSystem):
         # the float path of desired_pose_error (kinematics.float_pose_error) serves a task
         # with an angular row and a quaternion-based error kind; the others take the
         # general function
-        self._fast_error = orientation_error != "lwp" and any(r < 3 for r in law.rows)
-        self._orientation_error = orientation_error
+        self._fast_error = law.orientation_error != "lwp" and any(r < 3 for r in law.rows)
+        self._orientation_error = law.orientation_error
         self._k = law._k
         self._n, self._m, self._count = n, m, k
         kn = k * n
@@ -693,6 +768,16 @@ class StrategyBank(LeafSystem):
         return self._strategies
 
     @property
+    def entries(self) -> tuple:
+        """The strategies as given (records or strategy objects), in order."""
+        return self._entries
+
+    @property
+    def params(self) -> ClikParams:
+        """The block's record, as given."""
+        return self._law.params
+
+    @property
     def law(self) -> TaskRateLaw:
         """The kernel of the first strategy (rows, gain, model), which validated the
         block's arguments."""
@@ -745,23 +830,24 @@ class ClosedLoopInverseKinematicsBank(Diagram):
         - <label>.p_WE
         - state
 
-    ``labels`` names the strategies (distinct; default ``strategy.name``), the other
-    parameters are :class:`StrategyBank`'s. Port ``<label>.<signal>`` holds what port
+    ``labels`` names the strategies (distinct; default each record's
+    :meth:`~systems.singularity_robust.kernels.StrategyParams.name`, or a strategy
+    object's ``name``), the other parameters are :class:`StrategyBank`'s. Port ``<label>.<signal>`` holds what port
     ``<signal>`` of a :class:`ClosedLoopInverseKinematics` with that strategy (and the
     same sampled ``period``) holds, sample for sample. Port ``state`` is the bank's whole
     state; :meth:`signal_columns` says where each signal lies in it (one logger of it can
     stand for one per signal: :class:`diagrams.builders.SplitLogSink`).
     """
 
-    def __init__(self, model_plant, model_context, end_effector, strategies, labels=None,
-                 task="full", K=10.0, orientation_error="angle_axis", period=0.001,
-                 q0=None):
+    def __init__(self, model_plant, model_context, end_effector, strategies, params=None, *,
+                 labels=None, q0=None, **fields):
         Diagram.__init__(self)
-        bank = StrategyBank(model_plant, model_context, end_effector, strategies, task, K,
-                            orientation_error, period, q0)
+        bank = StrategyBank(model_plant, model_context, end_effector, strategies, params,
+                            q0=q0, **fields)
         bank.set_name("strategies")
         if labels is None:
-            labels = [getattr(s, "name", "") for s in bank.strategies]
+            labels = [e.name() if isinstance(e, StrategyParams) else getattr(s, "name", "")
+                      for e, s in zip(bank.entries, bank.strategies)]
         labels = [str(label) for label in labels]
         if len(labels) != len(bank.strategies):
             raise ParameterError("labels", f"expected {len(bank.strategies)} labels, one per "
@@ -809,6 +895,16 @@ class ClosedLoopInverseKinematicsBank(Diagram):
     @property
     def strategies(self) -> tuple:
         return self._bank.strategies
+
+    @property
+    def entries(self) -> tuple:
+        """:attr:`StrategyBank.entries`."""
+        return self._bank.entries
+
+    @property
+    def params(self) -> ClikParams:
+        """The block's record, as given."""
+        return self._bank.params
 
     @property
     def period(self) -> float:

@@ -76,12 +76,11 @@ References
    Systems 5(6), 1988.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import inspect
 import math
 from collections.abc import Callable
+from typing import Optional
 
 import numpy as np
 
@@ -93,6 +92,7 @@ from systems.common.validation import (
     as_finite_matrix,
     ParameterError,
     as_finite_vector,
+    one_of,
     positive,
     symmetric_positive_definite,
 )
@@ -110,6 +110,7 @@ __all__ = [
     "SelectiveDamping",
     "RegionDamping",
     "STRATEGIES",
+    "StrategyParams",
     "make_strategy",
     "default_rcond",
     "svd_apply",
@@ -1077,13 +1078,102 @@ STRATEGIES: dict[str, type] = {
 }
 
 
-def make_strategy(name: str, **parameters) -> InverseStrategy:
-    """Build the strategy registered as ``name`` in :data:`STRATEGIES` from keyword parameters.
+#: What a strategy entry's label may hold (besides letters and digits): it names the
+#: entry's row in a table and its signals (``<label>.q``).
+_LABEL_PUNCTUATION = "_-."
+_NOT_ALNUM = str.maketrans("", "", _LABEL_PUNCTUATION)
+
+
+@dataclasses.dataclass(frozen=True)
+class StrategyParams:
+    """One inverse strategy as a parameter record, checked once, on construction:
+    ``kind`` (a name of :data:`STRATEGIES`) and the parameters that kind takes, every
+    other one left ``None``: ``K`` (``transpose`` gain), ``rcond`` (pseudoinverse rank
+    tolerance), ``damping`` (λ of ``dls``, or the constant λ of ``dls_selective``), ``w0``
+    and ``damping_max`` (manipulability threshold and λ₀; λ_max of ``dls_region``),
+    ``epsilon`` (σ_min threshold; for ``dls_region`` the threshold on the joint estimate
+    σ̂ = |θ|, rad), ``joint`` (index of the singular joint, 0-based), ``border_deg``
+    (half-width of the singular region, degrees), ``use_sine`` (σ̂ = |sin θ|); ``label``
+    names the entry (its row and signals; default ``kind``).
+
+    :func:`make_strategy` builds the strategy from it (the only place that reads these
+    fields); a field ending in ``_deg`` is the strategy's parameter of the same name
+    without it, in degrees (the strategy takes radians). The checks of the values are the
+    strategy's own, run here once, their errors naming this record's field. An entry of
+    a scenario's ``strategies:`` list (``!DifferentialIk``) is this record: its YAML keys
+    are these fields.
+    """
+
+    kind: str = "pseudoinverse"
+    label: str = ""
+    K: Optional[float] = None
+    rcond: Optional[float] = None
+    damping: Optional[float] = None
+    w0: Optional[float] = None
+    damping_max: Optional[float] = None
+    epsilon: Optional[float] = None
+    joint: Optional[int] = None
+    border_deg: Optional[float] = None
+    use_sine: Optional[bool] = None
+
+    def __post_init__(self):
+        one_of("kind", self.kind, STRATEGIES)
+        if not isinstance(self.label, str) or (
+                self.label and not self.label.translate(_NOT_ALNUM).isalnum()):
+            raise ParameterError("label", f"expected letters, digits, "
+                                 f"{', '.join(repr(c) for c in _LABEL_PUNCTUATION)}, got "
+                                 f"{self.label!r}")
+        make_strategy(self)  # the strategy's own checks, once
+
+    def name(self) -> str:
+        """The entry's label, or its kind."""
+        return self.label or self.kind
+
+    def parameters(self) -> dict:
+        """The strategy's keyword parameters (SI units): every field given but ``kind``
+        and ``label``, a ``<name>_deg`` field as ``<name>`` in radians."""
+        out = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name in ("kind", "label") or value is None:
+                continue
+            if f.name.endswith("_deg"):
+                out[f.name[:-len("_deg")]] = np.deg2rad(value)
+            else:
+                out[f.name] = value
+        return out
+
+    def field_of(self, parameter: str) -> str:
+        """The field holding the strategy's ``parameter`` (``border`` → ``border_deg``)."""
+        return parameter if hasattr(self, parameter) or not hasattr(
+            self, parameter + "_deg") else parameter + "_deg"
+
+
+def make_strategy(name, **parameters) -> InverseStrategy:
+    """Build the strategy registered as ``name`` in :data:`STRATEGIES` from keyword
+    parameters, or the strategy of a :class:`StrategyParams` record ``name`` (no keywords
+    then).
 
     Raises :class:`ParameterError` naming ``"strategy"`` for an unknown name, the
     parameter for an unknown or missing parameter, and the constructor's errors for bad
-    values.
+    values; for a record, naming the record's field.
     """
+    if isinstance(name, StrategyParams):
+        if parameters:
+            raise ParameterError(next(iter(parameters)), "given beside a StrategyParams "
+                                                         "(give one)")
+        record = name
+        try:
+            return _make_strategy(record.kind, record.parameters())
+        except ParameterError as exc:
+            field = record.field_of(exc.parameter)
+            detail = exc.detail if field == exc.parameter else (
+                f"{exc.detail} (the strategy's {exc.parameter}, rad)")
+            raise ParameterError(field, detail) from None
+    return _make_strategy(name, parameters)
+
+
+def _make_strategy(name, parameters: dict) -> InverseStrategy:
     try:
         cls = STRATEGIES[name]
     except (KeyError, TypeError):
