@@ -152,6 +152,8 @@ robot: {name: puma560}
     ("{study: walking}", "controller.study"),
     ("{modules: 0}", "controller.modules"),
     ("{path: {shape: square, points: 6}}", "controller.path.points"),
+    # 1e12 m/s: 1e-13 s between control points, 4 s of dwell would be 4e13 of them
+    ("{path: {shape: circle, speed: 1.0e12}}", "controller.path.dwell"),
     ("{fine: {gain: 2.0}}", "controller.fine.gain"),
     ("{fine: {period: 0.0}}", "controller.fine.period"),
     ("{sensor: {noise: -1.0}}", "controller.sensor.noise"),

@@ -211,6 +211,7 @@ class PathConfig:
         if self.shape == "square" and self.points % 4:
             raise ParameterError("points", "expected a multiple of 4 for a square (points "
                                            f"per side), got {self.points!r}")
+        self.control_points()  # the dwell's steps, bounded by the kernel that makes them
 
     def control_points(self):
         """``(times, points, path_start)``: the control points of the path and their

@@ -37,11 +37,23 @@ __all__ = ["square_control_points", "circle_control_points", "CircleParams",
            "CircularReference"]
 
 
+#: The most control steps a dwell may hold the first point for: the coarse layer solves
+#: the configuration of every control point when it is made (about 2 ms each), and a fast
+#: path with a long dwell would otherwise ask for millions (or an array beyond memory).
+MAX_DWELL_STEPS = 10_000
+
+
 def _with_dwell(points: np.ndarray, step: float, dwell: float):
     """``(times, points)`` with the first point held ``dwell`` s (rounded up to whole
-    steps) before the path starts; consecutive points are ``step`` s apart."""
+    steps, at most :data:`MAX_DWELL_STEPS`) before the path starts; consecutive points are
+    ``step`` s apart."""
     if dwell < 0 or not np.isfinite(dwell):
         raise ParameterError("dwell", f"expected a finite time >= 0 s, got {dwell!r}")
+    if not dwell / step <= MAX_DWELL_STEPS:
+        raise ParameterError(
+            "dwell", f"expected at most {MAX_DWELL_STEPS} control steps of dwell "
+                     f"({MAX_DWELL_STEPS * step:.3g} s at {step:.3g} s a step: a slower path "
+                     f"or a shorter dwell), got {dwell:g} s")
     repeats = int(np.ceil(dwell / step - 1e-12))
     points = np.vstack([np.repeat(points[:1], repeats, axis=0), points])
     return step * np.arange(len(points)), points
