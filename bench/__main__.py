@@ -54,6 +54,10 @@ speed issue is printed with its measured value and verdict (``holds``, ``does no
 or ``not measured`` when its section did not run), and ``results.json`` keeps them under
 ``targets`` for comparison over time.
 
+A section that needs an optional extra which is not installed (the peer's Robotics
+Toolbox) is skipped, said so on the console and in ``results.json`` (``skipped``), and its
+targets are ``not measured``; the other sections still run and are written.
+
 Not part of the test suite: a slow or busy machine must never fail CI.
 """
 
@@ -639,11 +643,19 @@ def main(argv=None):
                            "calibration_loop_s_before": _calibration_s()},
                "repeat": args.repeat, "date": time.strftime("%Y-%m-%dT%H:%M:%SZ",
                                                              time.gmtime())}
+    skipped = {}
     for section in args.sections:
         print(f"{section}:", flush=True)
         fn = globals()[section]
-        results[section] = fn(args.repeat, args.only) if section == "scenarios" \
-            else fn(args.repeat)
+        try:
+            results[section] = fn(args.repeat, args.only) if section == "scenarios" \
+                else fn(args.repeat)
+        except ModuleNotFoundError as exc:  # an optional extra (the peer's toolbox)
+            skipped[section] = (f"needs {exc.name}: pip install -e '.[bench]' (the "
+                                "project's optional extras)")
+            print(f"  skipped: {skipped[section]}", flush=True)
+    if skipped:
+        results["skipped"] = skipped
     results["machine"]["calibration_loop_s_after"] = _calibration_s()
     out = Path(args.out)
     if out.exists():  # keep sections measured earlier and not rerun now

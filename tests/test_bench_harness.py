@@ -120,3 +120,20 @@ def test_the_targets_are_judged_from_the_sections_that_ran():
     results["peer"] = {"ratio_peer_over_drake": 13.3, "max_abs_dq_rad": 1.7e-6}
     verdict = {r["target"]: r["verdict"] for r in judge_targets(results)}
     assert [verdict[n] for n in names[6:]] == ["holds", "holds", "holds", "does not hold"]
+
+
+def test_a_section_whose_extra_is_missing_is_skipped_and_the_rest_written(tmp_path,
+                                                                           monkeypatch):
+    import bench.__main__ as harness
+
+    def peer(repeat):
+        raise ModuleNotFoundError("No module named 'roboticstoolbox'", name="roboticstoolbox")
+
+    monkeypatch.setattr(harness, "peer", peer)
+    out = tmp_path / "results.json"
+    assert main(["--sections", "peer", "trussarm", "--repeat", "1", "--out", str(out)]) == 0
+    results = json.loads(out.read_text())
+    assert "roboticstoolbox" in results["skipped"]["peer"] and "peer" not in results
+    assert results["trussarm"]["max_point_difference_m"] < 1e-9
+    verdicts = {r["target"]: r["verdict"] for r in results["targets"]}
+    assert verdicts["the peer ratio stays >= 10x"] == "not measured"
