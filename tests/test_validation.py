@@ -167,3 +167,27 @@ def test_choice_sets_are_module_constants_and_blocks_check_them():
     assert isinstance(motor_block(motors, "third_order"), DcMotor)
     assert isinstance(motor_block(motors, "second_order"), DcMotorSimplified)
     _raises("actuator_model", "expected one of", motor_block, motors, "fourth_order")
+
+
+def test_a_block_takes_its_record_or_its_fields_never_both():
+    import dataclasses as dc
+
+    from systems.common.validation import ParameterError, record_or_fields
+
+    @dc.dataclass(frozen=True)
+    class Gains:
+        k: float = 1.0
+
+        def __post_init__(self):
+            if not self.k > 0:
+                raise ParameterError("k", f"expected a gain > 0, got {self.k!r}")
+
+    record = Gains(2.0)
+    assert record_or_fields(Gains, record, {}) is record          # as given, not a copy
+    assert record_or_fields(Gains, None, {"k": 3.0}) == Gains(3.0)
+    for args, name in (((Gains, record, {"k": 3.0}), "k"),        # both: the field named
+                       ((Gains, {"k": 3.0}, {}), "params"),        # not a record
+                       ((Gains, None, {"k": -1.0}), "k")):         # the record's own check
+        with pytest.raises(ParameterError) as info:
+            record_or_fields(*args)
+        assert info.value.parameter == name

@@ -30,6 +30,7 @@ from systems.common.validation import (
     ParameterError,
     as_finite_vector,
     one_of,
+    record_or_fields,
     symmetric_positive_definite,
 )
 
@@ -363,12 +364,7 @@ def ModelReferenceAdaptiveController_(T):
                        rating=None, hand_frame=None, output="voltage", converter=None,
                        **fields):
             LeafSystem_[T].__init__(self, converter)
-            if params is None:
-                params = MracParams(**fields)
-            elif fields:
-                raise ParameterError(next(iter(fields)), "given beside params (give one)")
-            elif not isinstance(params, MracParams):
-                raise ParameterError("params", f"expected an MracParams, got {params!r}")
+            params = record_or_fields(MracParams, params, fields)
             self._params = params
             self._rating = rating
             self._hand_frame = hand_frame

@@ -35,7 +35,12 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from systems.common.validation import ParameterError, as_finite_vector, one_of
+from systems.common.validation import (
+    ParameterError,
+    as_finite_vector,
+    one_of,
+    record_or_fields,
+)
 
 #: 1 lbf·ft in N·m.
 LBF_FT_TO_N_M = 1.3558179483
@@ -163,15 +168,9 @@ def voltage_for_torque(p: DcMotorParameters, tau, qdot):
 def _check_parameters(parameters=None, fields=None) -> DcMotorParameters:
     """The block's record: ``parameters`` (a :class:`DcMotorParameters`) or one made of
     its ``fields`` (keywords ``J=..., D=..., ...``), never both."""
-    if parameters is None and fields:
-        return DcMotorParameters(**fields)
-    if fields:
-        raise ParameterError(next(iter(fields)), "given beside parameters (give one)")
-    if not isinstance(parameters, DcMotorParameters):
-        raise ParameterError(
-            "parameters", f"expected a DcMotorParameters, got {type(parameters).__name__}"
-        )
-    return parameters
+    if parameters is None and not fields:  # the motor has no default parameters
+        raise ParameterError("parameters", "expected a DcMotorParameters, got None")
+    return record_or_fields(DcMotorParameters, parameters, fields or {}, "parameters")
 
 
 # --- blocks --------------------------------------------------------------------------------

@@ -14,7 +14,12 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
 from systems.common.sampling import declare_samples
-from systems.common.validation import ParameterError, as_finite_vector, positive
+from systems.common.validation import (
+    ParameterError,
+    as_finite_vector,
+    positive,
+    record_or_fields,
+)
 
 __all__ = ["PayloadStep", "PayloadStepParams"]
 
@@ -82,12 +87,7 @@ class PayloadStep(LeafSystem):
     def __init__(self, body_index, p_BoBq_B, params: PayloadStepParams = None,
                  gravity=(0.0, 0.0, -9.81), **fields):
         super().__init__()
-        if params is None:
-            params = PayloadStepParams(**fields)
-        elif fields:
-            raise ParameterError(next(iter(fields)), "given beside params (give one)")
-        elif not isinstance(params, PayloadStepParams):
-            raise ParameterError("params", f"expected a PayloadStepParams, got {params!r}")
+        params = record_or_fields(PayloadStepParams, params, fields)
         self._params = params
         self._body = body_index
         self._p = as_finite_vector("p_BoBq_B", p_BoBq_B, 3)

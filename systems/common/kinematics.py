@@ -370,7 +370,14 @@ def float_quaternion(R_e: np.ndarray):
     normalised. The same numbers as ``RotationMatrix(R_e).ToQuaternion()`` to rounding
     (tested), for a quarter to a fifth of the cost of the bindings: this runs every
     controller sample."""
-    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = R_e.tolist()
+    w, x, y, z = _unit_quaternion(R_e.tolist())
+    return w, np.array((x, y, z))
+
+
+def _unit_quaternion(m) -> tuple:
+    """``(w, x, y, z)`` of :func:`float_quaternion` for ``R_e`` given as nested lists
+    ``m`` (3×3), in Python floats, ``w >= 0``."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = m
     trace = m00 + m11 + m22
     if trace >= m00 and trace >= m11 and trace >= m22:
         w, x, y, z = 1.0 + trace, m21 - m12, m02 - m20, m10 - m01
@@ -381,7 +388,7 @@ def float_quaternion(R_e: np.ndarray):
     else:
         w, x, y, z = m10 - m01, m02 + m20, m12 + m21, 1.0 - (trace - 2.0 * m22)
     scale = (-1.0 if w < 0.0 else 1.0) / math.sqrt(w * w + x * x + y * y + z * z)
-    return w * scale, np.array((x * scale, y * scale, z * scale))
+    return w * scale, x * scale, y * scale, z * scale
 
 
 def _angle_axis(w, v) -> np.ndarray:
@@ -615,19 +622,8 @@ def float_pose_error(R_d: np.ndarray, p_d, H: np.ndarray, orientation: str) -> n
 
 def _quaternion_error(m, orientation: str) -> tuple:
     """The orientation error (3 floats) of ``R_e`` given as nested lists ``m`` (3×3),
-    :func:`_float_quaternion` then :func:`_error_from_quaternion` on Python floats."""
-    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = m
-    trace = m00 + m11 + m22
-    if trace >= m00 and trace >= m11 and trace >= m22:
-        w, x, y, z = 1.0 + trace, m21 - m12, m02 - m20, m10 - m01
-    elif m00 >= m11 and m00 >= m22:
-        w, x, y, z = m21 - m12, 1.0 - (trace - 2.0 * m00), m01 + m10, m02 + m20
-    elif m11 >= m22:
-        w, x, y, z = m02 - m20, m01 + m10, 1.0 - (trace - 2.0 * m11), m12 + m21
-    else:
-        w, x, y, z = m10 - m01, m02 + m20, m12 + m21, 1.0 - (trace - 2.0 * m22)
-    scale = (-1.0 if w < 0.0 else 1.0) / math.sqrt(w * w + x * x + y * y + z * z)
-    w, x, y, z = w * scale, x * scale, y * scale, z * scale
+    :func:`float_quaternion` then :func:`_error_from_quaternion` on Python floats."""
+    w, x, y, z = _unit_quaternion(m)
     if orientation == "quaternion":
         return x, y, z
     if orientation == "rodrigues":

@@ -22,6 +22,7 @@ __all__ = [
     "as_finite_points",
     "finite",
     "whole_number",
+    "record_or_fields",
 ]
 
 
@@ -164,3 +165,17 @@ def whole_number(name: str, value, minimum: int = 1) -> int:
     if not ok:
         raise ParameterError(name, f"expected a whole number >= {minimum}, got {value!r}")
     return int(value)
+
+
+def record_or_fields(kind: type, record, fields: dict, name: str = "params"):
+    """A block's parameter record: ``record`` (a ``kind``) as given, or one made of the
+    block's keyword ``fields`` (``kind(**fields)``, which checks them), never both: a field
+    given beside a record is a :class:`ParameterError` naming the field, anything else in
+    place of a record one naming ``name``."""
+    if record is None:
+        return kind(**fields)
+    if fields:
+        raise ParameterError(next(iter(fields)), f"given beside {name} (give one)")
+    if not isinstance(record, kind):
+        raise ParameterError(name, f"expected a {kind.__name__}, got {record!r}")
+    return record

@@ -19,7 +19,11 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from systems.common.dynamics import model_for_scalar
 from systems.common.scratch import ModelLaw, declare_workspace
 from systems.common.sampling import check_period, declare_law_outputs
-from systems.common.validation import ParameterError, symmetric_positive_definite
+from systems.common.validation import (
+    ParameterError,
+    record_or_fields,
+    symmetric_positive_definite,
+)
 
 
 @dc.dataclass(frozen=True)
@@ -110,12 +114,7 @@ def PdGravityController_(T):
         def _construct(self, model_plant, model_context, params=None, converter=None,
                        **fields):
             LeafSystem_[T].__init__(self, converter)
-            if params is None:
-                params = PdGravityParams(**fields)
-            elif fields:
-                raise ParameterError(next(iter(fields)), "given beside params (give one)")
-            elif not isinstance(params, PdGravityParams):
-                raise ParameterError("params", f"expected a PdGravityParams, got {params!r}")
+            params = record_or_fields(PdGravityParams, params, fields)
             n = model_plant.num_velocities()
             if model_plant.num_positions() != n:
                 raise ParameterError(

@@ -66,7 +66,13 @@ from systems.singularity_robust.blocks import TaskRateLaw
 from systems.singularity_robust.kernels import make_strategy, pseudoinverse, pseudoinverse_matrix
 from systems.common.kinematics import ORIENTATION_ERRORS, POSE_VECTOR_SIZE, TASK_ROWS
 from systems.common.sampling import check_period, declare_integrated_samples
-from systems.common.validation import ParameterError, as_finite_vector, one_of, positive
+from systems.common.validation import (
+    ParameterError,
+    as_finite_vector,
+    one_of,
+    positive,
+    record_or_fields,
+)
 
 __all__ = ["LAWS", "STATUS", "RedundantClik", "RedundantClikParams"]
 
@@ -258,12 +264,7 @@ class RedundantClik(LeafSystem):
     def __init__(self, model_plant, model_context, end_effector, constraints, params=None, *,
                  q0=None, **fields):
         super().__init__()
-        if params is None:
-            params = RedundantClikParams(**fields)
-        elif fields:
-            raise ParameterError(next(iter(fields)), "given beside params (give one)")
-        elif not isinstance(params, RedundantClikParams):
-            raise ParameterError("params", f"expected a RedundantClikParams, got {params!r}")
+        params = record_or_fields(RedundantClikParams, params, fields)
         self._params = params
         self._law_name = params.law
         # The kinematics (pose, J rows, e) and the validation of the model arguments; the

@@ -113,7 +113,13 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
 
-from systems.common.validation import ParameterError, as_finite_vector, one_of, positive
+from systems.common.validation import (
+    ParameterError,
+    as_finite_vector,
+    one_of,
+    positive,
+    record_or_fields,
+)
 
 __all__ = [
     "CONSTRAINT_KINDS",
@@ -496,10 +502,7 @@ def _record(params, fields, kind: str) -> ConstraintParams:
             raise ParameterError("kind", f"expected {kind!r} for this constraint, got "
                                          f"{fields['kind']!r}")
         return ConstraintParams(**{"kind": kind, **fields})
-    if fields:
-        raise ParameterError(next(iter(fields)), "given beside params (give one)")
-    if not isinstance(params, ConstraintParams):
-        raise ParameterError("params", f"expected a ConstraintParams, got {params!r}")
+    params = record_or_fields(ConstraintParams, params, fields)
     if params.kind != kind:
         raise ParameterError("kind", f"expected {kind!r} for this constraint, got "
                                      f"{params.kind!r}")

@@ -94,7 +94,7 @@ from systems.resolved_acceleration.kernels import (
 )
 from systems.resolved_acceleration.params import ResolvedAccelerationParams, scalar_or_matrix
 from systems.common.sampling import declare_law_outputs
-from systems.common.validation import ParameterError
+from systems.common.validation import ParameterError, record_or_fields
 
 __all__ = [
     "ResolvedAccelerationController_",
@@ -170,13 +170,7 @@ def ResolvedAccelerationController_(T):
         def _construct(self, model_plant, model_context, end_effector, params=None,
                        hold_positions=None, converter=None, **fields):
             LeafSystem_[T].__init__(self, converter)
-            if params is None:
-                params = ResolvedAccelerationParams(**fields)
-            elif fields:
-                raise ParameterError(next(iter(fields)), "given beside params (give one)")
-            elif not isinstance(params, ResolvedAccelerationParams):
-                raise ParameterError(
-                    "params", f"expected a ResolvedAccelerationParams, got {params!r}")
+            params = record_or_fields(ResolvedAccelerationParams, params, fields)
             method = params.method
             if T is AutoDiffXd and method != "rac":
                 raise NotImplementedError(

@@ -103,6 +103,7 @@ from systems.common.validation import (
     ParameterError,
     as_finite_vector,
     one_of,
+    record_or_fields,
     symmetric_positive_definite,
 )
 from systems.singularity_robust.kernels import StrategyParams, make_strategy
@@ -151,17 +152,6 @@ class ClikParams:
     def gain_matrix(self) -> np.ndarray:
         """``K`` as the symmetric positive-definite m×m matrix of the task's m rows."""
         return symmetric_positive_definite("K", self.K, len(self.rows()))
-
-
-def _clik_params(params, fields) -> ClikParams:
-    """A block's record: ``params``, or one made of its fields given as keywords."""
-    if params is None:
-        return ClikParams(**fields)
-    if fields:
-        raise ParameterError(next(iter(fields)), "given beside params (give one)")
-    if not isinstance(params, ClikParams):
-        raise ParameterError("params", f"expected a ClikParams, got {params!r}")
-    return params
 
 
 def _strategy(entry, name: str):
@@ -216,7 +206,7 @@ class TaskRateLaw:
 
     def __init__(self, model_plant, model_context, end_effector, strategy, params=None,
                  **fields):
-        params = _clik_params(params, fields)
+        params = record_or_fields(ClikParams, params, fields)
         if not isinstance(model_plant, MultibodyPlant):
             raise ParameterError(
                 "model_plant", f"expected a float MultibodyPlant, got {type(model_plant).__name__}")
@@ -377,7 +367,7 @@ class ClosedLoopInverseKinematics(LeafSystem):
                  q0=None, **fields):
         super().__init__()
         law = TaskRateLaw(model_plant, model_context, end_effector, strategy,
-                          _clik_params(params, fields))
+                          record_or_fields(ClikParams, params, fields))
         self._period = float(law.params.period)
         n, m = law.n, law.m
         if q0 is None:
@@ -514,7 +504,7 @@ class ResolvedRateController(LeafSystem):
                  **fields):
         super().__init__()
         law = TaskRateLaw(model_plant, model_context, end_effector, strategy,
-                          _clik_params(params, fields))
+                          record_or_fields(ClikParams, params, fields))
         self._period = float(law.params.period)
         self._law = law
         self._scratch = law.declare_scratch(self)
@@ -601,7 +591,7 @@ class StrategyBank(LeafSystem):
         super().__init__()
         if params is None:
             fields = {"period": BANK_PERIOD, **fields}
-        params = _clik_params(params, fields)
+        params = record_or_fields(ClikParams, params, fields)
         if isinstance(strategies, (str, bytes)) or not hasattr(strategies, "__len__"):
             raise ParameterError("strategies", f"expected a sequence of inverse strategies, "
                                  f"got {strategies!r}")

@@ -44,6 +44,7 @@ from systems.common.validation import (
     as_finite_matrix,
     as_finite_vector,
     positive,
+    record_or_fields,
     whole_number,
 )
 
@@ -145,18 +146,6 @@ class FineParams:
         if not positive("gain", self.gain) <= 1.0:
             raise ParameterError("gain", f"expected a step fraction in (0, 1], got "
                                          f"{self.gain!r}")
-
-
-def _record(kind: type, params, fields: dict):
-    """The block's parameter record: ``params`` (a ``kind``), or one made of ``fields``
-    (never both)."""
-    if params is None:
-        return kind(**fields)
-    if fields:
-        raise ParameterError(next(iter(fields)), "given beside params (give one)")
-    if not isinstance(params, kind):
-        raise ParameterError("params", f"expected a {kind.__name__}, got {params!r}")
-    return params
 
 
 class _ChainModel:
@@ -296,7 +285,7 @@ class ActuatorServos(LeafSystem):
     def __init__(self, initial_lengths, speed_limits, params: Optional[ServoParams] = None,
                  **fields):
         super().__init__()
-        self._params = _record(ServoParams, params, fields)
+        self._params = record_or_fields(ServoParams, params, fields)
         k0 = as_finite_vector("initial_lengths", initial_lengths)
         self._limits = as_finite_vector("speed_limits", speed_limits, k0.size)
         if np.any(self._limits <= 0):
@@ -349,7 +338,7 @@ class PositionSensor(LeafSystem):
 
     def __init__(self, params: Optional[SensorParams] = None, **fields):
         super().__init__()
-        self._params = _record(SensorParams, params, fields)
+        self._params = record_or_fields(SensorParams, params, fields)
         self._period = float(self._params.period)
         self._noise = float(self._params.noise)
         self._seed = int(self._params.seed)
@@ -542,7 +531,7 @@ class FinePositioning(LeafSystem):
                  module_geometry=geometry.TRUSSARM_II, tool=(0.0, 0.0, 0.0),
                  cost: Optional["redundancy.QuadraticCost"] = None, **fields):
         super().__init__()
-        self._params = _record(FineParams, params, fields)
+        self._params = record_or_fields(FineParams, params, fields)
         self._model = _ChainModel(modules, module_geometry, tool)
         self._period = float(self._params.period)
         self._gain = float(self._params.gain)

@@ -31,7 +31,13 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from systems.common.sampling import declare_samples
-from systems.common.validation import ParameterError, as_finite_vector, positive, whole_number
+from systems.common.validation import (
+    ParameterError,
+    as_finite_vector,
+    positive,
+    record_or_fields,
+    whole_number,
+)
 
 __all__ = ["square_control_points", "circle_control_points", "CircleParams",
            "CircularReference"]
@@ -141,12 +147,7 @@ class CircularReference(LeafSystem):
 
     def __init__(self, params: Optional[CircleParams] = None, **fields):
         super().__init__()
-        if params is None:
-            params = CircleParams(**fields)
-        elif fields:
-            raise ParameterError(next(iter(fields)), "given beside params (give one)")
-        elif not isinstance(params, CircleParams):
-            raise ParameterError("params", f"expected a CircleParams, got {params!r}")
+        params = record_or_fields(CircleParams, params, fields)
         self._params = params
         self._c = np.asarray(params.centre, float)
         self._r = float(params.radius)
