@@ -40,9 +40,11 @@ from diagrams.robots import (
     ControllerModel,
     LoadedRobot,
     ModelPerturbation,
-    RobotSource,
+    Robot,
+    RobotDescription,
     add_robot,
     add_robot_plant,
+    describe_robot,
     make_controller_model,
 )
 from systems.redundant_clik.constraints import add_obstacle
@@ -89,8 +91,9 @@ class Built:
     #: other systems of the diagram and their initial states: plants (e.g. a reference-model
     #: robot, ``[q; v]``) or discrete blocks (delay lines, their discrete state)
     other_initial_states: list = dc.field(default_factory=list)
-    #: where the arm came from (an animation redraws it from the logged joints)
-    source: Optional[RobotSource] = None
+    #: where the arm came from, as checked (:class:`~diagrams.robots.RobotDescription`;
+    #: an animation redraws it from the logged joints)
+    source: Optional[Robot] = None
     #: extra geometry an animation draws: ``(name, shape, X_WO)`` (e.g. obstacles)
     scene_extras: list = dc.field(default_factory=list)
     #: the diagram's exported command inputs (``export_command=True``) and the value of the
@@ -181,7 +184,7 @@ class KinematicBuilt(Built):
         return context
 
 
-def add_kinematic_view(builder, source: RobotSource, q_port, meshcat, obstacles=()):
+def add_kinematic_view(builder, source: Robot, q_port, meshcat, obstacles=()):
     """Draw ``source`` at the joints of ``q_port`` in ``meshcat``, with ``obstacles``
     (``(name, shape, X_WO)`` triples): a plant used only for its geometry (not simulated),
     posed by ``MultibodyPositionToGeometryPose``. Returns the ``SceneGraph``."""
@@ -282,7 +285,9 @@ class LoopStart:
     """The first half of a closed loop: a builder holding the plant, and the controller's
     model. A family makes one with :func:`begin_loop`, reads joint counts and named
     configurations from ``plant``/``robot`` to size its targets, then hands it to its
-    ``build_*_loop``, so the robot file is parsed once per plant. With ``export_command``,
+    ``build_*_loop``. ``source`` is the robot's checked description
+    (:class:`~diagrams.robots.RobotDescription`), which every further plant of the loop
+    is made from, so the robot's file is read and checked once per loop. With ``export_command``,
     :func:`close_loop` exports the controller's command input as an input port of the
     diagram instead of connecting the family's command source to it."""
 
@@ -291,11 +296,11 @@ class LoopStart:
     scene_graph: object
     robot: LoadedRobot
     model: Optional[ControllerModel]
-    source: Optional[RobotSource] = None
+    source: Optional[RobotDescription] = None
     export_command: bool = False
 
 
-def begin_loop(robot: RobotSource, perturbation: Optional[ModelPerturbation] = None,
+def begin_loop(robot: Robot, perturbation: Optional[ModelPerturbation] = None,
                gravity=(0.0, 0.0, -9.81), end_effector: str = "",
                with_model: bool = True, export_command: bool = False,
                plant_time_step: float = 0.0, plant_approximation: str = "tamsi") -> LoopStart:
@@ -312,6 +317,7 @@ def begin_loop(robot: RobotSource, perturbation: Optional[ModelPerturbation] = N
     on an input port (named as the controller's command input, e.g. ``desired_state``)
     instead of the family's constant source; e.g. ``build_joint_pd_loop(..., start=
     begin_loop(robot, export_command=True))``."""
+    robot = describe_robot(robot)  # read and checked once, for every plant below
     builder = DiagramBuilder()
     plant, scene_graph, loaded = add_robot_plant(builder, robot, gravity, plant_time_step,
                                                  plant_approximation)

@@ -14,29 +14,33 @@ Published URDFs load as they are: ``package://`` URIs resolve (the project's own
 a floating base is welded to the world at a named frame, and Drake's warning about an
 invalid inertia is an error here, naming the file.
 
+A description is read once and checked (:func:`describe_robot`): the file is read and
+parsed as an XML tree (:func:`parse_xml`), checked, edited where needed, and written back
+as text, with every reference to another file (meshes, textures, SDFormat includes) made
+an absolute ``file://`` URI (Drake resolves no relative or plain path in a string). That
+text, a :class:`RobotDescription`, is what Drake parses (``Parser.AddModelsFromString``)
+for every plant made from it: the file is not read again, so a plant holds exactly what
+was checked. Drake's parser reports no file reference before it opens it, which is why the
+tree is read here at all: it is where a reference is refused in time. A builder that makes
+several plants of one robot (the simulated plant, controller models, a reference model, a
+drawn view) describes it once. Joint limits Drake would abort on (inverted position
+limits, a negative velocity limit) are refused first, naming the file and the joint.
+
 Joints a catalogue entry lists in ``welded_joints`` (the Panda's fingers, which its file
 couples with a URDF ``<mimic>``: a coupler constraint to Drake, which a continuous-time
-plant cannot simulate) are made fixed at their zero position in the parsed description
-(:func:`weld_joints`), for the simulated plant and every controller model alike; Drake
-then reads the edited text, as for converted meshes below, with the same file checks. A
-file given as ``robot.file`` loads its joints as written.
+plant cannot simulate) are made fixed at their zero position in the description
+(:func:`weld_joints`), for the simulated plant and every controller model alike. A file
+given as ``robot.file`` loads its joints as written.
 
 Meshes Drake cannot use (STL anywhere; COLLADA for collision: see :mod:`diagrams.meshes`)
-are converted once to cached OBJ files when the plant has a ``SceneGraph``, so published
-arms are drawn in Meshcat and collide. The description is parsed as an XML tree
-(:mod:`xml.etree.ElementTree`), each such mesh reference is pointed at its OBJ, every other
-reference to a file (meshes, textures, SDFormat includes) is made an absolute ``file://``
-URI (Drake resolves no relative or plain path in a string), and Drake parses the edited
-text (``Parser.AddModelsFromString``), so it loads as the file itself would. The user's
-file is never changed. A description whose meshes are all usable, and every controller
-model (no ``SceneGraph``: meshes are never read), is parsed from the file itself. Joint
-limits Drake would abort on (inverted position limits, a negative velocity limit) are
-refused first, naming the file and the joint.
+are converted once to cached OBJ files when the description is made for a plant with a
+``SceneGraph`` (``read_meshes``), and the text points at the OBJ, so published arms are
+drawn in Meshcat and collide. The user's file is never changed. A plant without a
+``SceneGraph`` (a controller model) never reads meshes.
 
-Every file a description names is checked before Drake parses it, on either path (the
-file itself or the edited text), for the simulated plant and for controller models alike
-(:func:`_check_named_files`): meshes, textures, ``package://``/``model://`` and ``file://``
-targets, SDFormat includes (and the files *they* name), and, when meshes are read (a
+Every file a description names is checked before Drake parses it, for the simulated
+plant and for controller models alike (:func:`_check_named_files`): meshes, textures,
+``package://``/``model://`` and ``file://`` targets, SDFormat includes (and the files *they* name), and, when meshes are read (a
 ``SceneGraph``), the files a mesh names that Drake's Meshcat embeds in a recording (an
 OBJ's material library and its textures, a glTF's buffers and images:
 :func:`diagrams.meshes.check_supporting_files`). Each is resolved as Drake resolves it
@@ -62,11 +66,11 @@ import xml.etree.ElementTree as ET
 from importlib import metadata, resources
 from xml.parsers import expat
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.multibody.parsing import Parser
+from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import (
     AddMultibodyPlantSceneGraph,
     DiscreteContactApproximation,
@@ -430,10 +434,9 @@ def package_folders(packages: Optional[Dict[str, str]] = None) -> Dict[str, Path
     """The packages the loader's package map has for every robot file (name → folder):
     the project's (:data:`PROJECT_PACKAGE`), ``example-robot-data`` when installed, and
     ``packages`` (a scenario's ``robot.packages``; checked as the loader checks them).
-    Drake's own packages and a ``package.xml`` beside a robot file are added by the
-    parser only (:func:`_make_parser`)."""
-    _, folders = _make_parser(MultibodyPlant(0.0), RobotSource(packages=dict(packages or {})),
-                              None)
+    Drake's own packages and a ``package.xml`` beside a robot file are added for that
+    file only (:func:`_package_map`)."""
+    _, folders = _package_map(RobotSource(packages=dict(packages or {})), None)
     return folders
 
 
@@ -659,11 +662,11 @@ def _drake_path(uri: str, folder: Path, package_map) -> Optional[str]:
     return os.path.normpath(joined)
 
 
-def _mesh_file(uri: str, folder: Path, parser: Parser) -> Optional[Path]:
+def _mesh_file(uri: str, folder: Path, package_map: PackageMap) -> Optional[Path]:
     """The file a mesh URI names, as Drake resolves it (:func:`_drake_path`: raises
     ``RuntimeError`` for an unknown package); ``None`` for another URL scheme (left to
     Drake)."""
-    target = _drake_path(uri, folder, parser.package_map())
+    target = _drake_path(uri, folder, package_map)
     return None if target is None else Path(target)
 
 
@@ -679,15 +682,15 @@ class _Confinement:
     ``roots``: the folders they must resolve inside (resolved; ``None`` with
     ``robot.allow_outside_paths``); ``packages``: the packages the toolkit registered, by
     name (their roots are among ``roots``); ``read_meshes``: whether meshes are read (a
-    ``SceneGraph``), so the files a mesh names are checked too; ``parser``: the parser
-    whose package map Drake resolves URIs with; ``seen``: the paths checked so far, each
-    checked once per load.
+    ``SceneGraph``), so the files a mesh names are checked too; ``package_map``: the
+    package map Drake resolves URIs with; ``seen``: the paths checked so far, each checked
+    once per description.
     """
 
     roots: Optional[Tuple[Path, ...]]
     packages: Dict[str, Path]
     read_meshes: bool
-    parser: Parser
+    package_map: PackageMap
     seen: set = dc.field(default_factory=set)
 
 
@@ -759,7 +762,7 @@ def _check_reference(uri: str, folder: Path, label: str, confinement: _Confineme
     it names in turn (an included description's references; a mesh's material library,
     textures, buffers). Raises :class:`_Refused`."""
     confined = confinement.roots is not None
-    package_map = confinement.parser.package_map()
+    package_map = confinement.package_map
     match = _URI.fullmatch(uri)
     if confined and match is not None and match.group(1) in _PACKAGE_SCHEMES \
             and match.group(2) not in confinement.packages:
@@ -912,18 +915,18 @@ def weld_joints(document, names: Sequence[str], path: Path) -> bool:
     return True
 
 
-def _with_usable_meshes(path: Path, document, parser: Parser, convert: bool = True,
-                        edited: bool = False) -> Optional[tuple[str, str]]:
-    """The description ``path`` (its tree ``document``: :func:`_read_description`) with
-    every mesh Drake cannot use replaced by its OBJ (``convert``: meshes are read, a
-    ``SceneGraph``).
+def _checked_text(path: Path, document, package_map: PackageMap,
+                  convert: bool) -> tuple[str, str, bool]:
+    """The text Drake parses for the description ``path`` (its tree ``document``:
+    :func:`_read_description`, already checked and edited, e.g. joints welded by
+    :func:`weld_joints`), its type (``urdf`` or ``sdf``) for
+    ``Parser.AddModelsFromString``, and whether a mesh was pointed at its conversion.
 
-    Returns ``(text, file_type)`` for ``Parser.AddModelsFromString``, with every reference
-    to another file that resolves (meshes, textures, includes: :func:`_file_references`)
+    With ``convert`` (meshes are read: a ``SceneGraph``), every mesh Drake cannot use is
+    pointed at its cached OBJ (:func:`diagrams.meshes.converted_obj`). Every reference to
+    another file that resolves (meshes, textures, includes: :func:`_file_references`) is
     written as an absolute ``file://`` URI, since Drake resolves no relative or plain path
-    in a string; or ``None`` when the file needs no change (every mesh usable as it is, or
-    not converted, and the tree not ``edited`` otherwise, e.g. joints welded by
-    :func:`weld_joints`; or not a URDF/SDFormat document).
+    in a string. Blank lines before the root keep Drake's line numbers those of the file.
 
     Raises
     ------
@@ -931,19 +934,15 @@ def _with_usable_meshes(path: Path, document, parser: Parser, convert: bool = Tr
         A mesh that needs converting cannot be found or converted (the message names the
         file and the mesh).
     """
-    if document is None:
-        return None
     root, root_line = document
     file_type = {"robot": "urdf", "sdf": "sdf"}[root.tag]
-    references = _mesh_references(root)
-    unusable = [r for r in references if convert
-                and not meshes.usable(r.uri, r.role) and meshes.convertible(r.uri)]
-    if not unusable and not edited:
-        return None
     converted: Dict[Path, Path] = {}
-    for reference in unusable:
+    for reference in _mesh_references(root) if convert else ():
+        if meshes.usable(reference.uri, reference.role) \
+                or not meshes.convertible(reference.uri):
+            continue
         try:
-            source = _mesh_file(reference.uri, path.parent, parser)
+            source = _mesh_file(reference.uri, path.parent, package_map)
         except RuntimeError as exc:
             raise RobotModelError(f"{path}: mesh {reference.uri!r}: {exc}") from None
         if source is None:
@@ -958,27 +957,26 @@ def _with_usable_meshes(path: Path, document, parser: Parser, convert: bool = Tr
         if not reference.uri or reference.uri.startswith("file://"):
             continue
         try:
-            target = _mesh_file(reference.uri, path.parent, parser)
+            target = _mesh_file(reference.uri, path.parent, package_map)
         except RuntimeError:
             continue  # an unknown package: Drake reports it, naming the URI
         if target is not None:
             reference.uri = _file_uri(target)
-    # Blank lines before the root keep Drake's line numbers those of the user's file.
-    return "\n" * (root_line - 1) + ET.tostring(root, encoding="unicode"), file_type
+    text = "\n" * (root_line - 1) + ET.tostring(root, encoding="unicode")
+    return text, file_type, bool(converted)
 
 
-def _make_parser(plant: MultibodyPlant, source: RobotSource,
-                 path: Optional[Path]) -> tuple[Parser, Dict[str, Path]]:
-    """A parser for ``path`` into ``plant`` whose package map knows the project's package,
-    ``example-robot-data``, the user's ``robot.packages`` and a ``package.xml`` beside the
-    file (none when ``path`` is ``None``); and those packages (name → root folder).
+def _package_map(source: RobotSource, path: Optional[Path]
+                 ) -> tuple[PackageMap, Dict[str, Path]]:
+    """The package map for the description ``path``: Drake's own packages, the project's
+    package, ``example-robot-data``, the user's ``robot.packages`` and a ``package.xml``
+    beside the file (none when ``path`` is ``None``); and the packages the toolkit so
+    registered (name → root folder).
 
     Raises :class:`RobotModelError` for a ``robot.packages`` entry that is no folder or
     is the filesystem root (through which every file could be named).
     """
-    parser = Parser(plant)
-    parser.SetAutoRenaming(True)
-    package_map = parser.package_map()
+    package_map = PackageMap()
     package_map.Add(PROJECT_PACKAGE, str(urdf_dir()))
     names = [PROJECT_PACKAGE]
     erd = example_robot_data_dir()
@@ -1004,59 +1002,158 @@ def _make_parser(plant: MultibodyPlant, source: RobotSource,
         except RuntimeError:
             pass  # already known under that name
         names.extend(sorted(set(package_map.GetPackageNames()) - before))
-    return parser, {name: Path(package_map.GetPath(name)) for name in dict.fromkeys(names)}
+    return package_map, {name: Path(package_map.GetPath(name))
+                         for name in dict.fromkeys(names)}
 
 
-def add_robot(plant: MultibodyPlant, source: RobotSource) -> "LoadedRobot":
-    """Parse ``source`` into ``plant`` (not yet finalized), weld a floating base, return it.
+@dc.dataclass(frozen=True, eq=False)
+class RobotDescription:
+    """A robot's description, read once and checked: what Drake parses for every plant
+    made from it (:func:`describe_robot`).
 
-    When ``plant`` has a SceneGraph, meshes Drake cannot use are replaced by cached OBJ
-    conversions (module docstring); the file itself is never changed.
+    ``text`` is the description as checked, with every file reference absolute and, with
+    ``read_meshes``, unusable meshes pointed at their OBJ conversions; Drake parses it
+    (``Parser.AddModelsFromString``, type ``file_type``), never the file again, so a plant
+    holds exactly what was checked, whatever happened to the file since. ``text`` is
+    ``None`` (Drake then parses the file at ``path``, checked as above) for
 
-    Raises :class:`RobotModelError` naming the file for a missing or malformed file, an
-    invalid inertia, inverted joint limits, an unknown weld frame, a mesh that cannot
-    be converted, or a file it names that is refused (outside the folders a model may
-    name, not a regular file, too large: module docstring); its ``field`` is the
-    scenario's ``robot.file`` (or ``robot.name``) when no other field is to blame.
+    * a format the toolkit does not read (neither URDF nor SDFormat, e.g. MJCF), which
+      loads only with ``robot.allow_outside_paths``;
+    * an SDFormat description with an ``<include>`` that needs no edit: Drake resolves
+      the references of an included file against the including file's folder, and a
+      string has none (it refuses even an absolute plain path there). With a mesh to
+      convert, such a description is parsed from its text, and an included file must
+      then name its files by URI (``file://``, ``package://``, ``model://``).
+
+    ``read_meshes``: whether the description was checked for a plant that reads its
+    meshes (a ``SceneGraph``): its meshes converted and the files *they* name checked as
+    well. One checked without is checked again, meshes included, by a plant that reads
+    them (:func:`add_robot`).
+
+    Every function that takes a robot (:func:`add_robot`, :func:`add_robot_plant`,
+    :func:`make_controller_model`, the builders) takes a :class:`RobotSource` or a
+    ``RobotDescription``; a builder that makes several plants of one robot describes it
+    once and gives each plant the description.
     """
+
+    source: RobotSource
+    path: Path
+    info: Optional[NamedRobot]
+    text: Optional[str]
+    file_type: str
+    package_map: PackageMap
+    packages: Dict[str, Path]
+    read_meshes: bool
+
+
+#: What the functions that load a robot take: where it comes from, or its checked text.
+Robot = Union[RobotSource, RobotDescription]
+
+
+def _with_field(source: RobotSource, exc: RobotModelError) -> RobotModelError:
+    """``exc`` with the scenario's ``robot.file`` (or ``robot.name``) as its field when no
+    other field is to blame."""
+    if exc.field:
+        return exc
+    return RobotModelError("robot.file" if source.file else "robot.name", exc.detail)
+
+
+def describe_robot(robot: Robot, read_meshes: bool = True) -> RobotDescription:
+    """Read the description file of ``robot`` (a :class:`RobotSource`) once, check it, and
+    return what Drake will parse for every plant made from it (:class:`RobotDescription`).
+    A description is returned as it is, unless it was checked without its meshes and
+    ``read_meshes`` asks for them: its source is then described again, meshes included.
+
+    The file is read and parsed as an XML tree once (:func:`parse_xml`); joint limits
+    Drake would abort on are refused; the catalogue's welded joints are made fixed
+    (:func:`weld_joints`); every file the description names is checked (module docstring)
+    before anything opens it, and, after meshes are converted (``read_meshes``), the
+    references as rewritten are checked again (the converted OBJs and the files they
+    name). Drake's parser reports no file reference before it opens it, so this tree is
+    where a reference can be refused in time.
+
+    Raises :class:`RobotModelError` naming the file for a missing or malformed file,
+    inverted joint limits, a mesh that cannot be converted, or a file it names that is
+    refused; its ``field`` is the scenario's ``robot.file`` (or ``robot.name``) when no
+    other field is to blame.
+    """
+    if isinstance(robot, RobotDescription):
+        if robot.read_meshes or not read_meshes:
+            return robot
+        robot = robot.source
+    if not isinstance(robot, RobotSource):
+        raise TypeError(f"robot: expected a RobotSource or a RobotDescription, got "
+                        f"{type(robot).__name__}")
     try:
-        return _add_robot(plant, source)
+        return _describe_robot(robot, bool(read_meshes))
     except RobotModelError as exc:
-        if exc.field:
-            raise
-        raise RobotModelError("robot.file" if source.file else "robot.name", exc.detail) \
-            from None
+        raise _with_field(robot, exc) from None
 
 
-def _add_robot(plant: MultibodyPlant, source: RobotSource) -> "LoadedRobot":
-
+def _describe_robot(source: RobotSource, read_meshes: bool) -> RobotDescription:
     path, info = source.resolve()
-    strict = info.strict if info else False
-    parser, packages = _make_parser(plant, source, path)
-    if strict:
-        parser.SetStrictParsing()
+    package_map, packages = _package_map(source, path)
     document = _read_description(path)
     if document is not None:
         _check_joint_limits(document[0], path)
     # The catalogue's welded joints (the Panda's fingers), in every plant made from it.
     welded = weld_joints(document, tuple(info.welded_joints) if info else (), path)
+    roots = None if source.allow_outside_paths else _allowed_roots(path, packages)
+    confinement = _Confinement(roots, packages, read_meshes, package_map)
+    _check_named_files(path, document, confinement)
+    text, file_type = None, ""
+    if document is not None:
+        text, file_type, converted = _checked_text(path, document, package_map,
+                                                   convert=read_meshes)
+        # What Drake reads now: converted meshes and file:// URIs (the files already
+        # checked are in confinement.seen, so only the new ones are looked at).
+        _check_named_files(path, document, confinement)
+        if not (welded or converted) and any(document[0].iter("include")):
+            text, file_type = None, ""  # Drake reads the file (RobotDescription)
+    return RobotDescription(source=source, path=path, info=info, text=text,
+                            file_type=file_type, package_map=package_map, packages=packages,
+                            read_meshes=read_meshes)
+
+
+def add_robot(plant: MultibodyPlant, robot: Robot) -> "LoadedRobot":
+    """Parse ``robot`` (a :class:`RobotSource`, described here, or a
+    :class:`RobotDescription` already checked) into ``plant`` (not yet finalized), weld a
+    floating base, return it.
+
+    When ``plant`` has a SceneGraph, meshes Drake cannot use are replaced by cached OBJ
+    conversions (module docstring); the file itself is never changed. Drake parses the
+    checked text (:attr:`RobotDescription.text`), not the file.
+
+    Raises :class:`RobotModelError` naming the file for what :func:`describe_robot`
+    refuses, and for an invalid inertia or an unknown weld frame; its ``field`` is the
+    scenario's ``robot.file`` (or ``robot.name``) when no other field is to blame.
+    """
     # Only a plant with a SceneGraph registers geometry: only then are meshes read (and
     # converted), and only then are the files a mesh names checked.
-    scene = plant.geometry_source_is_registered()
-    roots = None if source.allow_outside_paths else _allowed_roots(path, packages)
-    _check_named_files(path, document, _Confinement(roots, packages, scene, parser))
-    edited = _with_usable_meshes(path, document, parser, convert=scene, edited=welded) \
-        if scene or welded else None
-    if edited is not None:  # what Drake reads now: the converted meshes, file:// URIs
-        _check_named_files(path, document, _Confinement(roots, packages, scene, parser))
+    description = describe_robot(robot, read_meshes=plant.geometry_source_is_registered())
+    try:
+        return _parse_description(plant, description)
+    except RobotModelError as exc:
+        raise _with_field(description.source, exc) from None
+
+
+def _parse_description(plant: MultibodyPlant, description: RobotDescription) -> "LoadedRobot":
+    """Drake's parse of ``description`` into ``plant``, its warnings judged, the floating
+    base welded and the joints actuated."""
+    path, info, source = description.path, description.info, description.source
+    parser = Parser(plant)
+    parser.SetAutoRenaming(True)
+    parser.package_map().AddMap(description.package_map)
+    if info is not None and info.strict:
+        parser.SetStrictParsing()
     capture = _DrakeLogCapture()
     drake_logger = logging.getLogger("drake")
     drake_logger.addFilter(capture)
     try:
-        if edited is None:
+        if description.text is None:  # a format not read here (allow_outside_paths)
             models = parser.AddModels(str(path))
         else:
-            models = parser.AddModelsFromString(*edited)
+            models = parser.AddModelsFromString(description.text, description.file_type)
     except RuntimeError as exc:
         raise RobotModelError(f"{path}: {exc}") from None
     finally:
@@ -1183,9 +1280,10 @@ DISCRETE_APPROXIMATIONS = {
 }
 
 
-def add_robot_plant(builder, source: RobotSource, gravity=(0.0, 0.0, -9.81),
+def add_robot_plant(builder, source: Robot, gravity=(0.0, 0.0, -9.81),
                     time_step: float = 0.0, approximation: str = "tamsi"):
-    """Add a ``MultibodyPlant`` + ``SceneGraph`` holding ``source`` to ``builder``.
+    """Add a ``MultibodyPlant`` + ``SceneGraph`` holding ``source`` (a
+    :class:`RobotSource` or its :class:`RobotDescription`) to ``builder``.
 
     ``time_step`` 0 (the default): a continuous plant, integrated by the simulator's
     integrator. ``time_step > 0`` (s): a discrete plant, stepped every ``time_step`` by
@@ -1252,13 +1350,14 @@ class ControllerModel:
 
 
 def make_controller_model(
-    source: RobotSource,
+    source: Robot,
     perturbation: Optional[ModelPerturbation] = None,
     end_effector: str = "",
     gravity=(0.0, 0.0, -9.81),
     rotor_inertia=None,
 ) -> ControllerModel:
-    """Build a controller's model plant from the same file as the simulated plant.
+    """Build a controller's model plant from the same file as the simulated plant
+    (``source``: a :class:`RobotSource` or its :class:`RobotDescription`).
 
     The model has no SceneGraph (meshes are never read) and is finalized. A payload body is
     added (welded at the payload frame) whenever ``perturbation.payload_kg`` is given, so

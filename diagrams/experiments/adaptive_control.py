@@ -104,7 +104,7 @@ from diagrams.experiments.common import (
     verdict,
 )
 from diagrams.robots import (
-    ModelPerturbation, RobotSource, ScenarioWarning, make_controller_model)
+    ModelPerturbation, Robot, ScenarioWarning, describe_robot, make_controller_model)
 from systems.adaptive_control.kernels import (
     error_system_design, lyapunov_weight_of, p_blocks, p_from_blocks, per_unit_gains)
 from systems.adaptive_control.blocks import ModelReferenceAdaptiveController, MracParams
@@ -259,7 +259,7 @@ class ReferenceModel:
         return np.asarray(np.deg2rad(q0) if len(q0) else self.q_command, float)
 
 
-def build_reference_model(robot: RobotSource, reference: ReferenceModel,
+def build_reference_model(robot: Robot, reference: ReferenceModel,
                           gravity=(0.0, 0.0, -9.81), *, export_command: bool = False):
     """The reference-model robot: the *ideal* manipulator as one sub-diagram.
 
@@ -284,6 +284,7 @@ def build_reference_model(robot: RobotSource, reference: ReferenceModel,
     """
     ref, motors = reference.params, reference.motors
     perturbation = ModelPerturbation(payload_kg=ref.payload_kg, payload_frame=ref.payload_frame)
+    robot = describe_robot(robot, read_meshes=False)  # read and checked once for both plants
     ideal = make_controller_model(robot, perturbation, gravity=gravity, rotor_inertia=motors.J)
     own_model = make_controller_model(robot, perturbation, gravity=gravity,
                                       rotor_inertia=motors.J)
@@ -361,7 +362,7 @@ class AdaptiveBuilt(Built):
 
 
 def build_adaptive_loop(
-    robot: RobotSource,
+    robot: Robot,
     params: ModelReferenceAdaptive,
     plant_motors,
     reference: ReferenceModel,
@@ -407,6 +408,8 @@ def build_adaptive_loop(
         raise ParameterError("params", "expected a ModelReferenceAdaptive (the controller's "
                              f"record and the loop's settings), got {type(params).__name__}")
     start = start or begin_loop(robot, gravity=gravity, with_model=False)
+    # the description begin_loop read and checked: every further plant is made from it
+    robot = start.source if start.source is not None else robot
     builder, plant = start.builder, start.plant
     n = plant.num_velocities()
     reference_motors = reference.motors

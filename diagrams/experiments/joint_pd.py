@@ -29,7 +29,7 @@ from diagrams.experiments.common import (
     joint_target,
     verdict,
 )
-from diagrams.robots import ModelPerturbation, RobotSource
+from diagrams.robots import ModelPerturbation, Robot
 from systems.joint_pd.blocks import PdGravityController, PdGravityParams
 
 SOURCE = SourceDocument(
@@ -70,7 +70,7 @@ class JointPdBuilt(Built):
 
 
 def build_joint_pd_loop(
-    robot: RobotSource,
+    robot: Robot,
     params: PdGravityParams,
     q_desired: Sequence[float],
     q0: Sequence[float],

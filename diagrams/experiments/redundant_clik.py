@@ -109,7 +109,8 @@ from diagrams.experiments.common import (
     joint_convention,
     verdict,
 )
-from diagrams.robots import ControllerModel, RobotSource, add_robot_plant, make_controller_model
+from diagrams.robots import (ControllerModel, Robot, add_robot_plant, describe_robot,
+                             make_controller_model)
 from diagrams.tables import Column, SummaryTable
 from systems.common.trajectories import TIME_LAWS, CartesianLine, trapezoid_accel_fraction
 from systems.common.validation import ParameterError, one_of, positive
@@ -267,7 +268,7 @@ class ConstrainedClikBuilt(KinematicBuilt):
         return result["q"].t, result["q"].data
 
 
-def _proximity(source: RobotSource, obstacles) -> Optional[ProximityModel]:
+def _proximity(source: Robot, obstacles) -> Optional[ProximityModel]:
     """A plant + SceneGraph of the robot with the obstacles, for distance queries."""
     if not obstacles:
         return None
@@ -289,7 +290,14 @@ def _constraint(c: ConstraintConfig, where: str, proximity, robot, n: int):
         return JointLimit(c, num_positions=n, convention=convention)
 
 
-def build_constrained_clik(source: RobotSource, params: ConstrainedClik, q0, position,
+def described(source: Robot, params: ConstrainedClik, meshcat=None):
+    """``source`` read and checked once (:func:`~diagrams.robots.describe_robot`) for
+    every plant of the loop: with its meshes when one of them reads them (the obstacles'
+    distance model, or the view drawn in ``meshcat``)."""
+    return describe_robot(source, read_meshes=bool(params.obstacles) or meshcat is not None)
+
+
+def build_constrained_clik(source: Robot, params: ConstrainedClik, q0, position,
                            rpy=(), *, end_effector: str = "",
                            model: Optional[ControllerModel] = None, meshcat=None,
                            export_command: bool = False) -> ConstrainedClikBuilt:
@@ -300,7 +308,9 @@ def build_constrained_clik(source: RobotSource, params: ConstrainedClik, q0, pos
     model's convention) a straight line of the end-effector frame (``params``'s
     ``trajectory``) to ``position`` (m) with the orientation ``rpy`` (deg; empty: the
     start's), of the frame ``end_effector`` (empty: the robot's default). ``model``: the
-    controller's model of ``source`` when already made.
+    controller's model of ``source`` when already made. ``source``: a
+    :class:`~diagrams.robots.RobotSource` or its checked description, described here
+    once (:func:`described`) for every plant of the loop.
 
     ``export_command=True``: the reference line is left out of the diagram, which takes
     it on the input ports ``desired_pose`` (the 12-vector of
@@ -309,6 +319,7 @@ def build_constrained_clik(source: RobotSource, params: ConstrainedClik, q0, pos
     ``built.command_source``, whose ports of the same names wired to them give the same
     run. A bad value raises the :class:`ScenarioError` of its ``controller.`` field."""
     c = params
+    source = described(source, params, meshcat)
     model = model or make_controller_model(source)
     plant, robot = model.plant, model.robot
     ee = end_effector or robot.end_effector
@@ -368,7 +379,7 @@ def build_constrained_clik(source: RobotSource, params: ConstrainedClik, q0, pos
 def build(scenario, meshcat=None, *, export_command: bool = False) -> ConstrainedClikBuilt:
     """The loop of a ``!ConstrainedClik`` scenario: :func:`build_constrained_clik` from
     the scenario's initial joints to its ``command.position`` (and ``command.rpy``)."""
-    source = scenario.robot.source()
+    source = described(scenario.robot.source(), scenario.controller, meshcat)
     model = make_controller_model(source)
     ee = end_effector_name(scenario, model.robot)
     n = model.plant.num_positions()

@@ -54,7 +54,7 @@ from diagrams.experiments.common import (
     verdict,
 )
 from diagrams.claims import Claim, Condition, Falsifier, Quantity, document, physical
-from diagrams.robots import ModelPerturbation, RobotSource
+from diagrams.robots import ModelPerturbation, Robot
 from systems.common.kinematics import task_rows
 from systems.resolved_acceleration.blocks import (
     ResolvedAccelerationController,
@@ -130,7 +130,7 @@ class ResolvedAccelerationBuilt(Built):
 
 
 def build_resolved_acceleration_loop(
-    robot: RobotSource,
+    robot: Robot,
     params: ResolvedAccelerationParams,
     end_effector: str,
     X_WD,

@@ -60,7 +60,7 @@ from diagrams.experiments.common import (
     initial_state,
     verdict,
 )
-from diagrams.robots import RobotSource, make_controller_model
+from diagrams.robots import Robot, describe_robot, make_controller_model
 from systems.singularity_robust.blocks import (
     ClikParams,
     ClosedLoopInverseKinematics,
@@ -213,7 +213,7 @@ def end_pose(scenario) -> RigidTransform:
 
 
 def build_differential_ik_comparison(
-    robot: RobotSource,
+    robot: Robot,
     end_effector: str,
     q0,
     X_1: RigidTransform,
@@ -245,6 +245,8 @@ def build_differential_ik_comparison(
     no fixed value reproduces the run) is kept as ``built.command_source``, whose ports of
     the same names wired to those inputs give the same run.
     """
+    # read and checked once for every plant (with its meshes when the arm is drawn)
+    robot = describe_robot(robot, read_meshes=meshcat is not None)
     model = make_controller_model(robot, end_effector=end_effector)
     plant, ctx = model.plant, model.plant.CreateDefaultContext()
     q0 = np.asarray(q0, float)
@@ -315,7 +317,7 @@ def build(scenario, meshcat=None, *, export_command: bool = False) -> Differenti
     """The comparison loop of a ``!DifferentialIk`` scenario; ``export_command``: see
     :func:`build_differential_ik_comparison` (inputs ``desired_pose``, ``desired_twist``)."""
     c = scenario.controller
-    source = scenario.robot.source()
+    source = describe_robot(scenario.robot.source(), read_meshes=meshcat is not None)
     model = make_controller_model(source)
     robot = model.robot
     ee = end_effector_name(scenario, robot)
