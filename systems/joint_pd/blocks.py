@@ -17,6 +17,11 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from systems.common.dynamics import model_for_scalar
+from systems.common.parameters import (
+    declare_matrix_parameter,
+    matrix_parameter,
+    set_matrix_parameter,
+)
 from systems.common.scratch import ModelLaw, declare_workspace
 from systems.common.sampling import check_period, declare_law_outputs
 from systems.common.validation import (
@@ -109,6 +114,12 @@ def PdGravityController_(T):
         params : PdGravityParams
             The gains, the period and whether gravity is compensated; or give its fields
             as keywords instead (``K_P=..., K_D=...``).
+
+        The gains are the block's two Drake numeric parameters (``K_P`` then ``K_D``,
+        n×n, row-major), whose default is the record's: a sweep or an analysis changes
+        them per Context with :meth:`set_gains` (read back with :meth:`gains`), so two
+        Contexts of one Diagram can run two gains side by side and a linearisation sees
+        the Context's gains. ``params`` stays the record the block was built with.
         """
 
         def _construct(self, model_plant, model_context, params=None, converter=None,
@@ -122,7 +133,8 @@ def PdGravityController_(T):
                     f"(got {model_plant.num_positions()} and {n})"
                 )
             self._params = params
-            self._K_P, self._K_D = params.gain_matrices(n)
+            self._gain_indices = tuple(declare_matrix_parameter(self, T, K)
+                                       for K in params.gain_matrices(n))
             self._period = params.period
             self._gravity = bool(params.gravity_compensation)
             self._float_model = (model_plant, model_context)
@@ -145,7 +157,8 @@ def PdGravityController_(T):
             n = self._n
             x = self.estimated_state.Eval(context)
             xd = self.desired_state.Eval(context)
-            tau = self._K_P @ (xd[:n] - x[:n]) + self._K_D @ (xd[n:] - x[n:])
+            K_P, K_D = self.gains(context)
+            tau = K_P @ (xd[:n] - x[:n]) + K_D @ (xd[n:] - x[n:])
             if self._gravity:
                 plant, pc = self._plant, self._scratch(context)[0]
                 plant.SetPositionsAndVelocities(pc, x)
@@ -156,6 +169,24 @@ def PdGravityController_(T):
         def params(self) -> PdGravityParams:
             """The parameter record the block was built with."""
             return self._params
+
+        def gains(self, context):
+            """``(K_P, K_D)`` held by ``context`` (the block's own), n×n copies."""
+            n = self._n
+            return tuple(matrix_parameter(context, i, (n, n)) for i in self._gain_indices)
+
+        def set_gains(self, context, K_P=None, K_D=None):
+            """Set the gains held by ``context`` (the block's own; e.g.
+            ``block.GetMyMutableContextFromRoot(root)``): each given one as the record
+            takes it (one value times I, one per joint, or a symmetric positive-definite
+            matrix), checked by the record (:meth:`PdGravityParams.gain_matrices`, the
+            error naming ``K_P`` or ``K_D``); a gain not given is left as it is."""
+            given = {name: value for name, value in (("K_P", K_P), ("K_D", K_D))
+                     if value is not None}
+            matrices = dc.replace(self._params, **given).gain_matrices(self._n)
+            for name, index, matrix in zip(("K_P", "K_D"), self._gain_indices, matrices):
+                if name in given:
+                    set_matrix_parameter(context, index, matrix)
 
     return Impl
 
