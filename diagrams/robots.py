@@ -1042,7 +1042,6 @@ class RobotDescription:
     text: Optional[str]
     file_type: str
     package_map: PackageMap
-    packages: Dict[str, Path]
     read_meshes: bool
 
 
@@ -1111,7 +1110,7 @@ def _describe_robot(source: RobotSource, read_meshes: bool) -> RobotDescription:
         if not (welded or converted) and any(document[0].iter("include")):
             text, file_type = None, ""  # Drake reads the file (RobotDescription)
     return RobotDescription(source=source, path=path, info=info, text=text,
-                            file_type=file_type, package_map=package_map, packages=packages,
+                            file_type=file_type, package_map=package_map,
                             read_meshes=read_meshes)
 
 

@@ -304,7 +304,28 @@ def _law_outputs(n, m):
     return [("qdot", n), ("task_error", m), ("damping", 1), ("sigma_min", 1), ("p_WE", 3)]
 
 
-class ClosedLoopInverseKinematics(LeafSystem):
+class _LawBlock:
+    """What every block of this module tells about itself, from its kernel ``_law`` and its
+    ``_period``."""
+
+    @property
+    def period(self) -> float:
+        """The sample period (s); 0 = continuous."""
+        return self._period
+
+    @property
+    def law(self) -> TaskRateLaw:
+        """The kernel (rows, gain, strategy, :meth:`TaskRateLaw.evaluate`); the bank's is
+        its first strategy's, which validated the block's arguments."""
+        return self._law
+
+    @property
+    def params(self) -> ClikParams:
+        """The block's record, as given."""
+        return self._law.params
+
+
+class ClosedLoopInverseKinematics(LeafSystem, _LawBlock):
     """Closed-loop inverse kinematics integrator with state ``q`` (float only).
 
     .. pydrake_system::
@@ -438,20 +459,6 @@ class ClosedLoopInverseKinematics(LeafSystem):
     def DoCalcTimeDerivatives(self, context, derivatives):
         derivatives.get_mutable_vector().SetFromVector(self._entry.Eval(context)[:self._n])
 
-    @property
-    def period(self) -> float:
-        return self._period
-
-    @property
-    def law(self) -> TaskRateLaw:
-        """The kernel (rows, gain, strategy, :meth:`TaskRateLaw.evaluate`)."""
-        return self._law
-
-    @property
-    def params(self) -> ClikParams:
-        """The block's record, as given."""
-        return self._law.params
-
     def set_q(self, context, q) -> None:
         """Set the joint positions of this block's ``context`` (its own, e.g. from
         ``GetMyMutableContextFromRoot``).  Sampled: do it before ``Simulator.Initialize``,
@@ -470,7 +477,7 @@ class ClosedLoopInverseKinematics(LeafSystem):
         return context.get_discrete_state(self._q_index).CopyToVector()
 
 
-class ResolvedRateController(LeafSystem):
+class ResolvedRateController(LeafSystem, _LawBlock):
     """Resolved-rate control: the CLIK law (2)/(3) at the measured ``q`` (float only).
 
     .. pydrake_system::
@@ -522,18 +529,6 @@ class ResolvedRateController(LeafSystem):
         return self._law.evaluate(q, self.desired_pose.Eval(context), twist,
                                   *self._scratch(context))
 
-    @property
-    def period(self) -> float:
-        return self._period
-
-    @property
-    def law(self) -> TaskRateLaw:
-        return self._law
-
-    @property
-    def params(self) -> ClikParams:
-        """The block's record, as given."""
-        return self._law.params
 
 
 #: The signals of every strategy of a :class:`ClosedLoopInverseKinematicsBank`, in the
@@ -548,7 +543,7 @@ def _take_rows(rows, J):
     return J[rows, :]
 
 
-class StrategyBank(LeafSystem):
+class StrategyBank(LeafSystem, _LawBlock):
     """The discrete CLIK (2)/(3) of several inverse strategies along one reference, all
     sampled in one periodic event of this one block (float only).
 
@@ -750,10 +745,6 @@ class StrategyBank(LeafSystem):
     # ------------------------------------------------------------------ access
 
     @property
-    def period(self) -> float:
-        return self._period
-
-    @property
     def strategies(self) -> tuple:
         return self._strategies
 
@@ -762,16 +753,6 @@ class StrategyBank(LeafSystem):
         """The strategies as given (records or strategy objects), in order."""
         return self._entries
 
-    @property
-    def params(self) -> ClikParams:
-        """The block's record, as given."""
-        return self._law.params
-
-    @property
-    def law(self) -> TaskRateLaw:
-        """The kernel of the first strategy (rows, gain, model), which validated the
-        block's arguments."""
-        return self._law
 
     def signal_sizes(self) -> list:
         """``(strategy index, signal, size)`` of every segment of the state output, in

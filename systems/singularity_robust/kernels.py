@@ -331,16 +331,7 @@ def pseudoinverse_rows(J, rows=None, *, check: bool = True) -> np.ndarray:
     J.  If J₁ is exactly rank-deficient :class:`numpy.linalg.LinAlgError` is raised (with
     ``check=True``: :class:`ParameterError` naming ``rows``, or ``J`` for ``rows=None``).
     """
-    if check:
-        J = as_finite_matrix("J", J)
-        rows = _check_rows(rows, J.shape[0])
-    try:
-        return _rows_apply(J, None, rows)
-    except np.linalg.LinAlgError as exc:
-        if not check:
-            raise
-        raise ParameterError("J" if rows is None else "rows",
-                             "the selected rows J1 are not of full row rank") from exc
+    return _rows_checked(J, None, rows, check, solve=False)
 
 
 def pseudoinverse_rows_solve(J, xdot, rows=None, *, check: bool = True) -> np.ndarray:
@@ -349,9 +340,17 @@ def pseudoinverse_rows_solve(J, xdot, rows=None, *, check: bool = True) -> np.nd
     Scenario ``"pseudoinverse_rows"``: ``q̇ = J₁ᵀ (J₁JᵀJJ₁ᵀ)⁻¹ J₁Jᵀ ẋ``; ``rows=None`` gives
     ``Jᵀ (J Jᵀ)⁻¹ ẋ`` (``m <= n``) or ``(JᵀJ)⁻¹ Jᵀ ẋ`` (``m > n``).
     """
+    return _rows_checked(J, xdot, rows, check, solve=True)
+
+
+def _rows_checked(J, xdot, rows, check: bool, solve: bool):
+    """:func:`_rows_apply` (``solve``: to the vector ``xdot``; else the matrix J†), its
+    arguments checked first (``check``: ``J``, ``xdot`` with ``solve``, ``rows``) and a
+    rank-deficient J₁ then a :class:`ParameterError`."""
     if check:
         J = as_finite_matrix("J", J)
-        xdot = as_finite_vector("xdot", xdot, J.shape[0])
+        if solve:
+            xdot = as_finite_vector("xdot", xdot, J.shape[0])
         rows = _check_rows(rows, J.shape[0])
     try:
         return _rows_apply(J, xdot, rows)
